@@ -14,13 +14,6 @@
 
 #define API "/api/v1"
 
-/* Prints a cJSON tree compactly and queues it; frees the tree. */
-static enum MHD_Result send_json(cd_req *rq, int status, cJSON *o) {
-  char *s = o ? cJSON_PrintUnformatted(o) : NULL;
-  cJSON_Delete(o);
-  return cd_http_owned(rq, status, "application/json", s, s ? strlen(s) : 0);
-}
-
 /* GET /api/v1/health */
 static enum MHD_Result health(cd_req *rq) {
   cd_server *s = rq->srv;
@@ -35,7 +28,7 @@ static enum MHD_Result health(cd_req *rq) {
   cJSON *st = cJSON_AddObjectToObject(o, "store");
   cJSON_AddNumberToObject(st, "entries", cd_store_count(s->store));
   cJSON_AddNumberToObject(st, "capacity", s->cfg.store);
-  return send_json(rq, 200, o);
+  return cd_http_json(rq, 200, o);
 }
 
 /* GET /api/v1/examples */
@@ -51,7 +44,7 @@ static enum MHD_Result examples(cd_req *rq) {
     cJSON_AddStringToObject(e, "url", url);
     cJSON_AddItemToArray(a, e);
   }
-  return send_json(rq, 200, o);
+  return cd_http_json(rq, 200, o);
 }
 
 /* GET /api/v1/examples/{name} */
@@ -81,27 +74,6 @@ static int parse_body(cd_req *rq, cd_spec *spec, cd_model **m, cd_errors *errs) 
   return 0;
 }
 
-/* Queues the problem for a failed parse. */
-static enum MHD_Result parse_problem(cd_req *rq, int code, const cd_errors *errs) {
-  char d[160], extra[96];
-  if (code == 400) {
-    snprintf(d, sizeof d, "malformed JSON at line %d, column %d", errs->line, errs->column);
-    snprintf(extra, sizeof extra, "{\"line\":%d,\"column\":%d}", errs->line, errs->column);
-    return cd_http_problem(rq, 400, "malformed-json", "Malformed JSON", d, errs, extra);
-  }
-  if (code == 422) {
-    char lim[64] = "";
-    int about_limit = 0;
-    for (int i = 0; i < errs->n; i++) about_limit |= strstr(errs->e[i].rule, "limit") != NULL;
-    if (about_limit && rq->srv->cfg.max_steps > 0)
-      snprintf(lim, sizeof lim, " (this server's limit: --max-steps %.0f)", rq->srv->cfg.max_steps);
-    snprintf(d, sizeof d, "the spec breaks %d rule%s%s", errs->n, errs->n == 1 ? "" : "s", lim);
-    return cd_http_problem(rq, 422, "invalid-spec", "Invalid Spec", d, errs, NULL);
-  }
-  return cd_http_problem(rq, 500, "internal", "Internal Server Error", "the spec could not be read",
-                         NULL, NULL);
-}
-
 /* POST /api/v1/validate: 200 with the list of broken rules (maybe empty). */
 static enum MHD_Result validate(cd_req *rq) {
   cd_spec spec;
@@ -121,9 +93,9 @@ static enum MHD_Result validate(cd_req *rq) {
       cJSON_AddItemToArray(a, e);
     }
     if (code == 0) cJSON_AddStringToObject(o, "hash", spec.hash_hex);
-    ret = send_json(rq, 200, o);
+    ret = cd_http_json(rq, 200, o);
   } else {
-    ret = parse_problem(rq, code, &errs);
+    ret = cd_http_parse_problem(rq, code, &errs, "spec");
   }
   if (code == 0) {
     cd_model_free(m);
@@ -132,8 +104,6 @@ static enum MHD_Result validate(cd_req *rq) {
   cd_errors_free(&errs);
   return ret;
 }
-
-static const char *const state_names[] = {"queued", "running", "done", "failed"};
 
 /* A response body made of a head, the engine's JSON and a tail, read in
  * place from the entry (which it references), so no per-request copy. */
@@ -187,7 +157,7 @@ static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_im
   snprintf(base, sizeof base, API "/simulations/%s", s->id);
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "id", s->id);
-  cJSON_AddStringToObject(o, "status", state_names[state]);
+  cJSON_AddStringToObject(o, "status", cd_sim_state_name(state));
   cJSON_AddNumberToObject(o, "progress", atomic_load(&s->progress));
   cJSON_AddStringToObject(o, "spec_hash", s->spec.hash_hex);
   cJSON *links = cJSON_AddObjectToObject(o, "links");
@@ -288,15 +258,6 @@ static enum MHD_Result failed_run(cd_req *rq, cd_sim *s) {
   return cd_http_problem(rq, 422, slug, title, d, NULL, extra);
 }
 
-/* Has s finished? If not, suspends rq on it (returns 0). */
-static int ended_or_wait(cd_req *rq, cd_sim *s) {
-  pthread_mutex_lock(&s->mu);
-  int ended = s->state == CD_SIM_DONE || s->state == CD_SIM_FAILED;
-  if (!ended) cd_http_wait(rq, s);
-  pthread_mutex_unlock(&s->mu);
-  return ended;
-}
-
 /* Are all pictures of s drawn (or given up)? If not, suspends rq on s. */
 static int images_or_wait(cd_req *rq, cd_sim *s) {
   int n = 0, all = 1;
@@ -311,18 +272,17 @@ static int images_or_wait(cd_req *rq, cd_sim *s) {
 
 /* POST /api/v1/simulations[?async=1][&images=inline]. */
 static enum MHD_Result simulations(cd_req *rq) {
-  const char *inl = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "images");
+  const char *inl = cd_http_arg(rq, "images");
   int inline_images = inl && !strcmp(inl, "inline");
   if (!rq->sim) {
-    const char *as = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "async");
-    int async = as && (!strcmp(as, "1") || !strcmp(as, "true"));
+    int async = cd_http_flag(rq, "async");
     cd_spec spec;
     cd_model *m = NULL;
     cd_errors errs;
     cd_errors_init(&errs);
     int code = parse_body(rq, &spec, &m, &errs);
     if (code) {
-      enum MHD_Result ret = parse_problem(rq, code, &errs);
+      enum MHD_Result ret = cd_http_parse_problem(rq, code, &errs, "spec");
       cd_errors_free(&errs);
       return ret;
     }
@@ -346,46 +306,22 @@ static enum MHD_Result simulations(cd_req *rq) {
     snprintf(rq->location, sizeof rq->location, API "/simulations/%s", s->id);
     if (async) return send_sim(rq, s, 202, 0);
   }
-  if (!ended_or_wait(rq, rq->sim)) return MHD_YES;
+  if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
   if (rq->sim->state == CD_SIM_FAILED) return failed_run(rq, rq->sim);
   if (inline_images && !images_or_wait(rq, rq->sim)) return MHD_YES;
   return send_sim(rq, rq->sim, 201, inline_images);
 }
 
-/* Looks the {id} up into rq->sim; queues 404 and returns 0 when absent. */
-static int lookup(cd_req *rq, enum MHD_Result *ret) {
-  if (rq->sim) return 1;
-  rq->sim = cd_store_get(rq->srv->store, rq->par[0]);
-  if (rq->sim) return 1;
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                         "no simulation with this id (it may have been evicted)", NULL, NULL);
-  return 0;
-}
-
 /* GET /api/v1/simulations/{id} */
 static enum MHD_Result simulation(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   return send_sim(rq, rq->sim, 200, 0);
 }
 
-/* Drops the reference a buffer response held. */
-static void unref_cb(void *cls) { cd_sim_unref(cls); }
-
-/* Queues bytes owned by s (PNG or CSV) without copying them. */
-static enum MHD_Result send_owned_by(cd_req *rq, cd_sim *s, const void *buf, size_t len,
-                                     const char *type, const char *etag) {
-  cd_sim_ref(s);
-  struct MHD_Response *r =
-      MHD_create_response_from_buffer_with_free_callback_cls(len, (void *)buf, unref_cb, s);
-  if (!r) {
-    cd_sim_unref(s);
-    return MHD_NO;
-  }
-  MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
-  MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "private, max-age=3600");
-  MHD_add_response_header(r, MHD_HTTP_HEADER_ETAG, etag);
-  return cd_http_send(rq, 200, r);
+/* Queues the job that draws image k of s. */
+static int queue_image(cd_req *rq, cd_sim *s, int k) {
+  return cd_pool_submit(rq->srv->pool, CD_JOB_RENDER, s, k);
 }
 
 /* GET /api/v1/simulations/{id}/images/{name}.png: rendered by a worker on
@@ -397,57 +333,30 @@ static enum MHD_Result image(cd_req *rq) {
     if (!strcmp(names[i], rq->par[1])) k = i;
   if (k < 0) return cd_http_problem(rq, 404, "not-found", "Not Found", "no such image", NULL, NULL);
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   cd_sim *s = rq->sim;
-  if (!ended_or_wait(rq, s)) return MHD_YES;
+  if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
   if (s->res.n == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found", "the run has no samples to draw",
                            NULL, NULL);
-  char etag[64];
-  snprintf(etag, sizeof etag, "\"%.16s-%d\"", s->id, k);
-  for (;;) {
-    pthread_mutex_lock(&s->mu);
-    if (s->png[k].buf) {
-      unsigned char *buf = s->png[k].buf;
-      size_t len = s->png[k].len;
-      pthread_mutex_unlock(&s->mu);
-      return send_owned_by(rq, s, buf, len, "image/png", etag);
-    }
-    if (s->png[k].failed) {
-      pthread_mutex_unlock(&s->mu);
-      return cd_http_problem(rq, 500, "render-failed", "Render Failed",
-                             "the renderer could not draw this image", NULL, NULL);
-    }
-    if (s->png[k].pending) {
-      cd_http_wait(rq, s);
-      pthread_mutex_unlock(&s->mu);
-      return MHD_YES;
-    }
-    s->png[k].pending = 1;
-    pthread_mutex_unlock(&s->mu);
-    if (cd_pool_submit(rq->srv->pool, CD_JOB_RENDER, s, k) != 0) {
-      pthread_mutex_lock(&s->mu);
-      s->png[k].pending = 0;
-      pthread_mutex_unlock(&s->mu);
-      cd_sim_notify(s); /* others may wait on this image */
-      return cd_http_problem(rq, 503, "busy", "Service Unavailable",
-                             "the job queue is full; retry later", NULL, NULL);
-    }
-  }
+  return cd_http_lazy_png(rq, s, &s->png[k], "", k, "image", queue_image);
 }
 
 /* GET /api/v1/simulations/{id}/result.csv */
 static enum MHD_Result csv(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   cd_sim *s = rq->sim;
-  if (!ended_or_wait(rq, s)) return MHD_YES;
+  if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
   if (!s->csv)
     return cd_http_problem(rq, 500, "internal", "Internal Server Error", "no CSV for this run",
                            NULL, NULL);
   char etag[64];
   snprintf(etag, sizeof etag, "\"%.16s-csv\"", s->id);
-  return send_owned_by(rq, s, s->csv, s->csv_len, "text/csv; charset=utf-8", etag);
+  return cd_http_send_kept(rq, 200, s, s->csv, s->csv_len, "text/csv; charset=utf-8",
+                           (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL,
+                                                 "private, max-age=3600", MHD_HTTP_HEADER_ETAG,
+                                                 etag, NULL});
 }
 
 /* GET /api/v1/openapi.json */

@@ -41,6 +41,14 @@ void cd_server_config_defaults(cd_server_config *c);
 /* ------------------------------------------------------------ simulation */
 typedef enum { CD_SIM_QUEUED, CD_SIM_RUNNING, CD_SIM_DONE, CD_SIM_FAILED } cd_sim_state;
 
+/* What an entry is; set when it is made, before anyone else sees it. */
+typedef enum {
+  CD_ENTRY_SIM,         /* a simulation (its ext: the modes, once asked for) */
+  CD_ENTRY_STUDY_PARSE, /* a study being parsed (studies.c) */
+  CD_ENTRY_STUDY,       /* a study run (studies.c) */
+  CD_ENTRY_REPORT       /* a report being made (reports.c) */
+} cd_entry_kind;
+
 enum { CD_SIM_MAX_IMAGES = 16, CD_ID_HEX = 32 };
 
 /* A request waiting (suspended) on a change of a cd_sim. */
@@ -75,16 +83,20 @@ typedef struct cd_sim {
   cd_waiter *waiters;                         /* (mu) */
   double engine_s, json_s, render_s;          /* timings */
   struct cd_sim *lru_prev, *lru_next, *hnext; /* owned by the store */
+  cd_entry_kind kind;                         /* immutable once the entry is shared */
   /* What the studies, modes and reports routes hang on an entry (a study
    * run, a sim's modes, a report being made); freed with the entry by
-   * ext_free, which also tells the kinds apart. (mu) */
+   * ext_free. (mu) */
   void *ext;
   void (*ext_free)(void *ext);
 } cd_sim;
 
-/* New entry with a random id, state QUEUED, one reference; takes over spec
- * and model. NULL when out of memory or no random bytes. */
+/* New entry (kind CD_ENTRY_SIM) with a random id, state QUEUED, one
+ * reference; takes over spec and model. NULL when out of memory or no
+ * random bytes. */
 cd_sim *cd_sim_new(cd_spec *spec, cd_model *model);
+/* "queued", "running", "done" or "failed" (the status field of the API). */
+const char *cd_sim_state_name(cd_sim_state st);
 void cd_sim_ref(cd_sim *s);
 void cd_sim_unref(cd_sim *s);
 /* Adds w to the waiters (caller holds s->mu). */
@@ -188,7 +200,6 @@ void cd_metrics_render(cd_metrics *m, double render_s);
 void cd_metrics_work(cd_metrics *m, int kind, double seconds);
 /* Prometheus text exposition (malloc'd). */
 char *cd_metrics_text(cd_metrics *m, int queue_len, int running, int store, size_t *len);
-const char *cd_metrics_route_name(int route);
 
 /* ---------------------------------------------------------------- errors */
 /* RFC 9457 problem document (malloc'd JSON). slug names the problem type;

@@ -62,29 +62,17 @@ enum MHD_Result cd_http_send(cd_req *rq, int status, struct MHD_Response *r) {
   return ret;
 }
 
-/* Queues text with the given type; API answers are never cached. */
-static enum MHD_Result send_text(cd_req *rq, int status, const char *type, char *text, size_t len,
-                                 enum MHD_ResponseMemoryMode mode) {
-  struct MHD_Response *r = MHD_create_response_from_buffer(len, text, mode);
+/* Queues malloc'd text that MHD frees; API answers are never cached. */
+enum MHD_Result cd_http_owned(cd_req *rq, int status, const char *type, char *text, size_t len) {
+  if (!text) return cd_http_problem(rq, 500, "out-of-memory", "Out of memory", NULL, NULL, NULL);
+  struct MHD_Response *r = MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE);
   if (!r) {
-    if (mode == MHD_RESPMEM_MUST_FREE) free(text);
+    free(text);
     return MHD_NO;
   }
   MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
   MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
   return cd_http_send(rq, status, r);
-}
-
-/* Queues a copy of text. */
-enum MHD_Result cd_http_text(cd_req *rq, int status, const char *type, const char *text,
-                             size_t len) {
-  return send_text(rq, status, type, (char *)text, len, MHD_RESPMEM_MUST_COPY);
-}
-
-/* Queues malloc'd text that MHD frees. */
-enum MHD_Result cd_http_owned(cd_req *rq, int status, const char *type, char *text, size_t len) {
-  if (!text) return cd_http_problem(rq, 500, "out-of-memory", "Out of memory", NULL, NULL, NULL);
-  return send_text(rq, status, type, text, len, MHD_RESPMEM_MUST_FREE);
 }
 
 /* Queues a problem document; 405 gets Allow, 503 Retry-After, 401

@@ -1,5 +1,8 @@
-/* Private to server/http.c and server/api.c: the server and per-request
- * state, and the response helpers the handlers share. */
+/* Internal to the server layer (the files of server/ only; cdserver.h is its public
+ * header): the server and per-request state, the libmicrohttpd glue of
+ * http.c, and the one response and wait layer every route handler uses
+ * (route_util.c): looking an entry up, waiting on it, kept bytes, lazily
+ * drawn pictures, JSON and problems. */
 #ifndef CD_HTTP_INTERNAL_H
 #define CD_HTTP_INTERNAL_H
 
@@ -40,9 +43,6 @@ typedef struct cd_req {
 double cd_http_now(void);
 /* Queues a response with the common headers; takes r. */
 enum MHD_Result cd_http_send(cd_req *rq, int status, struct MHD_Response *r);
-/* Queues a copy of a JSON (or other) text. */
-enum MHD_Result cd_http_text(cd_req *rq, int status, const char *type, const char *text,
-                             size_t len);
 /* Queues malloc'd text (freed by MHD). */
 enum MHD_Result cd_http_owned(cd_req *rq, int status, const char *type, char *text, size_t len);
 /* Queues a problem document. */
@@ -63,11 +63,18 @@ enum MHD_Result cd_api_modes(cd_req *rq);
 enum MHD_Result cd_api_mode_image(cd_req *rq);
 enum MHD_Result cd_api_reports(cd_req *rq);
 
-/* Helpers those routes share (route_util.c). */
+/* The response and wait layer every route uses (route_util.c). */
 /* Value of query argument key, or NULL. */
 const char *cd_http_arg(cd_req *rq, const char *key);
+/* Is query argument key "1" or "true"? */
+int cd_http_flag(cd_req *rq, const char *key);
+/* The entry {id} (rq->par[0]) of store into rq->sim unless rq holds one
+ * already; 0 with the 404 ("no <what> with this id") queued in *ret. */
+int cd_http_lookup(cd_req *rq, cd_store *store, const char *what, enum MHD_Result *ret);
 /* Has s ended (done or failed)? If not, suspends rq on it (returns 0). */
 int cd_http_ended_or_wait(cd_req *rq, cd_sim *s);
+/* Serves the PNG in slot g of s, drawn first by queue(rq, s, k) on a
+ * worker; ETag "<id>-<tag><k>", 500 "could not draw this <what>", 503. */
 enum MHD_Result cd_http_lazy_png(cd_req *rq, cd_sim *s, cd_png *g, const char *tag, int k,
                                  const char *what, int (*queue)(cd_req *, cd_sim *, int));
 /* Queues bytes that owner keeps (a reference is held until sent); extra
@@ -81,19 +88,16 @@ enum MHD_Result cd_http_json(cd_req *rq, int status, void *cjson);
 enum MHD_Result cd_http_parse_problem(cd_req *rq, int code, const cd_errors *errs,
                                       const char *what);
 /* Queues the parse of a study text (copied) on the pool: the parse entry
- * (one reference, for rq->sim), or NULL with the answer queued in *ret. */
+ * (kind CD_ENTRY_STUDY_PARSE, one reference, for rq->sim), or NULL with the answer queued in *ret.
+ */
 cd_sim *cd_study_submit(cd_req *rq, const char *json, size_t len, enum MHD_Result *ret);
-/* Is s such a parse entry? */
-int cd_study_parsing(const cd_sim *s);
 /* When the parse entry rq->sim has ended: starts the study run, which
  * replaces it as rq->sim; NULL with rq suspended (*ret MHD_YES) or the
  * 400/422 (also over --max-variants)/503 queued in *ret. */
 cd_sim *cd_study_after_parse(cd_req *rq, enum MHD_Result *ret);
-/* Starts a study run: an entry in the studies store and its first jobs on
+/* Starts a study run: an entry (kind CD_ENTRY_STUDY) in the studies store and its first jobs on
  * the pool; takes st. NULL with the answer queued in *ret (503, 500). */
 cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret);
-/* Is s a study run? */
-int cd_study_is(const cd_sim *s);
 /* The study of a run and its items (variants, then twins; malloc'd). */
 cd_study_item *cd_study_items(cd_sim *s, const cd_study **st);
 

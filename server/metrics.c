@@ -27,11 +27,6 @@ static const char *const route_names[CD_NROUTE] = {
     "static",     "studies",    "study",   "study_image", "study_variant",
     "modes",      "mode_image", "reports", "none"};
 
-/* Label of a route. */
-const char *cd_metrics_route_name(int route) {
-  return route >= 0 && route < CD_NROUTE ? route_names[route] : "none";
-}
-
 /* Zeroed counters. */
 cd_metrics *cd_metrics_new(void) { return calloc(1, sizeof(cd_metrics)); }
 

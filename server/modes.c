@@ -119,16 +119,6 @@ static modes_cache *modes_or_wait(cd_req *rq, enum MHD_Result *ret) {
   return NULL;
 }
 
-/* Looks the simulation {id} up into rq->sim; 404 queued when absent. */
-static int lookup(cd_req *rq, enum MHD_Result *ret) {
-  if (rq->sim) return 1;
-  rq->sim = cd_store_get(rq->srv->store, rq->par[0]);
-  if (rq->sim) return 1;
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                         "no simulation with this id (it may have been evicted)", NULL, NULL);
-  return 0;
-}
-
 /* 422 of an equilibrium (or eigenproblem) that could not be solved. */
 static enum MHD_Result modes_failed(cd_req *rq, const modes_cache *mc) {
   char d[400];
@@ -139,7 +129,7 @@ static enum MHD_Result modes_failed(cd_req *rq, const modes_cache *mc) {
 /* GET /api/v1/simulations/{id}/modes */
 enum MHD_Result cd_api_modes(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   modes_cache *mc = modes_or_wait(rq, &ret);
   if (!mc) return ret;
   if (mc->status != CD_OK) return modes_failed(rq, mc);
@@ -203,7 +193,7 @@ static int queue_picture(cd_req *rq, cd_sim *s, int k) { return submit(rq, pictu
 /* GET /api/v1/simulations/{id}/modes/{k}.png (k from 1, lowest first) */
 enum MHD_Result cd_api_mode_image(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   cd_sim *s = rq->sim;
   /* the pose is the run's first sample, so the run comes first */
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;

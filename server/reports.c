@@ -66,8 +66,8 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   if (!*r) *r = cd_render_new(); /* NULL: the report has charts only */
   unsigned char *out = NULL;
   size_t len = 0;
-  int rc = cd_study_is(rp->target) ? study_report(*r, rp->target, rp->html, &out, &len)
-                                   : run_report(*r, rp->target, rp->html, &out, &len);
+  int rc = rp->target->kind == CD_ENTRY_STUDY ? study_report(*r, rp->target, rp->html, &out, &len)
+                                              : run_report(*r, rp->target, rp->html, &out, &len);
   pthread_mutex_lock(&e->mu);
   if (rc == 0 && out) {
     rp->bytes = out;
@@ -148,10 +148,10 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
  * entry. 0 ok, else the answer is queued in *ret. */
 static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   cd_sim *t = rq->sim;
-  if (cd_study_is(t) ? t->state != CD_SIM_DONE : t->res.n == 0) {
+  if (t->kind == CD_ENTRY_STUDY ? t->state != CD_SIM_DONE : t->res.n == 0) {
     *ret = cd_http_problem(rq, 422, "nothing-to-report", "Nothing To Report",
-                           cd_study_is(t) ? "the study did not finish"
-                                          : "the run has no samples to report",
+                           t->kind == CD_ENTRY_STUDY ? "the study did not finish"
+                                                     : "the run has no samples to report",
                            NULL, NULL);
     return -1;
   }
@@ -167,6 +167,7 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   rp->target = t; /* the request's reference goes to the report */
   rp->html = html;
   rp->metrics = rq->srv->metrics;
+  e->kind = CD_ENTRY_REPORT;
   e->ext = rp;
   e->ext_free = report_free;
   rq->sim = e;
@@ -189,8 +190,8 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
   const int html = fmt && !strcmp(fmt, "html");
   enum MHD_Result ret = MHD_NO;
   if (!rq->sim && !(rq->sim = target_of(rq, &ret))) return ret;
-  if (cd_study_parsing(rq->sim) && !cd_study_after_parse(rq, &ret)) return ret;
-  if (rq->sim->ext_free != report_free) {
+  if (rq->sim->kind == CD_ENTRY_STUDY_PARSE && !cd_study_after_parse(rq, &ret)) return ret;
+  if (rq->sim->kind != CD_ENTRY_REPORT) {
     if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
     if (start_report(rq, html, &ret) != 0) return ret;
   }
@@ -203,8 +204,8 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
   char disp[128];
   cd_sim *t = rp->target;
   snprintf(disp, sizeof disp, "%s; filename=\"cranedyn-%s-%.16s.%s\"",
-           html ? "inline" : "attachment", cd_study_is(t) ? "study" : "report",
-           cd_study_is(t) ? t->id : t->spec.hash_hex, html ? "html" : "pdf");
+           html ? "inline" : "attachment", t->kind == CD_ENTRY_STUDY ? "study" : "report",
+           t->kind == CD_ENTRY_STUDY ? t->id : t->spec.hash_hex, html ? "html" : "pdf");
   /* the report is one file: nothing outside it may load */
   static const char csp[] = "default-src 'none'; img-src data:; style-src 'unsafe-inline'; "
                             "base-uri 'none'; form-action 'none'; frame-ancestors 'none'";

@@ -1,5 +1,6 @@
-/* Helpers shared by the studies, modes and reports routes: query
- * arguments, waiting on an entry, kept bytes, JSON and parse problems. */
+/* The response and wait layer every route uses: query arguments, looking
+ * an entry up, waiting on it, kept bytes, lazily drawn pictures, JSON and
+ * parse problems. */
 #include "http_internal.h"
 
 #include <cJSON.h>
@@ -9,6 +10,24 @@
 /* Value of a query argument. */
 const char *cd_http_arg(cd_req *rq, const char *key) {
   return MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, key);
+}
+
+/* Is query argument key "1" or "true"? */
+int cd_http_flag(cd_req *rq, const char *key) {
+  const char *v = cd_http_arg(rq, key);
+  return v && (!strcmp(v, "1") || !strcmp(v, "true"));
+}
+
+/* The entry {id} (rq->par[0]) of store into rq->sim, unless rq already
+ * holds one; 404 queued in *ret and 0 when absent. */
+int cd_http_lookup(cd_req *rq, cd_store *store, const char *what, enum MHD_Result *ret) {
+  if (rq->sim) return 1;
+  rq->sim = cd_store_get(store, rq->par[0]);
+  if (rq->sim) return 1;
+  char d[128];
+  snprintf(d, sizeof d, "no %s with this id (it may have been evicted)", what);
+  *ret = cd_http_problem(rq, 404, "not-found", "Not Found", d, NULL, NULL);
+  return 0;
 }
 
 /* Ended, or rq suspended on s under its lock (no lost wake-up). */
@@ -58,13 +77,19 @@ enum MHD_Result cd_http_parse_problem(cd_req *rq, int code, const cd_errors *err
     return cd_http_problem(rq, 400, "malformed-json", "Malformed JSON", d, errs, extra);
   }
   if (code == 422) {
-    snprintf(d, sizeof d, "the %s breaks %d rule%s", what, errs->n, errs->n == 1 ? "" : "s");
+    /* a rule about a limit names this server's limit */
+    char lim[64] = "";
+    int about_limit = 0;
+    for (int i = 0; i < errs->n; i++) about_limit |= strstr(errs->e[i].rule, "limit") != NULL;
+    if (about_limit && rq->srv->cfg.max_steps > 0)
+      snprintf(lim, sizeof lim, " (this server's limit: --max-steps %.0f)", rq->srv->cfg.max_steps);
+    snprintf(d, sizeof d, "the %s breaks %d rule%s%s", what, errs->n, errs->n == 1 ? "" : "s", lim);
     int study = !strcmp(what, "study");
     return cd_http_problem(rq, 422, study ? "invalid-study" : "invalid-spec",
                            study ? "Invalid Study" : "Invalid Spec", d, errs, NULL);
   }
-  return cd_http_problem(rq, 500, "internal", "Internal Server Error",
-                         "the document could not be read", NULL, NULL);
+  snprintf(d, sizeof d, "the %s could not be read", what);
+  return cd_http_problem(rq, 500, "internal", "Internal Server Error", d, NULL, NULL);
 }
 
 /* Serves the PNG kept in slot g of s (tag and k name it in the ETag),

@@ -41,6 +41,11 @@ cd_sim *cd_sim_new(cd_spec *spec, cd_model *model) {
   return s;
 }
 
+const char *cd_sim_state_name(cd_sim_state st) {
+  static const char *const names[] = {"queued", "running", "done", "failed"};
+  return st >= CD_SIM_QUEUED && st <= CD_SIM_FAILED ? names[st] : "unknown";
+}
+
 /* Takes a reference. */
 void cd_sim_ref(cd_sim *s) { atomic_fetch_add(&s->refs, 1); }
 

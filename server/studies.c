@@ -59,9 +59,6 @@ static void study_free(void *p) {
   free(sr);
 }
 
-/* Is s a study run? */
-int cd_study_is(const cd_sim *s) { return s->ext_free == study_free; }
-
 /* The items of every run: variants first, then twins (malloc'd). */
 cd_study_item *cd_study_items(cd_sim *s, const cd_study **st) {
   study_run *sr = s->ext;
@@ -177,6 +174,7 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
   sr->metrics = srv->metrics;
   sr->max_wall = srv->cfg.max_wall;
   sr->t0 = cd_http_now();
+  s->kind = CD_ENTRY_STUDY;
   s->ext = sr;
   s->ext_free = study_free;
   cd_store_put(srv->studies, s);
@@ -208,8 +206,6 @@ static int overlay_runs(study_run *sr, int *idx) {
   return k;
 }
 
-static const char *const state_names[] = {"queued", "running", "done", "failed"};
-
 /* The status document of a study run, with the comparison once done. */
 static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
   study_run *sr = s->ext;
@@ -220,7 +216,7 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
   snprintf(base, sizeof base, API "/studies/%s", s->id);
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "id", s->id);
-  cJSON_AddStringToObject(o, "status", state_names[state]);
+  cJSON_AddStringToObject(o, "status", cd_sim_state_name(state));
   cJSON_AddStringToObject(o, "study", sr->st.name);
   const int done = atomic_load(&sr->done);
   cJSON_AddNumberToObject(o, "progress", sr->n ? (double)done / sr->n : 1.0);
@@ -334,9 +330,6 @@ static void parse_free(void *p) {
   free(ps);
 }
 
-/* Is s a study being parsed? */
-int cd_study_parsing(const cd_sim *s) { return s->ext_free == parse_free; }
-
 /* Job: parses the study text of entry e. */
 static void parse_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)r, (void)size;
@@ -372,6 +365,7 @@ cd_sim *cd_study_submit(cd_req *rq, const char *json, size_t len, enum MHD_Resul
   ps->lim.max_steps = rq->srv->cfg.max_steps;
   ps->status = CD_EJSON;
   cd_errors_init(&ps->errs);
+  e->kind = CD_ENTRY_STUDY_PARSE;
   e->ext = ps;
   e->ext_free = parse_free;
   cd_sim_ref(e);
@@ -432,31 +426,20 @@ enum MHD_Result cd_api_studies(cd_req *rq) {
     const char *json = study_text(rq, &len, &ret);
     if (!json || !(rq->sim = cd_study_submit(rq, json, len, &ret))) return ret;
   }
-  if (cd_study_parsing(rq->sim)) {
+  if (rq->sim->kind == CD_ENTRY_STUDY_PARSE) {
     cd_sim *s = cd_study_after_parse(rq, &ret);
     if (!s) return ret;
     snprintf(rq->location, sizeof rq->location, API "/studies/%s", s->id);
-    const char *w = cd_http_arg(rq, "wait");
-    if (!(w && (!strcmp(w, "1") || !strcmp(w, "true")))) return send_study(rq, s, 202);
+    if (!cd_http_flag(rq, "wait")) return send_study(rq, s, 202);
   }
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
   return send_study(rq, rq->sim, 201);
 }
 
-/* Looks the study {id} up into rq->sim; 404 queued when absent. */
-static int lookup(cd_req *rq, enum MHD_Result *ret) {
-  if (rq->sim) return 1;
-  rq->sim = cd_store_get(rq->srv->studies, rq->par[0]);
-  if (rq->sim) return 1;
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                         "no study with this id (it may have been evicted)", NULL, NULL);
-  return 0;
-}
-
 /* GET /api/v1/studies/{id} */
 enum MHD_Result cd_api_study(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->studies, "study", &ret)) return ret;
   return send_study(rq, rq->sim, 200);
 }
 
@@ -579,7 +562,7 @@ enum MHD_Result cd_api_study_image(cd_req *rq) {
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "no such chart (z, drives, supports, base)", NULL, NULL);
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->studies, "study", &ret)) return ret;
   cd_sim *s = rq->sim;
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
   study_run *sr = s->ext;
@@ -605,7 +588,7 @@ static int parse_index(const char *t, int n) {
  * and whole result (series included), as POST /simulations gives it. */
 enum MHD_Result cd_api_study_variant(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->studies, "study", &ret)) return ret;
   cd_sim *s = rq->sim;
   study_run *sr = s->ext;
   const int k = parse_index(rq->par[1], sr->st.nvariant);
