@@ -11,50 +11,16 @@
 #include "cranedyn.h"
 
 typedef struct {
-  const char *json;
-  cd_model *m;
-  cd_result r;
-  cd_study_item item;
-  char message[400];
-} job;
-
-typedef struct {
-  job *jobs;
+  const cd_study *st;
+  cd_study_run *runs;
   int n;
   atomic_int next, done;
 } queue;
 
-/* Compiles and runs one job. */
-static void run_job(job *j) {
-  cd_spec s;
-  cd_errors err;
-  cd_errors_init(&err);
-  memset(&j->r, 0, sizeof j->r);
-  j->item.status = cd_spec_parse(j->json, strlen(j->json), NULL, &s, &err);
-  if (j->item.status == CD_OK) {
-    j->m = cd_model_new(&s, &err);
-    cd_spec_free(&s);
-    cd_data *d = j->m ? cd_data_new(j->m) : NULL;
-    if (d) {
-      j->item.status = cd_simulate(j->m, d, &j->r, NULL);
-      snprintf(j->message, sizeof j->message, "%s", j->r.failure.message);
-      j->item.r = &j->r;
-    } else {
-      j->item.status = CD_ENOMEM;
-    }
-    cd_data_free(d);
-  } else if (err.n > 0) {
-    snprintf(j->message, sizeof j->message, "%s: %s", err.e[0].path, err.e[0].rule);
-  }
-  j->item.m = j->m;
-  j->item.message = j->message;
-  cd_errors_free(&err);
-}
-
 static void *worker(void *arg) {
   queue *q = arg;
   for (int i; (i = atomic_fetch_add(&q->next, 1)) < q->n;) {
-    run_job(&q->jobs[i]);
+    cd_study_run_item(q->st, i, NULL, &q->runs[i]);
     const int done = atomic_fetch_add(&q->done, 1) + 1;
     fprintf(stderr, "\rcranesim study: %d/%d runs", done, q->n);
   }
@@ -71,16 +37,15 @@ cli_runs *cli_study_run(const cd_study *st, int threads) {
   const int n = st->nvariant + st->ntwin;
   cli_runs *rs = calloc(1, sizeof *rs);
   if (!rs) return NULL;
-  rs->q.jobs = calloc((size_t)n, sizeof(job));
-  rs->items = calloc((size_t)n, sizeof *rs->items);
+  rs->q.runs = calloc((size_t)(n ? n : 1), sizeof *rs->q.runs);
+  rs->items = calloc((size_t)(n ? n : 1), sizeof *rs->items);
   rs->q.n = n;
-  if (!rs->q.jobs || !rs->items) {
+  rs->q.st = st;
+  if (!rs->q.runs || !rs->items) {
     cli_runs_free(rs);
     return NULL;
   }
   queue *q = &rs->q;
-  for (int i = 0; i < st->nvariant; i++) q->jobs[i].json = st->v[i].spec_json;
-  for (int t = 0; t < st->ntwin; t++) q->jobs[st->nvariant + t].json = st->twin_json[t];
   if (threads < 1) threads = 1;
   if (threads > 64) threads = 64;
   pthread_t tid[64];
@@ -90,7 +55,7 @@ cli_runs *cli_study_run(const cd_study *st, int threads) {
   if (started == 0) worker(q);
   for (int i = 0; i < started; i++) pthread_join(tid[i], NULL);
   fputc('\n', stderr);
-  for (int i = 0; i < n; i++) rs->items[i] = q->jobs[i].item;
+  for (int i = 0; i < n; i++) rs->items[i] = q->runs[i].item;
   return rs;
 }
 
@@ -100,11 +65,8 @@ const cd_study_item *cli_runs_items(const cli_runs *rs) { return rs->items; }
 /* Frees the runs (models and results). */
 void cli_runs_free(cli_runs *rs) {
   if (!rs) return;
-  for (int i = 0; rs->q.jobs && i < rs->q.n; i++) {
-    cd_result_free(&rs->q.jobs[i].r);
-    cd_model_free(rs->q.jobs[i].m);
-  }
-  free(rs->q.jobs);
+  for (int i = 0; rs->q.runs && i < rs->q.n; i++) cd_study_run_free(&rs->q.runs[i]);
+  free(rs->q.runs);
   free(rs->items);
   free(rs);
 }

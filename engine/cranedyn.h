@@ -355,6 +355,25 @@ typedef struct {
   const char *message;
 } cd_study_item;
 
+/* One run of a study, owned by its caller: the model and result of item
+ * (which points into them and into message). */
+typedef struct {
+  cd_model *m; /* NULL if the spec did not compile */
+  cd_result r;
+  cd_study_item item;
+  char message[400];
+} cd_study_run;
+
+/* Compiles and runs run i of st (0..nvariant-1 the variants, then the
+ * twins) into *run (any contents are overwritten, none freed); o may be
+ * NULL. item.status is CD_OK or why it did not run: the spec's status
+ * (CD_ESPEC also when its model does not compile) with the first error as
+ * "path: rule" in the message, CD_ENOMEM, or cd_simulate's status with its
+ * failure message. Thread-safe for distinct runs. */
+void cd_study_run_item(const cd_study *st, int i, const cd_run_opts *o, cd_study_run *run);
+/* Frees the model and result of a run. */
+void cd_study_run_free(cd_study_run *run);
+
 /* The comparison: per variant its label, changes, status, summary and the
  * deviation of its points from its rigid twin. malloc'd JSON or NULL. */
 char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,

@@ -21,10 +21,7 @@ static const char *const chart_names[NCHART] = {"z", "drives", "supports", "base
 
 /* One run of the study. */
 typedef struct {
-  cd_model *m;
-  cd_result r;
-  cd_study_item item;
-  char message[400];
+  cd_study_run run;
   char *doc; /* the variants route's document, made on demand (mu) */
   size_t doc_len;
   int doc_pending; /* (mu) */
@@ -48,8 +45,7 @@ typedef struct {
 static void study_free(void *p) {
   study_run *sr = p;
   for (int i = 0; sr->runs && i < sr->n; i++) {
-    cd_result_free(&sr->runs[i].r);
-    cd_model_free(sr->runs[i].m);
+    cd_study_run_free(&sr->runs[i].run);
     free(sr->runs[i].doc);
   }
   for (int k = 0; k < NCHART; k++) free(sr->png[k].buf);
@@ -64,48 +60,16 @@ cd_study_item *cd_study_items(cd_sim *s, const cd_study **st) {
   study_run *sr = s->ext;
   cd_study_item *it = calloc((size_t)sr->n, sizeof *it);
   if (!it) return NULL;
-  for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].item;
+  for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].run.item;
   *st = &sr->st;
   return it;
-}
-
-/* Compiles and runs run i (its spec text was validated by cd_study_parse). */
-static void run_one(study_run *sr, int i) {
-  run *j = &sr->runs[i];
-  const char *json =
-      i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
-  cd_spec s;
-  cd_errors err;
-  cd_errors_init(&err);
-  j->item.status = cd_spec_parse(json, strlen(json), NULL, &s, &err);
-  if (j->item.status == CD_OK) {
-    j->m = cd_model_new(&s, &err);
-    cd_spec_free(&s);
-    cd_data *d = j->m ? cd_data_new(j->m) : NULL;
-    if (d) {
-      cd_run_opts o = {NULL, NULL, sr->max_wall};
-      j->item.status = cd_simulate(j->m, d, &j->r, &o);
-      snprintf(j->message, sizeof j->message, "%s", j->r.failure.message);
-      j->item.r = &j->r;
-    } else {
-      j->item.status = j->m ? CD_ENOMEM : CD_ESPEC;
-      if (err.n > 0)
-        snprintf(j->message, sizeof j->message, "%s: %s", err.e[0].path, err.e[0].rule);
-    }
-    cd_data_free(d);
-  } else if (err.n > 0) {
-    snprintf(j->message, sizeof j->message, "%s: %s", err.e[0].path, err.e[0].rule);
-  }
-  j->item.m = j->m;
-  j->item.message = j->message;
-  cd_errors_free(&err);
 }
 
 /* Writes the comparison and publishes the end of the study. */
 static void finish(cd_sim *s, study_run *sr) {
   cd_study_item *it = calloc((size_t)sr->n, sizeof *it);
   if (it) {
-    for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].item;
+    for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].run.item;
     sr->json = cd_study_json(&sr->st, it, it + sr->st.nvariant, &sr->json_len);
     free(it);
   }
@@ -133,9 +97,10 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
     pthread_mutex_unlock(&s->mu);
     if (first) cd_sim_notify(s);
     const double t0 = cd_http_now();
-    run_one(sr, i);
+    cd_run_opts o = {NULL, NULL, sr->max_wall};
+    cd_study_run_item(&sr->st, i, &o, &sr->runs[i].run);
     cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_http_now() - t0);
-    if (sr->runs[i].item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
+    if (sr->runs[i].run.item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
     const int done = atomic_fetch_add(&sr->done, 1) + 1;
     atomic_store(&s->progress, (double)done / sr->n);
     if (done == sr->n) finish(s, sr);
@@ -202,7 +167,7 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
 static int overlay_runs(study_run *sr, int *idx) {
   int k = 0;
   for (int i = 0; i < sr->st.nvariant && k < MAX_OVERLAY; i++)
-    if (sr->runs[i].m && sr->runs[i].r.n > 0) idx[k++] = i;
+    if (sr->runs[i].run.m && sr->runs[i].run.r.n > 0) idx[k++] = i;
   return k;
 }
 
@@ -459,8 +424,8 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   const cd_result *results[MAX_OVERLAY];
   const char *labels[MAX_OVERLAY];
   for (int i = 0; i < n; i++) {
-    models[i] = sr->runs[idx[i]].m;
-    results[i] = &sr->runs[idx[i]].r;
+    models[i] = sr->runs[idx[i]].run.m;
+    results[i] = &sr->runs[idx[i]].run.r;
     labels[i] = sr->st.v[idx[i]].label;
   }
   unsigned char *png = NULL;
@@ -497,14 +462,14 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   cJSON_AddNumberToObject(o, "index", p->k);
   cJSON_AddStringToObject(o, "label", v->label);
   cJSON_AddRawToObject(o, "changes", v->changes_json);
-  cJSON_AddStringToObject(o, "status", cd_status_name(j->item.status));
-  if (j->item.status != CD_OK) cJSON_AddStringToObject(o, "message", j->message);
+  cJSON_AddStringToObject(o, "status", cd_status_name(j->run.item.status));
+  if (j->run.item.status != CD_OK) cJSON_AddStringToObject(o, "message", j->run.message);
   cJSON_AddRawToObject(o, "spec", v->spec_json);
   char *head = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
   cd_json_opts jo = {0, 1};
   size_t rl = 0;
-  char *res = j->m && j->r.n > 0 ? cd_result_json(j->m, &j->r, &jo, &rl) : NULL;
+  char *res = j->run.m && j->run.r.n > 0 ? cd_result_json(j->run.m, &j->run.r, &jo, &rl) : NULL;
   char *doc = NULL;
   size_t total = 0;
   if (head) {

@@ -159,3 +159,50 @@ TEST(study_builtins_parse) {
     cd_errors_free(&err);
   }
 }
+
+/* The one study-item runner (cranesim study and the service use it): a run
+ * equals a single run of the variant's spec to the last bit, and a spec
+ * that breaks a rule is CD_ESPEC with "path: rule" and nothing compiled. */
+TEST(study_run_item_runs_and_reports) {
+  const char *study = "{\"name\": \"t\", \"base\": \"reference\", \"vary\": ["
+                      "{\"path\": \"simulation.t_end\", \"values\": [0.5]}]}";
+  cd_study st;
+  cd_errors err;
+  cd_errors_init(&err);
+  CHECK(cd_study_parse(study, strlen(study), NULL, &st, &err) == CD_OK);
+  CHECK(st.nvariant == 1 && st.ntwin == 1);
+  cd_study_run a;
+  cd_study_run_item(&st, 0, NULL, &a);
+  cd_result single;
+  cd_model *m1 = run(st.v[0].spec_json, &single);
+  CHECK(a.item.status == CD_OK && a.item.m == a.m && a.item.r == &a.r && m1);
+  if (a.item.status == CD_OK && m1) {
+    CHECK(single.n == a.r.n && single.n > 0);
+    CHECK(memcmp(single.points, a.r.points, sizeof(double) * 3 * single.n * single.npoint) == 0);
+    CHECK(memcmp(single.P, a.r.P, sizeof(double) * single.n * single.ndrive) == 0);
+  }
+  cd_result_free(&single);
+  cd_model_free(m1);
+  cd_study_run_free(&a);
+  /* the twin is run 1: rigid supports */
+  cd_study_run_item(&st, 1, NULL, &a);
+  CHECK(a.item.status == CD_OK && a.r.nsde == 0);
+  cd_study_run_free(&a);
+  /* a spec that breaks a rule (set in place of the variant's) */
+  cJSON *root = cJSON_Parse(st.v[0].spec_json);
+  cJSON_ReplaceItemInObject(cJSON_GetObjectItem(root, "simulation"), "t_end",
+                            cJSON_CreateNumber(-1));
+  char *bad = cJSON_PrintUnformatted(root);
+  cJSON_Delete(root);
+  char *kept = st.v[0].spec_json;
+  st.v[0].spec_json = bad;
+  cd_study_run_item(&st, 0, NULL, &a);
+  CHECK(a.item.status == CD_ESPEC);
+  CHECK(a.item.m == NULL && a.item.r == NULL);
+  CHECK(!strncmp(a.item.message, "simulation.t_end: ", 18));
+  cd_study_run_free(&a);
+  st.v[0].spec_json = kept;
+  free(bad);
+  cd_study_free(&st);
+  cd_errors_free(&err);
+}
