@@ -13,25 +13,11 @@
 #include <string.h>
 #include <time.h>
 
+#include "cdutil.h"
 #include "cranedyn.h"
 
 enum { NVARIANT = 3 };
 static const char *const variant_name[NVARIANT] = {"reference", "rigid", "small"};
-
-/* Reads a whole file into a NUL-terminated malloc'd buffer, or NULL. */
-static char *read_file(const char *path, size_t *len) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *b = n >= 0 ? malloc((size_t)n + 1) : NULL;
-  if (b && fread(b, 1, (size_t)n, f) != (size_t)n) n = 0;
-  fclose(f);
-  if (b) b[n] = 0;
-  *len = b ? (size_t)n : 0;
-  return b;
-}
 
 /* Model of variant v of the spec text: 0 as given, 1 rigid base, 2 small
  * base angles. NULL (with the errors printed) if the spec is invalid. */
@@ -116,7 +102,7 @@ static double col_peak(const double *ref, int w, int c0, int n) {
  * relative to summary.energy_scale. Returns 0 when within. */
 static int check_variant(const cd_result *r, const char *path, const char *name) {
   size_t len;
-  char *text = read_file(path, &len);
+  char *text = cd_read_file(path, &len);
   if (!text) {
     fprintf(stderr, "check: cannot read %s\n", path);
     return -1;
@@ -180,7 +166,7 @@ int main(int argc, char **argv) {
   }
   if (runs < 1) runs = 1;
   size_t len;
-  char *json = read_file(spec_path, &len);
+  char *json = cd_read_file(spec_path, &len);
   if (!json) {
     fprintf(stderr, "engine_bench: cannot read %s\n", spec_path);
     return 2;

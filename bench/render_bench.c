@@ -16,11 +16,7 @@
 #include "render_int.h"
 
 /* Monotonic clock in ms. */
-static double now_ms(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
-}
+static double now_ms(void) { return cd_clock_s() * 1e3; }
 
 /* qsort order of doubles. */
 static int cmp(const void *a, const void *b) {

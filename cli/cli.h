@@ -4,11 +4,11 @@
 #include <stddef.h>
 
 void cli_usage(void);
-char *cli_read_all(const char *path, size_t *len);
 int cli_write_all(const char *path, const char *buf, size_t len);
 int cli_study(int argc, char **argv);
 int cli_report(int argc, char **argv);
 
+#include "cdutil.h"
 #include "cranedyn.h"
 /* Parses spec text from path (NULL = built-in) into *s, printing the
  * errors; 0 or the exit code. */

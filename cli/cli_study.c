@@ -78,7 +78,7 @@ int cli_study_load(const char *path, cd_study *st_out) {
   char *text = NULL;
   const char *json = cd_study_builtin_json(path);
   if (!json) {
-    text = cli_read_all(path, &len);
+    text = cd_read_file(path, &len);
     if (!text) {
       fprintf(stderr, "cranesim: cannot read %s\n", path);
       return 1;

@@ -34,35 +34,6 @@ static void usage(FILE *f) {
         f);
 }
 
-/* Reads a file (or stdin for "-") into a NUL-terminated buffer. */
-char *cli_read_all(const char *path, size_t *len) {
-  FILE *f = strcmp(path, "-") ? fopen(path, "rb") : stdin;
-  if (!f) return NULL;
-  size_t cap = 1 << 16, n = 0;
-  char *b = malloc(cap);
-  if (!b) goto out;
-  for (;;) {
-    if (n + 1 >= cap) {
-      char *nb = realloc(b, cap * 2);
-      if (!nb) {
-        free(b);
-        b = NULL;
-        goto out;
-      }
-      b = nb;
-      cap *= 2;
-    }
-    const size_t k = fread(b + n, 1, cap - n - 1, f);
-    if (k == 0) break;
-    n += k;
-  }
-  b[n] = 0;
-out:
-  if (f != stdin) fclose(f);
-  *len = n;
-  return b;
-}
-
 /* Writes len bytes to path (or stdout for NULL / "-"); 0 ok. */
 int cli_write_all(const char *path, const char *buf, size_t len) {
   FILE *f = path && strcmp(path, "-") != 0 ? fopen(path, "wb") : stdout;
@@ -81,7 +52,7 @@ int cli_load_spec(const char *path, cd_spec *s) {
   char *text = NULL;
   const char *json = cd_reference_spec_json();
   if (path) {
-    text = cli_read_all(path, &len);
+    text = cd_read_file(path, &len);
     if (!text) {
       fprintf(stderr, "cranesim: cannot read %s: %s\n", path, strerror(errno));
       return EXIT_USAGE;

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cdutil.h"
 #include "numfmt.h"
 
 #ifndef CD_BUILD
@@ -34,43 +35,13 @@ void cd_result_free(cd_result *r) {
 
 /* ------------------------------------------------------------- buffer */
 
-typedef struct {
-  char *p;
-  size_t n, cap;
-  int oom;
-} buf;
-
-/* Room for extra more bytes (geometric growth); 0 when out of memory. */
-static int reserve(buf *b, size_t extra) {
-  if (b->oom) return 0;
-  if (b->n + extra <= b->cap) return 1;
-  size_t cap = b->cap ? b->cap : 4096;
-  while (cap < b->n + extra) cap *= 2;
-  char *p = realloc(b->p, cap);
-  if (!p) {
-    b->oom = 1;
-    return 0;
-  }
-  b->p = p;
-  b->cap = cap;
-  return 1;
-}
-
-/* Appends n bytes. */
-static void put(buf *b, const char *s, size_t n) {
-  if (!reserve(b, n)) return;
-  memcpy(b->p + b->n, s, n);
-  b->n += n;
-}
-
-/* Appends a C string. */
-static void puts_(buf *b, const char *s) { put(b, s, strlen(s)); }
-
-/* Appends one byte. */
-static void putc_(buf *b, char c) {
-  if (!reserve(b, 1)) return;
-  b->p[b->n++] = c;
-}
+/* The text grows in one cd_buf (cdutil.h); the short names below are its
+ * calls under the names this file's writers use. */
+typedef cd_buf buf;
+static inline int reserve(buf *b, size_t extra) { return cd_buf_room(b, extra); }
+static inline void put(buf *b, const char *s, size_t n) { cd_buf_put(b, s, n); }
+static inline void puts_(buf *b, const char *s) { cd_buf_puts(b, s); }
+static inline void putc_(buf *b, char c) { cd_buf_putc(b, c); }
 
 /* Appends a number, exact; non-finite as null (JSON) or nothing (CSV). */
 static void putnum(buf *b, double x, const char *nonfinite) {
@@ -389,13 +360,7 @@ char *cd_result_json(const cd_model *m, const cd_result *r, const cd_json_opts *
   write_meta(&w, s);
   close_(&w, '}');
   if (w.indent) putc_(&w.b, '\n');
-  putc_(&w.b, 0);
-  if (w.b.oom) {
-    free(w.b.p);
-    return NULL;
-  }
-  if (len) *len = w.b.n - 1;
-  return w.b.p;
+  return cd_buf_take(&w.b, len);
 }
 
 /* ---------------------------------------------------------------- CSV */
@@ -448,7 +413,7 @@ static void cell(buf *b, double x) {
 /* Time series as CSV (malloc'd, NUL-terminated), or NULL out of memory. */
 char *cd_result_csv(const cd_model *m, const cd_result *r, size_t *len) {
   const cd_spec *s = cd_model_spec(m);
-  buf b = {NULL, 0, 0, 0};
+  buf b = {0};
   size_t cols = 1 + (size_t)r->nfull + 3 * (size_t)r->npoint + (size_t)r->ndrive +
                 3 * (size_t)r->nsde + CD_NENERGY;
   reserve(&b, cols * (size_t)(r->n > 0 ? r->n : 0) * 22 + 4096);
@@ -464,11 +429,5 @@ char *cd_result_csv(const cd_model *m, const cd_result *r, size_t *len) {
     for (int e = 0; e < CD_NENERGY; e++) cell(&b, r->energy[(size_t)j * CD_NENERGY + e]);
     putc_(&b, '\n');
   }
-  putc_(&b, 0);
-  if (b.oom) {
-    free(b.p);
-    return NULL;
-  }
-  if (len) *len = b.n - 1;
-  return b.p;
+  return cd_buf_take(&b, len);
 }

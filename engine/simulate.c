@@ -2,6 +2,7 @@
  * and driving forces at t = 0, then Newmark steps between the step
  * boundaries (the dt grid, the drives' acceleration jumps, the output
  * times), sampling the result. */
+#include "cdutil.h"
 #include "model.h"
 
 #include <math.h>
@@ -59,11 +60,7 @@ void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side) {
   }
 }
 
-static double now_ms(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
-}
+static double now_ms(void) { return cd_clock_s() * 1e3; }
 
 /* Number of output samples: 0, output_dt, 2 output_dt, ..., and t_end. */
 static int sample_count(const cd_spec *s, double eps) {

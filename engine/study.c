@@ -3,11 +3,11 @@
  * variant's rigid-support twin, and the comparison of their results. */
 #include <cJSON.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "cdutil.h"
 #include "model.h"
 #include "spec_read.h"
 
@@ -484,49 +484,12 @@ double cd_result_deviation(const cd_result *a, const cd_result *b, double *per_p
   return all;
 }
 
-/* A growing text buffer. */
-typedef struct {
-  char *s;
-  size_t n, cap;
-  int oom;
-} sbuf;
-
-static void sb_put(sbuf *b, const char *t, size_t n) {
-  if (b->oom) return;
-  if (b->n + n + 1 > b->cap) {
-    size_t cap = b->cap ? b->cap : 4096;
-    while (cap < b->n + n + 1) cap *= 2;
-    char *s = realloc(b->s, cap);
-    if (!s) {
-      b->oom = 1;
-      return;
-    }
-    b->s = s, b->cap = cap;
-  }
-  memcpy(b->s + b->n, t, n);
-  b->n += n;
-  b->s[b->n] = 0;
-}
-
-/* Appends a NUL-terminated text. */
-static void sb_s(sbuf *b, const char *t) { sb_put(b, t, strlen(t)); }
-
-static void sb_printf(sbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static void sb_printf(sbuf *b, const char *fmt, ...) {
-  char tmp[512];
-  va_list ap;
-  va_start(ap, fmt);
-  const int k = vsnprintf(tmp, sizeof tmp, fmt, ap);
-  va_end(ap);
-  if (k > 0) sb_put(b, tmp, (size_t)k < sizeof tmp ? (size_t)k : sizeof tmp - 1);
-}
-
 /* A JSON string literal of text. */
-static void sb_str(sbuf *b, const char *t) {
+static void sb_str(cd_buf *b, const char *t) {
   cJSON *s = cJSON_CreateString(t);
   char *q = s ? cJSON_PrintUnformatted(s) : NULL;
   if (q)
-    sb_put(b, q, strlen(q));
+    cd_buf_put(b, q, strlen(q));
   else
     b->oom = 1;
   cJSON_free(q);
@@ -534,10 +497,10 @@ static void sb_str(sbuf *b, const char *t) {
 }
 
 /* One run's summary (the result without series) as a member. */
-static void sb_item(sbuf *b, const cd_study_item *it) {
-  sb_printf(b, "\"status\":\"%s\"", cd_status_name(it->status));
+static void sb_item(cd_buf *b, const cd_study_item *it) {
+  cd_buf_printf(b, "\"status\":\"%s\"", cd_status_name(it->status));
   if (it->message && *it->message) {
-    sb_s(b, ",\"message\":");
+    cd_buf_puts(b, ",\"message\":");
     sb_str(b, it->message);
   }
   if (it->m && it->r) {
@@ -545,8 +508,8 @@ static void sb_item(sbuf *b, const cd_study_item *it) {
     size_t n = 0;
     char *j = cd_result_json(it->m, it->r, &o, &n);
     if (j) {
-      sb_s(b, ",\"result\":");
-      sb_put(b, j, n);
+      cd_buf_puts(b, ",\"result\":");
+      cd_buf_put(b, j, n);
     } else {
       b->oom = 1;
     }
@@ -556,17 +519,17 @@ static void sb_item(sbuf *b, const cd_study_item *it) {
 
 char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,
                     size_t *len) {
-  sbuf b = {0};
-  sb_s(&b, "{\"study\":");
+  cd_buf b = {0};
+  cd_buf_puts(&b, "{\"study\":");
   sb_str(&b, st->name);
-  sb_printf(&b, ",\"nvariant\":%d,\"variants\":[", st->nvariant);
+  cd_buf_printf(&b, ",\"nvariant\":%d,\"variants\":[", st->nvariant);
   for (int i = 0; i < st->nvariant; i++) {
     const cd_variant *v = &st->v[i];
-    sb_s(&b, i ? ",{\"label\":" : "{\"label\":");
+    cd_buf_puts(&b, i ? ",{\"label\":" : "{\"label\":");
     sb_str(&b, v->label);
-    sb_s(&b, ",\"changes\":");
-    sb_put(&b, v->changes_json, strlen(v->changes_json));
-    sb_s(&b, ",");
+    cd_buf_puts(&b, ",\"changes\":");
+    cd_buf_put(&b, v->changes_json, strlen(v->changes_json));
+    cd_buf_puts(&b, ",");
     sb_item(&b, &items[i]);
     const cd_study_item *tw = v->twin >= 0 && twins ? &twins[v->twin] : NULL;
     if (tw && tw->r && items[i].r && items[i].status == CD_OK && tw->status == CD_OK) {
@@ -574,30 +537,25 @@ char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_stu
       const double all = cd_result_deviation(items[i].r, tw->r, per);
       if (all >= 0) {
         const cd_spec *s = cd_model_spec(items[i].m);
-        sb_s(&b, ",\"deviation_from_rigid\":{");
+        cd_buf_puts(&b, ",\"deviation_from_rigid\":{");
         for (int k = 0; k < s->npoint; k++) {
           sb_str(&b, s->point[k].name);
-          sb_printf(&b, ":%.17g,", per[k]);
+          cd_buf_printf(&b, ":%.17g,", per[k]);
         }
-        sb_printf(&b, "\"max\":%.17g}", all);
+        cd_buf_printf(&b, "\"max\":%.17g}", all);
       }
     }
-    sb_s(&b, "}");
+    cd_buf_puts(&b, "}");
   }
-  sb_s(&b, "],\"rigid_twins\":[");
+  cd_buf_puts(&b, "],\"rigid_twins\":[");
   for (int t = 0; t < st->ntwin; t++) {
-    sb_s(&b, t ? ",{" : "{");
+    cd_buf_puts(&b, t ? ",{" : "{");
     if (twins)
       sb_item(&b, &twins[t]);
     else
-      sb_s(&b, "\"status\":\"not run\"");
-    sb_s(&b, "}");
+      cd_buf_puts(&b, "\"status\":\"not run\"");
+    cd_buf_puts(&b, "}");
   }
-  sb_printf(&b, "],\"meta\":{\"engine\":\"cranedyn\",\"version\":\"%s\"}}", CD_VERSION);
-  if (b.oom) {
-    free(b.s);
-    return NULL;
-  }
-  if (len) *len = b.n;
-  return b.s;
+  cd_buf_printf(&b, "],\"meta\":{\"engine\":\"cranedyn\",\"version\":\"%s\"}}", CD_VERSION);
+  return cd_buf_take(&b, len);
 }

@@ -11,6 +11,7 @@
 
 #include <stddef.h>
 
+#include "cdutil.h"
 #include "cranedyn.h"
 
 /* One per thread: owns its OSMesa context, buffers and compiled state.
@@ -136,5 +137,11 @@ int cd_report_study_pdf(cd_renderer *r, const cd_study *st, const cd_study_item 
 int cd_report_study_html(cd_renderer *r, const cd_study *st, const cd_study_item *items,
                          const cd_study_item *twins, const cd_report_opts *o, unsigned char **out,
                          size_t *len);
+
+/* ------------------------------------------------------------ base64 */
+/* Appends the base64 (RFC 4648, padded) of n bytes. */
+void cd_base64_put(cd_buf *b, const unsigned char *in, size_t n);
+/* The base64 of n bytes, malloc'd and NUL terminated; NULL out of memory. */
+char *cd_base64(const unsigned char *in, size_t n, size_t *outlen);
 
 #endif

@@ -317,42 +317,26 @@ int cd_chart_png(const cd_figure *f, int width, int height, unsigned char **png,
   return rc;
 }
 
-typedef struct {
-  unsigned char *p;
-  size_t n, cap;
-  int oom;
-} vbuf;
-
-/* cairo write callback for vector output: appends to the buffer. */
-static cairo_status_t vwrite(void *closure, const unsigned char *data, unsigned int len) {
-  vbuf *b = closure;
-  if (b->n + len > b->cap) {
-    size_t cap = b->cap ? b->cap : 65536;
-    while (cap < b->n + len) cap *= 2;
-    unsigned char *np = realloc(b->p, cap);
-    if (!np) {
-      b->oom = 1;
-      return CAIRO_STATUS_WRITE_ERROR;
-    }
-    b->p = np;
-    b->cap = cap;
-  }
-  memcpy(b->p + b->n, data, len);
-  b->n += len;
-  return CAIRO_STATUS_SUCCESS;
+/* cairo write callback of every vector output (charts, reports): appends
+ * to the cd_buf closure, or discards with a NULL closure. */
+cairo_status_t cd_cairo_write(void *closure, const unsigned char *data, unsigned int len) {
+  cd_buf *b = closure;
+  if (!b) return CAIRO_STATUS_SUCCESS;
+  cd_buf_put(b, data, len);
+  return b->oom ? CAIRO_STATUS_WRITE_ERROR : CAIRO_STATUS_SUCCESS;
 }
 
 /* cairo numbers the SVG surfaces with a counter global to the process
  * ("surface6" in the second SVG made), so the same figure would not give
  * the same bytes. Renumbers every "surface<N>" token by first appearance.
  * 0 ok, -1 no memory. */
-static int canon_svg_ids(vbuf *b) {
+static int canon_svg_ids(cd_buf *b) {
   static const char key[] = "surface";
   const size_t kl = sizeof key - 1;
   long seen[256];
   int nseen = 0;
   /* a token of at least 8 bytes becomes at most 10: twice the size holds it */
-  unsigned char *out = malloc(2 * b->n + 16);
+  char *out = malloc(2 * b->n + 16);
   if (!out) return -1;
   size_t o = 0;
   for (size_t i = 0; i < b->n;) {
@@ -370,7 +354,7 @@ static int canon_svg_ids(vbuf *b) {
         }
         seen[nseen++] = v;
       }
-      o += (size_t)sprintf((char *)out + o, "%s%d", key, k + 1);
+      o += (size_t)sprintf(out + o, "%s%d", key, k + 1);
       i = j;
     } else {
       out[o++] = b->p[i++];
@@ -387,12 +371,12 @@ static int canon_svg_ids(vbuf *b) {
  * fixed so that the same figure gives the same bytes. */
 int cd_chart_vector(const cd_figure *f, int width, int height, int pdf, unsigned char **out,
                     size_t *len) {
-  vbuf b = {NULL, 0, 0, 0};
-  cairo_surface_t *s = pdf ? cairo_pdf_surface_create_for_stream(vwrite, &b, width, height)
-                           : cairo_svg_surface_create_for_stream(vwrite, &b, width, height);
+  cd_buf b = {0};
+  cairo_surface_t *s = pdf ? cairo_pdf_surface_create_for_stream(cd_cairo_write, &b, width, height)
+                           : cairo_svg_surface_create_for_stream(cd_cairo_write, &b, width, height);
   if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
     cairo_surface_destroy(s);
-    free(b.p);
+    cd_buf_free(&b);
     return CD_RENDER_EFAIL;
   }
   if (pdf) {
@@ -409,10 +393,9 @@ int cd_chart_vector(const cd_figure *f, int width, int height, int pdf, unsigned
   cairo_surface_destroy(s);
   if (rc == 0 && !pdf && canon_svg_ids(&b)) rc = -1;
   if (rc) {
-    free(b.p);
+    cd_buf_free(&b);
     return CD_RENDER_EFAIL;
   }
-  *out = b.p;
-  *len = b.n;
-  return CD_RENDER_OK;
+  *out = (unsigned char *)cd_buf_take(&b, len);
+  return *out ? CD_RENDER_OK : CD_RENDER_EFAIL;
 }

@@ -30,8 +30,7 @@ struct cd_gl {
   GLuint fbo, rb_color, rb_depth;
   int samples;
   mesh cube, cyl, sph;
-  float *scratch; /* spring tubes and grid lines */
-  size_t scratch_cap;
+  cd_buf scratch; /* floats of the spring tubes and grid lines */
 };
 
 /* ----------------------------------------------------------- meshes */
@@ -114,15 +113,8 @@ static int make_sphere(mesh *m) {
 
 /* Scratch floats of at least n, grown geometrically. */
 static float *scratch(cd_gl *g, size_t n) {
-  if (n > g->scratch_cap) {
-    size_t cap = g->scratch_cap ? g->scratch_cap : 4096;
-    while (cap < n) cap *= 2;
-    float *p = realloc(g->scratch, sizeof(float) * cap);
-    if (!p) return NULL;
-    g->scratch = p;
-    g->scratch_cap = cap;
-  }
-  return g->scratch;
+  g->scratch.oom = 0; /* a growth that failed before freed it: try again */
+  return cd_buf_room(&g->scratch, sizeof(float) * n) ? (float *)(void *)g->scratch.p : NULL;
 }
 
 /* Helix tube of a spring in its own frame (z from 0 to L); returns the
@@ -299,7 +291,7 @@ void cd_gl_free(cd_gl *g) {
   free(g->cube.v);
   free(g->cyl.v);
   free(g->sph.v);
-  free(g->scratch);
+  cd_buf_free(&g->scratch);
   free(g);
 }
 
@@ -382,7 +374,7 @@ static void draw_shape(cd_gl *g, const cd_shape *h) {
     break;
   case CD_SH_SPRING: {
     int n = spring_mesh(g, h->size[0], h->size[1], h->size[2], h->width);
-    if (n > 0) draw_mesh(g->scratch, n);
+    if (n > 0) draw_mesh((const float *)(void *)g->scratch.p, n);
     break;
   }
   default: break;

@@ -6,29 +6,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef struct {
-  unsigned char *p;
-  size_t n, cap;
-  int oom;
-} membuf;
-
-/* libpng write callback: appends to the growing buffer. */
+/* libpng write callback: appends to the cd_buf. */
 static void write_fn(png_structp png, png_bytep data, png_size_t len) {
-  membuf *b = png_get_io_ptr(png);
-  if (b->oom) return;
-  if (b->n + len > b->cap) {
-    size_t cap = b->cap ? b->cap : 65536;
-    while (cap < b->n + len) cap *= 2;
-    unsigned char *np = realloc(b->p, cap);
-    if (!np) {
-      b->oom = 1;
-      return;
-    }
-    b->p = np;
-    b->cap = cap;
-  }
-  memcpy(b->p + b->n, data, len);
-  b->n += len;
+  cd_buf_put(png_get_io_ptr(png), data, len);
 }
 
 static void flush_fn(png_structp png) { (void)png; }
@@ -38,7 +18,7 @@ static void flush_fn(png_structp png) { (void)png; }
  * filter mask (PNG_FILTER_*). 0 ok, -3 failure. */
 int cd_png_encode_bgrx(const unsigned char *data, int width, int height, int stride, int level,
                        int filters, unsigned char **png, size_t *len) {
-  membuf b = {NULL, 0, 0, 0};
+  cd_buf b = {0};
   png_structp p = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
   if (!p) return CD_RENDER_EFAIL;
   png_infop info = png_create_info_struct(p);
@@ -48,7 +28,7 @@ int cd_png_encode_bgrx(const unsigned char *data, int width, int height, int str
   }
   if (setjmp(png_jmpbuf(p))) {
     png_destroy_write_struct(&p, &info);
-    free(b.p);
+    cd_buf_free(&b);
     return CD_RENDER_EFAIL;
   }
   png_set_write_fn(p, &b, write_fn, flush_fn);
@@ -62,11 +42,6 @@ int cd_png_encode_bgrx(const unsigned char *data, int width, int height, int str
   for (int y = 0; y < height; y++) png_write_row(p, (png_const_bytep)(data + (size_t)y * stride));
   png_write_end(p, info);
   png_destroy_write_struct(&p, &info);
-  if (b.oom) {
-    free(b.p);
-    return CD_RENDER_EFAIL;
-  }
-  *png = b.p;
-  *len = b.n;
-  return CD_RENDER_OK;
+  *png = (unsigned char *)cd_buf_take(&b, len);
+  return *png ? CD_RENDER_OK : CD_RENDER_EFAIL;
 }

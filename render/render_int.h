@@ -13,9 +13,15 @@
 #ifndef CD_RENDER_INT_H
 #define CD_RENDER_INT_H
 
+#include <cairo.h>
 #include <stddef.h>
 
 #include "cdrender.h"
+#include "cdutil.h"
+
+/* cairo write callback of every vector output: appends to the cd_buf
+ * closure, or discards with a NULL one (chart.c). */
+cairo_status_t cd_cairo_write(void *closure, const unsigned char *data, unsigned int len);
 
 /* ----------------------------------------------------------- palette */
 /* Colours shared by the 3D paths and the charts (per point, per series). */

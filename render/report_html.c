@@ -7,58 +7,16 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef struct {
-  char *p;
-  size_t n, cap;
-  int oom;
-} sb;
-
-/* Appends n bytes (sets oom on failure). */
-static void put(sb *b, const char *t, size_t n) {
-  if (b->oom) return;
-  if (b->n + n + 1 > b->cap) {
-    size_t cap = b->cap ? b->cap : 1 << 16;
-    while (cap < b->n + n + 1) cap *= 2;
-    char *p = realloc(b->p, cap);
-    if (!p) {
-      b->oom = 1;
-      return;
-    }
-    b->p = p, b->cap = cap;
-  }
-  memcpy(b->p + b->n, t, n);
-  b->n += n;
-  b->p[b->n] = 0;
-}
-
-/* Appends a NUL-terminated text. */
-static void puts_(sb *b, const char *t) { put(b, t, strlen(t)); }
-
 /* Text with <, >, &, " escaped. */
-static void esc(sb *b, const char *t) {
+static void esc(cd_buf *b, const char *t) {
   for (; *t; t++) {
     switch (*t) {
-    case '<': puts_(b, "&lt;"); break;
-    case '>': puts_(b, "&gt;"); break;
-    case '&': puts_(b, "&amp;"); break;
-    case '"': puts_(b, "&quot;"); break;
-    default: put(b, t, 1);
+    case '<': cd_buf_puts(b, "&lt;"); break;
+    case '>': cd_buf_puts(b, "&gt;"); break;
+    case '&': cd_buf_puts(b, "&amp;"); break;
+    case '"': cd_buf_puts(b, "&quot;"); break;
+    default: cd_buf_put(b, t, 1);
     }
-  }
-}
-
-/* Bytes as base64 (RFC 4648, padded). */
-static void base64(sb *b, const unsigned char *p, size_t n) {
-  static const char A[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  char q[4];
-  for (size_t i = 0; i < n; i += 3) {
-    unsigned v = (unsigned)p[i] << 16 | (i + 1 < n ? (unsigned)p[i + 1] << 8 : 0) |
-                 (i + 2 < n ? p[i + 2] : 0);
-    q[0] = A[v >> 18 & 63];
-    q[1] = A[v >> 12 & 63];
-    q[2] = i + 1 < n ? A[v >> 6 & 63] : '=';
-    q[3] = i + 2 < n ? A[v & 63] : '=';
-    put(b, q, 4);
   }
 }
 
@@ -93,113 +51,108 @@ static const char *const CSS =
     "@media print{body{background:#fff}main{box-shadow:none;margin:0;max-width:none}}\n";
 
 /* A table block. */
-static void table(sb *b, const rblock *k) {
+static void table(cd_buf *b, const rblock *k) {
   const int nrow = k->ncol ? (k->ncell + k->ncol - 1) / k->ncol : 0;
-  puts_(b, "<table><caption>");
+  cd_buf_puts(b, "<table><caption>");
   esc(b, k->text);
-  puts_(b, "</caption>\n<thead><tr>");
+  cd_buf_puts(b, "</caption>\n<thead><tr>");
   for (int c = 0; c < k->ncol && c < k->ncell; c++) {
-    puts_(b, k->align[c] == 'r' ? "<th class=\"r\">" : "<th class=\"l\">");
+    cd_buf_puts(b, k->align[c] == 'r' ? "<th class=\"r\">" : "<th class=\"l\">");
     esc(b, k->cell[c]);
-    puts_(b, "</th>");
+    cd_buf_puts(b, "</th>");
   }
-  puts_(b, "</tr></thead>\n<tbody>\n");
+  cd_buf_puts(b, "</tr></thead>\n<tbody>\n");
   for (int r = 1; r < nrow; r++) {
-    puts_(b, "<tr>");
+    cd_buf_puts(b, "<tr>");
     for (int c = 0; c < k->ncol; c++) {
       const int i = r * k->ncol + c;
-      puts_(b, k->align[c] == 'r' ? "<td class=\"r\">" : "<td>");
+      cd_buf_puts(b, k->align[c] == 'r' ? "<td class=\"r\">" : "<td>");
       if (i < k->ncell) esc(b, k->cell[i]);
-      puts_(b, "</td>");
+      cd_buf_puts(b, "</td>");
     }
-    puts_(b, "</tr>\n");
+    cd_buf_puts(b, "</tr>\n");
   }
-  puts_(b, "</tbody></table>\n");
+  cd_buf_puts(b, "</tbody></table>\n");
 }
 
 /* The document as one HTML file. */
 int rd_html(const rdoc *d, unsigned char **out, size_t *len) {
   *out = NULL;
   *len = 0;
-  sb b = {0};
+  cd_buf b = {0};
   char num[64];
-  puts_(&b, "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-            "<meta name=\"generator\" content=\"cranedyn " CD_VERSION "\">\n<title>");
+  cd_buf_puts(&b, "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+                  "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+                  "<meta name=\"generator\" content=\"cranedyn " CD_VERSION "\">\n<title>");
   esc(&b, d->title);
-  puts_(&b, " - ");
+  cd_buf_puts(&b, " - ");
   esc(&b, d->subtitle);
-  puts_(&b, "</title>\n<style>\n");
-  puts_(&b, CSS);
-  puts_(&b, "</style>\n</head>\n<body>\n<main>\n<h1>");
+  cd_buf_puts(&b, "</title>\n<style>\n");
+  cd_buf_puts(&b, CSS);
+  cd_buf_puts(&b, "</style>\n</head>\n<body>\n<main>\n<h1>");
   esc(&b, d->title);
-  puts_(&b, "</h1>\n<p class=\"sub\">");
+  cd_buf_puts(&b, "</h1>\n<p class=\"sub\">");
   esc(&b, d->subtitle);
-  puts_(&b, "</p>\n");
+  cd_buf_puts(&b, "</p>\n");
   for (int i = 0; i < d->n; i++) {
     const rblock *k = &d->b[i];
     switch (k->kind) {
     case RB_TOC:
-      puts_(&b, "<nav class=\"toc\"><h2 class=\"toc\">Contents</h2>\n<ul>\n");
+      cd_buf_puts(&b, "<nav class=\"toc\"><h2 class=\"toc\">Contents</h2>\n<ul>\n");
       for (int h = 0; h < d->n; h++) {
         if (d->b[h].kind != RB_HEADING) continue;
         snprintf(num, sizeof num, "<li class=\"l%d\"><a href=\"#h%d\">", d->b[h].level, h);
-        puts_(&b, num);
+        cd_buf_puts(&b, num);
         esc(&b, d->b[h].text);
-        puts_(&b, "</a></li>\n");
+        cd_buf_puts(&b, "</a></li>\n");
       }
-      puts_(&b, "</ul></nav>\n");
+      cd_buf_puts(&b, "</ul></nav>\n");
       break;
     case RB_HEADING:
       snprintf(num, sizeof num, "<h%d id=\"h%d\">", k->level + 1, i);
-      puts_(&b, num);
+      cd_buf_puts(&b, num);
       esc(&b, k->text);
-      puts_(&b, k->level == 1 ? "</h2>\n" : "</h3>\n");
+      cd_buf_puts(&b, k->level == 1 ? "</h2>\n" : "</h3>\n");
       break;
     case RB_PARA:
-      puts_(&b, k->warn ? "<p class=\"warn\">" : "<p>");
+      cd_buf_puts(&b, k->warn ? "<p class=\"warn\">" : "<p>");
       esc(&b, k->text);
-      puts_(&b, "</p>\n");
+      cd_buf_puts(&b, "</p>\n");
       break;
     case RB_FIELDS:
-      puts_(&b, "<table class=\"fields\"><tbody>\n");
+      cd_buf_puts(&b, "<table class=\"fields\"><tbody>\n");
       for (int c = 0; c + 1 < k->ncell; c += 2) {
-        puts_(&b, "<tr><th>");
+        cd_buf_puts(&b, "<tr><th>");
         esc(&b, k->cell[c]);
-        puts_(&b, "</th><td>");
+        cd_buf_puts(&b, "</th><td>");
         esc(&b, k->cell[c + 1]);
-        puts_(&b, "</td></tr>\n");
+        cd_buf_puts(&b, "</td></tr>\n");
       }
-      puts_(&b, "</tbody></table>\n");
+      cd_buf_puts(&b, "</tbody></table>\n");
       break;
     case RB_TABLE: table(&b, k); break;
     case RB_FIGURE:
       snprintf(num, sizeof num, "%d%%", (int)(k->width * 100 + 0.5));
-      puts_(&b, "<figure style=\"width:");
-      puts_(&b, num);
+      cd_buf_puts(&b, "<figure style=\"width:");
+      cd_buf_puts(&b, num);
       snprintf(num, sizeof num, "\" width=\"%d\" height=\"%d\"", k->pw, k->ph);
-      puts_(&b, "\"><img alt=\"");
+      cd_buf_puts(&b, "\"><img alt=\"");
       esc(&b, k->text);
-      puts_(&b, num);
-      puts_(&b, " src=\"data:image/png;base64,");
-      base64(&b, k->png, k->len);
-      puts_(&b, "\">\n<figcaption>");
+      cd_buf_puts(&b, num);
+      cd_buf_puts(&b, " src=\"data:image/png;base64,");
+      cd_base64_put(&b, k->png, k->len);
+      cd_buf_puts(&b, "\">\n<figcaption>");
       esc(&b, k->text);
-      puts_(&b, "</figcaption></figure>\n");
+      cd_buf_puts(&b, "</figcaption></figure>\n");
       break;
     }
   }
-  puts_(&b, "<p class=\"sub\" style=\"border:0;border-top:1px solid #b3c2d9;padding-top:.5em;"
-            "font-size:.8em;color:#666\">");
+  cd_buf_puts(&b, "<p class=\"sub\" style=\"border:0;border-top:1px solid #b3c2d9;padding-top:.5em;"
+                  "font-size:.8em;color:#666\">");
   esc(&b, d->footer);
-  puts_(&b, " | cranedyn " CD_VERSION ", build ");
+  cd_buf_puts(&b, " | cranedyn " CD_VERSION ", build ");
   esc(&b, cd_engine_build());
-  puts_(&b, "</p>\n</main>\n</body>\n</html>\n");
-  if (b.oom) {
-    free(b.p);
-    return CD_RENDER_EFAIL;
-  }
-  *out = (unsigned char *)b.p;
-  *len = b.n;
-  return 0;
+  cd_buf_puts(&b, "</p>\n</main>\n</body>\n</html>\n");
+  *out = (unsigned char *)cd_buf_take(&b, len);
+  return *out ? 0 : CD_RENDER_EFAIL;
 }

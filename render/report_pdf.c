@@ -2,6 +2,7 @@
  * blocks: the first (drawing nothing) counts the pages, the second draws
  * them with "Page i of N". Tables are drawn as rules and text (booktabs
  * style, header repeated on a new page), figures are the PNGs embedded. */
+#include "render_int.h"
 #include "report_int.h"
 
 #include <cairo-pdf.h>
@@ -475,34 +476,10 @@ static int layout(lay *L) {
 }
 
 /* A growing byte buffer, cairo's write target. */
-typedef struct {
-  unsigned char *p;
-  size_t n, cap;
-  int oom, discard;
-} bytes;
-
-/* cairo write callback into a growing buffer (or nowhere). */
-static cairo_status_t bwrite(void *ctx, const unsigned char *data, unsigned int len) {
-  bytes *b = ctx;
-  if (b->discard) return CAIRO_STATUS_SUCCESS;
-  if (b->n + len > b->cap) {
-    size_t cap = b->cap ? b->cap : 1 << 16;
-    while (cap < b->n + len) cap *= 2;
-    unsigned char *p = realloc(b->p, cap);
-    if (!p) {
-      b->oom = 1;
-      return CAIRO_STATUS_WRITE_ERROR;
-    }
-    b->p = p, b->cap = cap;
-  }
-  memcpy(b->p + b->n, data, len);
-  b->n += len;
-  return CAIRO_STATUS_SUCCESS;
-}
-
-/* A PDF surface with fixed dates (the same input gives the same bytes). */
-static cairo_surface_t *pdf_surface(bytes *b, const rdoc *d) {
-  cairo_surface_t *s = cairo_pdf_surface_create_for_stream(bwrite, b, PW, PH);
+/* A PDF surface with fixed dates (the same input gives the same bytes);
+ * b NULL: the bytes are discarded. */
+static cairo_surface_t *pdf_surface(cd_buf *b, const rdoc *d) {
+  cairo_surface_t *s = cairo_pdf_surface_create_for_stream(cd_cairo_write, b, PW, PH);
   cairo_pdf_surface_set_metadata(s, CAIRO_PDF_METADATA_CREATOR, "cranedyn " CD_VERSION);
   cairo_pdf_surface_set_metadata(s, CAIRO_PDF_METADATA_CREATE_DATE, "2000-01-01T00:00:00Z");
   cairo_pdf_surface_set_metadata(s, CAIRO_PDF_METADATA_MOD_DATE, "2000-01-01T00:00:00Z");
@@ -515,14 +492,14 @@ static cairo_surface_t *pdf_surface(bytes *b, const rdoc *d) {
 int rd_pdf(const rdoc *d, unsigned char **out, size_t *len) {
   *out = NULL;
   *len = 0;
-  bytes none = {.discard = 1}, b = {0};
+  cd_buf b = {0};
   int npages = 0, rc = 0;
   int *pages = calloc((size_t)(d->n > 0 ? d->n : 1), sizeof(int));
   int *first = calloc((size_t)(d->n > 0 ? d->n : 1), sizeof(int));
   if (!pages || !first) rc = -1;
   for (int pass = 0; pass < 2 && rc == 0; pass++) {
     /* pass 0 counts the pages and finds the headings', pass 1 draws them */
-    cairo_surface_t *s = pdf_surface(pass ? &b : &none, d);
+    cairo_surface_t *s = pdf_surface(pass ? &b : NULL, d);
     lay L = {.d = d,
              .draw = pass,
              .npages = npages,
@@ -539,10 +516,9 @@ int rd_pdf(const rdoc *d, unsigned char **out, size_t *len) {
   free(pages);
   free(first);
   if (rc || b.oom) {
-    free(b.p);
+    cd_buf_free(&b);
     return CD_RENDER_EFAIL;
   }
-  *out = b.p;
-  *len = b.n;
-  return 0;
+  *out = (unsigned char *)cd_buf_take(&b, len);
+  return *out ? 0 : CD_RENDER_EFAIL;
 }

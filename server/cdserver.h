@@ -219,9 +219,6 @@ char *cd_example_json(const char *name, size_t *len);
 /* The OpenAPI 3 document (static storage, NUL terminated). */
 const char *cd_openapi_json(size_t *len);
 
-/* Base64 (RFC 4648) of n bytes, malloc'd and NUL terminated. */
-char *cd_base64(const unsigned char *in, size_t n, size_t *outlen);
-
 /* Static files: path of the file for the URL path under root (malloc'd),
  * or NULL with *status 404 (absent, outside the root, not a regular file)
  * or 400 (a '..' segment or a NUL). */

@@ -11,13 +11,6 @@
 #include <time.h>
 #include <unistd.h>
 
-/* Monotonic seconds. */
-double cd_http_now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
-}
-
 /* Defaults of every flag. */
 void cd_server_config_defaults(cd_server_config *c) {
   memset(c, 0, sizeof *c);
@@ -201,28 +194,17 @@ static enum MHD_Result first_call(cd_req *rq, const char *url, const char *metho
   return MHD_YES;
 }
 
-/* Appends a body chunk, growing geometrically; past the cap it only counts. */
+/* Appends a body chunk (NUL-terminated, grown as a cd_buf); past the cap,
+ * or out of memory, it only counts. */
 static void append(cd_req *rq, const char *data, size_t n) {
-  size_t max = rq->srv->cfg.max_body;
-  if (rq->too_large || rq->len + n > max) {
+  if (rq->too_large || rq->len + n > rq->srv->cfg.max_body) {
     rq->too_large = 1;
     return;
   }
-  if (rq->len + n + 1 > rq->cap) {
-    size_t cap = rq->cap ? rq->cap : 4096;
-    while (cap < rq->len + n + 1) cap *= 2;
-    if (cap > max + 1) cap = max + 1;
-    char *b = realloc(rq->body, cap);
-    if (!b) {
-      rq->too_large = 1;
-      return;
-    }
-    rq->body = b;
-    rq->cap = cap;
-  }
-  memcpy(rq->body + rq->len, data, n);
-  rq->len += n;
-  rq->body[rq->len] = 0;
+  cd_buf b = {rq->body, rq->len, rq->cap, 0};
+  cd_buf_put(&b, data, n);
+  rq->too_large = b.oom;
+  rq->body = b.p, rq->len = b.n, rq->cap = b.cap;
 }
 
 /* MHD access handler: called for the headers, for each body chunk, for the
@@ -238,14 +220,14 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     if (!rq) return MHD_NO;
     rq->srv = srv;
     rq->conn = conn;
-    rq->t0 = cd_http_now();
+    rq->t0 = cd_clock_s();
     *con_cls = rq;
     atomic_fetch_add(&srv->active, 1);
     return first_call(rq, url, method);
   }
   if (*upload_data_size) {
     /* a client that drips its body is cut off (slowloris) */
-    if (cd_http_now() - rq->t0 > srv->cfg.body_deadline) return MHD_NO;
+    if (cd_clock_s() - rq->t0 > srv->cfg.body_deadline) return MHD_NO;
     if (!rq->answered) append(rq, upload_data, *upload_data_size);
     *upload_data_size = 0;
     return MHD_YES;
@@ -393,8 +375,8 @@ long cd_server_stop(cd_server *s, double grace_s, long *finished) {
   if (ls != MHD_INVALID_SOCKET) close(ls);
   cd_pool_drain(s->pool);
   long fin = 0, acc = cd_pool_accepted(s->pool, &fin);
-  double t0 = cd_http_now();
-  while (atomic_load(&s->active) > 0 && cd_http_now() - t0 < grace_s) usleep(5000);
+  double t0 = cd_clock_s();
+  while (atomic_load(&s->active) > 0 && cd_clock_s() - t0 < grace_s) usleep(5000);
   /* no request can still be suspended: every job has ended and woken its
    * waiters, and a closed pool refuses new ones */
   if (finished) *finished = fin;

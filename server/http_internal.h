@@ -40,7 +40,6 @@ typedef struct cd_req {
   char location[96]; /* Location header of the answer, if set */
 } cd_req;
 
-double cd_http_now(void);
 /* Queues a response with the common headers; takes r. */
 enum MHD_Result cd_http_send(cd_req *rq, int status, struct MHD_Response *r);
 /* Queues malloc'd text (freed by MHD). */

@@ -1,7 +1,6 @@
 /* Prometheus counters of the service, updated with atomics. */
 #include "cdserver.h"
 
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -66,95 +65,64 @@ void cd_metrics_work(cd_metrics *m, int kind, double seconds) {
   atomic_fetch_add(&m->work_us[kind], (long long)(seconds * 1e6));
 }
 
-/* Appends formatted text to a growing buffer. */
-static void put(char **buf, size_t *len, size_t *cap, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static void put(char **buf, size_t *len, size_t *cap, const char *fmt, ...) {
-  if (!*buf) return;
-  va_list ap;
-  va_start(ap, fmt);
-  for (;;) {
-    va_list aq;
-    va_copy(aq, ap);
-    int n = vsnprintf(*buf + *len, *cap - *len, fmt, aq);
-    va_end(aq);
-    if (n < 0) break;
-    if ((size_t)n < *cap - *len) {
-      *len += (size_t)n;
-      break;
-    }
-    char *nb = realloc(*buf, *cap * 2);
-    if (!nb) {
-      free(*buf);
-      *buf = NULL;
-      break;
-    }
-    *buf = nb;
-    *cap *= 2;
-  }
-  va_end(ap);
-}
-
 /* The exposition text: requests by route and status, runs, seconds, gauges. */
 char *cd_metrics_text(cd_metrics *m, int queue_len, int running, int store, size_t *len) {
-  size_t cap = 4096, n = 0;
-  char *b = malloc(cap);
-  put(&b, &n, &cap,
-      "# HELP cranedyn_http_requests_total HTTP requests answered, by route and status.\n"
-      "# TYPE cranedyn_http_requests_total counter\n");
+  cd_buf b = {0};
+  cd_buf_printf(&b,
+                "# HELP cranedyn_http_requests_total HTTP requests answered, by route and status.\n"
+                "# TYPE cranedyn_http_requests_total counter\n");
   for (int r = 0; r < CD_NROUTE; r++)
     for (int k = 0; k < NSTATUS; k++) {
       long v = atomic_load(&m->requests[r][k]);
       if (!v) continue;
       if (k < NSTATUS - 1)
-        put(&b, &n, &cap, "cranedyn_http_requests_total{route=\"%s\",status=\"%d\"} %ld\n",
-            route_names[r], status_codes[k], v);
+        cd_buf_printf(&b, "cranedyn_http_requests_total{route=\"%s\",status=\"%d\"} %ld\n",
+                      route_names[r], status_codes[k], v);
       else
-        put(&b, &n, &cap, "cranedyn_http_requests_total{route=\"%s\",status=\"other\"} %ld\n",
-            route_names[r], v);
+        cd_buf_printf(&b, "cranedyn_http_requests_total{route=\"%s\",status=\"other\"} %ld\n",
+                      route_names[r], v);
     }
-  put(&b, &n, &cap,
-      "# HELP cranedyn_simulations_total Simulations run, by outcome.\n"
-      "# TYPE cranedyn_simulations_total counter\n"
-      "cranedyn_simulations_total{outcome=\"done\"} %ld\n"
-      "cranedyn_simulations_total{outcome=\"failed\"} %ld\n"
-      "# HELP cranedyn_engine_seconds_total Wall time spent in cd_simulate.\n"
-      "# TYPE cranedyn_engine_seconds_total counter\n"
-      "cranedyn_engine_seconds_total %.6f\n"
-      "# HELP cranedyn_json_seconds_total Wall time spent writing result JSON.\n"
-      "# TYPE cranedyn_json_seconds_total counter\n"
-      "cranedyn_json_seconds_total %.6f\n"
-      "# HELP cranedyn_render_seconds_total Wall time spent rendering images.\n"
-      "# TYPE cranedyn_render_seconds_total counter\n"
-      "cranedyn_render_seconds_total %.6f\n"
-      "# HELP cranedyn_renders_total Render jobs run.\n"
-      "# TYPE cranedyn_renders_total counter\n"
-      "cranedyn_renders_total %ld\n"
-      "# HELP cranedyn_queue_length Jobs waiting for a worker.\n"
-      "# TYPE cranedyn_queue_length gauge\n"
-      "cranedyn_queue_length %d\n"
-      "# HELP cranedyn_jobs_running Jobs being run by a worker.\n"
-      "# TYPE cranedyn_jobs_running gauge\n"
-      "cranedyn_jobs_running %d\n"
-      "# HELP cranedyn_store_entries Results held in the store.\n"
-      "# TYPE cranedyn_store_entries gauge\n"
-      "cranedyn_store_entries %d\n",
-      atomic_load(&m->sims_ok), atomic_load(&m->sims_failed),
-      (double)atomic_load(&m->engine_us) * 1e-6, (double)atomic_load(&m->json_us) * 1e-6,
-      (double)atomic_load(&m->render_us) * 1e-6, atomic_load(&m->renders), queue_len, running,
-      store);
-  put(&b, &n, &cap,
+  cd_buf_printf(&b,
+                "# HELP cranedyn_simulations_total Simulations run, by outcome.\n"
+                "# TYPE cranedyn_simulations_total counter\n"
+                "cranedyn_simulations_total{outcome=\"done\"} %ld\n"
+                "cranedyn_simulations_total{outcome=\"failed\"} %ld\n"
+                "# HELP cranedyn_engine_seconds_total Wall time spent in cd_simulate.\n"
+                "# TYPE cranedyn_engine_seconds_total counter\n"
+                "cranedyn_engine_seconds_total %.6f\n"
+                "# HELP cranedyn_json_seconds_total Wall time spent writing result JSON.\n"
+                "# TYPE cranedyn_json_seconds_total counter\n"
+                "cranedyn_json_seconds_total %.6f\n"
+                "# HELP cranedyn_render_seconds_total Wall time spent rendering images.\n"
+                "# TYPE cranedyn_render_seconds_total counter\n"
+                "cranedyn_render_seconds_total %.6f\n"
+                "# HELP cranedyn_renders_total Render jobs run.\n"
+                "# TYPE cranedyn_renders_total counter\n"
+                "cranedyn_renders_total %ld\n"
+                "# HELP cranedyn_queue_length Jobs waiting for a worker.\n"
+                "# TYPE cranedyn_queue_length gauge\n"
+                "cranedyn_queue_length %d\n"
+                "# HELP cranedyn_jobs_running Jobs being run by a worker.\n"
+                "# TYPE cranedyn_jobs_running gauge\n"
+                "cranedyn_jobs_running %d\n"
+                "# HELP cranedyn_store_entries Results held in the store.\n"
+                "# TYPE cranedyn_store_entries gauge\n"
+                "cranedyn_store_entries %d\n",
+                atomic_load(&m->sims_ok), atomic_load(&m->sims_failed),
+                (double)atomic_load(&m->engine_us) * 1e-6, (double)atomic_load(&m->json_us) * 1e-6,
+                (double)atomic_load(&m->render_us) * 1e-6, atomic_load(&m->renders), queue_len,
+                running, store);
+  cd_buf_printf(
+      &b,
       "# HELP cranedyn_work_total Worker jobs of the studies, modes and reports routes, by kind.\n"
       "# TYPE cranedyn_work_total counter\n");
   for (int k = 0; k < CD_NWORK; k++)
-    put(&b, &n, &cap, "cranedyn_work_total{kind=\"%s\"} %ld\n", work_names[k],
-        atomic_load(&m->work[k]));
-  put(&b, &n, &cap,
-      "# HELP cranedyn_work_seconds_total Wall time of those jobs, by kind.\n"
-      "# TYPE cranedyn_work_seconds_total counter\n");
+    cd_buf_printf(&b, "cranedyn_work_total{kind=\"%s\"} %ld\n", work_names[k],
+                  atomic_load(&m->work[k]));
+  cd_buf_printf(&b, "# HELP cranedyn_work_seconds_total Wall time of those jobs, by kind.\n"
+                    "# TYPE cranedyn_work_seconds_total counter\n");
   for (int k = 0; k < CD_NWORK; k++)
-    put(&b, &n, &cap, "cranedyn_work_seconds_total{kind=\"%s\"} %.6f\n", work_names[k],
-        (double)atomic_load(&m->work_us[k]) * 1e-6);
-  if (len) *len = b ? n : 0;
-  return b;
+    cd_buf_printf(&b, "cranedyn_work_seconds_total{kind=\"%s\"} %.6f\n", work_names[k],
+                  (double)atomic_load(&m->work_us[k]) * 1e-6);
+  return cd_buf_take(&b, len);
 }

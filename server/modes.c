@@ -40,7 +40,7 @@ static void modes_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)r, (void)size;
   modes_arg *a = arg;
   modes_cache *mc = a->s->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   cd_data *d = cd_data_new(a->s->model);
   cd_failure fail;
   memset(&fail, 0, sizeof fail);
@@ -54,7 +54,7 @@ static void modes_job(void *arg, cd_renderer **r, const int size[2]) {
   snprintf(mc->message, sizeof mc->message, "%s", d ? fail.message : "out of memory");
   mc->ended = 1;
   pthread_mutex_unlock(&a->s->mu);
-  cd_metrics_work(a->metrics, CD_WORK_MODES, cd_http_now() - t0);
+  cd_metrics_work(a->metrics, CD_WORK_MODES, cd_clock_s() - t0);
   cd_sim_notify(a->s);
   cd_sim_unref(a->s);
   free(a);
@@ -161,7 +161,7 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
   modes_arg *a = arg;
   cd_sim *s = a->s;
   modes_cache *mc = s->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   if (!*r) *r = cd_render_new();
   double full[CD_MAX_COORDS + 6];
   unsigned char *png = NULL;
@@ -181,7 +181,7 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
   }
   g->pending = 0;
   pthread_mutex_unlock(&s->mu);
-  cd_metrics_work(a->metrics, CD_WORK_MODE_PICTURE, cd_http_now() - t0);
+  cd_metrics_work(a->metrics, CD_WORK_MODE_PICTURE, cd_clock_s() - t0);
   cd_sim_notify(s);
   cd_sim_unref(s);
   free(a);

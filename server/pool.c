@@ -29,13 +29,6 @@ struct cd_pool {
   cd_metrics *metrics;
 };
 
-/* Monotonic seconds. */
-static double now_s(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
-}
-
 /* Engine progress hook: publishes the fraction; never cancels. */
 static int on_progress(void *ctx, double f) {
   cd_sim *s = ctx;
@@ -50,13 +43,13 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
   unsigned char *png = NULL;
   size_t len = 0;
   int rc = -3;
-  double t0 = now_s();
+  double t0 = cd_clock_s();
   if (!*r) *r = cd_render_new();
   if (*r && k >= 0 && k < n) {
     cd_render_opts o = {size[0], size[1], NULL};
     rc = cd_render_png(*r, s->model, &s->res, names[k], &o, &png, &len);
   }
-  double dt = now_s() - t0;
+  double dt = cd_clock_s() - t0;
   pthread_mutex_lock(&s->mu);
   if (rc == 0 && png) {
     s->png[k].buf = png;
@@ -79,7 +72,7 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   pthread_mutex_unlock(&s->mu);
   cd_sim_notify(s);
 
-  double t0 = now_s();
+  double t0 = cd_clock_s();
   cd_data *d = cd_data_new(s->model);
   cd_status st;
   if (d) {
@@ -91,10 +84,10 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
     s->res.failure.status = CD_ENOMEM;
     snprintf(s->res.failure.message, sizeof s->res.failure.message, "out of memory");
   }
-  double t1 = now_s();
+  double t1 = cd_clock_s();
   cd_json_opts jo = {0, 1};
   s->json = cd_result_json(s->model, &s->res, &jo, &s->json_len);
-  double t2 = now_s();
+  double t2 = cd_clock_s();
   s->csv = cd_result_csv(s->model, &s->res, &s->csv_len);
   s->status = st;
   s->engine_s = t1 - t0;
@@ -129,9 +122,9 @@ static void render_all(cd_pool *p, cd_sim *s, cd_renderer **r, const int size[2]
   if (n > CD_SIM_MAX_IMAGES) n = CD_SIM_MAX_IMAGES;
   for (int k = n - 1; k >= 0; k--) {
     if (k > 0 && submit_render(p, s, k) == 0) continue;
-    double t0 = now_s();
+    double t0 = cd_clock_s();
     cd_job_render(s, r, k, size);
-    if (p->metrics) cd_metrics_render(p->metrics, now_s() - t0);
+    if (p->metrics) cd_metrics_render(p->metrics, cd_clock_s() - t0);
     cd_sim_notify(s);
   }
 }
@@ -159,9 +152,9 @@ static void *worker(void *arg) {
                               j.sim->json_s);
       if (j.sim->state == CD_SIM_DONE && j.sim->render_all) render_all(p, j.sim, &r, size);
     } else {
-      double t0 = now_s();
+      double t0 = cd_clock_s();
       cd_job_render(j.sim, &r, j.image, size);
-      if (p->metrics) cd_metrics_render(p->metrics, now_s() - t0);
+      if (p->metrics) cd_metrics_render(p->metrics, cd_clock_s() - t0);
       cd_sim_notify(j.sim);
     }
     cd_sim_unref(j.sim);

@@ -62,7 +62,7 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)size;
   cd_sim *e = arg;
   report *rp = e->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   if (!*r) *r = cd_render_new(); /* NULL: the report has charts only */
   unsigned char *out = NULL;
   size_t len = 0;
@@ -78,7 +78,7 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
     e->state = CD_SIM_FAILED;
   }
   pthread_mutex_unlock(&e->mu);
-  cd_metrics_work(rp->metrics, CD_WORK_REPORT, cd_http_now() - t0);
+  cd_metrics_work(rp->metrics, CD_WORK_REPORT, cd_clock_s() - t0);
   cd_sim_notify(e);
   cd_sim_unref(e);
 }

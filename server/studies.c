@@ -73,7 +73,7 @@ static void finish(cd_sim *s, study_run *sr) {
     sr->json = cd_study_json(&sr->st, it, it + sr->st.nvariant, &sr->json_len);
     free(it);
   }
-  sr->wall_s = cd_http_now() - sr->t0;
+  sr->wall_s = cd_clock_s() - sr->t0;
   pthread_mutex_lock(&s->mu);
   s->state = sr->json ? CD_SIM_DONE : CD_SIM_FAILED;
   if (!sr->json)
@@ -96,10 +96,10 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
     if (first) s->state = CD_SIM_RUNNING;
     pthread_mutex_unlock(&s->mu);
     if (first) cd_sim_notify(s);
-    const double t0 = cd_http_now();
+    const double t0 = cd_clock_s();
     cd_run_opts o = {NULL, NULL, sr->max_wall};
     cd_study_run_item(&sr->st, i, &o, &sr->runs[i].run);
-    cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_http_now() - t0);
+    cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_clock_s() - t0);
     if (sr->runs[i].run.item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
     const int done = atomic_fetch_add(&sr->done, 1) + 1;
     atomic_store(&s->progress, (double)done / sr->n);
@@ -138,7 +138,7 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
   sr->pool = srv->pool;
   sr->metrics = srv->metrics;
   sr->max_wall = srv->cfg.max_wall;
-  sr->t0 = cd_http_now();
+  sr->t0 = cd_clock_s();
   s->kind = CD_ENTRY_STUDY;
   s->ext = sr;
   s->ext_free = study_free;
@@ -417,7 +417,7 @@ typedef struct {
 static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   part *p = arg;
   study_run *sr = p->s->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   int idx[MAX_OVERLAY];
   const int n = overlay_runs(sr, idx);
   const cd_model *models[MAX_OVERLAY];
@@ -444,7 +444,7 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   }
   sr->png[p->k].pending = 0;
   pthread_mutex_unlock(&p->s->mu);
-  cd_metrics_work(sr->metrics, CD_WORK_CHART, cd_http_now() - t0);
+  cd_metrics_work(sr->metrics, CD_WORK_CHART, cd_clock_s() - t0);
   cd_sim_notify(p->s);
   cd_sim_unref(p->s);
   free(p);
@@ -457,7 +457,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   study_run *sr = p->s->ext;
   run *j = &sr->runs[p->k];
   const cd_variant *v = &sr->st.v[p->k];
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   cJSON *o = cJSON_CreateObject();
   cJSON_AddNumberToObject(o, "index", p->k);
   cJSON_AddStringToObject(o, "label", v->label);
@@ -494,7 +494,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   j->doc_len = doc ? total : 0;
   j->doc_pending = 0;
   pthread_mutex_unlock(&p->s->mu);
-  cd_metrics_work(sr->metrics, CD_WORK_VARIANT_JSON, cd_http_now() - t0);
+  cd_metrics_work(sr->metrics, CD_WORK_VARIANT_JSON, cd_clock_s() - t0);
   cd_sim_notify(p->s);
   cd_sim_unref(p->s);
   free(p);

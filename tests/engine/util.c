@@ -7,19 +7,7 @@
 
 #include "test.h"
 
-char *tu_read_file(const char *path, size_t *len) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *b = malloc(n + 1);
-  if (b && fread(b, 1, n, f) != (size_t)n) n = 0;
-  fclose(f);
-  if (b) b[n] = 0;
-  if (len) *len = n;
-  return b;
-}
+char *tu_read_file(const char *path, size_t *len) { return cd_read_file(path, len); }
 
 cd_model *tu_model_from_json(const char *json) {
   cd_spec s;

@@ -1,6 +1,7 @@
 /* Helpers shared by the engine tests: loading specs, running them. */
 #ifndef CD_TEST_UTIL_H
 #define CD_TEST_UTIL_H
+#include "cdutil.h"
 #include "cranedyn.h"
 #include "model.h"
 

@@ -10,25 +10,10 @@
 
 #include "test.h"
 
-/* Reads a whole file (NUL-terminated, malloc'd) or NULL. */
-static char *read_file(const char *path, size_t *len) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *b = n >= 0 ? malloc((size_t)n + 1) : NULL;
-  if (b && fread(b, 1, (size_t)n, f) != (size_t)n) n = 0;
-  fclose(f);
-  if (b) b[n] = 0;
-  if (len) *len = (size_t)n;
-  return b;
-}
-
 /* Parses data/paper-crane.json. */
 int fx_reference_spec(cd_spec *s) {
   size_t len;
-  char *json = read_file("data/paper-crane.json", &len);
+  char *json = cd_read_file("data/paper-crane.json", &len);
   if (!json) return -1;
   cd_errors err;
   cd_errors_init(&err);

@@ -1,14 +1,13 @@
-/* Base64 (RFC 4648, with padding) for inline images. */
-#include "cdserver.h"
+/* Base64 (RFC 4648, with padding): the PNGs inlined in the HTML report and
+ * in the service's ?images=inline answers. */
+#include "cdrender.h"
 
 #include <stdlib.h>
 
-/* Encodes n bytes; malloc'd, NUL terminated. */
-char *cd_base64(const unsigned char *in, size_t n, size_t *outlen) {
+void cd_base64_put(cd_buf *b, const unsigned char *in, size_t n) {
   static const char a[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  size_t m = 4 * ((n + 2) / 3);
-  char *o = malloc(m + 1), *p = o;
-  if (!o) return NULL;
+  if (!cd_buf_room(b, 4 * ((n + 2) / 3))) return;
+  char *p = b->p + b->n;
   size_t i = 0;
   for (; i + 2 < n; i += 3) {
     unsigned v = (unsigned)in[i] << 16 | (unsigned)in[i + 1] << 8 | in[i + 2];
@@ -25,6 +24,11 @@ char *cd_base64(const unsigned char *in, size_t n, size_t *outlen) {
     *p++ = '=';
   }
   *p = 0;
-  if (outlen) *outlen = m;
-  return o;
+  b->n = (size_t)(p - b->p);
+}
+
+char *cd_base64(const unsigned char *in, size_t n, size_t *outlen) {
+  cd_buf b = {0};
+  cd_base64_put(&b, in, n);
+  return cd_buf_take(&b, outlen);
 }
