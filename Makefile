@@ -8,8 +8,9 @@ CC      ?= gcc
 B       := build
 OPT     ?= -O2
 CFLAGS  ?=
-CPPFLAGS_ALL := -D_GNU_SOURCE -Iengine -Irender -Iserver -Itests
-CFLAGS_ALL := -std=c11 -Wall -Wextra -Werror $(OPT) -g -MMD -MP $(CFLAGS)
+CPPFLAGS_ALL := -D_GNU_SOURCE
+WARN    := -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Werror
+CFLAGS_ALL := -std=c11 $(WARN) $(OPT) -g -MMD -MP $(CFLAGS)
 ifdef SANITIZE
   CFLAGS_ALL += -fsanitize=$(SANITIZE) -fno-omit-frame-pointer -fno-sanitize-recover=all
   LDSAN := -fsanitize=$(SANITIZE)
@@ -25,7 +26,7 @@ ifdef FUZZ
 endif
 
 PKG_ENGINE := libcjson
-PKG_RENDER := osmesa glu libpng cairo
+PKG_RENDER := osmesa libpng cairo
 PKG_SERVER := libmicrohttpd
 pc = $(shell pkg-config --cflags $(1) 2>/dev/null)
 pl = $(shell pkg-config --libs $(1) 2>/dev/null)
@@ -59,10 +60,39 @@ TEST_SERVER := $(B)/tests/test_server
 
 all: $(CLI) $(if $(wildcard server/main.c),$(SERVERBIN))
 
-$(B)/%.o: %.c
+# Each layer is compiled with its own include paths and pkg-config flags
+# only, so that a wrong include fails the build: the engine sees libc, libm
+# and cJSON; the renderer also the engine's public headers, OSMesa, cairo
+# and libpng; the service also the renderer's public header and
+# libmicrohttpd; the CLI the engine's and the renderer's public headers.
+# A layer sees another's public headers only, through $(B)/include/<layer>/
+# (links to them alone). Tests and benches see their layer's internals.
+PUB_HEADERS := engine/cranedyn.h engine/cdutil.h render/cdrender.h
+PUB_LINKS := $(PUB_HEADERS:%=$(B)/include/%)
+$(B)/include/%.h: %.h
+	@mkdir -p $(@D)
+	$(Q)ln -sf $(CURDIR)/$< $@
+.SECONDARY: $(PUB_LINKS)
+PUB_ENGINE := -I$(B)/include/engine
+PUB_RENDER := -I$(B)/include/render $(PUB_ENGINE)
+LAYER_ENGINE := -Iengine $(call pc,$(PKG_ENGINE))
+LAYER_RENDER := -Irender $(PUB_ENGINE) $(call pc,$(PKG_ENGINE) $(PKG_RENDER))
+LAYER_SERVER := -Iserver $(PUB_RENDER) $(call pc,$(PKG_ENGINE) $(PKG_SERVER))
+LAYER_ALL := -Iengine -Irender -Iserver -Itests $(call pc,$(PKG_ENGINE) $(PKG_RENDER) $(PKG_SERVER))
+LAYER = $(LAYER_ALL)
+$(B)/engine/%.o: LAYER = $(LAYER_ENGINE)
+$(B)/render/%.o: LAYER = $(LAYER_RENDER)
+$(B)/server/%.o: LAYER = $(LAYER_SERVER)
+$(B)/cli/%.o: LAYER = -Icli $(PUB_RENDER)
+$(B)/tests/test_main.o: LAYER = -Itests $(PUB_ENGINE)
+$(B)/tests/engine/%.o: LAYER = -Itests $(LAYER_ENGINE)
+$(B)/tests/render/%.o: LAYER = -Itests -Iengine $(LAYER_RENDER)
+$(B)/bench/engine_bench.o: LAYER = $(LAYER_ENGINE)
+
+$(B)/%.o: %.c | $(PUB_LINKS)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC    $<")
-	$(Q)$(CC) $(CPPFLAGS_ALL) $(CFLAGS_ALL) $(call pc,$(PKG_ENGINE) $(PKG_RENDER) $(PKG_SERVER)) -c $< -o $@
+	$(Q)$(CC) $(CPPFLAGS_ALL) $(LAYER) $(CFLAGS_ALL) -c $< -o $@
 
 # A stamp of the source list: deleting or adding a source relinks what
 # was built from the old list.
@@ -144,7 +174,8 @@ fuzz-bins: $(FUZZ_BINS)
 
 TEST_BINS := $(TEST_ENGINE) $(if $(TEST_RENDER_SRC),$(TEST_RENDER)) $(if $(TEST_SERVER_SRC),$(TEST_SERVER))
 
-.PHONY: FORCE all deps test test-unit asan run bench clean fmt lint fuzz fuzz-bins
+.PHONY: FORCE all deps test test-unit test-engine test-render test-server help asan run bench \
+  clean fmt lint fuzz fuzz-bins
 deps:
 	$(Q)bash scripts/install-deps.sh
 
@@ -158,8 +189,36 @@ test: deps
 
 test-bins-san: $(TEST_BINS) $(if $(wildcard server/main.c),$(SERVERBIN))
 
+# The fast inner loop: `make test-unit` runs the unit suites of the normal
+# build side by side; `make test-engine`, `test-render`, `test-server` one
+# layer's suite; T=NAME (any of them) only the tests whose name contains
+# NAME, e.g. `make test-engine T=study_run`.
 test-unit: all $(TEST_BINS)
-	$(Q)bash scripts/run-tests.sh --unit
+	$(Q)T='$(T)' bash scripts/run-tests.sh --unit
+test-engine: $(TEST_ENGINE)
+	$(Q)$(TEST_ENGINE) $(T)
+test-render: $(TEST_RENDER)
+	$(Q)$(TEST_RENDER) $(T)
+test-server: $(TEST_SERVER)
+	$(Q)$(TEST_SERVER) $(T)
+
+# make help: the targets and the variables they take.
+help:
+	@echo 'make [all]        build/cranesim and build/crane-server (checks the packages first)'
+	@echo 'make deps         install the missing Debian packages (scripts/deps.txt, all kinds)'
+	@echo 'make run          serve the page and the API (PORT=8080 BIND=127.0.0.1); installs'
+	@echo '                  only the build and runtime packages'
+	@echo 'make test         every suite: unit, sanitizers, fuzz replay, integration, browser'
+	@echo '                  (installs every package first; about 7 min on 2 cores)'
+	@echo 'make test-unit    the unit suites side by side (T=NAME: tests whose name contains NAME)'
+	@echo 'make test-engine  the engine unit suite (also test-render, test-server; T=NAME)'
+	@echo 'make asan         the unit suites under AddressSanitizer and UBSan'
+	@echo 'make fuzz         every fuzz target for FUZZ_SECONDS (default 60)'
+	@echo 'make bench        the benchmarks (engine, renderer, service)'
+	@echo 'make lint         cppcheck, clang-tidy and the repeated-code check'
+	@echo 'make fmt          clang-format -i (FMT_FILES=... for some files); fmt-check lists'
+	@echo 'make clean        remove build/'
+	@echo 'V=1 shows the commands; OPT=-O0, SANITIZE=address, CC=clang change the build.'
 
 # Every fuzz target for FUZZ_SECONDS (default 60) from its committed
 # corpus; the crashing inputs under tests/fuzz/regressions/ are replayed first.
@@ -199,7 +258,7 @@ fmt-check:
 # check in parallel. The "N warnings generated" count of the suppressed
 # system-header warnings is dropped; the exit status is clang-tidy's.
 LINT_SRC := $(ENGINE_SRC) $(RENDER_SRC) $(SERVER_SRC) $(wildcard server/main.c) $(CLI_SRC)
-TIDY_FLAGS := $(CPPFLAGS_ALL) -std=c11 $(call pc,$(PKG_ENGINE) $(PKG_RENDER) $(PKG_SERVER))
+TIDY_FLAGS := $(CPPFLAGS_ALL) $(LAYER_ALL) -std=c11
 lint: lint-cppcheck $(LINT_SRC:%=lint-tidy/%)
 
 lint-cppcheck:

@@ -204,17 +204,17 @@ int main(int argc, char **argv) {
     if (v == 0) {
       /* the result writer: a result holds tens of thousands of numbers */
       double wms[9];
-      size_t len = 0;
+      size_t wlen = 0;
       for (int k = 0; k < 9; k++) {
         const double c0 = cpu_ms();
         cd_json_opts jo = {.indent = 0, .with_series = 1};
-        char *text = cd_result_json(m, &r, &jo, &len);
+        char *text = cd_result_json(m, &r, &jo, &wlen);
         wms[k] = cpu_ms() - c0;
         free(text);
       }
       qsort(wms, 9, sizeof *wms, cmp_double);
       printf("%-10s %10.2f %8.2f ms cpu to write the result JSON (%zu bytes)\n", "json", wms[4],
-             wms[0], len);
+             wms[0], wlen);
     }
     char path[4096];
     if (dump) {

@@ -109,8 +109,8 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
   e[CD_E_BALANCE] = T + e[CD_E_GRAVITY] + Vs + d->e_diss - d->e_work;
   cd_summary *s = &r->summary;
   for (int k = 0; k < m->ndrive; k++) peak_update(&s->drive[k], d->P[k], d->t);
-  for (int e = 0; e < m->nel; e++) {
-    const int k = m->el[e].sde, a = m->el[e].axis;
+  for (int l = 0; l < m->nel; l++) {
+    const int k = m->el[l].sde, a = m->el[l].axis;
     range_update(&s->sde[k][a], r->sde[((size_t)j * r->nsde + k) * 3 + a], d->t);
   }
   const double tilt = base_tilt(m, &d->kin);

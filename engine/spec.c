@@ -36,7 +36,7 @@ void cd_spec_defaults(cd_spec *s) {
 }
 
 /* Defaults that follow from other fields, where the text gave none. */
-void cd_spec_derived_defaults(cd_spec *s, const rd_given *g) {
+void cd_spec_derived_defaults(cd_spec *s, const sr_given *g) {
   if (!g->output_dt) s->output_dt = s->dt;
   if (s->method == CD_METHOD_HHT) {
     if (!g->beta) s->beta = (1 - s->alpha) * (1 - s->alpha) / 4;
@@ -48,7 +48,7 @@ void cd_spec_derived_defaults(cd_spec *s, const rd_given *g) {
 
 /* "#rrggbb" or [r, g, b] in 0..1. */
 static void read_color(rd *r, const cJSON *o, const char *path, cd_visual *v) {
-  const cJSON *it = rd_get(r, o, path, "color", 0);
+  const cJSON *it = sr_get(r, o, path, "color", 0);
   if (!it) return;
   if (cJSON_IsString(it)) {
     const char *c = it->valuestring;
@@ -57,7 +57,7 @@ static void read_color(rd *r, const cJSON *o, const char *path, cd_visual *v) {
       ok = (c[i] >= '0' && c[i] <= '9') || (c[i] >= 'a' && c[i] <= 'f') ||
            (c[i] >= 'A' && c[i] <= 'F');
     if (!ok) {
-      rd_fail(r, path, "color", "expected \"#rrggbb\" or [r, g, b]");
+      sr_fail(r, path, "color", "expected \"#rrggbb\" or [r, g, b]");
       return;
     }
     for (int i = 0; i < 3; i++) {
@@ -68,14 +68,14 @@ static void read_color(rd *r, const cJSON *o, const char *path, cd_visual *v) {
     return;
   }
   if (!cJSON_IsArray(it)) {
-    rd_fail(r, path, "color", "expected \"#rrggbb\" or [r, g, b]");
+    sr_fail(r, path, "color", "expected \"#rrggbb\" or [r, g, b]");
     return;
   }
   double c[3];
-  if (!rd_vec(r, o, path, "color", 3, 0, c)) return;
+  if (!sr_vec(r, o, path, "color", 3, 0, c)) return;
   for (int i = 0; i < 3; i++)
     if (!(c[i] >= 0 && c[i] <= 1)) {
-      rd_fail(r, path, "color", "components must be in [0, 1]");
+      sr_fail(r, path, "color", "components must be in [0, 1]");
       return;
     }
   memcpy(v->color, c, sizeof c);
@@ -87,20 +87,20 @@ static void read_visual(rd *r, const cJSON *parent, const char *ppath, cd_visual
   static const char *const keys[] = {"shape", "size", "color", NULL};
   static const char *const shapes[] = {"box", "cylinder", "none", NULL};
   char path[RD_PATH];
-  const cJSON *o = rd_object(r, parent, ppath, "visual", 0);
+  const cJSON *o = sr_object(r, parent, ppath, "visual", 0);
   if (!o) return;
-  rd_join(path, ppath, "visual");
-  rd_keys(r, o, path, keys);
+  sr_join(path, ppath, "visual");
+  sr_keys(r, o, path, keys);
   int shape;
-  if (rd_enum(r, o, path, "shape", shapes, 0, &shape)) v->shape = (cd_shape_kind)(shape + 1);
-  if (rd_get(r, o, path, "size", 0)) {
+  if (sr_enum(r, o, path, "shape", shapes, 0, &shape)) v->shape = (cd_shape_kind)(shape + 1);
+  if (sr_get(r, o, path, "size", 0)) {
     int n = v->shape == CD_SHAPE_BOX ? 3 : v->shape == CD_SHAPE_CYLINDER ? 2 : 0;
     if (n == 0) {
-      rd_fail(r, path, "size", "needs shape \"box\" or \"cylinder\"");
-    } else if (rd_vec(r, o, path, "size", n, 0, v->size)) {
+      sr_fail(r, path, "size", "needs shape \"box\" or \"cylinder\"");
+    } else if (sr_vec(r, o, path, "size", n, 0, v->size)) {
       for (int i = 0; i < n; i++)
         if (!(v->size[i] > 0)) {
-          rd_fail(r, path, "size", "entries must be > 0");
+          sr_fail(r, path, "size", "entries must be > 0");
           break;
         }
       v->has_size = 1;
@@ -111,25 +111,25 @@ static void read_visual(rd *r, const cJSON *parent, const char *ppath, cd_visual
 
 /* Mass, centre of mass and inertia of a link or the base (all required). */
 static void read_inertial(rd *r, const cJSON *o, const char *path, cd_link_spec *L) {
-  rd_num_pos(r, o, path, "mass", 1, 1, &L->mass);
-  rd_vec(r, o, path, "com", 3, 1, L->com);
+  sr_num_pos(r, o, path, "mass", 1, 1, &L->mass);
+  sr_vec(r, o, path, "com", 3, 1, L->com);
   char p[RD_PATH];
-  rd_join(p, path, "inertia");
-  if (rd_vec(r, o, path, "inertia", 6, 1, L->inertia)) cd_spec_check_inertia(r, p, L->inertia, 1);
+  sr_join(p, path, "inertia");
+  if (sr_vec(r, o, path, "inertia", 6, 1, L->inertia)) cd_spec_check_inertia(r, p, L->inertia, 1);
 }
 
 /* Knots of a table profile: times non-decreasing, a time at most twice. */
 static void read_table(rd *r, const cJSON *o, const char *path, cd_profile *p, double scale) {
-  const cJSON *t = rd_array(r, o, path, "t", 1);
-  const cJSON *a = rd_array(r, o, path, "acc", 1);
+  const cJSON *t = sr_array(r, o, path, "t", 1);
+  const cJSON *a = sr_array(r, o, path, "acc", 1);
   if (!t || !a) return;
   int n = cJSON_GetArraySize(t);
   if (n < 1 || n > CD_SPEC_MAX_KNOTS) {
-    rd_fail(r, path, "t", "must have 1 to %d entries", CD_SPEC_MAX_KNOTS);
+    sr_fail(r, path, "t", "must have 1 to %d entries", CD_SPEC_MAX_KNOTS);
     return;
   }
   if (cJSON_GetArraySize(a) != n) {
-    rd_fail(r, path, "acc", "must have as many entries as t (%d)", n);
+    sr_fail(r, path, "acc", "must have as many entries as t (%d)", n);
     return;
   }
   p->kt = malloc((size_t)n * sizeof *p->kt);
@@ -138,18 +138,18 @@ static void read_table(rd *r, const cJSON *o, const char *path, cd_profile *p, d
     free(p->kt);
     free(p->kacc);
     p->kt = p->kacc = NULL;
-    rd_fail(r, path, "t", "out of memory");
+    sr_fail(r, path, "t", "out of memory");
     return;
   }
   p->nknots = n;
   char tp[RD_PATH], ap[RD_PATH], ip[RD_PATH];
-  rd_join(tp, path, "t");
-  rd_join(ap, path, "acc");
+  sr_join(tp, path, "t");
+  sr_join(ap, path, "acc");
   const cJSON *ct = t->child, *ca = a->child;
   for (int i = 0; i < n; i++, ct = ct->next, ca = ca->next) {
-    rd_index(ip, tp, i);
+    sr_index(ip, tp, i);
     p->kt[i] = 0;
-    if (rd_num_item(r, ct, ip, &p->kt[i])) {
+    if (sr_num_item(r, ct, ip, &p->kt[i])) {
       if (p->kt[i] < 0)
         cd_errors_add(r->err, ip, "must be >= 0");
       else if (i > 0 && p->kt[i] < p->kt[i - 1])
@@ -157,9 +157,9 @@ static void read_table(rd *r, const cJSON *o, const char *path, cd_profile *p, d
       else if (i > 1 && p->kt[i] == p->kt[i - 1] && p->kt[i] == p->kt[i - 2])
         cd_errors_add(r->err, ip, "a time may appear at most twice");
     }
-    rd_index(ip, ap, i);
+    sr_index(ip, ap, i);
     double acc = 0;
-    rd_num_item(r, ca, ip, &acc);
+    sr_num_item(r, ca, ip, &acc);
     p->kacc[i] = acc * scale;
   }
 }
@@ -174,27 +174,27 @@ static void read_drive(rd *r, const cJSON *parent, const char *ppath, cd_link_sp
   static const char *const k_any[] = {"profile", "from", "to",  "t0", "t1",
                                       "ramp",    "t",    "acc", NULL};
   char path[RD_PATH];
-  const cJSON *o = rd_object(r, parent, ppath, "drive", 0);
+  const cJSON *o = sr_object(r, parent, ppath, "drive", 0);
   if (!o) return;
-  rd_join(path, ppath, "drive");
+  sr_join(path, ppath, "drive");
   L->driven = 1;
   cd_profile *p = &L->drive;
   int kind = -1;
-  rd_enum(r, o, path, "profile", profiles, 1, &kind);
-  rd_keys(r, o, path, kind == 0 ? k_trap : kind == 1 ? k_cyc : kind == 2 ? k_tab : k_any);
+  sr_enum(r, o, path, "profile", profiles, 1, &kind);
+  sr_keys(r, o, path, kind == 0 ? k_trap : kind == 1 ? k_cyc : kind == 2 ? k_tab : k_any);
   if (kind < 0) return;
   p->kind = (cd_profile_kind)(kind + 1);
-  if (rd_num(r, o, path, "from", 1, &p->from)) p->from *= scale;
+  if (sr_num(r, o, path, "from", 1, &p->from)) p->from *= scale;
   p->to = p->from;
   if (kind == 2) {
     read_table(r, o, path, p, scale);
   } else {
-    if (rd_num(r, o, path, "to", 1, &p->to)) p->to *= scale;
-    rd_num_pos(r, o, path, "t0", 0, 0, &p->t0);
-    if (rd_num(r, o, path, "t1", 1, &p->t1) && !(p->t1 > p->t0))
-      rd_fail(r, path, "t1", "must be > t0");
-    if (kind == 0 && rd_num(r, o, path, "ramp", 1, &p->ramp) && !(p->ramp > 0 && p->ramp <= 0.5))
-      rd_fail(r, path, "ramp", "must be in (0, 0.5]");
+    if (sr_num(r, o, path, "to", 1, &p->to)) p->to *= scale;
+    sr_num_pos(r, o, path, "t0", 0, 0, &p->t0);
+    if (sr_num(r, o, path, "t1", 1, &p->t1) && !(p->t1 > p->t0))
+      sr_fail(r, path, "t1", "must be > t0");
+    if (kind == 0 && sr_num(r, o, path, "ramp", 1, &p->ramp) && !(p->ramp > 0 && p->ramp <= 0.5))
+      sr_fail(r, path, "ramp", "must be in (0, 0.5]");
   }
   /* the drive starts at rest at "from" (times are >= 0) */
   L->q0 = p->from;
@@ -206,13 +206,13 @@ static void read_joint_initial(rd *r, const cJSON *parent, const char *ppath, cd
                                double scale) {
   static const char *const keys[] = {"q", "qd", NULL};
   char path[RD_PATH];
-  const cJSON *o = rd_object(r, parent, ppath, "initial", 0);
+  const cJSON *o = sr_object(r, parent, ppath, "initial", 0);
   if (!o) return;
-  rd_join(path, ppath, "initial");
-  rd_keys(r, o, path, keys);
+  sr_join(path, ppath, "initial");
+  sr_keys(r, o, path, keys);
   double q = L->q0, qd = L->qd0;
-  if (rd_num(r, o, path, "q", 0, &q)) q *= scale;
-  if (rd_num(r, o, path, "qd", 0, &qd)) qd *= scale;
+  if (sr_num(r, o, path, "q", 0, &q)) q *= scale;
+  if (sr_num(r, o, path, "qd", 0, &qd)) qd *= scale;
   if (!L->driven) {
     L->q0 = q, L->qd0 = qd;
     return;
@@ -222,7 +222,7 @@ static void read_joint_initial(rd *r, const cJSON *parent, const char *ppath, cd
   double x, v, a;
   cd_profile_eval(&L->drive, 0, +1, &x, &v, &a);
   if (fabs(q - x) > 1e-9 * (1 + fabs(x)) || fabs(qd - v) > 1e-9)
-    rd_fail(r, ppath, "initial",
+    sr_fail(r, ppath, "initial",
             "contradicts the drive: a driven link starts at its profile's value at t = 0, at rest");
 }
 
@@ -232,14 +232,14 @@ static void read_spring(rd *r, const cJSON *parent, const char *ppath, cd_link_s
                         double scale) {
   static const char *const keys[] = {"c", "b", "q0", NULL};
   char path[RD_PATH];
-  const cJSON *o = rd_object(r, parent, ppath, "spring", 0);
+  const cJSON *o = sr_object(r, parent, ppath, "spring", 0);
   if (!o) return;
-  rd_join(path, ppath, "spring");
-  rd_keys(r, o, path, keys);
+  sr_join(path, ppath, "spring");
+  sr_keys(r, o, path, keys);
   L->has_spring = 1;
-  rd_num_pos(r, o, path, "c", 0, 0, &L->spring_c);
-  rd_num_pos(r, o, path, "b", 0, 0, &L->spring_b);
-  if (rd_num(r, o, path, "q0", 0, &L->spring_q0)) L->spring_q0 *= scale;
+  sr_num_pos(r, o, path, "c", 0, 0, &L->spring_c);
+  sr_num_pos(r, o, path, "b", 0, 0, &L->spring_b);
+  if (sr_num(r, o, path, "q0", 0, &L->spring_q0)) L->spring_q0 *= scale;
 }
 
 /* One chain link: name, joint, dh, inertia, and drive or initial/spring. */
@@ -252,20 +252,20 @@ static void read_link(rd *r, const cJSON *o, const char *path, cd_link_spec *L) 
     cd_errors_add(r->err, path, "expected an object");
     return;
   }
-  rd_keys(r, o, path, keys);
-  rd_name(r, o, path, "name", 1, L->name);
+  sr_keys(r, o, path, keys);
+  sr_name(r, o, path, "name", 1, L->name);
   int joint = CD_JOINT_REVOLUTE;
-  rd_enum(r, o, path, "joint", joints, 1, &joint);
+  sr_enum(r, o, path, "joint", joints, 1, &joint);
   L->joint = (cd_joint_kind)joint;
-  const cJSON *dh = rd_object(r, o, path, "dh", 1);
+  const cJSON *dh = sr_object(r, o, path, "dh", 1);
   if (dh) {
     char p[RD_PATH];
-    rd_join(p, path, "dh");
-    rd_keys(r, dh, p, dh_keys);
-    rd_num(r, dh, p, "a", 0, &L->a);
-    if (rd_num(r, dh, p, "alpha", 0, &L->alpha)) L->alpha *= DEG;
-    rd_num(r, dh, p, "d", 0, &L->d);
-    if (rd_num(r, dh, p, "theta", 0, &L->theta)) L->theta *= DEG;
+    sr_join(p, path, "dh");
+    sr_keys(r, dh, p, dh_keys);
+    sr_num(r, dh, p, "a", 0, &L->a);
+    if (sr_num(r, dh, p, "alpha", 0, &L->alpha)) L->alpha *= DEG;
+    sr_num(r, dh, p, "d", 0, &L->d);
+    if (sr_num(r, dh, p, "theta", 0, &L->theta)) L->theta *= DEG;
   }
   read_inertial(r, o, path, L);
   double scale = L->joint == CD_JOINT_REVOLUTE ? DEG : 1.0;
@@ -282,72 +282,72 @@ static void read_sde_elem(rd *r, const cJSON *parent, const char *ppath, const c
                           cd_sde_elem *e) {
   static const char *const keys[] = {"c", "b", "point", "unilateral", NULL};
   char path[RD_PATH];
-  const cJSON *o = rd_object(r, parent, ppath, axis, 0);
+  const cJSON *o = sr_object(r, parent, ppath, axis, 0);
   if (!o) return;
-  rd_join(path, ppath, axis);
-  rd_keys(r, o, path, keys);
+  sr_join(path, ppath, axis);
+  sr_keys(r, o, path, keys);
   e->present = 1;
-  rd_num_pos(r, o, path, "c", 0, 0, &e->c);
-  rd_num_pos(r, o, path, "b", 0, 0, &e->b);
-  rd_vec(r, o, path, "point", 3, 0, e->point);
-  rd_bool(r, o, path, "unilateral", 0, &e->unilateral);
+  sr_num_pos(r, o, path, "c", 0, 0, &e->c);
+  sr_num_pos(r, o, path, "b", 0, 0, &e->b);
+  sr_vec(r, o, path, "point", 3, 0, e->point);
+  sr_bool(r, o, path, "unilateral", 0, &e->unilateral);
 }
 
 /* The SDE list of the base; names default to "E1", "E2", ... */
 static void read_sdes(rd *r, const cJSON *base, cd_spec *s) {
   static const char *const keys[] = {"name", "at", "x", "y", "z", NULL};
   static const char *const axes[] = {"x", "y", "z"};
-  const cJSON *a = rd_array(r, base, "base", "sdes", 0);
+  const cJSON *a = sr_array(r, base, "base", "sdes", 0);
   if (!a) return;
   int n = cJSON_GetArraySize(a);
   if (n > CD_MAX_SDES) {
-    rd_fail(r, "base", "sdes", "at most %d SDEs", CD_MAX_SDES);
+    sr_fail(r, "base", "sdes", "at most %d SDEs", CD_MAX_SDES);
     n = CD_MAX_SDES;
   }
   const cJSON *o = a->child;
   for (int k = 0; k < n; k++, o = o->next) {
     cd_sde *e = &s->sde[k];
     char path[RD_PATH];
-    rd_index(path, "base.sdes", k);
+    sr_index(path, "base.sdes", k);
     snprintf(e->name, sizeof e->name, "E%d", k + 1);
     if (!cJSON_IsObject(o)) {
       cd_errors_add(r->err, path, "expected an object");
       continue;
     }
-    rd_keys(r, o, path, keys);
-    rd_name(r, o, path, "name", 0, e->name);
+    sr_keys(r, o, path, keys);
+    sr_name(r, o, path, "name", 0, e->name);
     for (int i = 0; i < k; i++)
       if (!strcmp(s->sde[i].name, e->name))
-        rd_fail(r, path, "name", "name \"%s\" used twice", e->name);
-    rd_vec(r, o, path, "at", 3, 1, e->at);
+        sr_fail(r, path, "name", "name \"%s\" used twice", e->name);
+    sr_vec(r, o, path, "at", 3, 1, e->at);
     for (int i = 0; i < 3; i++) read_sde_elem(r, o, path, axes[i], &e->e[i]);
   }
   s->nsde = n;
 }
 
 /* The base: support, angles, inertia, initial pose, SDEs, visual. */
-static void read_base(rd *r, const cJSON *root, cd_spec *s, rd_given *g) {
+static void read_base(rd *r, const cJSON *root, cd_spec *s, sr_given *g) {
   static const char *const keys[] = {"support", "angles",  "mass",   "com", "inertia",
                                      "sdes",    "initial", "visual", NULL};
   static const char *const ikeys[] = {"q", "qd", NULL};
   static const char *const supports[] = {"flexible", "rigid", NULL};
   static const char *const angles[] = {"large", "small", NULL};
-  const cJSON *o = rd_object(r, root, "", "base", 1);
+  const cJSON *o = sr_object(r, root, "", "base", 1);
   if (!o) {
     g->sdes_bad = 1;
     return;
   }
-  rd_keys(r, o, "base", keys);
+  sr_keys(r, o, "base", keys);
   int v;
-  if (rd_enum(r, o, "base", "support", supports, 0, &v)) s->support = (cd_support_kind)v;
-  if (rd_enum(r, o, "base", "angles", angles, 0, &v)) s->angles = (cd_angles_kind)v;
+  if (sr_enum(r, o, "base", "support", supports, 0, &v)) s->support = (cd_support_kind)v;
+  if (sr_enum(r, o, "base", "angles", angles, 0, &v)) s->angles = (cd_angles_kind)v;
   read_inertial(r, o, "base", &s->link[0]);
-  const cJSON *in = rd_object(r, o, "base", "initial", 0);
+  const cJSON *in = sr_object(r, o, "base", "initial", 0);
   if (in) {
-    rd_keys(r, in, "base.initial", ikeys);
-    if (rd_vec(r, in, "base.initial", "q", 6, 0, s->base_q0))
+    sr_keys(r, in, "base.initial", ikeys);
+    if (sr_vec(r, in, "base.initial", "q", 6, 0, s->base_q0))
       for (int i = 3; i < 6; i++) s->base_q0[i] *= DEG;
-    if (rd_vec(r, in, "base.initial", "qd", 6, 0, s->base_qd0))
+    if (sr_vec(r, in, "base.initial", "qd", 6, 0, s->base_qd0))
       for (int i = 3; i < 6; i++) s->base_qd0[i] *= DEG;
   }
   int before = r->err->n;
@@ -366,9 +366,9 @@ static int link_index(const cd_spec *s, const char *name) {
 }
 
 /* Named points on links: {name, link, at: [x, y, z] | "com"}. */
-static void read_points(rd *r, const cJSON *root, cd_spec *s, const rd_given *g) {
+static void read_points(rd *r, const cJSON *root, cd_spec *s, const sr_given *g) {
   static const char *const keys[] = {"name", "link", "at", NULL};
-  const cJSON *a = rd_array(r, root, "", "points", 0);
+  const cJSON *a = sr_array(r, root, "", "points", 0);
   if (!a) return;
   /* a name that failed to read already has its error: no second one here */
   int names_known = !g->links_bad;
@@ -376,36 +376,36 @@ static void read_points(rd *r, const cJSON *root, cd_spec *s, const rd_given *g)
     if (!s->link[i].name[0]) names_known = 0;
   int n = cJSON_GetArraySize(a);
   if (n > CD_MAX_POINTS) {
-    rd_fail(r, "", "points", "at most %d points", CD_MAX_POINTS);
+    sr_fail(r, "", "points", "at most %d points", CD_MAX_POINTS);
     n = CD_MAX_POINTS;
   }
   const cJSON *o = a->child;
   for (int k = 0; k < n; k++, o = o->next) {
     cd_point_spec *p = &s->point[k];
     char path[RD_PATH];
-    rd_index(path, "points", k);
+    sr_index(path, "points", k);
     p->link = -1;
     if (!cJSON_IsObject(o)) {
       cd_errors_add(r->err, path, "expected an object");
       continue;
     }
-    rd_keys(r, o, path, keys);
-    if (rd_name(r, o, path, "name", 1, p->name))
+    sr_keys(r, o, path, keys);
+    if (sr_name(r, o, path, "name", 1, p->name))
       for (int i = 0; i < k; i++)
         if (!strcmp(s->point[i].name, p->name))
-          rd_fail(r, path, "name", "name \"%s\" used twice", p->name);
+          sr_fail(r, path, "name", "name \"%s\" used twice", p->name);
     char lname[CD_NAME_LEN];
-    if (rd_str(r, o, path, "link", 1, lname, sizeof lname)) {
+    if (sr_str(r, o, path, "link", 1, lname, sizeof lname)) {
       p->link = link_index(s, lname);
-      if (p->link < 0 && names_known) rd_fail(r, path, "link", "unknown link \"%s\"", lname);
+      if (p->link < 0 && names_known) sr_fail(r, path, "link", "unknown link \"%s\"", lname);
     }
-    const cJSON *at = rd_get(r, o, path, "at", 1);
+    const cJSON *at = sr_get(r, o, path, "at", 1);
     if (cJSON_IsString(at) && !strcmp(at->valuestring, "com"))
       p->is_com = 1;
     else if (cJSON_IsArray(at))
-      rd_vec(r, o, path, "at", 3, 1, p->at);
+      sr_vec(r, o, path, "at", 3, 1, p->at);
     else if (at)
-      rd_fail(r, path, "at", "expected [x, y, z] or \"com\"");
+      sr_fail(r, path, "at", "expected [x, y, z] or \"com\"");
   }
   s->npoint = n;
 }
@@ -413,28 +413,28 @@ static void read_points(rd *r, const cJSON *root, cd_spec *s, const rd_given *g)
 /* Point masses {name, point, mass, inertia} fixed at a named point. */
 static void read_loads(rd *r, const cJSON *root, cd_spec *s) {
   static const char *const keys[] = {"name", "point", "mass", "inertia", NULL};
-  const cJSON *a = rd_array(r, root, "", "loads", 0);
+  const cJSON *a = sr_array(r, root, "", "loads", 0);
   if (!a) return;
   int n = cJSON_GetArraySize(a);
   if (n > CD_MAX_LOADS) {
-    rd_fail(r, "", "loads", "at most %d loads", CD_MAX_LOADS);
+    sr_fail(r, "", "loads", "at most %d loads", CD_MAX_LOADS);
     n = CD_MAX_LOADS;
   }
   const cJSON *o = a->child;
   for (int k = 0; k < n; k++, o = o->next) {
     cd_load_spec *L = &s->load[k];
     char path[RD_PATH];
-    rd_index(path, "loads", k);
+    sr_index(path, "loads", k);
     snprintf(L->name, sizeof L->name, "load%d", k + 1);
     L->point = -1;
     if (!cJSON_IsObject(o)) {
       cd_errors_add(r->err, path, "expected an object");
       continue;
     }
-    rd_keys(r, o, path, keys);
-    rd_name(r, o, path, "name", 0, L->name);
+    sr_keys(r, o, path, keys);
+    sr_name(r, o, path, "name", 0, L->name);
     char pname[CD_NAME_LEN];
-    if (rd_str(r, o, path, "point", 1, pname, sizeof pname)) {
+    if (sr_str(r, o, path, "point", 1, pname, sizeof pname)) {
       for (int i = 0; i < s->npoint; i++)
         if (!strcmp(s->point[i].name, pname)) {
           L->point = i;
@@ -444,16 +444,16 @@ static void read_loads(rd *r, const cJSON *root, cd_spec *s) {
       for (int i = 0; i < s->npoint; i++)
         if (!s->point[i].name[0]) names_known = 0;
       /* a load at a "com" point sits at the centre of the rest of its link */
-      if (L->point < 0 && names_known) rd_fail(r, path, "point", "unknown point \"%s\"", pname);
+      if (L->point < 0 && names_known) sr_fail(r, path, "point", "unknown point \"%s\"", pname);
     }
-    rd_num_pos(r, o, path, "mass", 1, 1, &L->mass);
+    sr_num_pos(r, o, path, "mass", 1, 1, &L->mass);
     char ip[RD_PATH];
-    rd_join(ip, path, "inertia");
-    if (rd_vec(r, o, path, "inertia", 6, 0, L->inertia))
+    sr_join(ip, path, "inertia");
+    if (sr_vec(r, o, path, "inertia", 6, 0, L->inertia))
       cd_spec_check_inertia(r, ip, L->inertia, 0);
     for (int i = 0; i < k; i++)
       if (!strcmp(s->load[i].name, L->name))
-        rd_fail(r, path, "name", "name \"%s\" used twice", L->name);
+        sr_fail(r, path, "name", "name \"%s\" used twice", L->name);
   }
   s->nload = n;
 }
@@ -461,41 +461,41 @@ static void read_loads(rd *r, const cJSON *root, cd_spec *s) {
 /* ----------------------------------------------------------- simulation */
 
 /* Integrator settings {method, beta, gamma, alpha, tol, max_iter}. */
-static void read_integrator(rd *r, const cJSON *sim, cd_spec *s, rd_given *g) {
+static void read_integrator(rd *r, const cJSON *sim, cd_spec *s, sr_given *g) {
   static const char *const keys[] = {"method", "beta", "gamma", "alpha", "tol", "max_iter", NULL};
   static const char *const methods[] = {"newmark", "hht", NULL};
   const char *path = "simulation.integrator";
-  const cJSON *o = rd_object(r, sim, "simulation", "integrator", 0);
+  const cJSON *o = sr_object(r, sim, "simulation", "integrator", 0);
   if (!o) return;
-  rd_keys(r, o, path, keys);
+  sr_keys(r, o, path, keys);
   int m;
-  if (rd_enum(r, o, path, "method", methods, 0, &m)) s->method = (cd_method_kind)m;
-  g->beta = rd_num_pos(r, o, path, "beta", 0, 1, &s->beta);
-  g->gamma = rd_num_pos(r, o, path, "gamma", 0, 1, &s->gamma);
-  if (rd_num(r, o, path, "alpha", 0, &s->alpha)) {
+  if (sr_enum(r, o, path, "method", methods, 0, &m)) s->method = (cd_method_kind)m;
+  g->beta = sr_num_pos(r, o, path, "beta", 0, 1, &s->beta);
+  g->gamma = sr_num_pos(r, o, path, "gamma", 0, 1, &s->gamma);
+  if (sr_num(r, o, path, "alpha", 0, &s->alpha)) {
     if (s->method != CD_METHOD_HHT && s->alpha != 0)
-      rd_fail(r, path, "alpha", "only with method \"hht\"");
+      sr_fail(r, path, "alpha", "only with method \"hht\"");
     else if (!(s->alpha >= -1.0 / 3.0 && s->alpha <= 0))
-      rd_fail(r, path, "alpha", "must be in [-1/3, 0]");
+      sr_fail(r, path, "alpha", "must be in [-1/3, 0]");
   }
-  if (rd_num(r, o, path, "tol", 0, &s->tol) && !(s->tol > 0))
-    rd_fail(r, path, "tol", "must be > 0");
-  rd_int(r, o, path, "max_iter", 0, 1, 1000, &s->max_iter);
+  if (sr_num(r, o, path, "tol", 0, &s->tol) && !(s->tol > 0))
+    sr_fail(r, path, "tol", "must be > 0");
+  sr_int(r, o, path, "max_iter", 0, 1, 1000, &s->max_iter);
 }
 
 /* {t_end, dt, output_dt, initial_state, integrator}. */
-static void read_simulation(rd *r, const cJSON *root, cd_spec *s, rd_given *g) {
+static void read_simulation(rd *r, const cJSON *root, cd_spec *s, sr_given *g) {
   static const char *const keys[] = {"t_end",         "dt",         "output_dt",
                                      "initial_state", "integrator", NULL};
   static const char *const inits[] = {"equilibrium", "given", NULL};
-  const cJSON *o = rd_object(r, root, "", "simulation", 1);
+  const cJSON *o = sr_object(r, root, "", "simulation", 1);
   if (!o) return;
-  rd_keys(r, o, "simulation", keys);
-  rd_num_pos(r, o, "simulation", "t_end", 1, 1, &s->t_end);
-  rd_num_pos(r, o, "simulation", "dt", 1, 1, &s->dt);
-  g->output_dt = rd_num_pos(r, o, "simulation", "output_dt", 0, 1, &s->output_dt);
+  sr_keys(r, o, "simulation", keys);
+  sr_num_pos(r, o, "simulation", "t_end", 1, 1, &s->t_end);
+  sr_num_pos(r, o, "simulation", "dt", 1, 1, &s->dt);
+  g->output_dt = sr_num_pos(r, o, "simulation", "output_dt", 0, 1, &s->output_dt);
   int v;
-  if (rd_enum(r, o, "simulation", "initial_state", inits, 0, &v))
+  if (sr_enum(r, o, "simulation", "initial_state", inits, 0, &v))
     s->initial_state = (cd_init_kind)v;
   read_integrator(r, o, s, g);
 }
@@ -512,34 +512,34 @@ static int reserved_name(const char *n) {
 }
 
 /* Every part of the document, in a fixed order whatever the key order. */
-static void read_spec(rd *r, const cJSON *root, cd_spec *s, rd_given *g) {
+static void read_spec(rd *r, const cJSON *root, cd_spec *s, sr_given *g) {
   static const char *const keys[] = {"name",   "description", "gravity",    "base", "links",
                                      "points", "loads",       "simulation", NULL};
-  rd_keys(r, root, "", keys);
-  rd_str(r, root, "", "name", 0, s->name, sizeof s->name);
-  const cJSON *d = rd_get(r, root, "", "description", 0);
-  if (d && !cJSON_IsString(d)) rd_fail(r, "", "description", "expected a string");
-  rd_num_pos(r, root, "", "gravity", 0, 0, &s->gravity);
+  sr_keys(r, root, "", keys);
+  sr_str(r, root, "", "name", 0, s->name, sizeof s->name);
+  const cJSON *d = sr_get(r, root, "", "description", 0);
+  if (d && !cJSON_IsString(d)) sr_fail(r, "", "description", "expected a string");
+  sr_num_pos(r, root, "", "gravity", 0, 0, &s->gravity);
   read_base(r, root, s, g);
-  const cJSON *links = rd_array(r, root, "", "links", 1);
+  const cJSON *links = sr_array(r, root, "", "links", 1);
   g->links_bad = !links;
   if (links) {
     int n = cJSON_GetArraySize(links);
     if (n > CD_MAX_LINKS - 1) {
-      rd_fail(r, "", "links", "at most %d links besides the base", CD_MAX_LINKS - 1);
+      sr_fail(r, "", "links", "at most %d links besides the base", CD_MAX_LINKS - 1);
       n = CD_MAX_LINKS - 1;
     }
     const cJSON *o = links->child;
     for (int k = 0; k < n; k++, o = o->next) {
       char path[RD_PATH];
-      rd_index(path, "links", k);
+      sr_index(path, "links", k);
       cd_link_spec *L = &s->link[k + 1];
       read_link(r, o, path, L);
       if (!L->name[0]) continue;
-      if (reserved_name(L->name)) rd_fail(r, path, "name", "\"%s\" is reserved", L->name);
+      if (reserved_name(L->name)) sr_fail(r, path, "name", "\"%s\" is reserved", L->name);
       for (int i = 1; i <= k; i++)
         if (!strcmp(s->link[i].name, L->name))
-          rd_fail(r, path, "name", "name \"%s\" used twice", L->name);
+          sr_fail(r, path, "name", "name \"%s\" used twice", L->name);
     }
     s->nlink = 1 + n;
   }
@@ -624,7 +624,7 @@ cd_status cd_spec_parse(const char *json, size_t len, const cd_spec_limits *lim,
     if (!cJSON_IsObject(root)) {
       cd_errors_add(err, "", "expected an object");
     } else {
-      rd_given g = {0, 0, 0, 0, 0};
+      sr_given g = {0, 0, 0, 0, 0};
       read_spec(&r, root, s, &g);
       cd_spec_derived_defaults(s, &g);
       cd_spec_check(&r, s, lim, &g);

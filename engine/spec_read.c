@@ -8,7 +8,7 @@
 #include <string.h>
 
 /* Joins parent and key with a dot. */
-void rd_join(char out[RD_PATH], const char *parent, const char *key) {
+void sr_join(char out[RD_PATH], const char *parent, const char *key) {
   int n;
   if (!parent || !*parent)
     n = snprintf(out, RD_PATH, "%s", key);
@@ -20,15 +20,15 @@ void rd_join(char out[RD_PATH], const char *parent, const char *key) {
 }
 
 /* Appends an array index (a path too long is cut, never overrun). */
-void rd_index(char out[RD_PATH], const char *parent, int i) {
+void sr_index(char out[RD_PATH], const char *parent, int i) {
   if (snprintf(out, RD_PATH, "%s[%d]", parent, i) >= RD_PATH) out[RD_PATH - 1] = 0;
 }
 
 /* Records an error at parent.key. */
-void rd_fail(rd *r, const char *parent, const char *key, const char *fmt, ...) {
+void sr_fail(rd *r, const char *parent, const char *key, const char *fmt, ...) {
   char path[RD_PATH], rule[sizeof r->err->e[0].rule];
   va_list ap;
-  rd_join(path, parent, key);
+  sr_join(path, parent, key);
   va_start(ap, fmt);
   vsnprintf(rule, sizeof rule, fmt, ap);
   va_end(ap);
@@ -37,7 +37,7 @@ void rd_fail(rd *r, const char *parent, const char *key, const char *fmt, ...) {
 
 /* Unknown and repeated keys of an object (cJSON keeps both duplicates).
  * O(keys x allowed), so a huge object cannot make it slow. */
-void rd_keys(rd *r, const cJSON *o, const char *path, const char *const *allowed) {
+void sr_keys(rd *r, const cJSON *o, const char *path, const char *const *allowed) {
   unsigned char seen[32] = {0};
   for (const cJSON *c = o->child; c; c = c->next) {
     const char *k = c->string ? c->string : "";
@@ -45,43 +45,43 @@ void rd_keys(rd *r, const cJSON *o, const char *path, const char *const *allowed
     for (int i = 0; i < 32 && allowed[i]; i++)
       if (!strcmp(allowed[i], k)) known = i;
     if (known < 0)
-      rd_fail(r, path, k, "unknown key");
+      sr_fail(r, path, k, "unknown key");
     else if (seen[known])
-      rd_fail(r, path, k, "duplicate key");
+      sr_fail(r, path, k, "duplicate key");
     else
       seen[known] = 1;
   }
 }
 
 /* Looks a key up; absent and required is an error. */
-const cJSON *rd_get(rd *r, const cJSON *o, const char *path, const char *key, int required) {
+const cJSON *sr_get(rd *r, const cJSON *o, const char *path, const char *key, int required) {
   const cJSON *it = o ? cJSON_GetObjectItemCaseSensitive(o, key) : NULL;
-  if (!it && required && o) rd_fail(r, path, key, "is required");
+  if (!it && required && o) sr_fail(r, path, key, "is required");
   return it;
 }
 
 /* Child that must be an object. */
-const cJSON *rd_object(rd *r, const cJSON *o, const char *path, const char *key, int required) {
-  const cJSON *it = rd_get(r, o, path, key, required);
+const cJSON *sr_object(rd *r, const cJSON *o, const char *path, const char *key, int required) {
+  const cJSON *it = sr_get(r, o, path, key, required);
   if (it && !cJSON_IsObject(it)) {
-    rd_fail(r, path, key, "expected an object");
+    sr_fail(r, path, key, "expected an object");
     return NULL;
   }
   return it;
 }
 
 /* Child that must be an array. */
-const cJSON *rd_array(rd *r, const cJSON *o, const char *path, const char *key, int required) {
-  const cJSON *it = rd_get(r, o, path, key, required);
+const cJSON *sr_array(rd *r, const cJSON *o, const char *path, const char *key, int required) {
+  const cJSON *it = sr_get(r, o, path, key, required);
   if (it && !cJSON_IsArray(it)) {
-    rd_fail(r, path, key, "expected an array");
+    sr_fail(r, path, key, "expected an array");
     return NULL;
   }
   return it;
 }
 
 /* The item must be a finite number (cJSON reads 1e999 as inf). */
-int rd_num_item(rd *r, const cJSON *it, const char *path, double *out) {
+int sr_num_item(rd *r, const cJSON *it, const char *path, double *out) {
   if (!cJSON_IsNumber(it)) {
     cd_errors_add(r->err, path, "expected a number");
     return 0;
@@ -95,21 +95,21 @@ int rd_num_item(rd *r, const cJSON *it, const char *path, double *out) {
 }
 
 /* Child that must be a finite number. */
-int rd_num(rd *r, const cJSON *o, const char *path, const char *key, int required, double *out) {
-  const cJSON *it = rd_get(r, o, path, key, required);
+int sr_num(rd *r, const cJSON *o, const char *path, const char *key, int required, double *out) {
+  const cJSON *it = sr_get(r, o, path, key, required);
   if (!it) return 0;
   char p[RD_PATH];
-  rd_join(p, path, key);
-  return rd_num_item(r, it, p, out);
+  sr_join(p, path, key);
+  return sr_num_item(r, it, p, out);
 }
 
 /* Finite number, > 0 or >= 0. */
-int rd_num_pos(rd *r, const cJSON *o, const char *path, const char *key, int required, int positive,
+int sr_num_pos(rd *r, const cJSON *o, const char *path, const char *key, int required, int positive,
                double *out) {
   double v;
-  if (!rd_num(r, o, path, key, required, &v)) return 0;
+  if (!sr_num(r, o, path, key, required, &v)) return 0;
   if (positive ? !(v > 0) : !(v >= 0)) {
-    rd_fail(r, path, key, positive ? "must be > 0" : "must be >= 0");
+    sr_fail(r, path, key, positive ? "must be > 0" : "must be >= 0");
     return 0;
   }
   *out = v;
@@ -117,16 +117,16 @@ int rd_num_pos(rd *r, const cJSON *o, const char *path, const char *key, int req
 }
 
 /* Whole number within [lo, hi]. */
-int rd_int(rd *r, const cJSON *o, const char *path, const char *key, int required, int lo, int hi,
+int sr_int(rd *r, const cJSON *o, const char *path, const char *key, int required, int lo, int hi,
            int *out) {
   double v;
-  if (!rd_num(r, o, path, key, required, &v)) return 0;
+  if (!sr_num(r, o, path, key, required, &v)) return 0;
   if (v != floor(v)) {
-    rd_fail(r, path, key, "expected a whole number");
+    sr_fail(r, path, key, "expected a whole number");
     return 0;
   }
   if (v < lo || v > hi) {
-    rd_fail(r, path, key, "must be in [%d, %d]", lo, hi);
+    sr_fail(r, path, key, "must be in [%d, %d]", lo, hi);
     return 0;
   }
   *out = (int)v;
@@ -134,22 +134,22 @@ int rd_int(rd *r, const cJSON *o, const char *path, const char *key, int require
 }
 
 /* Array of exactly n finite numbers; all entries checked. */
-int rd_vec(rd *r, const cJSON *o, const char *path, const char *key, int n, int required,
+int sr_vec(rd *r, const cJSON *o, const char *path, const char *key, int n, int required,
            double *out) {
   assert(n >= 1 && n <= 8);
-  const cJSON *it = rd_get(r, o, path, key, required);
+  const cJSON *it = sr_get(r, o, path, key, required);
   if (!it) return 0;
   if (!cJSON_IsArray(it) || cJSON_GetArraySize(it) != n) {
-    rd_fail(r, path, key, "expected an array of %d numbers", n);
+    sr_fail(r, path, key, "expected an array of %d numbers", n);
     return 0;
   }
   char p[RD_PATH], pi[RD_PATH];
-  rd_join(p, path, key);
+  sr_join(p, path, key);
   int ok = 1, i = 0;
   double v[8] = {0};
   for (const cJSON *c = it->child; c && i < 8; c = c->next, i++) {
-    rd_index(pi, p, i);
-    if (!rd_num_item(r, c, pi, &v[i])) ok = 0;
+    sr_index(pi, p, i);
+    if (!sr_num_item(r, c, pi, &v[i])) ok = 0;
   }
   if (ok)
     for (i = 0; i < n; i++) out[i] = v[i];
@@ -157,11 +157,11 @@ int rd_vec(rd *r, const cJSON *o, const char *path, const char *key, int n, int 
 }
 
 /* true or false. */
-int rd_bool(rd *r, const cJSON *o, const char *path, const char *key, int required, int *out) {
-  const cJSON *it = rd_get(r, o, path, key, required);
+int sr_bool(rd *r, const cJSON *o, const char *path, const char *key, int required, int *out) {
+  const cJSON *it = sr_get(r, o, path, key, required);
   if (!it) return 0;
   if (!cJSON_IsBool(it)) {
-    rd_fail(r, path, key, "expected true or false");
+    sr_fail(r, path, key, "expected true or false");
     return 0;
   }
   *out = cJSON_IsTrue(it) ? 1 : 0;
@@ -198,21 +198,21 @@ static int utf8_valid(const unsigned char *s) {
   return 1;
 }
 
-int rd_str(rd *r, const cJSON *o, const char *path, const char *key, int required, char *out,
+int sr_str(rd *r, const cJSON *o, const char *path, const char *key, int required, char *out,
            size_t size) {
-  const cJSON *it = rd_get(r, o, path, key, required);
+  const cJSON *it = sr_get(r, o, path, key, required);
   if (!it) return 0;
   if (!cJSON_IsString(it)) {
-    rd_fail(r, path, key, "expected a string");
+    sr_fail(r, path, key, "expected a string");
     return 0;
   }
   size_t n = strlen(it->valuestring);
   if (n >= size) {
-    rd_fail(r, path, key, "longer than %zu bytes", size - 1);
+    sr_fail(r, path, key, "longer than %zu bytes", size - 1);
     return 0;
   }
   if (!utf8_valid((const unsigned char *)it->valuestring)) {
-    rd_fail(r, path, key, "must be valid UTF-8");
+    sr_fail(r, path, key, "must be valid UTF-8");
     return 0;
   }
   memcpy(out, it->valuestring, n + 1);
@@ -220,10 +220,10 @@ int rd_str(rd *r, const cJSON *o, const char *path, const char *key, int require
 }
 
 /* Name usable as a JSON key and CSV column: letters, digits, "_-.". */
-int rd_name(rd *r, const cJSON *o, const char *path, const char *key, int required,
+int sr_name(rd *r, const cJSON *o, const char *path, const char *key, int required,
             char out[CD_NAME_LEN]) {
   char tmp[CD_NAME_LEN];
-  if (!rd_str(r, o, path, key, required, tmp, sizeof tmp)) return 0;
+  if (!sr_str(r, o, path, key, required, tmp, sizeof tmp)) return 0;
   /* names become JSON keys and CSV column names: no control characters,
    * no comma or quote, no space at either end */
   const size_t n = strlen(tmp);
@@ -231,7 +231,7 @@ int rd_name(rd *r, const cJSON *o, const char *path, const char *key, int requir
   for (const unsigned char *c = (const unsigned char *)tmp; *c; c++)
     if (*c < 0x20 || *c == 0x7f || *c == ',' || *c == '"' || *c == '\\') ok = 0;
   if (!ok) {
-    rd_fail(r, path, key,
+    sr_fail(r, path, key,
             "must be 1 to %d characters without control characters, commas, quotes or "
             "backslashes, and no space at either end",
             CD_NAME_LEN - 1);
@@ -242,9 +242,9 @@ int rd_name(rd *r, const cJSON *o, const char *path, const char *key, int requir
 }
 
 /* One string out of a fixed set. */
-int rd_enum(rd *r, const cJSON *o, const char *path, const char *key, const char *const *names,
+int sr_enum(rd *r, const cJSON *o, const char *path, const char *key, const char *const *names,
             int required, int *out) {
-  const cJSON *it = rd_get(r, o, path, key, required);
+  const cJSON *it = sr_get(r, o, path, key, required);
   if (!it) return 0;
   if (cJSON_IsString(it))
     for (int i = 0; names[i]; i++)
@@ -256,6 +256,6 @@ int rd_enum(rd *r, const cJSON *o, const char *path, const char *key, const char
   size_t used = 0;
   for (int i = 0; names[i] && used < sizeof list; i++)
     used += (size_t)snprintf(list + used, sizeof list - used, "%s\"%s\"", i ? ", " : "", names[i]);
-  rd_fail(r, path, key, "must be one of %s", list);
+  sr_fail(r, path, key, "must be one of %s", list);
   return 0;
 }

@@ -19,42 +19,42 @@ typedef struct {
 cJSON *cd_json_parse(const char *json, size_t len, cd_errors *err, cd_status *st);
 
 /* out = parent + "." + key (or key alone at the top). */
-void rd_join(char out[RD_PATH], const char *parent, const char *key);
+void sr_join(char out[RD_PATH], const char *parent, const char *key);
 /* out = parent + "[i]". */
-void rd_index(char out[RD_PATH], const char *parent, int i);
+void sr_index(char out[RD_PATH], const char *parent, int i);
 /* Error at parent.key. */
-void rd_fail(rd *r, const char *parent, const char *key, const char *fmt, ...)
+void sr_fail(rd *r, const char *parent, const char *key, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 /* Flags every key of o not in allowed (NULL-terminated) and every
  * repeated key. */
-void rd_keys(rd *r, const cJSON *o, const char *path, const char *const *allowed);
+void sr_keys(rd *r, const cJSON *o, const char *path, const char *const *allowed);
 
 /* Child key of o, or NULL; "is required" when required and absent. */
-const cJSON *rd_get(rd *r, const cJSON *o, const char *path, const char *key, int required);
-const cJSON *rd_object(rd *r, const cJSON *o, const char *path, const char *key, int required);
-const cJSON *rd_array(rd *r, const cJSON *o, const char *path, const char *key, int required);
+const cJSON *sr_get(rd *r, const cJSON *o, const char *path, const char *key, int required);
+const cJSON *sr_object(rd *r, const cJSON *o, const char *path, const char *key, int required);
+const cJSON *sr_array(rd *r, const cJSON *o, const char *path, const char *key, int required);
 /* A finite number. */
-int rd_num(rd *r, const cJSON *o, const char *path, const char *key, int required, double *out);
-/* rd_num that must also be > 0 (positive) or >= 0 (!positive). */
-int rd_num_pos(rd *r, const cJSON *o, const char *path, const char *key, int required, int positive,
+int sr_num(rd *r, const cJSON *o, const char *path, const char *key, int required, double *out);
+/* sr_num that must also be > 0 (positive) or >= 0 (!positive). */
+int sr_num_pos(rd *r, const cJSON *o, const char *path, const char *key, int required, int positive,
                double *out);
 /* A whole number in [lo, hi]. */
-int rd_int(rd *r, const cJSON *o, const char *path, const char *key, int required, int lo, int hi,
+int sr_int(rd *r, const cJSON *o, const char *path, const char *key, int required, int lo, int hi,
            int *out);
 /* An array of exactly n finite numbers. */
-int rd_vec(rd *r, const cJSON *o, const char *path, const char *key, int n, int required,
+int sr_vec(rd *r, const cJSON *o, const char *path, const char *key, int n, int required,
            double *out);
 /* A finite number given the item itself (path is the item's own path). */
-int rd_num_item(rd *r, const cJSON *it, const char *path, double *out);
-int rd_bool(rd *r, const cJSON *o, const char *path, const char *key, int required, int *out);
+int sr_num_item(rd *r, const cJSON *it, const char *path, double *out);
+int sr_bool(rd *r, const cJSON *o, const char *path, const char *key, int required, int *out);
 /* A string shorter than size bytes. */
-int rd_str(rd *r, const cJSON *o, const char *path, const char *key, int required, char *out,
+int sr_str(rd *r, const cJSON *o, const char *path, const char *key, int required, char *out,
            size_t size);
 /* A name: 1..CD_NAME_LEN-1 characters out of letters, digits, "_-.". */
-int rd_name(rd *r, const cJSON *o, const char *path, const char *key, int required,
+int sr_name(rd *r, const cJSON *o, const char *path, const char *key, int required,
             char out[CD_NAME_LEN]);
 /* One of the NULL-terminated names; *out = its index. */
-int rd_enum(rd *r, const cJSON *o, const char *path, const char *key, const char *const *names,
+int sr_enum(rd *r, const cJSON *o, const char *path, const char *key, const char *const *names,
             int required, int *out);
 
 /* Most knots a drive table may have. */
@@ -65,11 +65,11 @@ typedef struct {
   int output_dt, beta, gamma;
   int sdes_bad;  /* reading base.sdes gave errors */
   int links_bad; /* "links" missing or not an array */
-} rd_given;
+} sr_given;
 
 /* Rules across fields (support stiffness, output_dt, step limit, Newmark
  * stability); fields that failed to read keep their defaults. */
-void cd_spec_check(rd *r, const cd_spec *s, const cd_spec_limits *lim, const rd_given *g);
+void cd_spec_check(rd *r, const cd_spec *s, const cd_spec_limits *lim, const sr_given *g);
 /* Inertia [Ixx Iyy Izz Ixy Ixz Iyz] at path: positive definite (or, for a
  * load, semi-definite) and the triangle inequality of its principal
  * moments. */
@@ -78,6 +78,6 @@ void cd_spec_check_inertia(rd *r, const char *path, const double I[6], int defin
 void cd_spec_principal_moments(const double I[6], double lam[3]);
 /* Fills the defaults that depend on other fields (output_dt, HHT's beta and
  * gamma) where the text left them out. */
-void cd_spec_derived_defaults(cd_spec *s, const rd_given *g);
+void cd_spec_derived_defaults(cd_spec *s, const sr_given *g);
 
 #endif

@@ -72,7 +72,7 @@ void cd_spec_check_inertia(rd *r, const char *path, const double I[6], int defin
 }
 
 /* Rules between fields; each runs only on fields that were read. */
-void cd_spec_check(rd *r, const cd_spec *s, const cd_spec_limits *lim, const rd_given *g) {
+void cd_spec_check(rd *r, const cd_spec *s, const cd_spec_limits *lim, const sr_given *g) {
   if (s->support == CD_SUPPORT_FLEXIBLE && !g->sdes_bad) {
     int stiff = 0;
     for (int k = 0; k < s->nsde; k++)
@@ -95,12 +95,12 @@ void cd_spec_check(rd *r, const cd_spec *s, const cd_spec_limits *lim, const rd_
   /* unconditional stability of Newmark's method (and HHT's) */
   const char *ip = "simulation.integrator";
   if (!(s->gamma >= 0.5)) {
-    rd_fail(r, ip, "gamma", "must be >= 1/2 (stability)");
+    sr_fail(r, ip, "gamma", "must be >= 1/2 (stability)");
   } else {
     double bmin = (s->gamma + 0.5) * (s->gamma + 0.5) / 4;
     /* HHT's default beta equals this bound exactly in exact arithmetic;
      * the two roundings may leave it an ulp or two below (1e-12 relative) */
     if (!(s->beta >= bmin * (1 - 1e-12)))
-      rd_fail(r, ip, "beta", "must be >= (gamma + 1/2)^2 / 4 = %.17g (stability)", bmin);
+      sr_fail(r, ip, "beta", "must be >= (gamma + 1/2)^2 / 4 = %.17g (stability)", bmin);
   }
 }

@@ -137,7 +137,7 @@ static void short_name(const char *path, char *out, size_t n) {
 static int read_axis(rd *r, const cJSON *a, const char *path, axis *ax) {
   static const char *const keys[] = {"path",   "values",   "range", "label",
                                      "labels", "variants", NULL};
-  rd_keys(r, a, path, keys);
+  sr_keys(r, a, path, keys);
   const cJSON *p = cJSON_GetObjectItemCaseSensitive(a, "path");
   const cJSON *vals = cJSON_GetObjectItemCaseSensitive(a, "values");
   const cJSON *range = cJSON_GetObjectItemCaseSensitive(a, "range");
@@ -148,7 +148,7 @@ static int read_axis(rd *r, const cJSON *a, const char *path, axis *ax) {
   if (vars) {
     if (!cJSON_IsArray(vars) || cJSON_GetArraySize(vars) < 1 ||
         cJSON_GetArraySize(vars) > MAX_OPTIONS) {
-      rd_fail(r, path, "variants", "must be an array of 1 to %d variants", MAX_OPTIONS);
+      sr_fail(r, path, "variants", "must be an array of 1 to %d variants", MAX_OPTIONS);
       return -1;
     }
     ax->n = cJSON_GetArraySize(vars);
@@ -158,19 +158,19 @@ static int read_axis(rd *r, const cJSON *a, const char *path, axis *ax) {
     const cJSON *v;
     cJSON_ArrayForEach(v, vars) {
       char vp[RD_PATH];
-      rd_index(vp, path, i);
+      sr_index(vp, path, i);
       option *o = &ax->o[i++];
       const cJSON *vl = cJSON_GetObjectItemCaseSensitive(v, "label");
       const cJSON *set = cJSON_GetObjectItemCaseSensitive(v, "set");
       if (!cJSON_IsString(vl) || !cJSON_IsObject(set)) {
-        rd_fail(r, vp, "", "a variant is {\"label\": text, \"set\": {path: value, ...}}");
+        sr_fail(r, vp, "", "a variant is {\"label\": text, \"set\": {path: value, ...}}");
         continue;
       }
       snprintf(o->label, sizeof o->label, "%s", vl->valuestring);
       const cJSON *kv;
       cJSON_ArrayForEach(kv, set) {
         if (o->nset == MAX_SETS) {
-          rd_fail(r, vp, "set", "at most %d paths", MAX_SETS);
+          sr_fail(r, vp, "set", "at most %d paths", MAX_SETS);
           break;
         }
         o->path[o->nset] = kv->string;
@@ -180,26 +180,26 @@ static int read_axis(rd *r, const cJSON *a, const char *path, axis *ax) {
     return 0;
   }
   if (!cJSON_IsString(p)) {
-    rd_fail(r, path, "path", "is required (or give \"variants\")");
+    sr_fail(r, path, "path", "is required (or give \"variants\")");
     return -1;
   }
   if (cJSON_IsArray(vals) == !!range) {
-    rd_fail(r, path, "values", "give either values or range");
+    sr_fail(r, path, "values", "give either values or range");
     return -1;
   }
   if (range) {
     double from = 0, to = 0;
     int n = 0, lg = 0;
     char rp[RD_PATH];
-    rd_join(rp, path, "range");
+    sr_join(rp, path, "range");
     static const char *const rkeys[] = {"from", "to", "n", "log", NULL};
-    rd_keys(r, range, rp, rkeys);
-    int ok = rd_num(r, range, rp, "from", 1, &from) & rd_num(r, range, rp, "to", 1, &to) &
-             rd_int(r, range, rp, "n", 1, 1, MAX_OPTIONS, &n);
-    rd_bool(r, range, rp, "log", 0, &lg);
+    sr_keys(r, range, rp, rkeys);
+    int ok = sr_num(r, range, rp, "from", 1, &from) & sr_num(r, range, rp, "to", 1, &to) &
+             sr_int(r, range, rp, "n", 1, 1, MAX_OPTIONS, &n);
+    sr_bool(r, range, rp, "log", 0, &lg);
     if (!ok) return -1;
     if (lg && (from <= 0 || to <= 0)) {
-      rd_fail(r, rp, "from", "a log range needs from > 0 and to > 0");
+      sr_fail(r, rp, "from", "a log range needs from > 0 and to > 0");
       return -1;
     }
     ax->own = cJSON_CreateArray();
@@ -212,7 +212,7 @@ static int read_axis(rd *r, const cJSON *a, const char *path, axis *ax) {
   }
   ax->n = cJSON_GetArraySize(vals);
   if (ax->n < 1 || ax->n > MAX_OPTIONS) {
-    rd_fail(r, path, "values", "must hold 1 to %d values", MAX_OPTIONS);
+    sr_fail(r, path, "values", "must hold 1 to %d values", MAX_OPTIONS);
     return -1;
   }
   ax->o = calloc((size_t)ax->n, sizeof(option));
@@ -268,8 +268,8 @@ static int make_variant(rd *r, const cJSON *base, const axis *ax, int nax, const
       const char *why = "cannot set";
       if (set_path(t, o->path[s], o->value[s], &why) < 0) {
         char vp[RD_PATH];
-        rd_index(vp, "variants", k);
-        rd_fail(r, vp, "", "%s: %s", o->path[s], why);
+        sr_index(vp, "variants", k);
+        sr_fail(r, vp, "", "%s: %s", o->path[s], why);
       }
       cJSON_DeleteItemFromObjectCaseSensitive(changes, o->path[s]);
       cJSON_AddItemToObject(changes, o->path[s], cJSON_Duplicate(o->value[s], 1));
@@ -335,29 +335,29 @@ cd_status cd_study_parse(const char *json, size_t len, const cd_spec_limits *lim
     goto done;
   }
   static const char *const keys[] = {"name", "description", "base", "vary", "combine", NULL};
-  rd_keys(&r, root, "", keys);
-  rd_str(&r, root, "", "name", 0, st->name, sizeof st->name);
+  sr_keys(&r, root, "", keys);
+  sr_str(&r, root, "", "name", 0, st->name, sizeof st->name);
   const cJSON *b = cJSON_GetObjectItemCaseSensitive(root, "base");
   if (!b || (cJSON_IsString(b) && !strcmp(b->valuestring, "reference"))) {
     base = cJSON_Parse(cd_reference_spec_json());
   } else if (cJSON_IsObject(b)) {
     base = cJSON_Duplicate(b, 1);
   } else {
-    rd_fail(&r, "", "base", "must be a crane spec object or \"reference\"");
+    sr_fail(&r, "", "base", "must be a crane spec object or \"reference\"");
   }
   static const char *const combines[] = {"grid", "zip", NULL};
   int zip = 0;
-  rd_enum(&r, root, "", "combine", combines, 0, &zip);
-  const cJSON *vary = rd_array(&r, root, "", "vary", 1);
+  sr_enum(&r, root, "", "combine", combines, 0, &zip);
+  const cJSON *vary = sr_array(&r, root, "", "vary", 1);
   if (vary && (cJSON_GetArraySize(vary) < 1 || cJSON_GetArraySize(vary) > MAX_AXES))
-    rd_fail(&r, "", "vary", "must hold 1 to %d parameters", MAX_AXES);
+    sr_fail(&r, "", "vary", "must hold 1 to %d parameters", MAX_AXES);
   else if (vary) {
     const cJSON *a;
     cJSON_ArrayForEach(a, vary) {
       char ap[RD_PATH];
-      rd_index(ap, "vary", nax);
+      sr_index(ap, "vary", nax);
       if (!cJSON_IsObject(a)) {
-        rd_fail(&r, ap, "", "expected an object");
+        sr_fail(&r, ap, "", "expected an object");
         ax[nax++] = (axis){0};
         continue;
       }
@@ -369,14 +369,14 @@ cd_status cd_study_parse(const char *json, size_t len, const cd_spec_limits *lim
   for (int a = 0; a < nax; a++) {
     if (zip && ax[a].n != ax[0].n) {
       char ap[RD_PATH];
-      rd_index(ap, "vary", a);
-      rd_fail(&r, ap, "",
+      sr_index(ap, "vary", a);
+      sr_fail(&r, ap, "",
               "\"zip\" needs as many values in every parameter (%d here, %d in the first)", ax[a].n,
               ax[0].n);
     }
     if (!zip) count = count * ax[a].n > CD_MAX_VARIANTS ? CD_MAX_VARIANTS + 1 : count * ax[a].n;
   }
-  if (count > CD_MAX_VARIANTS) rd_fail(&r, "", "vary", "more than %d variants", CD_MAX_VARIANTS);
+  if (count > CD_MAX_VARIANTS) sr_fail(&r, "", "vary", "more than %d variants", CD_MAX_VARIANTS);
   if (nax < 1 || count < 1) status = CD_ESPEC; /* failed, but err was too full to say so */
   if (err->n > before || status != CD_OK) goto done;
   st->v = calloc((size_t)count, sizeof(cd_variant));

@@ -218,13 +218,13 @@ void *cd_overlay_scene(const cd_scene *s, const unsigned char *rgba, void *reuse
   if (s->legend && s->nlab > 0) {
     cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
     cairo_set_font_size(cr, 14 * sc);
-    double tw = 0;
+    double lw = 0;
     for (int i = 0; i < s->nlab; i++) {
       cairo_text_extents_t e;
       cairo_text_extents(cr, s->lab[i].text, &e);
-      tw = fmax(tw, e.x_advance);
+      lw = fmax(lw, e.x_advance);
     }
-    double row = 21 * sc, bw = fmax(150 * sc, tw + 66 * sc), bh = (s->nlab + 1) * row + 12 * sc;
+    double row = 21 * sc, bw = fmax(150 * sc, lw + 66 * sc), bh = (s->nlab + 1) * row + 12 * sc;
     double bx = w - bw - 20 * sc, by = 20 * sc;
     cairo_rectangle(cr, bx, by, bw, bh);
     cairo_set_source_rgba(cr, 1, 1, 1, 0.9);

@@ -10,10 +10,10 @@
 #include <string.h>
 
 /* Empty document. */
-void rd_init(rdoc *d) { memset(d, 0, sizeof *d); }
+void rdoc_init(rdoc *d) { memset(d, 0, sizeof *d); }
 
 /* Frees every block. */
-void rd_free(rdoc *d) {
+void rdoc_free(rdoc *d) {
   for (int i = 0; i < d->n; i++) {
     rblock *b = &d->b[i];
     free(b->text);
@@ -67,7 +67,7 @@ static void set_text(rdoc *d, rblock *b, const char *prefix, const char *fmt, va
 }
 
 /* A numbered heading ("2.1  Drives"). */
-void rd_heading(rdoc *d, int level, const char *fmt, ...) {
+void rdoc_heading(rdoc *d, int level, const char *fmt, ...) {
   rblock *b = push(d, RB_HEADING);
   if (!b) return;
   char pre[32];
@@ -83,7 +83,7 @@ void rd_heading(rdoc *d, int level, const char *fmt, ...) {
 }
 
 /* A paragraph, or a warning when warn. */
-void rd_para(rdoc *d, int warn, const char *fmt, ...) {
+void rdoc_para(rdoc *d, int warn, const char *fmt, ...) {
   rblock *b = push(d, RB_PARA);
   if (!b) return;
   b->warn = warn;
@@ -94,7 +94,7 @@ void rd_para(rdoc *d, int warn, const char *fmt, ...) {
 }
 
 /* A table with a numbered caption; cells follow. */
-void rd_table(rdoc *d, const char *align, const char *fmt, ...) {
+void rdoc_table(rdoc *d, const char *align, const char *fmt, ...) {
   rblock *b = push(d, RB_TABLE);
   if (!b) return;
   b->ncol = (int)strlen(align);
@@ -109,7 +109,7 @@ void rd_table(rdoc *d, const char *align, const char *fmt, ...) {
 }
 
 /* A list of name / value pairs; cells follow. */
-void rd_fields(rdoc *d) {
+void rdoc_fields(rdoc *d) {
   rblock *b = push(d, RB_FIELDS);
   if (!b) return;
   b->ncol = 2;
@@ -117,10 +117,10 @@ void rd_fields(rdoc *d) {
 }
 
 /* The place of the contents. */
-void rd_toc(rdoc *d) { push(d, RB_TOC); }
+void rdoc_toc(rdoc *d) { push(d, RB_TOC); }
 
 /* One more cell of the last table or field list. */
-void rd_cell(rdoc *d, const char *fmt, ...) {
+void rdoc_cell(rdoc *d, const char *fmt, ...) {
   if (d->oom || d->n == 0) return;
   rblock *b = &d->b[d->n - 1];
   if (b->kind != RB_TABLE && b->kind != RB_FIELDS) return;
@@ -144,7 +144,7 @@ void rd_cell(rdoc *d, const char *fmt, ...) {
 }
 
 /* A figure of PNG bytes with a numbered caption (non-PNG bytes are dropped). */
-void rd_figure(rdoc *d, unsigned char *png, size_t len, double width, const char *fmt, ...) {
+void rdoc_figure(rdoc *d, unsigned char *png, size_t len, double width, const char *fmt, ...) {
   rblock *b = push(d, RB_FIGURE);
   if (!b || len < 24 || memcmp(png, "\x89PNG", 4) != 0) {
     free(png);
@@ -167,7 +167,7 @@ void rd_figure(rdoc *d, unsigned char *png, size_t len, double width, const char
 
 /* ------------------------------------------------------------- numbers */
 
-const char *const rd_conventions =
+const char *const rdoc_conventions =
     "Conventions: SI units; forces are given in kN and torques in kN m with 3 decimals "
     "(to 1 N or 1 N m), times in s, lengths in m, angles in degrees and ratios with 3 "
     "decimals, deviations in mm with 2 decimals, stiffness and damping with 4 significant "
@@ -176,7 +176,7 @@ const char *const rd_conventions =
     "are the SDE forces c d + b d' as the result gives them (negative in compression).";
 
 /* N or N m as kN with 3 decimals. */
-const char *rd_kn(char *buf, double v) {
+const char *rdoc_kn(char *buf, double v) {
   if (!isfinite(v)) return memcpy(buf, "-", sizeof "-");
   snprintf(buf, RD_NUM, "%.3f", v / 1000);
   if (!strcmp(buf, "-0.000")) memcpy(buf, "0.000", sizeof "0.000");
@@ -184,7 +184,7 @@ const char *rd_kn(char *buf, double v) {
 }
 
 /* 3 decimals. */
-const char *rd_f3(char *buf, double v) {
+const char *rdoc_f3(char *buf, double v) {
   if (!isfinite(v)) return memcpy(buf, "-", sizeof "-");
   snprintf(buf, RD_NUM, "%.3f", v);
   if (!strcmp(buf, "-0.000")) memcpy(buf, "0.000", sizeof "0.000");
@@ -192,7 +192,7 @@ const char *rd_f3(char *buf, double v) {
 }
 
 /* 4 significant digits, exponent outside 0.01..1e5. */
-const char *rd_g4(char *buf, double v) {
+const char *rdoc_g4(char *buf, double v) {
   if (!isfinite(v)) return memcpy(buf, "-", sizeof "-");
   if (v == 0) return memcpy(buf, "0", sizeof "0");
   if (fabs(v) >= 0.01 && fabs(v) < 1e5)
@@ -212,10 +212,10 @@ static int run_report(int html, cd_renderer *r, const cd_model *m, const cd_resu
   *len = 0;
   if (!m || !res) return CD_RENDER_EFAIL;
   rdoc d;
-  rd_init(&d);
-  int rc = rd_build_run(&d, r, m, res, modes, o);
-  if (rc == 0) rc = html ? rd_html(&d, out, len) : rd_pdf(&d, out, len);
-  rd_free(&d);
+  rdoc_init(&d);
+  int rc = rdoc_build_run(&d, r, m, res, modes, o);
+  if (rc == 0) rc = html ? rdoc_html(&d, out, len) : rdoc_pdf(&d, out, len);
+  rdoc_free(&d);
   return rc;
 }
 
@@ -227,10 +227,10 @@ static int study_report(int html, cd_renderer *r, const cd_study *st, const cd_s
   *len = 0;
   if (!st || !items) return CD_RENDER_EFAIL;
   rdoc d;
-  rd_init(&d);
-  int rc = rd_build_study(&d, r, st, items, twins, o);
-  if (rc == 0) rc = html ? rd_html(&d, out, len) : rd_pdf(&d, out, len);
-  rd_free(&d);
+  rdoc_init(&d);
+  int rc = rdoc_build_study(&d, r, st, items, twins, o);
+  if (rc == 0) rc = html ? rdoc_html(&d, out, len) : rdoc_pdf(&d, out, len);
+  rdoc_free(&d);
   return rc;
 }
 

@@ -76,7 +76,7 @@ static void table(cd_buf *b, const rblock *k) {
 }
 
 /* The document as one HTML file. */
-int rd_html(const rdoc *d, unsigned char **out, size_t *len) {
+int rdoc_html(const rdoc *d, unsigned char **out, size_t *len) {
   *out = NULL;
   *len = 0;
   cd_buf b = {0};

@@ -39,45 +39,45 @@ typedef struct {
   int nsec, nsub, ntab, nfig;
 } rdoc;
 
-void rd_init(rdoc *d);
-void rd_free(rdoc *d);
+void rdoc_init(rdoc *d);
+void rdoc_free(rdoc *d);
 /* A numbered heading ("2.1 Drive forces"). */
-void rd_heading(rdoc *d, int level, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+void rdoc_heading(rdoc *d, int level, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 /* A paragraph (warn: a highlighted note). */
-void rd_para(rdoc *d, int warn, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+void rdoc_para(rdoc *d, int warn, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 /* Starts a table with a numbered caption ("Table 3: ..."); align holds one
- * 'l' or 'r' per column; then rd_cell for the header and every row. */
-void rd_table(rdoc *d, const char *align, const char *fmt, ...)
+ * 'l' or 'r' per column; then rdoc_cell for the header and every row. */
+void rdoc_table(rdoc *d, const char *align, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 /* Starts a list of name / value pairs (the title block). */
-void rd_fields(rdoc *d);
+void rdoc_fields(rdoc *d);
 /* The table of contents: every heading with its page (PDF) or link (HTML). */
-void rd_toc(rdoc *d);
+void rdoc_toc(rdoc *d);
 /* Appends a cell to the last table or field list. */
-void rd_cell(rdoc *d, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+void rdoc_cell(rdoc *d, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 /* A figure of PNG bytes (taken over, freed by the document) spanning
  * `width` of the text width, with a numbered caption. */
-void rd_figure(rdoc *d, unsigned char *png, size_t len, double width, const char *fmt, ...)
+void rdoc_figure(rdoc *d, unsigned char *png, size_t len, double width, const char *fmt, ...)
     __attribute__((format(printf, 5, 6)));
 /* The document as PDF (A4 pages, numbered) or HTML bytes; 0 ok, -3 failure. */
-int rd_pdf(const rdoc *d, unsigned char **out, size_t *len);
-int rd_html(const rdoc *d, unsigned char **out, size_t *len);
+int rdoc_pdf(const rdoc *d, unsigned char **out, size_t *len);
+int rdoc_html(const rdoc *d, unsigned char **out, size_t *len);
 
 /* Numbers as the report prints them (the stated rounding): */
 /* N or N m as kN / kN m with 3 decimals (1 N). */
-const char *rd_kn(char *buf, double v);
+const char *rdoc_kn(char *buf, double v);
 /* "%.3f" (s, m, ratios, degrees); "-" for non-finite values. */
-const char *rd_f3(char *buf, double v);
+const char *rdoc_f3(char *buf, double v);
 /* A value of any size with 4 significant digits ("5.000e+05"). */
-const char *rd_g4(char *buf, double v);
+const char *rdoc_g4(char *buf, double v);
 enum { RD_NUM = 40 };
 /* The paragraph stating units and rounding (every report prints it). */
-extern const char *const rd_conventions;
+extern const char *const rdoc_conventions;
 
 /* Document of one run / of a study (content only). 0 ok, -3 no memory. */
-int rd_build_run(rdoc *d, cd_renderer *r, const cd_model *m, const cd_result *res,
-                 const cd_report_modes *modes, const cd_report_opts *o);
-int rd_build_study(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study_item *items,
-                   const cd_study_item *twins, const cd_report_opts *o);
+int rdoc_build_run(rdoc *d, cd_renderer *r, const cd_model *m, const cd_result *res,
+                   const cd_report_modes *modes, const cd_report_opts *o);
+int rdoc_build_study(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study_item *items,
+                     const cd_study_item *twins, const cd_report_opts *o);
 
 #endif

@@ -489,7 +489,7 @@ static cairo_surface_t *pdf_surface(cd_buf *b, const rdoc *d) {
 }
 
 /* The document as A4 PDF pages. */
-int rd_pdf(const rdoc *d, unsigned char **out, size_t *len) {
+int rdoc_pdf(const rdoc *d, unsigned char **out, size_t *len) {
   *out = NULL;
   *len = 0;
   cd_buf b = {0};

@@ -29,45 +29,46 @@ static void title_block(rdoc *d, const cd_study *st, const cd_study_item *items)
   for (int i = 0; i < st->nvariant; i++)
     if (ran(&items[i])) ok++, first = first < 0 ? i : first;
   char a[RD_NUM], b[RD_NUM], c[RD_NUM], e[RD_NUM], f[RD_NUM];
-  rd_fields(d);
-  rd_cell(d, "Study");
-  rd_cell(d, "%s", st->name);
-  rd_cell(d, "Engine");
-  rd_cell(d, "cranedyn %s, build %s", CD_VERSION, cd_engine_build());
-  rd_cell(d, "Variants");
-  rd_cell(d, "%d (%d ran to the end, %d failed), compared with %d rigid-support twins",
-          st->nvariant, ok, st->nvariant - ok, st->ntwin);
+  rdoc_fields(d);
+  rdoc_cell(d, "Study");
+  rdoc_cell(d, "%s", st->name);
+  rdoc_cell(d, "Engine");
+  rdoc_cell(d, "cranedyn %s, build %s", CD_VERSION, cd_engine_build());
+  rdoc_cell(d, "Variants");
+  rdoc_cell(d, "%d (%d ran to the end, %d failed), compared with %d rigid-support twins",
+            st->nvariant, ok, st->nvariant - ok, st->ntwin);
   if (first >= 0) {
     const cd_spec *s = cd_model_spec(items[first].m);
-    rd_cell(d, "Crane");
-    rd_cell(d, "%s", s->name);
-    rd_cell(d, "Integration");
-    rd_cell(d, "%s, beta = %s, gamma = %s, dt = %s s, output every %s s, t_end = %s s (variant %d)",
-            s->method == CD_METHOD_HHT ? "HHT-alpha" : "Newmark", rd_g4(a, s->beta),
-            rd_g4(b, s->gamma), rd_g4(c, s->dt), rd_g4(e, s->output_dt), rd_g4(f, s->t_end),
-            first + 1);
+    rdoc_cell(d, "Crane");
+    rdoc_cell(d, "%s", s->name);
+    rdoc_cell(d, "Integration");
+    rdoc_cell(d,
+              "%s, beta = %s, gamma = %s, dt = %s s, output every %s s, t_end = %s s (variant %d)",
+              s->method == CD_METHOD_HHT ? "HHT-alpha" : "Newmark", rdoc_g4(a, s->beta),
+              rdoc_g4(b, s->gamma), rdoc_g4(c, s->dt), rdoc_g4(e, s->output_dt),
+              rdoc_g4(f, s->t_end), first + 1);
   }
-  rd_cell(d, "Traceability");
-  rd_cell(d, "every variant's spec SHA-256 is listed in table 1");
+  rdoc_cell(d, "Traceability");
+  rdoc_cell(d, "every variant's spec SHA-256 is listed in table 1");
 }
 
 /* The variants: label, status and spec hash. */
 static void variants_table(rdoc *d, const cd_study *st, const cd_study_item *items) {
-  rd_table(d, "rlll", "Variants of the study with their spec SHA-256 (first 16 hex digits)");
-  rd_cell(d, "#");
-  rd_cell(d, "variant");
-  rd_cell(d, "status");
-  rd_cell(d, "spec SHA-256");
+  rdoc_table(d, "rlll", "Variants of the study with their spec SHA-256 (first 16 hex digits)");
+  rdoc_cell(d, "#");
+  rdoc_cell(d, "variant");
+  rdoc_cell(d, "status");
+  rdoc_cell(d, "spec SHA-256");
   for (int i = 0; i < st->nvariant; i++) {
     const cd_study_item *it = &items[i];
-    rd_cell(d, "%d", i + 1);
-    rd_cell(d, "%s", st->v[i].label);
+    rdoc_cell(d, "%d", i + 1);
+    rdoc_cell(d, "%s", st->v[i].label);
     if (it->status == CD_OK)
-      rd_cell(d, "ok");
+      rdoc_cell(d, "ok");
     else
-      rd_cell(d, "%s%s%.60s", cd_status_name(it->status), it->message && *it->message ? ": " : "",
-              it->message ? it->message : "");
-    rd_cell(d, "%.16s", it->m ? cd_model_spec(it->m)->hash_hex : "-");
+      rdoc_cell(d, "%s%s%.60s", cd_status_name(it->status), it->message && *it->message ? ": " : "",
+                it->message ? it->message : "");
+    rdoc_cell(d, "%.16s", it->m ? cd_model_spec(it->m)->hash_hex : "-");
   }
 }
 
@@ -89,65 +90,66 @@ static void forces_table(rdoc *d, const cd_study *st, const cd_study_item *items
   if (nd > 12) nd = 12;
   char align[RD_MAX_COLS + 1] = "rl";
   for (int k = 0; k < nd + 2; k++) align[2 + k] = 'r'; /* zeros after: NUL-ended */
-  rd_table(d, align,
-           "Comparison of the forces: peak drive torques and forces (summary.drives) and the "
-           "smallest and largest vertical SDE force over all supports (summary.sdes, z)");
-  rd_cell(d, "#");
-  rd_cell(d, "variant");
+  rdoc_table(d, align,
+             "Comparison of the forces: peak drive torques and forces (summary.drives) and the "
+             "smallest and largest vertical SDE force over all supports (summary.sdes, z)");
+  rdoc_cell(d, "#");
+  rdoc_cell(d, "variant");
   for (int k = 0; k < nd; k++)
-    rd_cell(d, "%s [%s]", s0->link[r0->drive_link[k]].name,
-            s0->link[r0->drive_link[k]].joint == CD_JOINT_REVOLUTE ? "kN m" : "kN");
-  rd_cell(d, "min Fz [kN]");
-  rd_cell(d, "max Fz [kN]");
+    rdoc_cell(d, "%s [%s]", s0->link[r0->drive_link[k]].name,
+              s0->link[r0->drive_link[k]].joint == CD_JOINT_REVOLUTE ? "kN m" : "kN");
+  rdoc_cell(d, "min Fz [kN]");
+  rdoc_cell(d, "max Fz [kN]");
   char a[RD_NUM];
   for (int i = 0; i < st->nvariant; i++) {
     const cd_study_item *it = &items[i];
-    rd_cell(d, "%d", i + 1);
-    rd_cell(d, "%s", st->v[i].label);
+    rdoc_cell(d, "%d", i + 1);
+    rdoc_cell(d, "%s", st->v[i].label);
     if (!ran(it)) {
-      for (int k = 0; k < nd + 2; k++) rd_cell(d, "-");
+      for (int k = 0; k < nd + 2; k++) rdoc_cell(d, "-");
       continue;
     }
     for (int k = 0; k < nd; k++)
-      rd_cell(d, "%s", k < it->r->ndrive ? rd_kn(a, it->r->summary.drive[k].peak) : "-");
+      rdoc_cell(d, "%s", k < it->r->ndrive ? rdoc_kn(a, it->r->summary.drive[k].peak) : "-");
     double lo, hi;
     fz_range(it, &lo, &hi);
-    rd_cell(d, "%s", rd_kn(a, lo));
-    rd_cell(d, "%s", rd_kn(a, hi));
+    rdoc_cell(d, "%s", rdoc_kn(a, lo));
+    rdoc_cell(d, "%s", rdoc_kn(a, hi));
   }
 }
 
 /* The comparison of the motion: tilt, stability, deviation from rigid. */
 static void motion_table(rdoc *d, const cd_study *st, const cd_study_item *items,
                          const cd_study_item *twins) {
-  rd_table(d, "rlrrrrr",
-           "Comparison of the motion: largest base tilt (summary.max_tilt), smallest load share "
-           "and tipping moment ratio (summary.tipping), the tipping flag and the largest deviation "
-           "of a tracked point from the rigid twin (deviation_from_rigid.max)");
+  rdoc_table(
+      d, "rlrrrrr",
+      "Comparison of the motion: largest base tilt (summary.max_tilt), smallest load share "
+      "and tipping moment ratio (summary.tipping), the tipping flag and the largest deviation "
+      "of a tracked point from the rigid twin (deviation_from_rigid.max)");
   const char *head[] = {
       "#",    "variant",           "max tilt [deg]", "load share", "tipping ratio",
       "flag", "max deviation [mm]"};
-  for (int i = 0; i < 7; i++) rd_cell(d, "%s", head[i]);
+  for (int i = 0; i < 7; i++) rdoc_cell(d, "%s", head[i]);
   char a[RD_NUM];
   for (int i = 0; i < st->nvariant; i++) {
     const cd_study_item *it = &items[i];
-    rd_cell(d, "%d", i + 1);
-    rd_cell(d, "%s", st->v[i].label);
+    rdoc_cell(d, "%d", i + 1);
+    rdoc_cell(d, "%s", st->v[i].label);
     if (!ran(it)) {
-      for (int k = 0; k < 5; k++) rd_cell(d, "-");
+      for (int k = 0; k < 5; k++) rdoc_cell(d, "-");
       continue;
     }
     const cd_summary *u = &it->r->summary;
     const int flex = it->r->nsde > 0;
-    rd_cell(d, "%s", rd_f3(a, u->max_tilt * RAD2DEG));
-    rd_cell(d, "%s", flex ? rd_f3(a, u->min_load_share) : "-");
-    rd_cell(d, "%s", flex ? rd_f3(a, u->tipping_ratio) : "-");
-    rd_cell(d, "%s", flex ? (u->tipping_flag ? "TIPPING" : "ok") : "-");
+    rdoc_cell(d, "%s", rdoc_f3(a, u->max_tilt * RAD2DEG));
+    rdoc_cell(d, "%s", flex ? rdoc_f3(a, u->min_load_share) : "-");
+    rdoc_cell(d, "%s", flex ? rdoc_f3(a, u->tipping_ratio) : "-");
+    rdoc_cell(d, "%s", flex ? (u->tipping_flag ? "TIPPING" : "ok") : "-");
     const double dev = deviation(st, items, twins, i, NULL);
     if (dev >= 0)
-      rd_cell(d, "%.2f", dev * 1000);
+      rdoc_cell(d, "%.2f", dev * 1000);
     else
-      rd_cell(d, "%s", st->v[i].twin < 0 ? "rigid" : "-");
+      rdoc_cell(d, "%s", st->v[i].twin < 0 ? "rigid" : "-");
   }
 }
 
@@ -159,22 +161,22 @@ static void deviation_table(rdoc *d, const cd_study *st, const cd_study_item *it
   if (np > 12) np = 12;
   char align[RD_MAX_COLS + 1] = "rl";
   for (int k = 0; k < np; k++) align[2 + k] = 'r'; /* zeros after: NUL-ended */
-  rd_table(d, align,
-           "Largest distance of each tracked point from its position in the rigid-support run "
-           "over the whole motion (deviation_from_rigid, in mm)");
-  rd_cell(d, "#");
-  rd_cell(d, "variant");
-  for (int k = 0; k < np; k++) rd_cell(d, "%s [mm]", s0->point[k].name);
+  rdoc_table(d, align,
+             "Largest distance of each tracked point from its position in the rigid-support run "
+             "over the whole motion (deviation_from_rigid, in mm)");
+  rdoc_cell(d, "#");
+  rdoc_cell(d, "variant");
+  for (int k = 0; k < np; k++) rdoc_cell(d, "%s [mm]", s0->point[k].name);
   for (int i = 0; i < st->nvariant; i++) {
     double per[CD_MAX_POINTS];
-    rd_cell(d, "%d", i + 1);
-    rd_cell(d, "%s", st->v[i].label);
+    rdoc_cell(d, "%d", i + 1);
+    rdoc_cell(d, "%s", st->v[i].label);
     const double dev = deviation(st, items, twins, i, per);
     for (int k = 0; k < np; k++)
       if (dev >= 0 && k < items[i].r->npoint)
-        rd_cell(d, "%.2f", per[k] * 1000);
+        rdoc_cell(d, "%.2f", per[k] * 1000);
       else
-        rd_cell(d, "%s", st->v[i].twin < 0 ? "rigid" : "-");
+        rdoc_cell(d, "%s", st->v[i].twin < 0 ? "rigid" : "-");
   }
 }
 
@@ -196,16 +198,16 @@ static void overlays(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study
     n++;
   }
   if (n == 0) {
-    rd_para(d, 1, "No variant ran to the end: nothing to overlay.");
+    rdoc_para(d, 1, "No variant ran to the end: nothing to overlay.");
     return;
   }
   int ran_all = 0;
   for (int i = 0; i < st->nvariant; i++) ran_all += ran(&items[i]);
   if (ran_all > n)
-    rd_para(d, 0,
-            "The charts overlay the first %d variants that ran (up to variant %d); "
-            "the tables above hold all %d.",
-            n, last, st->nvariant);
+    rdoc_para(d, 0,
+              "The charts overlay the first %d variants that ran (up to variant %d); "
+              "the tables above hold all %d.",
+              n, last, st->nvariant);
   static const char *const name[3] = {"z", "drives", "supports"};
   static const char *const what[3] = {"Height z(t) of the tracked points",
                                       "Drive torques and forces", "Forces of the SDEs"};
@@ -214,16 +216,16 @@ static void overlays(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study
     unsigned char *png = NULL;
     size_t len = 0;
     if (cd_render_compare_png(r, models, res, labels, n, name[c], NULL, &png, &len) == 0)
-      rd_figure(d, png, len, 0.95,
-                "%s of the variants overlaid: line style per variant, #i as in table 1", what[c]);
+      rdoc_figure(d, png, len, 0.95,
+                  "%s of the variants overlaid: line style per variant, #i as in table 1", what[c]);
     else
-      rd_para(d, 0, "(Chart \"%s\" could not be drawn.)", name[c]);
+      rdoc_para(d, 0, "(Chart \"%s\" could not be drawn.)", name[c]);
   }
 }
 
 /* Content of a study's report. */
-int rd_build_study(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study_item *items,
-                   const cd_study_item *twins, const cd_report_opts *o) {
+int rdoc_build_study(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study_item *items,
+                     const cd_study_item *twins, const cd_report_opts *o) {
   snprintf(d->title, sizeof d->title, "%s", o && o->title ? o->title : "Study report");
   snprintf(d->subtitle, sizeof d->subtitle, "%s", st->name);
   snprintf(d->header, sizeof d->header, "Study: %.70s", st->name);
@@ -232,19 +234,19 @@ int rd_build_study(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study_i
   for (int i = 0; i < st->nvariant && first < 0; i++)
     if (ran(&items[i])) first = i;
   title_block(d, st, items);
-  rd_para(d, 0, "%s", rd_conventions);
-  rd_toc(d);
-  rd_heading(d, 1, "Variants");
+  rdoc_para(d, 0, "%s", rdoc_conventions);
+  rdoc_toc(d);
+  rdoc_heading(d, 1, "Variants");
   variants_table(d, st, items);
-  rd_heading(d, 1, "Comparison");
+  rdoc_heading(d, 1, "Comparison");
   if (first < 0) {
-    rd_para(d, 1, "No variant ran to the end: there is nothing to compare.");
+    rdoc_para(d, 1, "No variant ran to the end: there is nothing to compare.");
     return d->oom ? CD_RENDER_EFAIL : 0;
   }
   forces_table(d, st, items, first);
   motion_table(d, st, items, twins);
   if (items[first].r->npoint > 0) deviation_table(d, st, items, twins, first);
-  rd_heading(d, 1, "Overlaid charts");
+  rdoc_heading(d, 1, "Overlaid charts");
   overlays(d, r, st, items);
   return d->oom ? CD_RENDER_EFAIL : 0;
 }

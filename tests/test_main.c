@@ -1,11 +1,12 @@
 /* Runner of the registered tests: name filter in argv[1]. */
 #include "test.h"
 
+#include "cdutil.h"
+
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 
 #define MAX_TESTS 1024
 
@@ -43,23 +44,15 @@ const char *cd_test_outdir(void) {
   return d;
 }
 
-static int by_name(const void *a, const void *b) {
-  const char *x = *(const char *const *)a, *y = *(const char *const *)b;
-  return strcmp(x, y);
-}
-
 int main(int argc, char **argv) {
   const char *filter = argc > 1 ? argv[1] : NULL;
   int passed = 0, failed = 0;
-  (void)by_name;
   for (int i = 0; i < ntests; i++) {
     if (filter && !strstr(tests[i].name, filter)) continue;
-    struct timespec t0, t1;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
+    const double t0 = cd_clock_s();
     current_failed = 0;
     tests[i].fn();
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    double ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
+    const double ms = (cd_clock_s() - t0) * 1e3;
     printf("%s %-48s (%.0f ms)\n", current_failed ? "FAIL" : "ok  ", tests[i].name, ms);
     fflush(stdout);
     if (current_failed)

@@ -7,7 +7,6 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 /* xorshift64*: reproducible bit patterns. */
 static uint64_t next_u64(uint64_t *s) {
@@ -138,26 +137,4 @@ TEST(numfmt_text_shape) {
     b[n] = 0;
     CHECK_MSG(!strcmp(b, c[i].s), "%a: \"%s\", wanted \"%s\"", c[i].x, b, c[i].s);
   }
-}
-
-TEST(numfmt_speed_against_printf) {
-  enum { N = 200000 };
-  double *v = malloc(N * sizeof *v);
-  uint64_t s = 777;
-  for (int i = 0; i < N; i++)
-    v[i] = ((double)(next_u64(&s) >> 11) / 9007199254740992.0 - 0.5) * 1e4;
-  char b[64];
-  size_t sum = 0;
-  struct timespec t0, t1, t2;
-  clock_gettime(CLOCK_MONOTONIC, &t0);
-  for (int i = 0; i < N; i++) sum += (size_t)cd_fmt_double(b, v[i]);
-  clock_gettime(CLOCK_MONOTONIC, &t1);
-  for (int i = 0; i < N; i++) sum += (size_t)snprintf(b, sizeof b, "%.17g", v[i]);
-  clock_gettime(CLOCK_MONOTONIC, &t2);
-  double ours = (t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec);
-  double theirs = (t2.tv_sec - t1.tv_sec) * 1e9 + (t2.tv_nsec - t1.tv_nsec);
-  printf("numfmt: %.0f ns/number, snprintf %%.17g: %.0f ns/number (%zu chars)\n", ours / N,
-         theirs / N, sum);
-  CHECK(sum > 0);
-  free(v);
 }

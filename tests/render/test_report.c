@@ -165,31 +165,31 @@ TEST(mode_png_decodes_and_modes_differ) {
 
 TEST(report_numbers_round_as_stated) {
   char b[RD_NUM];
-  CHECK(!strcmp(rd_kn(b, 95379.51940378091), "95.380"));
-  CHECK(!strcmp(rd_kn(b, -7350.905311629161), "-7.351"));
-  CHECK(!strcmp(rd_kn(b, -0.4), "0.000")); /* no "-0.000" */
-  CHECK(!strcmp(rd_kn(b, NAN), "-"));
-  CHECK(!strcmp(rd_f3(b, 0.41000000000000003), "0.410"));
-  CHECK(!strcmp(rd_g4(b, 500000.0), "5.000e+05"));
-  CHECK(!strcmp(rd_g4(b, 0.25), "0.25"));
-  CHECK(!strcmp(rd_g4(b, 0), "0"));
+  CHECK(!strcmp(rdoc_kn(b, 95379.51940378091), "95.380"));
+  CHECK(!strcmp(rdoc_kn(b, -7350.905311629161), "-7.351"));
+  CHECK(!strcmp(rdoc_kn(b, -0.4), "0.000")); /* no "-0.000" */
+  CHECK(!strcmp(rdoc_kn(b, NAN), "-"));
+  CHECK(!strcmp(rdoc_f3(b, 0.41000000000000003), "0.410"));
+  CHECK(!strcmp(rdoc_g4(b, 500000.0), "5.000e+05"));
+  CHECK(!strcmp(rdoc_g4(b, 0.25), "0.25"));
+  CHECK(!strcmp(rdoc_g4(b, 0), "0"));
 }
 
 TEST(report_document_numbers_headings_tables_figures) {
   rdoc d;
-  rd_init(&d);
-  rd_heading(&d, 1, "Model");
-  rd_heading(&d, 2, "Links");
-  rd_heading(&d, 2, "Loads");
-  rd_heading(&d, 1, "Forces");
-  rd_heading(&d, 2, "Drives");
-  rd_table(&d, "lr", "First");
-  rd_cell(&d, "a");
-  rd_cell(&d, "%d", 1);
-  rd_table(&d, "lrr", "Second");
+  rdoc_init(&d);
+  rdoc_heading(&d, 1, "Model");
+  rdoc_heading(&d, 2, "Links");
+  rdoc_heading(&d, 2, "Loads");
+  rdoc_heading(&d, 1, "Forces");
+  rdoc_heading(&d, 2, "Drives");
+  rdoc_table(&d, "lr", "First");
+  rdoc_cell(&d, "a");
+  rdoc_cell(&d, "%d", 1);
+  rdoc_table(&d, "lrr", "Second");
   unsigned char *junk = malloc(8);
   memcpy(junk, "notapng", 8);
-  rd_figure(&d, junk, 8, 0.5, "refused"); /* not a PNG: dropped, freed */
+  rdoc_figure(&d, junk, 8, 0.5, "refused"); /* not a PNG: dropped, freed */
   CHECK(!d.oom);
   CHECK(d.n == 7);
   CHECK(!strcmp(d.b[0].text, "1  Model") && !strcmp(d.b[2].text, "1.2  Loads"));
@@ -197,7 +197,7 @@ TEST(report_document_numbers_headings_tables_figures) {
   CHECK(!strcmp(d.b[5].text, "Table 1: First") && d.b[5].ncell == 2 && d.b[5].align[1] == 'r');
   CHECK(!strcmp(d.b[6].text, "Table 2: Second") && d.b[6].ncol == 3);
   CHECK(d.nfig == 0);
-  rd_free(&d);
+  rdoc_free(&d);
 }
 
 TEST(report_pdf_and_html_of_a_run_without_renderer) {
@@ -216,7 +216,7 @@ TEST(report_pdf_and_html_of_a_run_without_renderer) {
   CHECK(!has(html, hlen, "Natural frequencies")); /* modes not given */
   /* the boom's peak as the summary has it, rounded to 1 N m */
   char b[RD_NUM];
-  rd_kn(b, run->res.summary.drive[1].peak);
+  rdoc_kn(b, run->res.summary.drive[1].peak);
   CHECK(has(html, hlen, b));
   free(pdf);
   free(html);
@@ -243,7 +243,7 @@ TEST(report_lists_tipping_warning_events_and_modes_failure) {
   /* 1.2345 is not exact in binary: printf rounds the double it is */
   char t[RD_NUM], row[160];
   snprintf(row, sizeof row, "<td class=\"r\">%s</td><td>E3</td><td>z</td><td>lift-off</td>",
-           rd_f3(t, 1.2345));
+           rdoc_f3(t, 1.2345));
   CHECK_MSG(has(html, n, row), "%s", row);
   CHECK(has(html, n, "touch-down"));
   CHECK(has(html, n, "7 further events are not listed."));
@@ -279,7 +279,7 @@ TEST(report_of_a_study_has_every_variant) {
   snprintf(failed, sizeof failed, "%s: went non-finite at t = 1", cd_status_name(CD_ENAN));
   CHECK_MSG(has(html, n, failed), "%s", failed);
   char b[RD_NUM], want[64];
-  rd_kn(b, run->res.summary.drive[1].peak);
+  rdoc_kn(b, run->res.summary.drive[1].peak);
   CHECK(has(html, n, b));
   const double dev = cd_result_deviation(&run->res, &rigid->res, NULL);
   snprintf(want, sizeof want, "%.2f", dev * 1000);
