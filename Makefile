@@ -242,7 +242,7 @@ bench: all $(BENCH_ENGINE) $(RENDER_BENCH)
 # make fmt-check lists the files fmt would change and never fails.
 FMT_FILES ?= $(sort $(wildcard engine/*.[ch] render/*.[ch] server/*.[ch] cli/*.[ch] \
   tests/*.[ch] tests/*/*.[ch] bench/*.[ch]))
-.PHONY: fmt-check lint-cppcheck
+.PHONY: fmt-check lint-cppcheck lint-duplicates
 fmt:
 	$(Q)clang-format -i --style=file $(FMT_FILES)
 
@@ -251,7 +251,8 @@ fmt-check:
 	  clang-format --style=file "$$f" | cmp -s - "$$f" || { echo "fmt: $$f differs"; n=$$((n+1)); }; \
 	done; echo "fmt-check: $$n of $(words $(FMT_FILES)) files differ from .clang-format (make fmt fixes them)"
 
-# make lint: cppcheck, then clang-tidy (.clang-tidy) on every source.
+# make lint: cppcheck, the repeated-code check, then clang-tidy (.clang-tidy)
+# on every source.
 # clang-tidy runs once per file: clang-tidy 14 given several files reports
 # a false "vsnprintf called with an uninitialized va_list" in every file
 # after the first (LLVM bug 41311); one file per run also lets `make -j lint`
@@ -259,7 +260,12 @@ fmt-check:
 # system-header warnings is dropped; the exit status is clang-tidy's.
 LINT_SRC := $(ENGINE_SRC) $(RENDER_SRC) $(SERVER_SRC) $(wildcard server/main.c) $(CLI_SRC)
 TIDY_FLAGS := $(CPPFLAGS_ALL) $(LAYER_ALL) -std=c11
-lint: lint-cppcheck $(LINT_SRC:%=lint-tidy/%)
+lint: lint-cppcheck lint-duplicates $(LINT_SRC:%=lint-tidy/%)
+
+# no identical twins in the product code (scripts/check-duplicates.sh;
+# skipped where the `duplicates` tool is not installed)
+lint-duplicates:
+	$(Q)bash scripts/check-duplicates.sh
 
 lint-cppcheck:
 	$(Q)cppcheck --quiet --error-exitcode=1 --enable=warning,performance,portability --inline-suppr --suppress=missingIncludeSystem -Iengine -Irender -Iserver engine render server cli

@@ -72,6 +72,16 @@ static void variants_table(rdoc *d, const cd_study *st, const cd_study_item *ite
   }
 }
 
+/* Starts the row of variant i: its number and label; a variant that did
+ * not run gets ndash "-" cells and 0. */
+static int variant_row(rdoc *d, const cd_study *st, const cd_study_item *items, int i, int ndash) {
+  rdoc_cell(d, "%d", i + 1);
+  rdoc_cell(d, "%s", st->v[i].label);
+  if (ran(&items[i])) return 1;
+  for (int k = 0; k < ndash; k++) rdoc_cell(d, "-");
+  return 0;
+}
+
 /* Smallest and largest vertical SDE force over all supports (samples). */
 static void fz_range(const cd_study_item *it, double *lo, double *hi) {
   const cd_spec *s = cd_model_spec(it->m);
@@ -103,12 +113,7 @@ static void forces_table(rdoc *d, const cd_study *st, const cd_study_item *items
   char a[RD_NUM];
   for (int i = 0; i < st->nvariant; i++) {
     const cd_study_item *it = &items[i];
-    rdoc_cell(d, "%d", i + 1);
-    rdoc_cell(d, "%s", st->v[i].label);
-    if (!ran(it)) {
-      for (int k = 0; k < nd + 2; k++) rdoc_cell(d, "-");
-      continue;
-    }
+    if (!variant_row(d, st, items, i, nd + 2)) continue;
     for (int k = 0; k < nd; k++)
       rdoc_cell(d, "%s", k < it->r->ndrive ? rdoc_kn(a, it->r->summary.drive[k].peak) : "-");
     double lo, hi;
@@ -133,12 +138,7 @@ static void motion_table(rdoc *d, const cd_study *st, const cd_study_item *items
   char a[RD_NUM];
   for (int i = 0; i < st->nvariant; i++) {
     const cd_study_item *it = &items[i];
-    rdoc_cell(d, "%d", i + 1);
-    rdoc_cell(d, "%s", st->v[i].label);
-    if (!ran(it)) {
-      for (int k = 0; k < 5; k++) rdoc_cell(d, "-");
-      continue;
-    }
+    if (!variant_row(d, st, items, i, 5)) continue;
     const cd_summary *u = &it->r->summary;
     const int flex = it->r->nsde > 0;
     rdoc_cell(d, "%s", rdoc_f3(a, u->max_tilt * RAD2DEG));
