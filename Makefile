@@ -53,12 +53,13 @@ LIBS_RENDER := $(call pl,$(PKG_RENDER)) -lm
 LIBS_SERVER := $(call pl,$(PKG_SERVER)) -lpthread
 
 CLI      := $(B)/cranesim
+CLI_FULL := $(B)/cranesim-full
 SERVERBIN := $(B)/crane-server
 TEST_ENGINE := $(B)/tests/test_engine
 TEST_RENDER := $(B)/tests/test_render
 TEST_SERVER := $(B)/tests/test_server
 
-all: $(CLI) $(if $(wildcard server/main.c),$(SERVERBIN))
+all: $(CLI) $(CLI_FULL) $(if $(wildcard server/main.c),$(SERVERBIN))
 
 # Each layer is compiled with its own include paths and pkg-config flags
 # only, so that a wrong include fails the build: the engine sees libc, libm
@@ -128,10 +129,25 @@ $(B)/build-id: FORCE
 	@echo '$(CD_BUILD)' | cmp -s - $@ || echo '$(CD_BUILD)' > $@
 FORCE:
 
+# Two programs: cranesim links the engine alone (run, validate, modes,
+# study, example start without loading OSMesa, LLVM and cairo), and hands
+# the commands that draw to cranesim-full beside it, which also links the
+# renderer: the same cranesim.c with CD_CLI_FULL, and the cli/ sources that
+# include the renderer's header.
 CLI_SRC := $(sort $(wildcard cli/*.c))
-$(CLI): $(CLI_SRC:%.c=$(B)/%.o) $(if $(RENDER_SRC),$(LIB_RENDER)) $(LIB_ENGINE)
+CLI_DRAW_SRC := $(sort $(shell grep -l '"cdrender.h"' $(CLI_SRC) 2>/dev/null))
+CLI_ENGINE_SRC := $(filter-out $(CLI_DRAW_SRC),$(CLI_SRC))
+$(CLI): $(CLI_ENGINE_SRC:%.c=$(B)/%.o) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")
-	$(Q)$(CC) $(LDSAN) -o $@ $(filter %.o %.a,$^) $(if $(RENDER_SRC),$(LIBS_RENDER)) $(LIBS_ENGINE) -lpthread
+	$(Q)$(CC) $(LDSAN) -o $@ $(filter %.o %.a,$^) $(LIBS_ENGINE) -lpthread
+$(B)/cli/cranesim_full.o: cli/cranesim.c | $(PUB_LINKS)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC    $< (full)")
+	$(Q)$(CC) $(CPPFLAGS_ALL) -DCD_CLI_FULL $(LAYER) $(CFLAGS_ALL) -c $< -o $@
+$(CLI_FULL): $(B)/cli/cranesim_full.o $(filter-out $(B)/cli/cranesim.o,$(CLI_SRC:%.c=$(B)/%.o)) \
+  $(LIB_RENDER) $(LIB_ENGINE)
+	@$(if $(Q),echo "  LD    $@")
+	$(Q)$(CC) $(LDSAN) -o $@ $(filter %.o %.a,$^) $(LIBS_RENDER) $(LIBS_ENGINE) -lpthread
 
 $(SERVERBIN): $(B)/server/main.o $(LIB_SERVER) $(LIB_RENDER) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")

@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "cranedyn.h"
@@ -190,6 +191,29 @@ static int cmd_modes(int argc, char **argv) {
   return rc;
 }
 
+#ifndef CD_CLI_FULL
+/* The commands that draw (report) are in cranesim-full beside this
+ * program, which links the renderer: cranesim links the engine alone, so
+ * that run, validate, modes and study start without loading OSMesa's and
+ * cairo's libraries (tens of milliseconds of dynamic linking). Replaces
+ * this process by cranesim-full with the same arguments. */
+static int exec_full(char **argv) {
+  char path[4096];
+  const ssize_t n = readlink("/proc/self/exe", path, sizeof path - 32);
+  if (n <= 0) {
+    fprintf(stderr, "cranesim: cannot find this program's folder: %s\n", strerror(errno));
+    return EXIT_USAGE;
+  }
+  path[n] = 0;
+  char *slash = strrchr(path, '/');
+  strcpy(slash ? slash + 1 : path, "cranesim-full");
+  execv(path, argv);
+  fprintf(stderr, "cranesim: %s needs %s (the commands that draw): %s\n", argv[1], path,
+          strerror(errno));
+  return EXIT_USAGE;
+}
+#endif
+
 int main(int argc, char **argv) {
   if (argc < 2 || !strcmp(argv[1], "-h") || !strcmp(argv[1], "--help")) {
     usage(argc < 2 ? stderr : stdout);
@@ -203,7 +227,11 @@ int main(int argc, char **argv) {
   if (!strcmp(argv[1], "validate")) return cmd_validate(argc - 2, argv + 2);
   if (!strcmp(argv[1], "modes")) return cmd_modes(argc - 2, argv + 2);
   if (!strcmp(argv[1], "study")) return cli_study(argc - 2, argv + 2);
+#ifdef CD_CLI_FULL
   if (!strcmp(argv[1], "report")) return cli_report(argc - 2, argv + 2);
+#else
+  if (!strcmp(argv[1], "report")) return exec_full(argv);
+#endif
   if (!strcmp(argv[1], "example")) {
     fputs(cd_reference_spec_json(), stdout);
     return 0;

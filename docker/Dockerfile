@@ -13,7 +13,7 @@ FROM debian:bookworm-slim
 COPY scripts/deps.txt scripts/install-deps.sh /opt/cranedyn/scripts/
 RUN bash /opt/cranedyn/scripts/install-deps.sh runtime && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /nonexistent --shell /usr/sbin/nologin cranedyn
-COPY --from=build /src/build/crane-server /src/build/cranesim /usr/local/bin/
+COPY --from=build /src/build/crane-server /src/build/cranesim /src/build/cranesim-full /usr/local/bin/
 COPY --from=build /src/static /usr/share/cranedyn/static
 USER cranedyn
 EXPOSE 8080
