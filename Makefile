@@ -31,6 +31,20 @@ PKG_SERVER := libmicrohttpd
 pc = $(shell pkg-config --cflags $(1) 2>/dev/null)
 pl = $(shell pkg-config --libs $(1) 2>/dev/null)
 
+# A build on a machine without the libraries says which are missing and
+# how to get them, instead of stopping at the first missing header. The
+# goals that install or do not compile skip the check.
+PKG_MISSING := $(if $(shell command -v pkg-config),,pkg-config) \
+  $(shell for p in $(PKG_ENGINE) $(PKG_RENDER) $(PKG_SERVER); do \
+    pkg-config --exists $$p 2>/dev/null || echo $$p; done)
+NO_PKG_GOALS := deps run test help clean fmt fmt-check lint-duplicates
+ifneq ($(strip $(PKG_MISSING)),)
+ifneq ($(filter-out $(NO_PKG_GOALS),$(or $(MAKECMDGOALS),all)),)
+$(error missing (pkg-config): $(strip $(PKG_MISSING)). Run `make deps` to install the \
+  Debian packages of scripts/deps.txt, then make again)
+endif
+endif
+
 ifeq ($(V),1)
   Q :=
 else
@@ -247,8 +261,14 @@ asan:
 	$(Q)$(MAKE) --no-print-directory SANITIZE=address,undefined OPT=-O1 test-bins-san
 	$(Q)for t in $(subst build/,build/san/,$(TEST_BINS)); do $$t || exit 1; done
 
-run: deps all
-	$(Q)./$(SERVERBIN) --bind 127.0.0.1 --port 8080 --static static
+# make run installs only what building and running need (make test and
+# make deps install the test tools too); PORT= and BIND= choose the socket.
+PORT ?= 8080
+BIND ?= 127.0.0.1
+run:
+	$(Q)bash scripts/install-deps.sh build runtime
+	$(Q)$(MAKE) --no-print-directory all
+	$(Q)./$(SERVERBIN) --bind $(BIND) --port $(PORT) --static static
 
 bench: all $(BENCH_ENGINE) $(RENDER_BENCH)
 	$(Q)bash bench/run.sh

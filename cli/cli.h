@@ -1,9 +1,22 @@
 /* Shared parts of the cranesim subcommands. */
 #ifndef CD_CLI_H
 #define CD_CLI_H
+#include <getopt.h>
 #include <stddef.h>
 
 void cli_usage(void);
+/* getopt_long over a subcommand's arguments as main hands them on (argv[0]
+ * is its first argument, argv[-1] its name): call cli_optreset() first;
+ * -1 at the end, when cli_args(argc, argv, &n) gives the n positional
+ * ones (GNU getopt puts them last). --name=VALUE and --name VALUE both. */
+static inline void cli_optreset(void) { optind = 0; }
+static inline int cli_getopt(int argc, char **argv, const char *s, const struct option *o) {
+  return getopt_long(argc + 1, argv - 1, s, o, NULL);
+}
+static inline char **cli_args(int argc, char **argv, int *n) {
+  *n = argc + 1 - optind;
+  return argv - 1 + optind;
+}
 int cli_write_all(const char *path, const char *buf, size_t len);
 int cli_study(int argc, char **argv);
 int cli_report(int argc, char **argv);

@@ -106,20 +106,28 @@ static int study_report(const char *path, const char *out, int html, int threads
 int cli_report(int argc, char **argv) {
   const char *spec = NULL, *study = NULL, *out = NULL, *format = NULL;
   int threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
-  for (int i = 0; i < argc; i++) {
-    if (!strcmp(argv[i], "-o") && i + 1 < argc)
-      out = argv[++i];
-    else if (!strcmp(argv[i], "--study") && i + 1 < argc)
-      study = argv[++i];
-    else if (!strcmp(argv[i], "--format") && i + 1 < argc)
-      format = argv[++i];
-    else if (!strcmp(argv[i], "-j") && i + 1 < argc)
-      threads = atoi(argv[++i]);
-    else if ((argv[i][0] != '-' || !argv[i][1]) && !spec)
-      spec = argv[i];
+  static const struct option o[] = {{"output", required_argument, NULL, 'o'},
+                                    {"study", required_argument, NULL, 's'},
+                                    {"format", required_argument, NULL, 'f'},
+                                    {"jobs", required_argument, NULL, 'j'},
+                                    {0, 0, 0, 0}};
+  cli_optreset();
+  for (int k; (k = cli_getopt(argc, argv, "o:j:", o)) != -1;) {
+    if (k == 'o')
+      out = optarg;
+    else if (k == 's')
+      study = optarg;
+    else if (k == 'f')
+      format = optarg;
+    else if (k == 'j')
+      threads = atoi(optarg);
     else
       return cli_usage(), EXIT_USAGE;
   }
+  int npos;
+  char **pos = cli_args(argc, argv, &npos);
+  if (npos > 1) return cli_usage(), EXIT_USAGE;
+  if (npos == 1) spec = pos[0];
   if (!out || (spec && study) ||
       (format && strcmp(format, "pdf") != 0 && strcmp(format, "html") != 0)) {
     cli_usage();

@@ -105,17 +105,22 @@ int cli_study_load(const char *path, cd_study *st_out) {
 int cli_study(int argc, char **argv) {
   const char *path = NULL, *out = NULL;
   int threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
-  for (int i = 0; i < argc; i++) {
-    if (!strcmp(argv[i], "-o") && i + 1 < argc)
-      out = argv[++i];
-    else if (!strcmp(argv[i], "-j") && i + 1 < argc)
-      threads = atoi(argv[++i]);
-    else if (!path)
-      path = argv[i];
+  static const struct option o[] = {{"output", required_argument, NULL, 'o'},
+                                    {"jobs", required_argument, NULL, 'j'},
+                                    {0, 0, 0, 0}};
+  cli_optreset();
+  for (int k; (k = cli_getopt(argc, argv, "o:j:", o)) != -1;) {
+    if (k == 'o')
+      out = optarg;
+    else if (k == 'j')
+      threads = atoi(optarg);
     else
       return cli_usage(), 1;
   }
-  if (!path) return cli_usage(), 1;
+  int npos;
+  char **pos = cli_args(argc, argv, &npos);
+  if (npos != 1) return cli_usage(), 1;
+  path = pos[0];
   cd_study st;
   const int lrc = cli_study_load(path, &st);
   if (lrc) return lrc;

@@ -30,6 +30,16 @@ static void usage(FILE *f) {
         "       cranesim report [SPEC.json | --study STUDY.json|NAME] -o report.pdf|.html "
         "[--format pdf|html] [-j threads]\n"
         "       cranesim example\n"
+        "Options (--name=VALUE or --name VALUE):\n"
+        "  -o, --output FILE  where the result, comparison or report goes (default: standard\n"
+        "                     output; report: required)\n"
+        "  --csv FILE         run: also the series as CSV (default: none)\n"
+        "  --pretty           run: indented JSON (default: compact)\n"
+        "  -j, --jobs N       study, report --study: threads (default: one per core)\n"
+        "  --study STUDY      report: of a study (a file, '-' or a built-in name) instead of a\n"
+        "                     spec (default: a spec)\n"
+        "  --format pdf|html  report: the format (default: from the output's extension, else pdf)\n"
+        "  -h, --help         this text\n"
         "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
         "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
         f);
@@ -105,19 +115,25 @@ int cli_load_model(const char *path, cd_model **m) {
 static int cmd_run(int argc, char **argv) {
   const char *spec_path = NULL, *out = NULL, *csv = NULL;
   int pretty = 0;
-  for (int i = 0; i < argc; i++) {
-    if (!strcmp(argv[i], "-o") && i + 1 < argc)
-      out = argv[++i];
-    else if (!strcmp(argv[i], "--csv") && i + 1 < argc)
-      csv = argv[++i];
-    else if (!strcmp(argv[i], "--pretty"))
+  static const struct option o[] = {{"output", required_argument, NULL, 'o'},
+                                    {"csv", required_argument, NULL, 'c'},
+                                    {"pretty", no_argument, NULL, 'p'},
+                                    {0, 0, 0, 0}};
+  cli_optreset();
+  for (int k; (k = cli_getopt(argc, argv, "o:", o)) != -1;) {
+    if (k == 'o')
+      out = optarg;
+    else if (k == 'c')
+      csv = optarg;
+    else if (k == 'p')
       pretty = 1;
-    else if ((argv[i][0] == '-' && argv[i][1]) || spec_path) {
-      usage(stderr);
-      return EXIT_USAGE;
-    } else
-      spec_path = argv[i];
+    else
+      return usage(stderr), EXIT_USAGE;
   }
+  int npos;
+  char **pos = cli_args(argc, argv, &npos);
+  if (npos > 1) return usage(stderr), EXIT_USAGE;
+  if (npos == 1) spec_path = pos[0];
   cd_model *m;
   int rc = cli_load_model(spec_path, &m);
   if (rc) return rc;
@@ -150,18 +166,35 @@ static int cmd_run(int argc, char **argv) {
   return rc;
 }
 
-static int cmd_validate(int argc, char **argv) {
-  if (argc != 1) {
+/* A command that takes no options and at most one argument: NULL with
+ * *rc 0 when it has none, else the argument; *rc EXIT_USAGE (printed). */
+static const char *one_argument(int argc, char **argv, int *rc) {
+  static const struct option none[] = {{0, 0, 0, 0}};
+  cli_optreset();
+  int n = 0;
+  *rc = 0;
+  if (cli_getopt(argc, argv, "", none) != -1 || (cli_args(argc, argv, &n), n > 1)) {
     usage(stderr);
+    *rc = EXIT_USAGE;
+    return NULL;
+  }
+  return n ? cli_args(argc, argv, &n)[0] : NULL;
+}
+
+static int cmd_validate(int argc, char **argv) {
+  int urc;
+  const char *path = one_argument(argc, argv, &urc);
+  if (urc || !path) {
+    if (!urc) usage(stderr);
     return EXIT_USAGE;
   }
   cd_model *m;
-  const int rc = cli_load_model(argv[0], &m);
+  const int rc = cli_load_model(path, &m);
   if (rc) return rc;
   const cd_spec *ms = cd_model_spec(m);
   int drives = 0;
   for (int p = 1; p < ms->nlink; p++) drives += ms->link[p].driven;
-  printf("%s: valid (%d coordinates, %d drives, spec sha256 %s)\n", argv[0], cd_model_ncoord(m),
+  printf("%s: valid (%d coordinates, %d drives, spec sha256 %s)\n", path, cd_model_ncoord(m),
          drives, ms->hash_hex);
   cd_model_free(m);
   return 0;
@@ -169,7 +202,10 @@ static int cmd_validate(int argc, char **argv) {
 
 static int cmd_modes(int argc, char **argv) {
   cd_model *m;
-  int rc = cli_load_model(argc > 0 ? argv[0] : NULL, &m);
+  int rc;
+  const char *path = one_argument(argc, argv, &rc);
+  if (rc) return rc;
+  rc = cli_load_model(path, &m);
   if (rc) return rc;
   cd_data *d = cd_data_new(m);
   int n = 0, coord[CD_MAX_COORDS];

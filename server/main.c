@@ -4,92 +4,136 @@
 #include "cdserver.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-static void usage(FILE *f) {
-  fputs("usage: crane-server [--bind ADDR] [--port N] [--workers N] [--queue N]\n"
-        "                    [--max-body BYTES] [--max-steps N] [--max-wall S]\n"
-        "                    [--store N] [--static DIR] [--cors ORIGIN] [--token TOKEN]\n"
-        "                    [--max-variants N]\n"
-        "  --bind      address to listen on (default 127.0.0.1: loopback only)\n"
-        "  --port      TCP port, 0 = ephemeral (default 8080); printed first on stdout\n"
-        "  --workers   simulation/render threads (default: number of cores)\n"
-        "  --queue     jobs that may wait for a worker (default 64); beyond: 503\n"
-        "  --max-body  request body limit in bytes (default 1048576); beyond: 413\n"
-        "  --max-steps integration steps per run (default 1e6); beyond: 422\n"
-        "  --max-wall  seconds of wall time per run (default 60); beyond: 422\n"
-        "  --store     finished results kept, least recently used out (default 64)\n"
-        "  --max-variants N  variants of one study (default 1000); beyond: 422\n"
-        "  --static    directory of the page (default static)\n"
-        "  --cors      origin allowed to call the API from a browser (default: none)\n"
-        "  --token     bearer token required on every route but health and the page\n"
-        "  --idle-timeout S  close a connection idle this long (default 30)\n"
-        "  --body-timeout S  close a connection whose body takes longer (default 30)\n",
-        f);
+/* One option: --name ARG stored into the config at dst as kind, numbers
+ * within [lo, hi]. --help prints every row with its default. */
+enum { F_STR, F_INT, F_DBL, F_SIZE };
+typedef struct {
+  const char *name, *arg;
+  int kind;
+  void *dst;
+  double lo, hi;
+  const char *help;
+} flag;
+
+/* The options, in --help's order. */
+static int flags(cd_server_config *c, flag *f) {
+  const flag all[] = {
+      {"bind", "ADDR", F_STR, &c->bind, 0, 0, "address to listen on (loopback unless told)"},
+      {"port", "N", F_INT, &c->port, 0, 65535, "TCP port, 0 = ephemeral; printed first on stdout"},
+      {"workers", "N", F_INT, &c->workers, 1, 256, "simulation/render threads (one per core)"},
+      {"queue", "N", F_INT, &c->queue, 1, 1e6, "jobs that may wait for a worker; beyond: 503"},
+      {"max-body", "BYTES", F_SIZE, &c->max_body, 1, 1e10, "request body limit; beyond: 413"},
+      {"max-steps", "N", F_DBL, &c->max_steps, 1, 1e12, "integration steps per run; beyond: 422"},
+      {"max-wall", "S", F_DBL, &c->max_wall, 0.001, 1e6,
+       "seconds of wall time per run; beyond: 422"},
+      {"store", "N", F_INT, &c->store, 1, 1e6, "finished results kept, least recently used out"},
+      {"max-variants", "N", F_INT, &c->max_variants, 1, CD_MAX_VARIANTS,
+       "variants of one study; beyond: 422"},
+      {"static", "DIR", F_STR, &c->static_dir, 0, 0, "directory of the page"},
+      {"cors", "ORIGIN", F_STR, &c->cors, 0, 0, "origin allowed to call the API from a browser"},
+      {"token", "TOKEN", F_STR, &c->token, 0, 0,
+       "bearer token required on every route but health and the page"},
+      {"idle-timeout", "S", F_INT, &c->conn_timeout, 1, 86400, "close a connection idle this long"},
+      {"body-timeout", "S", F_INT, &c->body_deadline, 1, 86400,
+       "close a connection whose body takes longer"},
+  };
+  const int n = (int)(sizeof all / sizeof all[0]);
+  if (f) memcpy(f, all, sizeof all);
+  return n;
 }
 
-/* Parses a number flag within [lo, hi]; exits with 2 on a bad value. */
-static double num(const char *flag, const char *v, double lo, double hi) {
+enum { MAX_FLAGS = 64 };
+
+/* The value of f as text (its default when called before parsing). */
+static const char *shown(const flag *f, char *b, size_t n) {
+  switch (f->kind) {
+  case F_STR: {
+    const char *v = *(const char **)f->dst;
+    return v ? v : "none";
+  }
+  case F_INT: snprintf(b, n, "%d", *(int *)f->dst); break;
+  case F_SIZE: snprintf(b, n, "%zu", *(size_t *)f->dst); break;
+  default: snprintf(b, n, "%g", *(double *)f->dst); break;
+  }
+  return b;
+}
+
+/* Every option with its default. */
+static void usage(FILE *out) {
+  cd_server_config d;
+  cd_server_config_defaults(&d);
+  flag f[MAX_FLAGS];
+  const int n = flags(&d, f);
+  fputs("usage: crane-server [--OPTION VALUE | --OPTION=VALUE]...\n", out);
+  for (int i = 0; i < n; i++) {
+    char opt[48], def[64];
+    snprintf(opt, sizeof opt, "--%s %s", f[i].name, f[i].arg);
+    fprintf(out, "  %-22s %s (default %s)\n", opt, f[i].help, shown(&f[i], def, sizeof def));
+  }
+  fputs("  --help                 this text\n", out);
+}
+
+/* Stores a flag's value; exits with 2 on a bad number. */
+static void set(const flag *f, const char *v) {
+  if (f->kind == F_STR) {
+    *(const char **)f->dst = v;
+    return;
+  }
   char *end;
   errno = 0;
-  double x = v ? strtod(v, &end) : 0;
-  if (!v || errno || end == v || *end || !(x >= lo && x <= hi)) {
-    fprintf(stderr, "crane-server: %s needs a number in [%g, %g]\n", flag, lo, hi);
+  const double x = strtod(v, &end);
+  if (errno || end == v || *end || !(x >= f->lo && x <= f->hi)) {
+    fprintf(stderr, "crane-server: --%s needs a number in [%g, %g]\n", f->name, f->lo, f->hi);
     exit(2);
   }
-  return x;
+  if (f->kind == F_INT)
+    *(int *)f->dst = (int)x;
+  else if (f->kind == F_SIZE)
+    *(size_t *)f->dst = (size_t)x;
+  else
+    *(double *)f->dst = x;
+}
+
+/* getopt_long over the table: --name VALUE and --name=VALUE. 0 ok, 1 for
+ * --help (printed), 2 for a bad command line (printed). */
+static int parse(int argc, char **argv, cd_server_config *c) {
+  flag f[MAX_FLAGS];
+  const int n = flags(c, f);
+  struct option o[MAX_FLAGS + 1];
+  for (int i = 0; i < n; i++) o[i] = (struct option){f[i].name, required_argument, NULL, 256 + i};
+  o[n] = (struct option){"help", no_argument, NULL, 'h'};
+  o[n + 1] = (struct option){0, 0, 0, 0};
+  opterr = 1;
+  for (int k; (k = getopt_long(argc, argv, "h", o, NULL)) != -1;) {
+    if (k == 'h') {
+      usage(stdout);
+      return 1;
+    }
+    if (k < 256 || k >= 256 + n) {
+      usage(stderr);
+      return 2;
+    }
+    set(&f[k - 256], optarg);
+  }
+  if (optind < argc) {
+    fprintf(stderr, "crane-server: unexpected argument %s\n", argv[optind]);
+    usage(stderr);
+    return 2;
+  }
+  return 0;
 }
 
 int main(int argc, char **argv) {
   cd_server_config c;
   cd_server_config_defaults(&c);
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-    if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-      usage(stdout);
-      return 0;
-    }
-    int used = 1;
-    if (!strcmp(a, "--bind") && v)
-      c.bind = v;
-    else if (!strcmp(a, "--port"))
-      c.port = (int)num(a, v, 0, 65535);
-    else if (!strcmp(a, "--workers"))
-      c.workers = (int)num(a, v, 1, 256);
-    else if (!strcmp(a, "--queue"))
-      c.queue = (int)num(a, v, 1, 1e6);
-    else if (!strcmp(a, "--max-body"))
-      c.max_body = (size_t)num(a, v, 1, 1e10);
-    else if (!strcmp(a, "--max-steps"))
-      c.max_steps = num(a, v, 1, 1e12);
-    else if (!strcmp(a, "--max-wall"))
-      c.max_wall = num(a, v, 0.001, 1e6);
-    else if (!strcmp(a, "--store"))
-      c.store = (int)num(a, v, 1, 1e6);
-    else if (!strcmp(a, "--max-variants"))
-      c.max_variants = (int)num(a, v, 1, CD_MAX_VARIANTS);
-    else if (!strcmp(a, "--static") && v)
-      c.static_dir = v;
-    else if (!strcmp(a, "--cors") && v)
-      c.cors = v;
-    else if (!strcmp(a, "--token") && v)
-      c.token = v;
-    else if (!strcmp(a, "--idle-timeout"))
-      c.conn_timeout = (int)num(a, v, 1, 86400);
-    else if (!strcmp(a, "--body-timeout"))
-      c.body_deadline = (int)num(a, v, 1, 86400);
-    else
-      used = 0;
-    if (!used) {
-      fprintf(stderr, "crane-server: unknown or incomplete option %s\n", a);
-      usage(stderr);
-      return 2;
-    }
-    i++;
-  }
+  const int prc = parse(argc, argv, &c);
+  if (prc) return prc == 1 ? 0 : 2;
   /* every thread MHD and the pool start inherits this mask, so the
    * signals reach only sigwait below */
   sigset_t sigs;
