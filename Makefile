@@ -125,9 +125,17 @@ ifeq ($(OPT)$(SANITIZE),-O2)
 $(ENGINE_HOT:%=$(B)/engine/%.o): CFLAGS_ALL += -O3
 endif
 
-$(LIB_ENGINE): $(ENGINE_OBJ) $(SRCLIST)
-$(LIB_RENDER): $(RENDER_OBJ) $(SRCLIST)
-$(LIB_SERVER): $(SERVER_OBJ) $(SRCLIST)
+# The system headers each layer may include (the compiler finds all of
+# /usr/include whatever the -I flags): scripts/check-layers.sh, before the
+# libraries are made.
+LAYERS_OK := $(B)/layers.ok
+$(LAYERS_OK): scripts/check-layers.sh $(wildcard engine/*.[ch] render/*.[ch] server/*.[ch] cli/*.[ch])
+	@mkdir -p $(@D)
+	$(Q)bash scripts/check-layers.sh && touch $@
+
+$(LIB_ENGINE): $(ENGINE_OBJ) $(SRCLIST) $(LAYERS_OK)
+$(LIB_RENDER): $(RENDER_OBJ) $(SRCLIST) $(LAYERS_OK)
+$(LIB_SERVER): $(SERVER_OBJ) $(SRCLIST) $(LAYERS_OK)
 $(B)/%.a:
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  AR    $@")
