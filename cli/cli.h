@@ -1,22 +1,26 @@
 /* Shared parts of the cranesim subcommands. */
 #ifndef CD_CLI_H
 #define CD_CLI_H
-#include <getopt.h>
 #include <stddef.h>
 
 void cli_usage(void);
-/* getopt_long over a subcommand's arguments as main hands them on (argv[0]
- * is its first argument, argv[-1] its name): call cli_optreset() first;
- * -1 at the end, when cli_args(argc, argv, &n) gives the n positional
- * ones (GNU getopt puts them last). --name=VALUE and --name VALUE both. */
-static inline void cli_optreset(void) { optind = 0; }
-static inline int cli_getopt(int argc, char **argv, const char *s, const struct option *o) {
-  return getopt_long(argc + 1, argv - 1, s, o, NULL);
-}
-static inline char **cli_args(int argc, char **argv, int *n) {
-  *n = argc + 1 - optind;
-  return argv - 1 + optind;
-}
+/* The options of every subcommand (cranesim --help lists them). */
+typedef struct {
+  const char *out;    /* -o, --output (NULL: standard output) */
+  const char *csv;    /* --csv */
+  const char *study;  /* --study */
+  const char *format; /* --format */
+  int pretty;         /* --pretty */
+  int threads;        /* -j, --jobs (default: one per core) */
+  char **arg;         /* the positional arguments */
+  int narg;
+} cli_opts;
+/* Parses a subcommand's arguments as main hands them on (argv[0] its first
+ * argument, argv[-1] its name) with getopt_long: --name=VALUE and --name
+ * VALUE alike. allowed names the options it takes by their letters (o csv
+ * -> 'c', pretty 'p', j, study 's', format 'f'), between minarg and maxarg
+ * positional ones. 0 ok, else the usage is printed and 1 returned. */
+int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg, cli_opts *o);
 int cli_write_all(const char *path, const char *buf, size_t len);
 int cli_study(int argc, char **argv);
 int cli_report(int argc, char **argv);

@@ -104,30 +104,11 @@ static int study_report(const char *path, const char *out, int html, int threads
 
 /* cranesim report: arguments, then the run or the study. */
 int cli_report(int argc, char **argv) {
-  const char *spec = NULL, *study = NULL, *out = NULL, *format = NULL;
-  int threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
-  static const struct option o[] = {{"output", required_argument, NULL, 'o'},
-                                    {"study", required_argument, NULL, 's'},
-                                    {"format", required_argument, NULL, 'f'},
-                                    {"jobs", required_argument, NULL, 'j'},
-                                    {0, 0, 0, 0}};
-  cli_optreset();
-  for (int k; (k = cli_getopt(argc, argv, "o:j:", o)) != -1;) {
-    if (k == 'o')
-      out = optarg;
-    else if (k == 's')
-      study = optarg;
-    else if (k == 'f')
-      format = optarg;
-    else if (k == 'j')
-      threads = atoi(optarg);
-    else
-      return cli_usage(), EXIT_USAGE;
-  }
-  int npos;
-  char **pos = cli_args(argc, argv, &npos);
-  if (npos > 1) return cli_usage(), EXIT_USAGE;
-  if (npos == 1) spec = pos[0];
+  cli_opts op;
+  if (cli_parse(argc, argv, "osfj", 0, 1, &op)) return EXIT_USAGE;
+  const char *spec = op.narg ? op.arg[0] : NULL, *study = op.study, *out = op.out,
+             *format = op.format;
+  const int threads = op.threads;
   if (!out || (spec && study) ||
       (format && strcmp(format, "pdf") != 0 && strcmp(format, "html") != 0)) {
     cli_usage();

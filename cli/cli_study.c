@@ -103,24 +103,10 @@ int cli_study_load(const char *path, cd_study *st_out) {
 
 /* cranesim study: runs a study and prints the comparison. */
 int cli_study(int argc, char **argv) {
-  const char *path = NULL, *out = NULL;
-  int threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
-  static const struct option o[] = {{"output", required_argument, NULL, 'o'},
-                                    {"jobs", required_argument, NULL, 'j'},
-                                    {0, 0, 0, 0}};
-  cli_optreset();
-  for (int k; (k = cli_getopt(argc, argv, "o:j:", o)) != -1;) {
-    if (k == 'o')
-      out = optarg;
-    else if (k == 'j')
-      threads = atoi(optarg);
-    else
-      return cli_usage(), 1;
-  }
-  int npos;
-  char **pos = cli_args(argc, argv, &npos);
-  if (npos != 1) return cli_usage(), 1;
-  path = pos[0];
+  cli_opts op;
+  if (cli_parse(argc, argv, "oj", 1, 1, &op)) return 1;
+  const char *path = op.arg[0], *out = op.out;
+  const int threads = op.threads;
   cd_study st;
   const int lrc = cli_study_load(path, &st);
   if (lrc) return lrc;

@@ -7,6 +7,7 @@
  *   cranesim example
  * Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed. */
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,6 +44,34 @@ static void usage(FILE *f) {
         "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
         "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
         f);
+}
+
+int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg, cli_opts *o) {
+  static const struct option all[] = {{"output", required_argument, NULL, 'o'},
+                                      {"csv", required_argument, NULL, 'c'},
+                                      {"pretty", no_argument, NULL, 'p'},
+                                      {"jobs", required_argument, NULL, 'j'},
+                                      {"study", required_argument, NULL, 's'},
+                                      {"format", required_argument, NULL, 'f'},
+                                      {0, 0, 0, 0}};
+  memset(o, 0, sizeof *o);
+  o->threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
+  optind = 0; /* a fresh scan */
+  for (int k; (k = getopt_long(argc + 1, argv - 1, "o:j:", all, NULL)) != -1;) {
+    if (k == '?' || !strchr(allowed, k)) return usage(stderr), EXIT_USAGE;
+    switch (k) {
+    case 'o': o->out = optarg; break;
+    case 'c': o->csv = optarg; break;
+    case 'p': o->pretty = 1; break;
+    case 'j': o->threads = atoi(optarg); break;
+    case 's': o->study = optarg; break;
+    default: o->format = optarg; break;
+    }
+  }
+  o->arg = argv - 1 + optind; /* GNU getopt puts the positional ones last */
+  o->narg = argc + 1 - optind;
+  if (o->narg < minarg || o->narg > maxarg) return usage(stderr), EXIT_USAGE;
+  return 0;
 }
 
 /* Writes len bytes to path (or stdout for NULL / "-"); 0 ok. */
@@ -113,27 +142,10 @@ int cli_load_model(const char *path, cd_model **m) {
 }
 
 static int cmd_run(int argc, char **argv) {
-  const char *spec_path = NULL, *out = NULL, *csv = NULL;
-  int pretty = 0;
-  static const struct option o[] = {{"output", required_argument, NULL, 'o'},
-                                    {"csv", required_argument, NULL, 'c'},
-                                    {"pretty", no_argument, NULL, 'p'},
-                                    {0, 0, 0, 0}};
-  cli_optreset();
-  for (int k; (k = cli_getopt(argc, argv, "o:", o)) != -1;) {
-    if (k == 'o')
-      out = optarg;
-    else if (k == 'c')
-      csv = optarg;
-    else if (k == 'p')
-      pretty = 1;
-    else
-      return usage(stderr), EXIT_USAGE;
-  }
-  int npos;
-  char **pos = cli_args(argc, argv, &npos);
-  if (npos > 1) return usage(stderr), EXIT_USAGE;
-  if (npos == 1) spec_path = pos[0];
+  cli_opts op;
+  if (cli_parse(argc, argv, "ocp", 0, 1, &op)) return EXIT_USAGE;
+  const char *spec_path = op.narg ? op.arg[0] : NULL, *out = op.out, *csv = op.csv;
+  const int pretty = op.pretty;
   cd_model *m;
   int rc = cli_load_model(spec_path, &m);
   if (rc) return rc;
@@ -166,28 +178,10 @@ static int cmd_run(int argc, char **argv) {
   return rc;
 }
 
-/* A command that takes no options and at most one argument: NULL with
- * *rc 0 when it has none, else the argument; *rc EXIT_USAGE (printed). */
-static const char *one_argument(int argc, char **argv, int *rc) {
-  static const struct option none[] = {{0, 0, 0, 0}};
-  cli_optreset();
-  int n = 0;
-  *rc = 0;
-  if (cli_getopt(argc, argv, "", none) != -1 || (cli_args(argc, argv, &n), n > 1)) {
-    usage(stderr);
-    *rc = EXIT_USAGE;
-    return NULL;
-  }
-  return n ? cli_args(argc, argv, &n)[0] : NULL;
-}
-
 static int cmd_validate(int argc, char **argv) {
-  int urc;
-  const char *path = one_argument(argc, argv, &urc);
-  if (urc || !path) {
-    if (!urc) usage(stderr);
-    return EXIT_USAGE;
-  }
+  cli_opts op;
+  if (cli_parse(argc, argv, "", 1, 1, &op)) return EXIT_USAGE;
+  const char *path = op.arg[0];
   cd_model *m;
   const int rc = cli_load_model(path, &m);
   if (rc) return rc;
@@ -202,10 +196,9 @@ static int cmd_validate(int argc, char **argv) {
 
 static int cmd_modes(int argc, char **argv) {
   cd_model *m;
-  int rc;
-  const char *path = one_argument(argc, argv, &rc);
-  if (rc) return rc;
-  rc = cli_load_model(path, &m);
+  cli_opts op;
+  if (cli_parse(argc, argv, "", 0, 1, &op)) return EXIT_USAGE;
+  int rc = cli_load_model(op.narg ? op.arg[0] : NULL, &m);
   if (rc) return rc;
   cd_data *d = cd_data_new(m);
   int n = 0, coord[CD_MAX_COORDS];
