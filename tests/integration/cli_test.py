@@ -81,4 +81,25 @@ check("modes: eight frequencies of the reference crane", p.returncode == 0 and p
 p = run("frobnicate")
 check("unknown command: exit 1 with usage", p.returncode == 1 and "usage" in p.stderr)
 
+# options: --name=VALUE and --name VALUE alike, anywhere among the arguments
+short = dict(ref, simulation=dict(ref["simulation"], t_end=0.2))
+sp = os.path.join(tmp, "short.json")
+json.dump(short, open(sp, "w"))
+a, b = os.path.join(tmp, "a.json"), os.path.join(tmp, "b.json")
+pa = run("run", "--output=" + a, sp)
+pb = run("run", sp, "--output", b)
+check("run --output=FILE and --output FILE give the same result",
+      pa.returncode == 0 and pb.returncode == 0 and json.load(open(a))["t"] == json.load(open(b))["t"] == json.load(open(a))["t"][:21],
+      pa.stderr + pb.stderr)
+p = run("validate", "--pretty", sp)
+check("an option the command does not take: exit 1 with usage", p.returncode == 1 and "usage" in p.stderr)
+p = run("--help")
+check("--help lists every option with its default",
+      p.returncode == 0 and all(o in p.stdout for o in ("--output", "--csv", "--pretty", "--jobs", "--study", "--format"))
+      and p.stdout.count("default") >= 6, p.stdout)
+# the engine's commands link the engine alone; report runs cranesim-full
+libs = subprocess.run(["ldd", BIN], capture_output=True, text=True).stdout
+check("cranesim does not link the renderer's libraries",
+      "libOSMesa" not in libs and "libcairo" not in libs and "libcjson" in libs, libs)
+
 checks.finish()

@@ -6,10 +6,11 @@ import json
 import os
 import re
 import shutil
+import subprocess
 import time
 import traceback
 
-from server_lib import OUT, Checks, Server, reference_spec, short_spec
+from server_lib import OUT, ROOT, Checks, Server, reference_spec, short_spec
 
 T = Checks()
 ok = T.check
@@ -407,7 +408,27 @@ def limits():
         ok(rc == 0 and "jobs accepted 2, finished 2" in log, "queued jobs finish on SIGTERM: %s" % log[-200:])
 
 
-for fn in (main_server, cors_and_token, limits):
+def options():
+    """getopt_long: --name=VALUE as --name VALUE; --help gives every default."""
+    srv = Server("--port=0", "--workers=1", "--queue", "3")
+    try:
+        st, _, body = srv.get("/api/v1/health")
+        h = json.loads(body)
+        ok(st == 200 and h["workers"] == 1 and h["queue"]["capacity"] == 3,
+           "--port=0 --workers=1 --queue 3 are taken: %s" % h)
+    finally:
+        srv.stop()
+    p = subprocess.run([os.path.join(ROOT, "build", "crane-server"), "--help"], capture_output=True,
+                       text=True, timeout=30)
+    opts = [l for l in p.stdout.splitlines() if l.strip().startswith("--") and "--help" not in l]
+    ok(p.returncode == 0 and len(opts) >= 14 and all("(default " in l for l in opts),
+       "--help lists every option with its default: %s" % p.stdout)
+    p = subprocess.run([os.path.join(ROOT, "build", "crane-server"), "--port=70000"],
+                       capture_output=True, text=True, timeout=30)
+    ok(p.returncode == 2 and "--port needs a number" in p.stderr, "a bad value: exit 2 naming it")
+
+
+for fn in (main_server, cors_and_token, limits, options):
     try:
         fn()
     except Exception:
