@@ -10,7 +10,7 @@ import subprocess
 import time
 import traceback
 
-from server_lib import OUT, ROOT, Checks, Server, reference_spec, short_spec
+from server_lib import BIN, OUT, Checks, Server, reference_spec, short_spec
 
 T = Checks()
 ok = T.check
@@ -418,12 +418,12 @@ def options():
            "--port=0 --workers=1 --queue 3 are taken: %s" % h)
     finally:
         srv.stop()
-    p = subprocess.run([os.path.join(ROOT, "build", "crane-server"), "--help"], capture_output=True,
+    p = subprocess.run([BIN, "--help"], capture_output=True,
                        text=True, timeout=30)
     opts = [l for l in p.stdout.splitlines() if l.strip().startswith("--") and "--help" not in l]
     ok(p.returncode == 0 and len(opts) >= 14 and all("(default " in l for l in opts),
        "--help lists every option with its default: %s" % p.stdout)
-    p = subprocess.run([os.path.join(ROOT, "build", "crane-server"), "--port=70000"],
+    p = subprocess.run([BIN, "--port=70000"],
                        capture_output=True, text=True, timeout=30)
     ok(p.returncode == 2 and "--port needs a number" in p.stderr, "a bad value: exit 2 naming it")
 
