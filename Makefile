@@ -154,10 +154,10 @@ FORCE:
 # Two programs: cranesim links the engine alone (run, validate, modes,
 # study, example start without loading OSMesa, LLVM and cairo), and hands
 # the commands that draw to cranesim-full beside it, which also links the
-# renderer: the same cranesim.c with CD_CLI_FULL, and the cli/ sources that
-# include the renderer's header.
+# renderer (and the service's layer): the same cranesim.c with CD_CLI_FULL,
+# and the cli/ sources that include the renderer's or the service's header.
 CLI_SRC := $(sort $(wildcard cli/*.c))
-CLI_DRAW_SRC := $(sort $(shell grep -l '"cdrender.h"' $(CLI_SRC) 2>/dev/null))
+CLI_DRAW_SRC := $(sort $(shell grep -l -e '"cdrender.h"' -e '"cdserver.h"' $(CLI_SRC) 2>/dev/null))
 CLI_ENGINE_SRC := $(filter-out $(CLI_DRAW_SRC),$(CLI_SRC))
 $(CLI): $(CLI_ENGINE_SRC:%.c=$(B)/%.o) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")
@@ -167,9 +167,9 @@ $(B)/cli/cranesim_full.o: cli/cranesim.c | $(PUB_LINKS)
 	@$(if $(Q),echo "  CC    $< (full)")
 	$(Q)$(CC) $(CPPFLAGS_ALL) -DCD_CLI_FULL $(LAYER) $(CFLAGS_ALL) -c $< -o $@
 $(CLI_FULL): $(B)/cli/cranesim_full.o $(filter-out $(B)/cli/cranesim.o,$(CLI_SRC:%.c=$(B)/%.o)) \
-  $(LIB_RENDER) $(LIB_ENGINE)
+  $(LIB_SERVER) $(LIB_RENDER) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")
-	$(Q)$(CC) $(LDSAN) -o $@ $(filter %.o %.a,$^) $(LIBS_RENDER) $(LIBS_ENGINE) -lpthread
+	$(Q)$(CC) $(LDSAN) -o $@ $(filter %.o %.a,$^) $(LIBS_SERVER) $(LIBS_RENDER) $(LIBS_ENGINE) -lpthread
 
 $(SERVERBIN): $(B)/server/main.o $(LIB_SERVER) $(LIB_RENDER) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")

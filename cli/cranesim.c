@@ -225,7 +225,8 @@ static int cmd_modes(int argc, char **argv) {
  * program, which links the renderer: cranesim links the engine alone, so
  * that run, validate, modes and study start without loading OSMesa's and
  * cairo's libraries (tens of milliseconds of dynamic linking). Replaces
- * this process by cranesim-full with the same arguments. */
+ * this process by cranesim-full with the same arguments (every command
+ * this program does not know goes there). */
 static int exec_full(char **argv) {
   char path[4096];
   const ssize_t n = readlink("/proc/self/exe", path, sizeof path - 32);
@@ -256,15 +257,16 @@ int main(int argc, char **argv) {
   if (!strcmp(argv[1], "validate")) return cmd_validate(argc - 2, argv + 2);
   if (!strcmp(argv[1], "modes")) return cmd_modes(argc - 2, argv + 2);
   if (!strcmp(argv[1], "study")) return cli_study(argc - 2, argv + 2);
-#ifdef CD_CLI_FULL
-  if (!strcmp(argv[1], "report")) return cli_report(argc - 2, argv + 2);
-#else
-  if (!strcmp(argv[1], "report")) return exec_full(argv);
-#endif
   if (!strcmp(argv[1], "example")) {
     fputs(cd_reference_spec_json(), stdout);
     return 0;
   }
+#ifdef CD_CLI_FULL
+  /* the commands that draw: only in cranesim-full */
+  if (!strcmp(argv[1], "report")) return cli_report(argc - 2, argv + 2);
   usage(stderr);
   return EXIT_USAGE;
+#else
+  return exec_full(argv); /* report, and the usage of an unknown command */
+#endif
 }
