@@ -18,6 +18,14 @@ if [ -x build/bench/render_bench ]; then
   echo "== render on one core (taskset -c 0, LP_NUM_THREADS=0)"
   LP_NUM_THREADS=0 taskset -c 0 build/bench/render_bench 7
 fi
+if [ -x build/cranesim ] && command -v hyperfine >/dev/null; then
+  # cranesim links the engine alone; cranesim-full also the renderer
+  # (OSMesa, LLVM, cairo), whose loading is the difference
+  echo "== CLI start-up (cranesim validate of the reference crane)"
+  hyperfine -N --warmup 3 --runs "${BENCH_RUNS:-21}" \
+    "build/cranesim validate data/paper-crane.json" \
+    "build/cranesim-full validate data/paper-crane.json" 2>&1 | grep -E 'Benchmark|Time|Range'
+fi
 if [ -x build/crane-server ] && command -v wrk >/dev/null; then
   echo "== service (wrk on loopback, POST /api/v1/simulations of the reference crane)"
   bash bench/server_bench.sh "${BENCH_SECONDS:-10}"
