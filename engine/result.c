@@ -4,6 +4,7 @@
 #include "cranedyn.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -370,6 +371,82 @@ static void write_meta(jw *w, const cd_spec *s) {
   close_(w, '}');
 }
 
+/* ---------------------------------------------------------- units */
+
+/* Member "<a>.<b>.<c>" (the parts given) with unit u. */
+static void kunit(jw *w, const char *a, const char *b, const char *c, const char *u) {
+  char k[192];
+  snprintf(k, sizeof k, "%s%s%s%s%s", a, b ? "." : "", b ? b : "", c ? "." : "", c ? c : "");
+  kstr(w, k, u);
+}
+
+/* "units": the unit of every number of the result, by field path. A key
+ * is a dot path whose "*" stands for any one key or array index; an exact
+ * key comes before a pattern; "1" marks a pure number. Only the sections
+ * written are listed (no series when with_series = 0). */
+static void write_units(jw *w, const cd_spec *s, const cd_result *r, int series) {
+  static const char *const base_rate[6] = {"m/s", "m/s", "m/s", "deg/s", "deg/s", "deg/s"};
+  kobj(w, "units");
+  if (series) {
+    kstr(w, "t", "s");
+    kstr(w, "points.*.*", "m");
+    for (int c = 0; c < r->nfull; c++) {
+      int deg = coord_scale(s, c) != 1.0;
+      kunit(w, "q", coord_name(s, c), NULL, deg ? "deg" : "m");
+      kunit(w, "qd", coord_name(s, c), NULL, c < 6 ? base_rate[c] : deg ? "deg/s" : "m/s");
+    }
+    for (int k = 0; k < r->ndrive; k++)
+      kunit(w, "drives", s->link[r->drive_link[k]].name, NULL,
+            s->link[r->drive_link[k]].joint == CD_JOINT_REVOLUTE ? "N m" : "N");
+    if (r->nsde > 0) kstr(w, "sdes.*.*", "N");
+    kstr(w, "energy.*", "J");
+  }
+  static const char *const peaks[2] = {"summary.drives", "summary.drives_all_steps"};
+  for (int p = 0; p < 2; p++) {
+    for (int k = 0; k < r->ndrive; k++)
+      kunit(w, peaks[p], s->link[r->drive_link[k]].name, "peak",
+            s->link[r->drive_link[k]].joint == CD_JOINT_REVOLUTE ? "N m" : "N");
+    kunit(w, peaks[p], "*", "t", "s");
+  }
+  if (r->nsde > 0) {
+    static const char *const ranges[2] = {"summary.sdes.*.*", "summary.sdes_all_steps.*.*"};
+    static const char *const range_key[4] = {"min", "max", "t_min", "t_max"};
+    for (int p = 0; p < 2; p++)
+      for (int i = 0; i < 4; i++) kunit(w, ranges[p], range_key[i], NULL, i < 2 ? "N" : "s");
+    kstr(w, "summary.tipping.min_load_ratio.*.ratio", "1");
+    kstr(w, "summary.tipping.min_load_ratio.*.t", "s");
+    kstr(w, "summary.tipping.min_load_share", "1");
+    kstr(w, "summary.tipping.t_min_load_share", "s");
+    kstr(w, "summary.tipping.tipping_ratio", "1");
+    kstr(w, "summary.tipping.t_tipping_ratio", "s");
+    kstr(w, "summary.tipping.warn_below", "1");
+    kstr(w, "summary.tipping.events.*.t", "s");
+    kstr(w, "summary.tipping.events_not_listed", "1");
+  }
+  kstr(w, "summary.max_tilt", "deg");
+  kstr(w, "summary.t_max_tilt", "s");
+  kstr(w, "summary.point_excursion.*", "m");
+  kstr(w, "summary.iter_mean", "1");
+  kstr(w, "summary.iter_max", "1");
+  kstr(w, "summary.steps", "1");
+  kstr(w, "summary.engine_ms", "ms");
+  /* the largest generalised force left: N on a length, N m on an angle */
+  kstr(w, "summary.equilibrium_residual", "N or N m");
+  kstr(w, "summary.equilibrium_iterations", "1");
+  kstr(w, "summary.energy_balance_error", "J");
+  kstr(w, "summary.energy_scale", "J");
+  if (r->failure.status != CD_OK) kstr(w, "failure.t", "s");
+  kstr(w, "meta.integrator.beta", "1");
+  kstr(w, "meta.integrator.gamma", "1");
+  kstr(w, "meta.integrator.alpha", "1");
+  /* on the correction of the accelerations: m/s² or rad/s² per coordinate */
+  kstr(w, "meta.integrator.tol", "m/s² or rad/s²");
+  kstr(w, "meta.integrator.max_iter", "1");
+  kstr(w, "meta.integrator.dt", "s");
+  kstr(w, "meta.output_dt", "s");
+  close_(w, '}');
+}
+
 /* Result as JSON text (malloc'd, NUL-terminated), or NULL out of memory. */
 char *cd_result_json(const cd_model *m, const cd_result *r, const cd_json_opts *o, size_t *len) {
   const cd_spec *s = cd_model_spec(m);
@@ -387,6 +464,7 @@ char *cd_result_json(const cd_model *m, const cd_result *r, const cd_json_opts *
   write_summary(&w, s, r);
   if (r->failure.status != CD_OK) write_failure(&w, m, r);
   write_meta(&w, s);
+  write_units(&w, s, r, series);
   close_(&w, '}');
   if (w.indent) putc_(&w.b, '\n');
   putc_(&w.b, 0);

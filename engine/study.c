@@ -593,7 +593,9 @@ char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_stu
       sb_s(&b, "\"status\":\"not run\"");
     sb_s(&b, "}");
   }
-  sb_printf(&b, "],\"meta\":{\"engine\":\"cranedyn\",\"version\":\"%s\"}}", CD_VERSION);
+  /* each variant's and twin's result carries its own "units" */
+  sb_s(&b, "],\"units\":{\"variants.*.deviation_from_rigid.*\":\"m\"}");
+  sb_printf(&b, ",\"meta\":{\"engine\":\"cranedyn\",\"version\":\"%s\"}}", CD_VERSION);
   if (b.oom) {
     free(b.s);
     return NULL;
