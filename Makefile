@@ -109,6 +109,7 @@ $(SERVERBIN): $(B)/server/main.o $(LIB_SERVER) $(LIB_RENDER) $(LIB_ENGINE)
 
 # the OpenAPI document is embedded with .incbin
 $(B)/server/openapi.o: server/openapi.json
+$(B)/server/schemas.o: $(wildcard schemas/*.json)
 
 TEST_ENGINE_SRC := $(sort $(wildcard tests/engine/*.c))
 TEST_RENDER_SRC := $(sort $(wildcard tests/render/*.c))

@@ -561,6 +561,7 @@ enum MHD_Result cd_api_dispatch(cd_req *rq) {
   case CD_ROUTE_MODES: return cd_api_modes(rq);
   case CD_ROUTE_MODE_IMAGE: return cd_api_mode_image(rq);
   case CD_ROUTE_REPORTS: return cd_api_reports(rq);
+  case CD_ROUTE_SCHEMA: return cd_api_schema(rq);
   default: return cd_http_problem(rq, 404, "not-found", "Not Found", "no such route", NULL, NULL);
   }
 }

@@ -163,6 +163,7 @@ enum {
   CD_ROUTE_MODES,
   CD_ROUTE_MODE_IMAGE,
   CD_ROUTE_REPORTS,
+  CD_ROUTE_SCHEMA,
   CD_ROUTE_NONE,
   CD_NROUTE
 };
@@ -207,6 +208,11 @@ char *cd_example_json(const char *name, size_t *len);
 
 /* The OpenAPI 3 document (static storage, NUL terminated). */
 const char *cd_openapi_json(size_t *len);
+/* The JSON Schemas of schemas/ by name ("spec", "result", "study",
+ * "study-result", "modes", "problem"; static storage), NULL if unknown. */
+const char *cd_schema_json(const char *name, size_t *len);
+int cd_schema_count(void);
+const char *cd_schema_name(int i);
 
 /* Base64 (RFC 4648) of n bytes, malloc'd and NUL terminated. */
 char *cd_base64(const unsigned char *in, size_t n, size_t *outlen);

@@ -62,6 +62,7 @@ enum MHD_Result cd_api_study_variant(cd_req *rq);
 enum MHD_Result cd_api_modes(cd_req *rq);
 enum MHD_Result cd_api_mode_image(cd_req *rq);
 enum MHD_Result cd_api_reports(cd_req *rq);
+enum MHD_Result cd_api_schema(cd_req *rq);
 
 /* Helpers those routes share (route_util.c). */
 /* Value of query argument key, or NULL. */

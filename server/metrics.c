@@ -25,7 +25,7 @@ static const char *const route_names[CD_NROUTE] = {
     "health",     "examples",   "example", "validate",    "simulations",
     "simulation", "image",      "csv",     "openapi",     "metrics",
     "static",     "studies",    "study",   "study_image", "study_variant",
-    "modes",      "mode_image", "reports", "none"};
+    "modes",      "mode_image", "reports", "schema",      "none"};
 
 /* Label of a route. */
 const char *cd_metrics_route_name(int route) {

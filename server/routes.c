@@ -21,6 +21,7 @@ static const cd_route routes[] = {
     {"/api/v1/studies/{id}/variants/{k}", CD_M_GET | CD_M_HEAD, CD_ROUTE_STUDY_VARIANT, 1, 0},
     {"/api/v1/reports", CD_M_POST, CD_ROUTE_REPORTS, 1, 0},
     {"/api/v1/openapi.json", CD_M_GET | CD_M_HEAD, CD_ROUTE_OPENAPI, 1, 0},
+    {"/api/v1/schemas/{name}.json", CD_M_GET | CD_M_HEAD, CD_ROUTE_SCHEMA, 1, 0},
     {"/metrics", CD_M_GET | CD_M_HEAD, CD_ROUTE_METRICS, 1, 0},
     /* the page and its assets are public: a browser must load the page
      * before it can send a token */

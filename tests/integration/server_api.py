@@ -9,10 +9,12 @@ import shutil
 import time
 import traceback
 
+import openapi_check
 from server_lib import OUT, Checks, Server, reference_spec, short_spec
 
 T = Checks()
 ok = T.check
+OPENAPI = openapi_check.install(T)  # every answer below is checked against its schema
 IMAGES = ["initial", "final", "configurations", "trajectory", "z", "drives", "supports", "base", "profiles"]
 
 
@@ -293,6 +295,13 @@ def openapi(srv):
     st, h, b = srv.get("/api/v1/openapi.json")
     doc = json.loads(b)
     ok(st == 200 and doc["openapi"].startswith("3."), "openapi document")
+    for name in doc["paths"]["/api/v1/schemas/{name}.json"]["get"]["parameters"][0]["schema"]["enum"]:
+        st, h, b = srv.get("/api/v1/schemas/%s.json" % name)
+        with open(os.path.join(os.path.dirname(__file__), "..", "..", "schemas", name + ".json"), "rb") as f:
+            ok(st == 200 and b == f.read() and h.get("content-type") == "application/schema+json",
+               "schema %s served as in schemas/" % name)
+    st, h, b = srv.get("/api/v1/schemas/nope.json")
+    ok(st == 404 and problem(b).get("status") == 404, "unknown schema 404")
     st, h, b = srv.post_json("/api/v1/simulations", short_spec(0.05))
     sid = json.loads(b)["id"]
     st, h, b = srv.post_json("/api/v1/studies?wait=1",
@@ -309,7 +318,8 @@ def openapi(srv):
                 if par == "k" and "variants" in path:
                     v = "0"
                 if par == "name":
-                    v = "initial" if "/simulations/" in path else "z" if "/studies/" in path else "reference"
+                    v = ("initial" if "/simulations/" in path else "z" if "/studies/" in path
+                         else "spec" if "/schemas/" in path else "reference")
                 url = url.replace("{%s}" % par, v)
             if method == "post":
                 st, _, _ = srv.post_json(url, short_spec(0.05))
@@ -413,4 +423,5 @@ for fn in (main_server, cors_and_token, limits):
     except Exception:
         traceback.print_exc()
         T.check(False, "%s raised" % fn.__name__)
+OPENAPI.summary()
 T.finish()

@@ -7,6 +7,7 @@ import socket
 import time
 import traceback
 
+import openapi_check
 from server_lib import Checks, Server, short_spec
 
 T = Checks()
@@ -221,9 +222,11 @@ def main():
 
 
 if __name__ == "__main__":
+    OPENAPI = openapi_check.install(T)  # every answer is checked against its schema
     try:
         main()
     except Exception:
         traceback.print_exc()
         T.check(False, "raised")
+    OPENAPI.summary()
     T.finish()

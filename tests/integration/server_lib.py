@@ -39,6 +39,8 @@ class Checks:
 class Server:
     """A crane-server process on 127.0.0.1 with an ephemeral port."""
 
+    on_response = None  # called with (method, path, status, headers, body) of every request
+
     def __init__(self, *args, static=None, wrap=()):
         """wrap: a command prefix, e.g. valgrind and its options."""
         os.makedirs(OUT, exist_ok=True)
@@ -71,6 +73,8 @@ class Server:
         data = r.read()
         hd = {k.lower(): v for k, v in r.getheaders()}
         c.close()
+        if self.on_response:
+            self.on_response(method, path, r.status, hd, data)
         return r.status, hd, data
 
     def get(self, path, **kw):

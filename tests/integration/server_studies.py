@@ -10,10 +10,12 @@ import subprocess
 import tempfile
 import time
 
+import openapi_check
 from server_lib import CLI, OUT, Checks, Server, short_spec
 
 C = Checks()
 ok = C.check
+OPENAPI = openapi_check.install(C)  # every answer is checked against its schema
 
 
 def study_3x2(t_end):
@@ -243,6 +245,7 @@ def main():
         rc2, log = srv_big.stop()
         ok(rc1 == 0 and rc2 == 0, "graceful exits (%s, %s)" % (rc1, rc2))
         shutil.rmtree(tmp, ignore_errors=True)
+    OPENAPI.summary()
     C.finish()
 
 

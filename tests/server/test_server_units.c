@@ -67,6 +67,36 @@ TEST(openapi_matches_route_table) {
   cJSON_Delete(doc);
 }
 
+/* Every embedded schema parses, names draft 2020-12, and is a value of
+ * the {name} enum of its route in the OpenAPI document (and back). */
+TEST(schemas_embedded_and_documented) {
+  size_t len = 0;
+  const char *text = cd_openapi_json(&len);
+  cJSON *doc = cJSON_ParseWithLength(text, len);
+  cJSON *get = cJSON_GetObjectItem(
+      cJSON_GetObjectItem(cJSON_GetObjectItem(doc, "paths"), "/api/v1/schemas/{name}.json"), "get");
+  cJSON *names = cJSON_GetObjectItem(
+      cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(get, "parameters"), 0), "schema"),
+      "enum");
+  CHECK(cJSON_GetArraySize(names) == cd_schema_count());
+  for (int i = 0; i < cd_schema_count(); i++) {
+    const char *sj = cd_schema_json(cd_schema_name(i), &len);
+    cJSON *s = sj ? cJSON_ParseWithLength(sj, len) : NULL;
+    cJSON *dialect = cJSON_GetObjectItem(s, "$schema");
+    CHECK_MSG(cJSON_IsString(dialect) &&
+                  !strcmp(dialect->valuestring, "https://json-schema.org/draft/2020-12/schema"),
+              "schema %s", cd_schema_name(i));
+    int found = 0;
+    cJSON *n;
+    cJSON_ArrayForEach(n, names) found |=
+        cJSON_IsString(n) && !strcmp(n->valuestring, cd_schema_name(i));
+    CHECK_MSG(found, "schema %s not in the route's enum", cd_schema_name(i));
+    cJSON_Delete(s);
+  }
+  CHECK(cd_schema_json("nope", NULL) == NULL);
+  cJSON_Delete(doc);
+}
+
 /* Writes a small file. */
 static void write_file(const char *path, const char *text) {
   FILE *f = fopen(path, "w");
