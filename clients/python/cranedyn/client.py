@@ -136,14 +136,18 @@ class Client:
 
     @staticmethod
     def _spec(spec):
-        """A spec given as a dict, JSON text, or the path of a JSON file."""
+        """The body of a spec (or study) given as a dict, the path of a JSON
+        file, or JSON text (sent as it is: the service reports its syntax
+        errors with line and column)."""
         if isinstance(spec, dict):
             return spec
-        if isinstance(spec, (str, os.PathLike)) and os.path.exists(spec):
-            with open(spec) as f:
-                return json.load(f)
+        if isinstance(spec, os.PathLike) or (isinstance(spec, str) and not spec.lstrip().startswith(("{", "[")) and os.path.exists(spec)):
+            with open(spec, "rb") as f:
+                return f.read()
         if isinstance(spec, str):
-            return json.loads(spec)
+            return spec.encode()
+        if isinstance(spec, bytes):
+            return spec
         raise TypeError("a spec is a dict, JSON text or a file name")
 
     # ------------------------------------------------------------ the API
@@ -193,7 +197,8 @@ class Client:
     def submit_study(self, study):
         """Queues a study (a dict as docs/studies.md, or a built-in name:
         "rigid-vs-flexible", "stiffness-by-fixing-point"); returns a StudyJob."""
-        body = {"builtin": study} if isinstance(study, str) and not os.path.exists(study) else self._spec(study)
+        builtin = isinstance(study, str) and not study.lstrip().startswith("{") and not os.path.exists(study)
+        body = {"builtin": study} if builtin else self._spec(study)
         return StudyJob(self, self._json("POST", "/api/v1/studies", body)[2])
 
     def study(self, study, progress=None, timeout=None):
