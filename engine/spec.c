@@ -1,5 +1,5 @@
 /* Crane spec: defaults, JSON reading (to SI units and radians), free, copy.
- * The contract is /work/shared/spec/crane-spec.md; the rules that relate
+ * The contract is docs/spec.md; the rules that relate
  * several fields are in spec_validate.c. */
 #include "cranedyn.h"
 
