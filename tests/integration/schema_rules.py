@@ -160,7 +160,62 @@ def compare(name, body, expect_rule=None):
            "%s: expected rule %r is neither caught by the schema nor in SEMANTIC" % (name, expect_rule))
 
 
+def lint_openapi():
+    """Every operation of server/openapi.json has a unique operationId,
+    typed bodies (every JSON content a schema whose references resolve),
+    an example, and its errors as problem documents."""
+    import openapi_check
+    doc = openapi_check.DOC
+    ids = []
+    for path, item in doc["paths"].items():
+        for method, op in item.items():
+            name = "%s %s" % (method.upper(), path)
+            ids.append(op.get("operationId"))
+            ok(op.get("operationId"), name + ": operationId")
+            media = []
+            if method == "post":
+                rb = op.get("requestBody", {}).get("content", {}).get("application/json", {})
+                ok("schema" in rb and (rb.get("examples") or rb.get("example")), name + ": typed request body with examples")
+                media.append(rb)
+            has_example = bool(media and (media[0].get("examples") or media[0].get("example")))
+            for code, r in op["responses"].items():
+                for ctype, m in r.get("content", {}).items():
+                    ok("schema" in m, "%s %s %s: a schema" % (name, code, ctype))
+                    if ctype.endswith("json"):
+                        try:
+                            openapi_check._validator(m["schema"]).is_valid({})  # resolves its references
+                            ok(True, name)
+                        except Exception as e:  # an unresolvable $ref
+                            ok(False, "%s %s: schema does not resolve: %s" % (name, code, e))
+                    if code >= "400":
+                        ok(ctype == "application/problem+json", "%s %s: a problem document" % (name, code))
+                    has_example |= "example" in m or "examples" in m
+            ok(has_example or path in ("/", "/{path}", "/metrics") or path.endswith(".png") or path.endswith("openapi.json")
+               or path.endswith("{name}.json") or path.endswith("variants/{k}"), name + ": an example")
+            errors = [c for c in op["responses"] if c >= "400"]
+            ok(errors, name + ": its error answers")
+    ok(len(ids) == len(set(ids)), "operationIds are unique")
+    ok(doc["openapi"].startswith("3.1") and "shared/" not in json.dumps(doc), "OpenAPI 3.1, nothing outside the clone")
+    # the examples given as values are valid by their schemas
+    for path, item in doc["paths"].items():
+        for method, op in item.items():
+            rb = op.get("requestBody", {}).get("content", {}).get("application/json", {})
+            for k, ex in rb.get("examples", {}).items():
+                if "value" in ex:
+                    v = openapi_check._validator(rb["schema"])
+                    valid = not schema_lib.errors(v, ex["value"])
+                    ok(valid == (k != "broken"), "%s %s example %s by its schema" % (method, path, k))
+            for code, r in op["responses"].items():
+                for ctype, m in r.get("content", {}).items():
+                    exs = [m["example"]] if "example" in m else [e["value"] for e in m.get("examples", {}).values() if "value" in e]
+                    for ex in exs:
+                        if ctype.endswith("json"):
+                            errs = schema_lib.errors(openapi_check._validator(m["schema"]), ex)
+                            ok(not errs, "%s %s %s example by its schema: %s" % (method, path, code, errs))
+
+
 def main():
+    lint_openapi()
     bad = c_table("BAD")
     ok(len(bad) >= 30, "the bad table was read (%d rows)" % len(bad))
     caught = 0
