@@ -1,4 +1,4 @@
-"""The validator (cranesim validate) and schemas/spec.json agree: every
+"""The validator (the engine's reader, through POST /api/v1/validate) and schemas/spec.json agree: every
 bad spec of the engine's table (tests/engine/test_spec.c), its good
 mutations, the hostile specs of server_hostile.py and the fuzz corpus go
 through both. A spec the schema refuses must be refused by the validator;
@@ -14,9 +14,10 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
+import openapi_check  # noqa: E402
 import schema_lib  # noqa: E402
 import server_hostile  # noqa: E402  (its table; importing runs nothing else)
-from server_lib import CLI, ROOT, Checks, reference_spec  # noqa: E402
+from server_lib import ROOT, Checks, Server, reference_spec  # noqa: E402
 
 T = Checks()
 ok = T.check
@@ -116,11 +117,18 @@ def mutate(ptr, value):
     return json.dumps(s).encode()
 
 
-def validate_cli(body):
-    """(valid, [rules]) from cranesim validate."""
-    p = subprocess.run([CLI, "validate", "-"], input=body, capture_output=True, timeout=60)
-    rules = [ln.split(": ", 1)[1] for ln in p.stderr.decode(errors="replace").splitlines() if ": " in ln]
-    return p.returncode == 0, rules, p.returncode
+SERVER = None  # the validator: POST /api/v1/validate of a real crane-server (the engine's reader)
+
+
+def validate_api(body):
+    """(valid, [rules], malformed) from the service's validator."""
+    st, _, raw = SERVER.request("POST", "/api/v1/validate", body=body, headers={"Content-Type": "application/json"})
+    doc = json.loads(raw)
+    if st == 400:
+        return False, [e["rule"] for e in doc.get("errors", [])], True
+    if not ok(st == 200, "validate answers 200 or 400, not %d" % st):
+        return False, [], True
+    return doc["valid"], [e["rule"] for e in doc["errors"]], False
 
 
 V = schema_lib.named("spec.json")
@@ -138,12 +146,11 @@ def schema_verdict(body):
 
 
 def compare(name, body, expect_rule=None):
-    cli_ok, rules, rc = validate_cli(body)
-    if rc not in (0, 2):
-        if not ok(rc == 1 and not rules, "%s: cranesim validate exit %d" % (name, rc)):
-            return
-        return  # malformed JSON (exit 1): not a spec for either
+    cli_ok, rules, malformed = validate_api(body)
     sv = schema_verdict(body)
+    if malformed:  # not JSON to the engine's reader: not a spec for either (or a case of SEMANTIC)
+        ok(sv is None or all(semantic(r) for r in rules), "%s: malformed to the reader, JSON to Python: %s" % (name, rules))
+        return
     if sv is None:  # not JSON to Python either: the validator must refuse it
         ok(not cli_ok, "%s: not JSON, yet valid" % name)
         return
@@ -164,7 +171,6 @@ def lint_openapi():
     """Every operation of server/openapi.json has a unique operationId,
     typed bodies (every JSON content a schema whose references resolve),
     an example, and its errors as problem documents."""
-    import openapi_check
     doc = openapi_check.DOC
     ids = []
     for path, item in doc["paths"].items():
@@ -215,7 +221,10 @@ def lint_openapi():
 
 
 def main():
+    global SERVER
     lint_openapi()
+    OPENAPI = openapi_check.install(T)  # the validator's answers are checked against the document too
+    SERVER = Server("--workers", "1", "--max-body", "16777216")
     bad = c_table("BAD")
     ok(len(bad) >= 30, "the bad table was read (%d rows)" % len(bad))
     caught = 0
@@ -246,6 +255,9 @@ def main():
     for f in sorted(glob.glob(os.path.join(ROOT, "tests", "fuzz", "corpus", "spec", "*"))):
         compare("corpus " + os.path.basename(f), open(f, "rb").read())
     print("bad table: %d of %d refused by the schema too; the rest are rules of SEMANTIC" % (caught, len(bad)))
+    code, _ = SERVER.stop()
+    ok(code == 0, "server exit")
+    OPENAPI.summary()
     T.finish()
 
 
