@@ -133,6 +133,11 @@ def test_methods(srv, c):
        and open(os.path.join(folder, "result.csv")).read() == csv.decode()
        and open(os.path.join(folder, "initial.png"), "rb").read()[:4] == b"\x89PNG", "save(folder): JSON, CSV, nine PNGs")
     ok(c.simulation(r.id).data == api, "simulation(id)")
+    path = os.path.join(OUT, "py-client-spec.json")
+    with open(path, "w") as f:
+        json.dump(short_spec(0.3), f)
+    ok(c.simulate(path).summary["drives"] == api["summary"]["drives"], "simulate(file name) runs the same spec")
+    ok(c.validate(json.dumps(short_spec(0.3))) == [], "validate(JSON text)")
     ri = c.simulate(short_spec(0.1), images=True)
     ok(sorted(ri._png) == sorted(cranedyn.client.IMAGES) and ri.image("final")[:4] == b"\x89PNG",
        "simulate(images=True) brings the nine PNGs")

@@ -220,6 +220,41 @@ def lint_openapi():
                             ok(not errs, "%s %s %s example by its schema: %s" % (method, path, code, errs))
 
 
+def cli_outputs():
+    """What cranesim run and cranesim study write is valid by result.json and study-result.json."""
+    from server_lib import CLI, OUT, short_spec
+    spec = os.path.join(OUT, "schema-rules-spec.json")
+    with open(spec, "w") as f:
+        json.dump(short_spec(0.1), f)
+    out = os.path.join(OUT, "schema-rules-result.json")
+    p = subprocess.run([CLI, "run", spec, "-o", out], capture_output=True, timeout=120)
+    ok(p.returncode == 0, "cranesim run")
+    with open(out) as f:
+        res = json.load(f)
+    ok(not schema_lib.errors(schema_lib.named("result.json"), res), "cranesim run output by result.json: %s"
+       % schema_lib.errors(schema_lib.named("result.json"), res))
+    out = os.path.join(OUT, "schema-rules-study.json")
+    p = subprocess.run([CLI, "study", "rigid-vs-flexible", "-o", out], capture_output=True, timeout=300)
+    ok(p.returncode == 0, "cranesim study")
+    with open(out) as f:
+        st = json.load(f)
+    errs = schema_lib.errors(schema_lib.named("study-result.json"), st)
+    ok(not errs, "cranesim study output by study-result.json: %s" % errs)
+    names = schema_lib.SCHEMAS
+    ok(sorted(names) == ["modes.json", "problem.json", "result.json", "spec.json", "study-result.json", "study.json"],
+       "the six schemas: %s" % sorted(names))
+    # the built-in studies (engine/study.c) and the example of docs/studies.md are valid studies
+    src = open(os.path.join(ROOT, "engine", "study.c")).read()
+    body = re.search(r"builtin_json\[\]\s*=\s*\{(.*?)\};", src, re.S).group(1)
+    studies = [json.loads(b"".join(c_string(x) for x in re.findall(STR, a))) for a in (m.group(0) for m in re.finditer(r"(?:%s\s*)+" % STR, body))]
+    md = open(os.path.join(ROOT, "docs", "studies.md")).read()
+    studies.append(json.loads(re.search(r"```json\n(.*?)```", md, re.S).group(1)))
+    ok(len(studies) == 3, "three studies read")
+    for st in studies:
+        errs = schema_lib.errors(schema_lib.named("study.json"), st)
+        ok(not errs, "study %r by study.json: %s" % (st.get("name"), errs))
+
+
 def main():
     global SERVER
     lint_openapi()
@@ -252,6 +287,7 @@ def main():
             body = body.encode()
         if len(body) < 2000000:
             compare("hostile " + name, body)
+    cli_outputs()
     for f in sorted(glob.glob(os.path.join(ROOT, "tests", "fuzz", "corpus", "spec", "*"))):
         compare("corpus " + os.path.basename(f), open(f, "rb").read())
     print("bad table: %d of %d refused by the schema too; the rest are rules of SEMANTIC" % (caught, len(bad)))
