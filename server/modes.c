@@ -40,7 +40,7 @@ static void modes_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)r, (void)size;
   modes_arg *a = arg;
   modes_cache *mc = a->s->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   cd_data *d = cd_data_new(a->s->model);
   cd_failure fail;
   memset(&fail, 0, sizeof fail);
@@ -54,7 +54,7 @@ static void modes_job(void *arg, cd_renderer **r, const int size[2]) {
   snprintf(mc->message, sizeof mc->message, "%s", d ? fail.message : "out of memory");
   mc->ended = 1;
   pthread_mutex_unlock(&a->s->mu);
-  cd_metrics_work(a->metrics, CD_WORK_MODES, cd_http_now() - t0);
+  cd_metrics_work(a->metrics, CD_WORK_MODES, cd_clock_s() - t0);
   cd_sim_notify(a->s);
   cd_sim_unref(a->s);
   free(a);
@@ -119,16 +119,6 @@ static modes_cache *modes_or_wait(cd_req *rq, enum MHD_Result *ret) {
   return NULL;
 }
 
-/* Looks the simulation {id} up into rq->sim; 404 queued when absent. */
-static int lookup(cd_req *rq, enum MHD_Result *ret) {
-  if (rq->sim) return 1;
-  rq->sim = cd_store_get(rq->srv->store, rq->par[0]);
-  if (rq->sim) return 1;
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                         "no simulation with this id (it may have been evicted)", NULL, NULL);
-  return 0;
-}
-
 /* 422 of an equilibrium (or eigenproblem) that could not be solved. */
 static enum MHD_Result modes_failed(cd_req *rq, const modes_cache *mc) {
   char d[400];
@@ -139,7 +129,7 @@ static enum MHD_Result modes_failed(cd_req *rq, const modes_cache *mc) {
 /* GET /api/v1/simulations/{id}/modes */
 enum MHD_Result cd_api_modes(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   modes_cache *mc = modes_or_wait(rq, &ret);
   if (!mc) return ret;
   if (mc->status != CD_OK) return modes_failed(rq, mc);
@@ -171,7 +161,7 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
   modes_arg *a = arg;
   cd_sim *s = a->s;
   modes_cache *mc = s->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   if (!*r) *r = cd_render_new();
   double full[CD_MAX_COORDS + 6];
   unsigned char *png = NULL;
@@ -191,7 +181,7 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
   }
   g->pending = 0;
   pthread_mutex_unlock(&s->mu);
-  cd_metrics_work(a->metrics, CD_WORK_MODE_PICTURE, cd_http_now() - t0);
+  cd_metrics_work(a->metrics, CD_WORK_MODE_PICTURE, cd_clock_s() - t0);
   cd_sim_notify(s);
   cd_sim_unref(s);
   free(a);
@@ -203,7 +193,7 @@ static int queue_picture(cd_req *rq, cd_sim *s, int k) { return submit(rq, pictu
 /* GET /api/v1/simulations/{id}/modes/{k}.png (k from 1, lowest first) */
 enum MHD_Result cd_api_mode_image(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   cd_sim *s = rq->sim;
   /* the pose is the run's first sample, so the run comes first */
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;

@@ -64,10 +64,5 @@ enum MHD_Result cd_api_schema(cd_req *rq) {
   size_t len = 0;
   const char *doc = cd_schema_json(rq->par[0], &len);
   if (!doc) return cd_http_problem(rq, 404, "not-found", "Not Found", "no such schema", NULL, NULL);
-  struct MHD_Response *r =
-      MHD_create_response_from_buffer(len, (void *)doc, MHD_RESPMEM_PERSISTENT);
-  if (!r) return MHD_NO;
-  MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/schema+json");
-  MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-  return cd_http_send(rq, 200, r);
+  return cd_http_static_doc(rq, doc, len, "application/schema+json");
 }
