@@ -111,7 +111,13 @@ def test_methods(srv, c):
     st, _, raw = srv.get("/api/v1/simulations/" + r.id)
     api = json.loads(raw)["result"]
     ok(r.summary == api["summary"] and r.data == api, "Result.summary and data are the API's")
-    ok(r.series("points.Pk1.z") == api["points"]["Pk1"]["z"] and r.t == api["t"], "series and t (lists without numpy)")
+    try:
+        import numpy
+        z = r.series("points.Pk1.z")
+        ok(isinstance(z, numpy.ndarray) and z.tolist() == api["points"]["Pk1"]["z"], "series: a numpy array")
+    except ImportError:
+        ok(r.series("points.Pk1.z") == api["points"]["Pk1"]["z"] and r.t == api["t"], "series and t: lists without numpy")
+        print("numpy is not installed: the array path of series() was not exercised")
     ok(r.unit("points.Pk1.z") == "m" and r.unit("drives.boom") == "N m" and r.unit("drives.telescope") == "N"
        and r.unit("q.boom") == "deg" and r.unit("t") == "s" and r.unit("summary.max_tilt") == "deg", "units by path")
     missing = units_cover(api)
