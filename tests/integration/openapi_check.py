@@ -7,6 +7,7 @@ import json
 import os
 import re
 import sys
+import threading
 
 sys.path.insert(0, os.path.dirname(__file__))
 import schema_lib  # noqa: E402
@@ -98,14 +99,16 @@ class Recorder:
         self.T = T
         self.n = 0
         self.routes = set()
+        self.lock = threading.Lock()  # the validators' resolvers are not thread-safe
 
     def __call__(self, method, path, status, headers, body):
-        self.n += 1
-        tpl, op = operation(method, path)
-        if op:
-            self.routes.add((op["operationId"], status))
-        for e in check(method, path, status, headers, body):
-            self.T.check(False, "openapi: " + e)
+        with self.lock:
+            self.n += 1
+            tpl, op = operation(method, path)
+            if op:
+                self.routes.add((op["operationId"], status))
+            for e in check(method, path, status, headers, body):
+                self.T.check(False, "openapi: " + e)
 
     def summary(self):
         self.T.check(self.n > 0, "openapi: answers were checked")

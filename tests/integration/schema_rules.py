@@ -12,6 +12,7 @@ import os
 import re
 import subprocess
 import sys
+import traceback
 
 sys.path.insert(0, os.path.dirname(__file__))
 import openapi_check  # noqa: E402
@@ -255,11 +256,7 @@ def cli_outputs():
         ok(not errs, "study %r by study.json: %s" % (st.get("name"), errs))
 
 
-def main():
-    global SERVER
-    lint_openapi()
-    OPENAPI = openapi_check.install(T)  # the validator's answers are checked against the document too
-    SERVER = Server("--workers", "1", "--max-body", "16777216")
+def run_all():
     bad = c_table("BAD")
     ok(len(bad) >= 30, "the bad table was read (%d rows)" % len(bad))
     caught = 0
@@ -291,11 +288,23 @@ def main():
     for f in sorted(glob.glob(os.path.join(ROOT, "tests", "fuzz", "corpus", "spec", "*"))):
         compare("corpus " + os.path.basename(f), open(f, "rb").read())
     print("bad table: %d of %d refused by the schema too; the rest are rules of SEMANTIC" % (caught, len(bad)))
-    code, _ = SERVER.stop()
+
+
+def main():
+    global SERVER
+    lint_openapi()
+    OPENAPI = openapi_check.install(T)  # the validator's answers are checked against the document too
+    SERVER = Server("--workers", "1", "--max-body", "16777216")
+    try:
+        run_all()
+    except Exception:
+        traceback.print_exc()
+        ok(False, "raised")
+    finally:
+        code, _ = SERVER.stop()
     ok(code == 0, "server exit")
     OPENAPI.summary()
     T.finish()
-
 
 if __name__ == "__main__":
     main()

@@ -11,9 +11,11 @@ import shutil
 import subprocess
 import traceback
 
+import openapi_check
 from server_lib import BIN, OUT, ROOT, Checks, Server, short_spec
 
 T = Checks()
+OPENAPI = openapi_check.install(T)  # every answer is checked against its schema
 ok = T.check
 TOKEN = "t0k-" + "9" * 28
 AUTH = {"Authorization": "Bearer " + TOKEN}
@@ -160,4 +162,5 @@ for fn in (loopback_default, token, outside_static, headers):
     except Exception:
         traceback.print_exc()
         T.check(False, "%s raised" % fn.__name__)
+OPENAPI.summary()
 T.finish()
