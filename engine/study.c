@@ -556,6 +556,8 @@ char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_stu
       cd_buf_puts(&b, "\"status\":\"not run\"");
     cd_buf_puts(&b, "}");
   }
-  cd_buf_printf(&b, "],\"meta\":{\"engine\":\"cranedyn\",\"version\":\"%s\"}}", CD_VERSION);
+  /* each variant's and twin's result carries its own "units" */
+  cd_buf_puts(&b, "],\"units\":{\"variants.*.deviation_from_rigid.*\":\"m\"}");
+  cd_buf_printf(&b, ",\"meta\":{\"engine\":\"cranedyn\",\"version\":\"%s\"}}", CD_VERSION);
   return cd_buf_take(&b, len);
 }

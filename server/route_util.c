@@ -59,6 +59,17 @@ enum MHD_Result cd_http_send_kept(cd_req *rq, int status, cd_sim *owner, const v
   return cd_http_send(rq, status, r);
 }
 
+/* Queues 200 with a document in static storage (the embedded OpenAPI
+ * document and schemas), revalidated on each use. */
+enum MHD_Result cd_http_static_doc(cd_req *rq, const char *doc, size_t len, const char *type) {
+  struct MHD_Response *r =
+      MHD_create_response_from_buffer(len, (void *)doc, MHD_RESPMEM_PERSISTENT);
+  if (!r) return MHD_NO;
+  MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
+  MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
+  return cd_http_send(rq, 200, r);
+}
+
 /* Prints a cJSON tree compactly and queues it. */
 enum MHD_Result cd_http_json(cd_req *rq, int status, void *cjson) {
   cJSON *o = cjson;
