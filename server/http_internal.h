@@ -61,6 +61,7 @@ enum MHD_Result cd_api_study_variant(cd_req *rq);
 enum MHD_Result cd_api_modes(cd_req *rq);
 enum MHD_Result cd_api_mode_image(cd_req *rq);
 enum MHD_Result cd_api_reports(cd_req *rq);
+enum MHD_Result cd_api_schema(cd_req *rq);
 
 /* The response and wait layer every route uses (route_util.c). */
 /* Value of query argument key, or NULL. */
@@ -80,6 +81,8 @@ enum MHD_Result cd_http_lazy_png(cd_req *rq, cd_sim *s, cd_png *g, const char *t
  * headers as name, value, name, value, ..., NULL (headers may be NULL). */
 enum MHD_Result cd_http_send_kept(cd_req *rq, int status, cd_sim *owner, const void *buf,
                                   size_t len, const char *type, const char *const *headers);
+/* Queues 200 with doc (static storage, not copied) of content type type. */
+enum MHD_Result cd_http_static_doc(cd_req *rq, const char *doc, size_t len, const char *type);
 /* Queues a cJSON tree (freed). */
 enum MHD_Result cd_http_json(cd_req *rq, int status, void *cjson);
 /* Queues the 400 (malformed JSON, line and column) or 422 (every broken
