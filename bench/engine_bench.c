@@ -162,7 +162,7 @@ static int check_variant(const cd_result *r, const char *path, const char *name)
 }
 
 int main(int argc, char **argv) {
-  const char *spec_path = "data/paper-crane.json", *dump = NULL, *check = NULL;
+  const char *spec_path = "data/paper-crane.json", *dump = NULL, *check = NULL, *only = NULL;
   int runs = 15;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--spec") && i + 1 < argc)
@@ -173,8 +173,11 @@ int main(int argc, char **argv) {
       dump = argv[++i];
     else if (!strcmp(argv[i], "--check") && i + 1 < argc)
       check = argv[++i];
+    else if (!strcmp(argv[i], "--only") && i + 1 < argc)
+      only = argv[++i];
     else {
-      fprintf(stderr, "usage: engine_bench [--spec FILE] [--runs N] [--dump DIR] [--check DIR]\n");
+      fprintf(stderr, "usage: engine_bench [--spec FILE] [--runs N] [--only VARIANT] [--dump DIR] "
+                      "[--check DIR]\n");
       return 2;
     }
   }
@@ -189,6 +192,7 @@ int main(int argc, char **argv) {
   printf("%-10s %10s %8s %8s %8s %8s %6s\n", "variant", "engine_ms", "min_ms", "cpu_ms", "us/step",
          "iter", "steps");
   for (int v = 0; v < NVARIANT; v++) {
+    if (only && strcmp(only, variant_name[v])) continue;
     cd_model *m = variant_model(json, len, v);
     if (!m) {
       bad = 1;
@@ -215,7 +219,7 @@ int main(int argc, char **argv) {
     printf("%-10s %10.2f %8.2f %8.2f %8.3f %8.3f %6ld\n", variant_name[v], med, ms[0],
            cpu[runs / 2], 1e3 * med / (r.summary.steps ? r.summary.steps : 1), r.summary.iter_mean,
            r.summary.steps);
-    if (v == 0) {
+    if (v == 0 && !only) {
       /* the result writer: a result holds tens of thousands of numbers */
       double wms[9];
       size_t len = 0;

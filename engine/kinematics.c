@@ -88,16 +88,6 @@ static void base_rotation_sc(int small, const double a[3], const double sc[3][2]
   }
 }
 
-/* out = X * T for X the top 3 rows of a 4x4 and T a homogeneous transform
- * (last row 0 0 0 1, so X's fourth column is carried into out's). */
-void cd_compose(const double *X, const double *T, double *out) {
-  for (int r = 0; r < 3; r++) {
-    const double x0 = X[F(r, 0)], x1 = X[F(r, 1)], x2 = X[F(r, 2)];
-    for (int c = 0; c < 4; c++) out[F(r, c)] = x0 * T[F(0, c)] + x1 * T[F(1, c)] + x2 * T[F(2, c)];
-    out[F(r, 3)] += X[F(r, 3)];
-  }
-}
-
 /* Local transform B~_p = RotX(alpha) TransX(a) RotZ(theta) TransZ(d) of
  * chain link p (eq. 5.3) at the joint values of k: the constant part Fx
  * times RotZ(theta) TransZ(d). */

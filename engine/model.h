@@ -100,9 +100,15 @@ struct cd_data {
   cd_kin kin;
   /* workspace */
   double A[CD_MAX_COORDS * CD_MAX_COORDS];
+  /* Newmark's iteration matrix J (Cholesky factor), its inverse (nfree x
+   * nfree) and the driven rows A_KF (ndrive x nfree) of the mass matrix it
+   * was formed with; only cd_newmark_step writes them */
   double J[CD_MAX_COORDS * CD_MAX_COORDS];
-  double Jinv[CD_MAX_COORDS * CD_MAX_COORDS]; /* J^-1 (nfree x nfree) */
-  double AKF[CD_MAX_LINKS * CD_MAX_COORDS];   /* A_KF (ndrive x nfree) with J */
+  double Jinv[CD_MAX_COORDS * CD_MAX_COORDS];
+  double AKF[CD_MAX_LINKS * CD_MAX_COORDS];
+  /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
+  double Aff[CD_MAX_COORDS * CD_MAX_COORDS];
+  double Akf[CD_MAX_LINKS * CD_MAX_COORDS];
   double tau[CD_MAX_COORDS];
   double Ksde[CD_MAX_COORDS * CD_MAX_COORDS]; /* constant support stiffness */
   double Csde[CD_MAX_COORDS * CD_MAX_COORDS]; /* and damping (base coords) */
@@ -112,7 +118,7 @@ struct cd_data {
   int nhist;                     /* how many of them are valid (same step size) */
   int pred_order;                /* order of the next prediction, <= nhist */
   double h_last;                 /* s, size of the last step */
-  int J_valid, J_age;            /* factorised iteration matrix in J, steps since */
+  int J_valid, J_age;            /* J formed in this run; steps since */
   int iter_last;                 /* iterations of the last step */
   char contact[CD_MAX_SDES * 3]; /* unilateral element in contact */
   long iter_total, steps;
@@ -146,7 +152,6 @@ void cd_model_full_pose(const cd_model *m, const double *q, double *qf);
 
 /* kinematics.c */
 void cd_base_rotation(int small, const double a[3], double L[9], double Lk[3][9]);
-void cd_compose(const double *X, const double *T, double *out);
 void cd_kin_init(cd_kin *k);
 void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);
@@ -178,10 +183,18 @@ void cd_equilibrium_matrices(const cd_model *m, cd_data *d, const double *q, dou
 cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *iterations,
                          cd_failure *fail);
 
-/* evaluation shared by equilibrium, newmark and sampling */
+/* evaluate.c: the forward evaluation (equilibrium, Newmark, re-solves) */
 void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *qd,
                  const double *qdd, double *tau, double *fel);
+void cd_eval_rest(const cd_model *m, cd_data *d, const double *q, const double *qd, double *fo);
+void cd_drive_forces(const cd_model *m, const double *tau, const double *AKF, const double *da,
+                     double *P);
 void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side);
+
+/* sample.c: the result series, the samples and the per-step summary */
+void cd_result_alloc_series(const cd_model *m, cd_result *r, int n);
+void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j);
+void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r);
 
 /* stability.c */
 void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *f);

@@ -1,6 +1,12 @@
-/* One Newmark (or HHT) step with the iterative procedure inside it: the
- * accelerations at the end of the step are corrected until the correction
- * is below tol, because A(q) and the velocity terms depend on the state. */
+/* One Newmark (or HHT) step with the iterative procedure inside it.
+ * Newmark predictor: the state at the end of the step as a function of the
+ * unknown accelerations a = q''_{n+1},
+ *   q_{n+1}  = q*  + beta h^2 a,   q*  = q_n + h q'_n + h^2 (1/2 - beta) q''_n,
+ *   q'_{n+1} = q'* + gamma h a,    q'* = q'_n + h (1 - gamma) q''_n;
+ * corrector: the free rows r_F(a) of the equations of motion (eq. 10) at
+ * t_{n+1} are driven to zero by a_F += -J^-1 r_F(a) until the largest
+ * correction is below tol, because A(q) and the velocity terms depend on
+ * the state. The drives' accelerations are prescribed (eq. 10.2). */
 #include "model.h"
 
 #include <math.h>
@@ -99,16 +105,6 @@ static int iteration_matrix(const cd_model *m, cd_data *d, double gh, double bh2
   return 0;
 }
 
-/* Non-inertial generalised forces at (q, q'): velocity, gravity, supports. */
-static void forces_at_rest_acc(const cd_model *m, cd_data *d, const double *q, const double *qd,
-                               double *fo) {
-  double zero[CD_MAX_COORDS] = {0};
-  memset(fo, 0, sizeof(double) * m->nq);
-  cd_kin_motion(m, q, qd, zero, 1, &d->kin);
-  cd_dyn_forces(m, &d->kin, fo);
-  cd_supports_forces(m, q, qd, &d->kin, fo, NULL, NULL, NULL);
-}
-
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
  * the step (after any jump); the drives' accelerations at the end are the
  * profile's values just before t1 (eq. 10.2). */
@@ -121,15 +117,17 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   double qs[CD_MAX_COORDS], qds[CD_MAX_COORDS], a[CD_MAX_COORDS];
   double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], tau[CD_MAX_COORDS];
   double fo_n[CD_MAX_COORDS], fo[CD_MAX_COORDS];
-  if (hht) forces_at_rest_acc(m, d, d->q, d->qd, fo_n);
+  if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
+  /* Newmark predictor: the parts of q_{n+1}, q'_{n+1} known at t_n */
   for (int i = 0; i < nq; i++) {
     qs[i] = d->q[i] + h * d->qd[i] + h * h * (0.5 - beta) * d->qdd[i];
     qds[i] = d->qd[i] + h * (1 - gamma) * d->qdd[i];
     a[i] = d->qdd[i]; /* every coordinate is free or driven: both set below */
   }
-  /* predictor: the accelerations extrapolated from the last steps (a
-   * better start saves iterations; the converged answer is the same) */
+  /* the first iterate of a: the accelerations extrapolated from the last
+   * steps (a better start saves iterations; the converged answer is the
+   * same) */
   if (d->nhist == 0) {
     /* (re)start the history from the current accelerations */
     memset(d->nabla, 0, sizeof d->nabla);
@@ -145,13 +143,18 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   }
   const double bh2 = beta * h * h, gh = gamma * h;
   /* the iteration matrix at the predicted state (the first iterate), kept
-   * for some steps */
-  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || d->iter_last > J_MAX_ITER;
+   * for some steps; formed afresh when the predictor has no history (after
+   * an acceleration jump or a change of step size: a poorer first iterate,
+   * and J depends on h) */
+  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || d->iter_last > J_MAX_ITER ||
+                      d->nhist == 0;
   d->J_age++;
   double corr[CD_MAX_COORDS];
   int it, worst = -1;
   double dmax = 0;
   for (it = 1; it <= s->max_iter; it++) {
+    /* corrector: the residual of the equations of motion at the state
+     * the current iterate a gives */
     for (int i = 0; i < nq; i++) {
       q[i] = qs[i] + bh2 * a[i];
       qd[i] = qds[i] + gh * a[i];
@@ -171,7 +174,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
     }
     if (hht) {
       /* M a + (1 + alpha) f(n+1) - alpha f(n) = 0, f the non-inertial part */
-      forces_at_rest_acc(m, d, q, qd, fo);
+      cd_eval_rest(m, d, q, qd, fo);
       for (int f = 0; f < nf; f++) {
         const int i = m->free_q[f];
         tau[i] += alpha * (fo[i] - fo_n[i]);
@@ -208,13 +211,9 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
                "state became non-finite at t = %.6g s (coordinate %s)", t1, name);
     return fail->status;
   }
-  /* driving forces: the driven rows, corrected for the last correction */
-  for (int k = 0; k < m->ndrive; k++) {
-    const int r = m->drive_q[k];
-    double P = tau[r];
-    for (int f = 0; f < nf; f++) P += d->AKF[nf * k + f] * corr[f];
-    d->P[k] = P;
-  }
+  /* the driving forces (Lagrange multipliers) from the driven rows of the
+   * last evaluation, which lacks the last correction */
+  cd_drive_forces(m, tau, d->AKF, corr, d->P);
   d->pred_order = next_order(m, d->nhist, (const double(*)[CD_MAX_COORDS])pred, a);
   push_history(m, d, a);
   for (int i = 0; i < nq; i++) {

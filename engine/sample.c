@@ -6,10 +6,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-void cd_result_alloc_series(const cd_model *m, cd_result *r, int n);
-void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j);
-void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r);
-
 /* Allocates every series of r for n samples (r->n stays 0 until filled). */
 void cd_result_alloc_series(const cd_model *m, cd_result *r, int n) {
   r->nfull = m->nfull;

@@ -10,10 +10,6 @@
 #include <string.h>
 #include <time.h>
 
-void cd_result_alloc_series(const cd_model *m, cd_result *r, int n);
-void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j);
-void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r);
-
 cd_data *cd_data_new(const cd_model *m) {
   cd_data *d = calloc(1, sizeof *d);
   if (d) d->m = m;
@@ -21,43 +17,6 @@ cd_data *cd_data_new(const cd_model *m) {
 }
 
 void cd_data_free(cd_data *d) { free(d); }
-
-/* tau += all generalised forces at (q, q', q''): inertia, velocity terms,
- * gravity, supports, joint springs. Leaves the kinematics in d->kin. */
-void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *qd,
-                 const double *qdd, double *tau, double *fel) {
-  cd_kin_motion(m, q, qd, qdd, 1, &d->kin);
-  cd_dyn_forces(m, &d->kin, tau);
-  cd_supports_forces(m, q, qd, &d->kin, tau, fel, NULL, NULL);
-}
-
-/* Accelerations and driving forces at the state of d, with the drives'
- * accelerations at time t (side < 0: just before a jump, else just after):
- * A_FF q''_F = -(forces with q''_F = 0)_F, P = driven rows (eq. 10). */
-void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side) {
-  const int nq = m->nq, nf = m->nfree;
-  double tau[CD_MAX_COORDS] = {0}, x, v;
-  for (int i = 0; i < nq; i++) d->qdd[i] = 0;
-  for (int k = 0; k < m->ndrive; k++)
-    cd_profile_eval(m->profile[m->drive_q[k]], t, side, &x, &v, &d->qdd[m->drive_q[k]]);
-  cd_eval_tau(m, d, d->q, d->qd, d->qdd, tau, NULL);
-  cd_dyn_mass(m, &d->kin, d->A);
-  double rhs[CD_MAX_COORDS];
-  for (int i = 0; i < nf; i++) {
-    rhs[i] = -tau[m->free_q[i]];
-    for (int j = 0; j < nf; j++) d->J[nf * i + j] = d->A[nq * m->free_q[i] + m->free_q[j]];
-  }
-  if (nf > 0 && cd_chol(d->J, nf, nf) == 0) cd_chol_solve(d->J, nf, nf, rhs);
-  d->J_valid = 0;               /* J now holds A_FF alone */
-  d->nhist = d->pred_order = 0; /* the accelerations may jump here: restart the predictor */
-  for (int i = 0; i < nf; i++) d->qdd[m->free_q[i]] = rhs[i];
-  for (int k = 0; k < m->ndrive; k++) {
-    const int r = m->drive_q[k];
-    double P = tau[r];
-    for (int f = 0; f < nf; f++) P += d->A[nq * r + m->free_q[f]] * rhs[f];
-    d->P[k] = P;
-  }
-}
 
 static double now_ms(void) {
   struct timespec ts;
@@ -95,6 +54,7 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
   d->e_diss = d->e_work = 0;
   d->iter_total = d->steps = 0;
   d->iter_max = 0;
+  d->J_valid = 0; /* no iteration matrix formed yet for this run */
   cd_status st = CD_OK;
   if (s->initial_state == CD_INIT_EQUILIBRIUM) {
     memset(d->qd, 0, sizeof d->qd);
