@@ -11,13 +11,14 @@
  * trace d/dt dT/dq' - dT/dq = sum_p tr(dB_p/dq H_p B''_p^T) (inertia and
  * velocity terms), gravity folded into B'' (cd_kin_motion), the SDE forces
  * of the supports and the joint springs (cd_supports_forces). The
- * kinematics stay in d->kin; fel (may be NULL) gets every SDE element's
- * force. */
+ * kinematics stay in d->kin, the supports' element forces, potential and
+ * dissipated power in d->fel, d->v_spring, d->p_diss_eval: the step's
+ * summary and the samples reuse them rather than computing them again. */
 void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *qd,
-                 const double *qdd, double *tau, double *fel) {
+                 const double *qdd, double *tau) {
   cd_kin_motion(m, q, qd, qdd, 1, &d->kin);
   cd_dyn_forces(m, &d->kin, tau);
-  cd_supports_forces(m, q, qd, &d->kin, tau, fel, NULL, NULL);
+  cd_supports_forces(m, q, qd, &d->kin, tau, d->fel, &d->v_spring, &d->p_diss_eval);
 }
 
 /* fo = the non-inertial generalised forces at (q, q'): velocity terms,
@@ -25,7 +26,7 @@ void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *q
 void cd_eval_rest(const cd_model *m, cd_data *d, const double *q, const double *qd, double *fo) {
   double zero[CD_MAX_COORDS] = {0};
   memset(fo, 0, sizeof(double) * m->nq);
-  cd_eval_tau(m, d, q, qd, zero, fo, NULL);
+  cd_eval_tau(m, d, q, qd, zero, fo);
 }
 
 /* The driving forces, the Lagrange multipliers of the drives: the driven
@@ -55,7 +56,7 @@ void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side) {
   for (int i = 0; i < nq; i++) d->qdd[i] = 0;
   for (int k = 0; k < m->ndrive; k++)
     cd_profile_eval(m->profile[m->drive_q[k]], t, side, &x, &v, &d->qdd[m->drive_q[k]]);
-  cd_eval_tau(m, d, d->q, d->qd, d->qdd, tau, NULL);
+  cd_eval_tau(m, d, d->q, d->qd, d->qdd, tau);
   cd_dyn_mass(m, &d->kin, d->A);
   double acc[CD_MAX_COORDS];
   for (int i = 0; i < nf; i++) {

@@ -125,6 +125,10 @@ struct cd_data {
   int iter_max;
   double e_diss, e_work; /* J, accumulated */
   double p_diss, p_work; /* W, at the current state */
+  /* the supports at the state of the last evaluation (cd_eval_tau): the
+   * force of every SDE element, the spring potential, the dissipated
+   * power; the summary and the samples take them from here */
+  double fel[CD_MAX_SDES * 3], v_spring, p_diss_eval;
 };
 
 /* Columns 1, 2 of X RotX(alpha) from columns x1, x2 of X (a row vector
@@ -185,7 +189,7 @@ cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *i
 
 /* evaluate.c: the forward evaluation (equilibrium, Newmark, re-solves) */
 void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *qd,
-                 const double *qdd, double *tau, double *fel);
+                 const double *qdd, double *tau);
 void cd_eval_rest(const cd_model *m, cd_data *d, const double *q, const double *qd, double *fo);
 void cd_drive_forces(const cd_model *m, const double *tau, const double *AKF, const double *da,
                      double *P);

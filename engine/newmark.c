@@ -160,7 +160,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
       qd[i] = qds[i] + gh * a[i];
     }
     for (int i = 0; i < nq; i++) tau[i] = 0;
-    cd_eval_tau(m, d, q, qd, a, tau, NULL);
+    cd_eval_tau(m, d, q, qd, a, tau);
     if (it == 1 && refresh) {
       if (iteration_matrix(m, d, gh, bh2) != 0) {
         fail->status = CD_ENAN;

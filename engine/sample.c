@@ -38,17 +38,10 @@ static void range_update(cd_range *g, double v, double t) {
   if (v > g->max) g->max = v, g->t_max = t;
 }
 
-/* Support element forces into per-SDE x/y/z slots (absent elements 0), at
- * the state of d; the base rotation is recomputed at d->q unless the
- * kinematics in d->kin are already at d->q (have_base). */
-static void sde_forces(const cd_model *m, cd_data *d, int have_base, double *out, double *V,
-                       double *pd) {
-  double fel[CD_MAX_SDES * 3];
-  cd_kin *k = &d->kin;
-  if (!m->rigid && !have_base) cd_kin_base(m, d->q + 3, k);
-  cd_supports_forces(m, d->q, d->qd, k, NULL, fel, V, pd);
-  if (!out) return;
-  for (int s = 0; s < 3 * m->spec.nsde; s++) out[s] = m->slot_el[s] >= 0 ? fel[m->slot_el[s]] : 0;
+/* The support element forces of the last evaluation (d->fel) into per-SDE
+ * x/y/z slots (absent elements 0). */
+static void sde_slots(const cd_model *m, const cd_data *d, double *out) {
+  for (int s = 0; s < 3 * m->spec.nsde; s++) out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
 }
 
 /* Base tilt: angle between the base's z axis (third column of the base
@@ -75,17 +68,19 @@ static double kinetic_energy(const cd_model *m, const cd_kin *k) {
   return 0.5 * T;
 }
 
-/* Records sample j at the current state of d (positions of d->kin are
- * recomputed here). */
+/* Records sample j at the current state of d. The points, energies and
+ * support forces come from the last evaluation (d->kin, d->fel: the step's
+ * last corrector iterate, which differs from the accepted state by beta h^2
+ * and gamma h times the last correction, at most tol; or the re-solve at
+ * that very state after a jump and at t = 0). */
 void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
-  double qf[CD_MAX_COORDS], qdf[CD_MAX_COORDS] = {0}, zero[CD_MAX_COORDS] = {0};
+  double qf[CD_MAX_COORDS], qdf[CD_MAX_COORDS] = {0};
   cd_model_full_pose(m, d->q, qf);
   if (!m->rigid) memcpy(qdf, d->qd, 6 * sizeof(double));
   memcpy(qdf + 6, d->qd + m->nb, m->nchain * sizeof(double));
   r->t[j] = d->t;
   memcpy(r->q + (size_t)j * m->nfull, qf, m->nfull * sizeof(double));
   memcpy(r->qd + (size_t)j * m->nfull, qdf, m->nfull * sizeof(double));
-  cd_kin_motion(m, d->q, d->qd, zero, 0, &d->kin);
   for (int k = 0; k < m->npoint; k++) {
     const double *T = d->kin.B[m->point_link[k]], *x = m->point_at[k];
     double *o = r->points + ((size_t)j * m->npoint + k) * 3;
@@ -93,8 +88,8 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
       o[i] = T[F(i, 0)] * x[0] + T[F(i, 1)] * x[1] + T[F(i, 2)] * x[2] + T[F(i, 3)];
   }
   memcpy(r->P + (size_t)j * m->ndrive, d->P, m->ndrive * sizeof(double));
-  double Vs;
-  sde_forces(m, d, 1, r->nsde ? r->sde + (size_t)j * r->nsde * 3 : NULL, &Vs, NULL);
+  const double Vs = d->v_spring;
+  if (r->nsde) sde_slots(m, d, r->sde + (size_t)j * r->nsde * 3);
   const double T = kinetic_energy(m, &d->kin);
   double *e = r->energy + (size_t)j * CD_NENERGY;
   e[CD_E_KINETIC] = T;
@@ -122,8 +117,9 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
 }
 
 /* Updates the step peaks with the current state of d (called after every
- * step and after every re-solve at a jump). Also refreshes d->p_diss and
- * d->p_work, the powers at this state. */
+ * step and after every re-solve at a jump), reusing the support forces and
+ * the base rotation of the last evaluation (see cd_sample_record). Also
+ * refreshes d->p_diss and d->p_work, the powers at this state. */
 void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r) {
   cd_summary *s = &r->summary;
   double pw = 0;
@@ -132,12 +128,13 @@ void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r) {
     pw += d->P[k] * d->qd[m->drive_q[k]];
   }
   d->p_work = pw;
+  d->p_diss = d->p_diss_eval;
+  if (m->rigid) return;
   double f[CD_MAX_SDES * 3];
-  sde_forces(m, d, 0, m->rigid ? NULL : f, NULL, &d->p_diss);
-  if (!m->rigid)
-    for (int e = 0; e < m->nel; e++) {
-      const int k = m->el[e].sde, a = m->el[e].axis;
-      range_update(&s->sde_step[k][a], f[3 * k + a], d->t);
-    }
-  if (!m->rigid) cd_stability_step(m, d, r, f);
+  sde_slots(m, d, f);
+  for (int e = 0; e < m->nel; e++) {
+    const int k = m->el[e].sde, a = m->el[e].axis;
+    range_update(&s->sde_step[k][a], f[3 * k + a], d->t);
+  }
+  cd_stability_step(m, d, r, f);
 }
