@@ -113,8 +113,9 @@ struct cd_data {
   double Ksde[CD_MAX_COORDS * CD_MAX_COORDS]; /* constant support stiffness */
   double Csde[CD_MAX_COORDS * CD_MAX_COORDS]; /* and damping (base coords) */
   /* backward differences nabla^l q''_F of the free accelerations at the
-   * current step, l = 0..nhist (nabla^0 = q''), for the predictor */
-  double nabla[CD_PRED_MAX + 1][CD_MAX_COORDS];
+   * current step, l = 0..nhist (nabla^0 = q''), for the predictor; one
+   * level more than the highest order, whose error it measures */
+  double nabla[CD_PRED_MAX + 2][CD_MAX_COORDS];
   int nhist;                     /* how many of them are valid (same step size) */
   int pred_order;                /* order of the next prediction, <= nhist */
   double h_last;                 /* s, size of the last step */

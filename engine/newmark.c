@@ -20,49 +20,38 @@
 #define J_MAX_ITER 2 /* a step that needed more iterations refreshes it */
 #endif
 
-/* Predictions of the free accelerations by polynomial extrapolation of
- * every order k = 0..kmax through the accelerations of the last k + 1
- * steps: pred[k][f] = sum_{l<=k} nabla^l q''_F (Newton's backward
- * differences, one step ahead). */
-static void predict_all(const cd_model *m, const cd_data *d, int kmax,
-                        double pred[][CD_MAX_COORDS]) {
+/* The first iterate of the free accelerations: the polynomial of order k
+ * through those of the last k + 1 steps extrapolated one step ahead,
+ * a_F = sum_{l<=k} nabla^l q''_F (Newton's backward differences). */
+static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
   for (int f = 0; f < m->nfree; f++) {
     double p = d->nabla[0][f];
-    pred[0][f] = p;
-    for (int l = 1; l <= kmax; l++) pred[l][f] = p += d->nabla[l][f];
+    for (int l = 1; l <= k; l++) p += d->nabla[l][f];
+    a[m->free_q[f]] = p;
   }
 }
 
-/* Order for the next step's prediction: the one that predicted the
- * accelerations a of this step best (max norm over the free coordinates),
- * one higher if that was the highest available. */
-static int next_order(const cd_model *m, int kmax, const double pred[][CD_MAX_COORDS],
-                      const double *a) {
-  double e[CD_PRED_MAX + 1] = {0}; /* one running max per order: independent chains */
+/* Appends the accelerations a of a new step to the difference table,
+ * nabla^l_new = nabla^(l-1)_new - nabla^(l-1)_old, and returns the order
+ * for the next prediction: the one that would have predicted a best (max
+ * norm over the free coordinates), one higher if that was the highest
+ * available (kmax). The error of order k is a - sum_{l<=k} nabla^l_old =
+ * nabla^(k+1)_new, so the table update yields every order's error. */
+static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
+  double e[CD_PRED_MAX + 2] = {0}; /* one running max per order (the last unused) */
   for (int f = 0; f < m->nfree; f++) {
-    const double af = a[m->free_q[f]];
-    for (int k = 0; k <= kmax; k++) {
-      const double x = fabs(pred[k][f] - af);
-      e[k] = x > e[k] ? x : e[k];
+    double x = a[m->free_q[f]];
+    for (int l = 0; l <= CD_PRED_MAX + 1; l++) {
+      const double old = d->nabla[l][f];
+      d->nabla[l][f] = x;
+      x -= old;
+      if (l <= kmax && fabs(x) > e[l]) e[l] = fabs(x);
     }
   }
   int best = 0;
   for (int k = 1; k <= kmax; k++)
     if (e[k] < e[best]) best = k;
   return best == kmax && kmax < CD_PRED_MAX ? kmax + 1 : best;
-}
-
-/* Appends the accelerations a of a new step to the difference table:
- * nabla^l_new = nabla^(l-1)_new - nabla^(l-1)_old. */
-static void push_history(const cd_model *m, cd_data *d, const double *a) {
-  for (int f = 0; f < m->nfree; f++) {
-    double x = a[m->free_q[f]];
-    for (int l = 0; l <= CD_PRED_MAX; l++) {
-      const double old = d->nabla[l][f];
-      d->nabla[l][f] = x;
-      x -= old;
-    }
-  }
 }
 
 /* Inverse of J from its Cholesky factor L (lower triangle of d->J):
@@ -133,10 +122,8 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
     memset(d->nabla, 0, sizeof d->nabla);
     for (int f = 0; f < nf; f++) d->nabla[0][f] = d->qdd[m->free_q[f]];
   }
-  double pred[CD_PRED_MAX + 1][CD_MAX_COORDS];
-  predict_all(m, d, d->nhist, pred);
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
-  for (int f = 0; f < nf; f++) a[m->free_q[f]] = pred[d->pred_order][f];
+  predict(m, d, d->pred_order, a);
   for (int k = 0; k < m->ndrive; k++) {
     double x, v;
     cd_profile_eval(m->profile[m->drive_q[k]], t1, -1, &x, &v, &a[m->drive_q[k]]);
@@ -214,8 +201,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   /* the driving forces (Lagrange multipliers) from the driven rows of the
    * last evaluation, which lacks the last correction */
   cd_drive_forces(m, tau, d->AKF, corr, d->P);
-  d->pred_order = next_order(m, d->nhist, (const double(*)[CD_MAX_COORDS])pred, a);
-  push_history(m, d, a);
+  d->pred_order = push_history(m, d, a, d->nhist);
   for (int i = 0; i < nq; i++) {
     d->q[i] = qs[i] + bh2 * a[i];
     d->qd[i] = qds[i] + gh * a[i];
