@@ -41,17 +41,48 @@ static void local_N(const cd_model *m, const cd_kin *k, int q, const double *N, 
   }
 }
 
-/* One step of the backward sweep: out = H_p B''_p^T + B~_{p+1} N (N = M_{p+1},
- * NULL for the last link). */
-static void sweep_link(const cd_model *m, const cd_kin *k, int p, const double *N, double *out) {
-  const double *H = m->H[p], *X = k->Bdd[p];
-  double t[4][3] = {{0}};
-  if (N) local_N(m, k, p + 1, N, t);
+/* out = H X^T + B~ N (4x3) for a fixed quarter turn of the alpha of B~:
+ * the column of world axis col is H times row col of X plus B~ times
+ * column col of N, the factors of B~ applied in turn as in local_times_N. */
+static inline __attribute__((always_inline)) void sweep_cols(int qt, double ca, double sa,
+                                                             double a, double s, double c,
+                                                             double d, const double *H,
+                                                             const double *X, const double *N,
+                                                             double *out) {
   for (int col = 0; col < 3; col++) {
     const double x0 = X[F(col, 0)], x1 = X[F(col, 1)], x2 = X[F(col, 2)], x3 = X[F(col, 3)];
-    for (int r = 0; r < 4; r++)
-      out[3 * r + col] =
-          t[r][col] + H[4 * r] * x0 + H[4 * r + 1] * x1 + H[4 * r + 2] * x2 + H[4 * r + 3] * x3;
+    const double n0 = N[col], n1 = N[3 + col], n3 = N[9 + col];
+    const double n2 = N[6 + col] + d * n3;
+    double t1, t2;
+    cd_rotx_col(qt, ca, sa, s * n0 + c * n1, n2, &t1, &t2);
+    out[col] = c * n0 - s * n1 + a * n3 + H[0] * x0 + H[1] * x1 + H[2] * x2 + H[3] * x3;
+    out[3 + col] = t1 + H[4] * x0 + H[5] * x1 + H[6] * x2 + H[7] * x3;
+    out[6 + col] = t2 + H[8] * x0 + H[9] * x1 + H[10] * x2 + H[11] * x3;
+    out[9 + col] = n3 + H[12] * x0 + H[13] * x1 + H[14] * x2 + H[15] * x3;
+  }
+}
+
+/* One step of the backward sweep: out = H_p B''_p^T + B~_{p+1} N (N =
+ * M_{p+1}, NULL for the last link). */
+static void sweep_link(const cd_model *m, const cd_kin *k, int p, const double *N, double *out) {
+  const double *H = m->H[p], *X = k->Bdd[p];
+  if (!N) {
+    for (int col = 0; col < 3; col++) {
+      const double x0 = X[F(col, 0)], x1 = X[F(col, 1)], x2 = X[F(col, 2)], x3 = X[F(col, 3)];
+      for (int r = 0; r < 4; r++)
+        out[3 * r + col] = H[4 * r] * x0 + H[4 * r + 1] * x1 + H[4 * r + 2] * x2 + H[4 * r + 3] * x3;
+    }
+    return;
+  }
+  const int q = p + 1;
+  const double ca = m->ca[q], sa = m->sa[q], a = m->dh_a[q];
+  const double s = k->sct[q][0], c = k->sct[q][1], d = k->sct[q][2];
+  switch (m->quarter[q]) {
+  case 0: sweep_cols(0, ca, sa, a, s, c, d, H, X, N, out); break;
+  case 1: sweep_cols(1, ca, sa, a, s, c, d, H, X, N, out); break;
+  case 2: sweep_cols(2, ca, sa, a, s, c, d, H, X, N, out); break;
+  case 3: sweep_cols(3, ca, sa, a, s, c, d, H, X, N, out); break;
+  default: sweep_cols(-1, ca, sa, a, s, c, d, H, X, N, out); break;
   }
 }
 
