@@ -79,11 +79,15 @@ static void base_rotation_sc(int small, const double a[3], const double sc[3][2]
   L[7] = cth * sph;
   L[8] = cth * cph;
   if (Lk) {
-    const double u0[3] = {0, 0, 1};
-    const double u1[3] = {-sps, cps, 0};
+    /* [u_k]x L with u_psi = e_z, u_theta = (-sin psi, cos psi, 0) (the
+     * zeros of u spelled out: rows of L moved and scaled) and u_phi = the
+     * first column of L */
     const double u2[3] = {cps * cth, sps * cth, -sth};
-    skew_mul(u0, L, Lk[0]);
-    skew_mul(u1, L, Lk[1]);
+    for (int c = 0; c < 3; c++) {
+      Lk[0][c] = -L[3 + c], Lk[0][3 + c] = L[c], Lk[0][6 + c] = 0;
+      Lk[1][c] = cps * L[6 + c], Lk[1][3 + c] = sps * L[6 + c];
+      Lk[1][6 + c] = -cps * L[c] - sps * L[3 + c];
+    }
     skew_mul(u2, L, Lk[2]);
   }
 }
@@ -135,23 +139,26 @@ static inline void compose_local(const cd_model *m, const cd_kin *k, int p, cons
   }
 }
 
-/* out1 = X1 B~_p and out2 = X2 B~_p (compose_local twice, one dispatch). */
-static inline void compose_local2(const cd_model *m, const cd_kin *k, int p, const double *X1,
-                                  double *out1, const double *X2, double *out2) {
+/* out_i = X_i B~_p for the frame and its two time derivatives
+ * (compose_local three times, one dispatch). */
+static inline void compose_local3(const cd_model *m, const cd_kin *k, int p, const double *X1,
+                                  double *out1, const double *X2, double *out2, const double *X3,
+                                  double *out3) {
   const double ca = m->ca[p], sa = m->sa[p], a = m->dh_a[p];
   const double s = k->sct[p][0], c = k->sct[p][1], d = k->sct[p][2];
-#define TWICE(q)                                                                                   \
+#define THRICE(q)                                                                                  \
   compose_rows(q, ca, sa, a, s, c, d, X1, out1);                                                   \
   compose_rows(q, ca, sa, a, s, c, d, X2, out2);                                                   \
+  compose_rows(q, ca, sa, a, s, c, d, X3, out3);                                                   \
   break
   switch (m->quarter[p]) {
-  case 0: TWICE(0);
-  case 1: TWICE(1);
-  case 2: TWICE(2);
-  case 3: TWICE(3);
-  default: TWICE(-1);
+  case 0: THRICE(0);
+  case 1: THRICE(1);
+  case 2: THRICE(2);
+  case 3: THRICE(3);
+  default: THRICE(-1);
   }
-#undef TWICE
+#undef THRICE
 }
 
 /* Base rotation k->L, its partials k->Lk (not for a rigid base) and k->sc
@@ -163,18 +170,27 @@ void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k) {
   base_rotation_sc(m->small, a, (const double(*)[2])k->sc, k->L, m->rigid ? NULL : k->Lk);
 }
 
-/* Frames of all links at the full pose qf (positions only). */
-void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
+/* The base frame B_0 = [L, (x, y, z)] at the full pose qf (eq. 5.1/5.2). */
+static void base_frame(const cd_model *m, const double *qf, cd_kin *k) {
   cd_kin_base(m, qf + 3, k);
   for (int r = 0; r < 3; r++) {
     for (int c = 0; c < 3; c++) k->B[0][F(r, c)] = k->L[3 * r + c];
     k->B[0][F(r, 3)] = qf[r];
   }
+}
+
+/* sin, cos of theta and d of the local transform B~_p at joint value qj. */
+static void joint_local(const cd_model *m, cd_kin *k, int p, double qj) {
+  double *sct = k->sct[p];
+  trig(&k->trig, 5 + p, m->theta0[p] + (m->prismatic[p] ? 0 : qj), &sct[0], &sct[1]);
+  sct[2] = m->d0[p] + (m->prismatic[p] ? qj : 0);
+}
+
+/* Frames of all links at the full pose qf (positions only). */
+void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
+  base_frame(m, qf, k);
   for (int p = 1; p < m->nlink; p++) {
-    const double qj = qf[5 + p];
-    double *sct = k->sct[p];
-    trig(&k->trig, 5 + p, m->theta0[p] + (m->prismatic[p] ? 0 : qj), &sct[0], &sct[1]);
-    sct[2] = m->d0[p] + (m->prismatic[p] ? qj : 0);
+    joint_local(m, k, p, qf[5 + p]);
     compose_local(m, k, p, k->B[p - 1], k->B[p]);
   }
 }
@@ -231,7 +247,7 @@ void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const d
                    int with_gravity, cd_kin *k) {
   double qf[CD_MAX_COORDS];
   cd_model_full_pose(m, q, qf);
-  cd_kin_frames(m, qf, k);
+  base_frame(m, qf, k);
   base_motion(m, qd, qdd, k);
   if (with_gravity) k->Bdd[0][F(2, 3)] += m->g;
   for (int p = 1; p < m->nlink; p++) {
@@ -239,7 +255,8 @@ void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const d
     const double v = qd[j], u = qdd[j], v2 = 2 * v, vv = v * v;
     const double *B = k->B[p];
     double *Bd = k->Bd[p], *Bdd = k->Bdd[p];
-    compose_local2(m, k, p, k->Bd[p - 1], Bd, k->Bdd[p - 1], Bdd);
+    joint_local(m, k, p, qf[5 + p]);
+    compose_local3(m, k, p, k->B[p - 1], k->B[p], k->Bd[p - 1], Bd, k->Bdd[p - 1], Bdd);
     for (int r = 0; r < 3; r++) {
       const double *b = B + 4 * r;
       double *x = Bd + 4 * r, *y = Bdd + 4 * r;

@@ -38,14 +38,15 @@ static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
  * available (kmax). The error of order k is a - sum_{l<=k} nabla^l_old =
  * nabla^(k+1)_new, so the table update yields every order's error. */
 static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
-  double e[CD_PRED_MAX + 2] = {0}; /* one running max per order (the last unused) */
+  double e[CD_PRED_MAX + 2] = {0}; /* one running max per order (those above kmax unused) */
   for (int f = 0; f < m->nfree; f++) {
     double x = a[m->free_q[f]];
     for (int l = 0; l <= CD_PRED_MAX + 1; l++) {
       const double old = d->nabla[l][f];
       d->nabla[l][f] = x;
       x -= old;
-      if (l <= kmax && fabs(x) > e[l]) e[l] = fabs(x);
+      const double ax = fabs(x);
+      e[l] = ax > e[l] ? ax : e[l];
     }
   }
   int best = 0;
