@@ -14,7 +14,7 @@
 #define CD_VERSION "0.1.0"
 
 enum {
-  CD_MAX_LINKS = 24, /* base + chain */
+  CD_MAX_LINKS = 128, /* base + chain */
   CD_MAX_COORDS = 6 + CD_MAX_LINKS,
   CD_MAX_SDES = 16,
   CD_MAX_POINTS = 64,

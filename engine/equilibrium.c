@@ -58,8 +58,8 @@ cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *i
   double W = 0; /* total weight, the scale of forces and moments (1 m arm) */
   for (int p = 0; p < m->nlink; p++) W += m->mass[p] * m->g;
   const double gtol = 1e-11 * (W > 0 ? W : 1);
-  double g[CD_MAX_COORDS], K[CD_MAX_COORDS * CD_MAX_COORDS], M[CD_MAX_COORDS * CD_MAX_COORDS];
-  double w[CD_MAX_COORDS], V[CD_MAX_COORDS * CD_MAX_COORDS];
+  double g[CD_MAX_COORDS], w[CD_MAX_COORDS];
+  double *K = d->eqK, *M = d->eqM, *V = d->eqV;
   double gmax = 0;
   int it;
   for (it = 0; it < 200; it++) {
@@ -67,7 +67,7 @@ cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *i
     gmax = 0;
     for (int f = 0; f < n; f++) gmax = fmax(gmax, fabs(g[f]));
     cd_equilibrium_matrices(m, d, d->q, K, M);
-    if (cd_gen_eig(K, M, n, w, V) != 0) {
+    if (cd_gen_eig(K, M, n, w, V, d->eig) != 0) {
       fail->status = CD_EEQUIL;
       snprintf(fail->message, sizeof fail->message,
                "equilibrium: mass matrix not positive definite");
@@ -120,7 +120,7 @@ cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *i
   *residual = gmax;
   *iterations = it;
   cd_equilibrium_matrices(m, d, d->q, K, M);
-  if (n > 0 && cd_gen_eig(K, M, n, w, V) == 0 && w[0] < -NEUTRAL_W) {
+  if (n > 0 && cd_gen_eig(K, M, n, w, V, d->eig) == 0 && w[0] < -NEUTRAL_W) {
     fail->status = CD_EEQUIL;
     snprintf(fail->message, sizeof fail->message,
              "equilibrium is not stable (negative stiffness, w = %.3g 1/s^2)", w[0]);

@@ -97,10 +97,10 @@ int cd_sym_eig(double *a, int n, double *w, double *v) {
 }
 
 /* K v = w M v for symmetric K and positive definite M (n x n): w ascending,
- * v's columns M-orthonormal. 0 ok, -1 if M is not positive definite. */
-int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v) {
-  double L[CD_MAX_COORDS * CD_MAX_COORDS], C[CD_MAX_COORDS * CD_MAX_COORDS];
-  double Y[CD_MAX_COORDS * CD_MAX_COORDS];
+ * v's columns M-orthonormal; work holds 3 n x n. 0 ok, -1 if M is not
+ * positive definite. */
+int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v, double *work) {
+  double *L = work, *C = work + (size_t)n * n, *Y = work + 2 * (size_t)n * n;
   memcpy(L, M, sizeof(double) * n * n);
   if (cd_chol(L, n, n) != 0) return -1;
   /* C = L^-1 K L^-T, column by column */

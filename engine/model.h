@@ -98,20 +98,22 @@ struct cd_data {
   double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
   double P[CD_MAX_LINKS];
   cd_kin kin;
-  /* workspace */
-  double A[CD_MAX_COORDS * CD_MAX_COORDS];
+  /* workspace: the matrices below point into one block sized from the
+   * model (nq x nq each, A_KF ndrive x nfree) by cd_data_new, so that a run
+   * allocates nothing and a long chain costs memory as its size */
+  double *A; /* mass matrix (nq x nq) */
   /* Newmark's iteration matrix J (Cholesky factor), its inverse (nfree x
-   * nfree) and the driven rows A_KF (ndrive x nfree) of the mass matrix it
-   * was formed with; only cd_newmark_step writes them */
-  double J[CD_MAX_COORDS * CD_MAX_COORDS];
-  double Jinv[CD_MAX_COORDS * CD_MAX_COORDS];
-  double AKF[CD_MAX_LINKS * CD_MAX_COORDS];
+   * nfree), the scratch of the inversion and the driven rows A_KF (ndrive
+   * x nfree) of the mass matrix it was formed with; only cd_newmark_step
+   * writes them */
+  double *J, *Jinv, *Jx, *AKF;
   /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
-  double Aff[CD_MAX_COORDS * CD_MAX_COORDS];
-  double Akf[CD_MAX_LINKS * CD_MAX_COORDS];
-  double tau[CD_MAX_COORDS];
-  double Ksde[CD_MAX_COORDS * CD_MAX_COORDS]; /* constant support stiffness */
-  double Csde[CD_MAX_COORDS * CD_MAX_COORDS]; /* and damping (base coords) */
+  double *Aff, *Akf;
+  double *Ksde, *Csde; /* constant support stiffness and damping */
+  /* static equilibrium and modes: stiffness, mass, eigenvectors and the
+   * generalised eigenproblem's scratch (3 nq x nq) */
+  double *eqK, *eqM, *eqV, *eig;
+  double *block; /* the allocation the pointers above share */
   /* backward differences nabla^l q''_F of the free accelerations at the
    * current step, l = 0..nhist (nabla^0 = q''), for the predictor; one
    * level more than the highest order, whose error it measures */
@@ -181,7 +183,7 @@ int cd_drives_jumps(const cd_spec *s, double t_end, double **jumps);
 int cd_chol(double *a, int n, int lda);
 void cd_chol_solve(const double *l, int n, int lda, double *b);
 int cd_sym_eig(double *a, int n, double *w, double *v);
-int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v);
+int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v, double *work);
 
 /* equilibrium.c */
 void cd_equilibrium_matrices(const cd_model *m, cd_data *d, const double *q, double *K, double *M);

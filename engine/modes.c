@@ -16,10 +16,9 @@ cd_status cd_modes(const cd_model *m, cd_data *d, int *nfree, double *freq_hz, d
   int it;
   cd_status st = cd_equilibrium(m, d, &res, &it, fail);
   if (st != CD_OK) return st;
-  double K[CD_MAX_COORDS * CD_MAX_COORDS], M[CD_MAX_COORDS * CD_MAX_COORDS];
-  double w[CD_MAX_COORDS], V[CD_MAX_COORDS * CD_MAX_COORDS];
+  double w[CD_MAX_COORDS], *K = d->eqK, *M = d->eqM, *V = d->eqV;
   cd_equilibrium_matrices(m, d, d->q, K, M);
-  if (cd_gen_eig(K, M, n, w, V) != 0) {
+  if (cd_gen_eig(K, M, n, w, V, d->eig) != 0) {
     fail->status = CD_EEQUIL;
     return CD_EEQUIL;
   }

@@ -58,7 +58,7 @@ static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax
 /* Inverse of J from its Cholesky factor L (lower triangle of d->J):
  * J^-1 = L^-T L^-1, so that each correction is one product. */
 static void invert_J(cd_data *d, int n) {
-  double X[CD_MAX_COORDS * CD_MAX_COORDS]; /* L^-1: only its lower triangle is used */
+  double *X = d->Jx; /* L^-1: only its lower triangle is used */
   const double *L = d->J;
   for (int c = 0; c < n; c++) {
     X[n * c + c] = 1 / L[n * c + c];

@@ -10,13 +10,31 @@
 #include <string.h>
 #include <time.h>
 
+/* The per-run data with its matrices, sized from the model, in one block. */
 cd_data *cd_data_new(const cd_model *m) {
   cd_data *d = calloc(1, sizeof *d);
-  if (d) d->m = m;
+  if (!d) return NULL;
+  d->m = m;
+  const size_t n2 = (size_t)m->nq * m->nq, kf = (size_t)(m->ndrive ? m->ndrive : 1) * m->nq;
+  double *p = d->block = calloc(13 * n2 + 2 * kf + 1, sizeof(double));
+  if (!p) {
+    free(d);
+    return NULL;
+  }
+  double **sq[] = {&d->A, &d->J, &d->Jinv, &d->Jx, &d->Aff, &d->Ksde, &d->Csde, &d->eqK, &d->eqM,
+                   &d->eqV};
+  for (size_t i = 0; i < sizeof sq / sizeof *sq; i++, p += n2) *sq[i] = p;
+  d->eig = p, p += 3 * n2;
+  d->AKF = p, p += kf;
+  d->Akf = p;
   return d;
 }
 
-void cd_data_free(cd_data *d) { free(d); }
+void cd_data_free(cd_data *d) {
+  if (!d) return;
+  free(d->block);
+  free(d);
+}
 
 static double now_ms(void) {
   struct timespec ts;

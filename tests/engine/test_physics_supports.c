@@ -79,7 +79,7 @@ TEST(physics_base_frequencies) {
   double w[CD_MAX_COORDS], V[CD_MAX_COORDS * CD_MAX_COORDS];
   cd_equilibrium_matrices(m, d, qe, K, M);
   CHECK(m->nfree == 6);
-  CHECK(cd_gen_eig(K, M, m->nfree, w, V) == 0);
+  CHECK(cd_gen_eig(K, M, m->nfree, w, V, d->eig) == 0);
   /* zero modes: |w| below rounding of K (1e-9 of the largest entry ~1e7,
    * over masses ~1e4) */
   for (int i = 0; i < 3; i++) CHECK_MSG(fabs(w[i]) < 1e-6, "zero mode %d: w = %.3g", i, w[i]);

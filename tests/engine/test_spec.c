@@ -776,8 +776,9 @@ TEST(spec_count_limits) {
   cJSON *links = cJSON_GetObjectItem(root, "links");
   cJSON *sdes = cJSON_GetObjectItem(cJSON_GetObjectItem(root, "base"), "sdes");
   cJSON *points = cJSON_GetObjectItem(root, "points");
-  /* 6 + 18 = 24 chain links (one too many), 17 SDEs, 65 points */
-  for (int i = 0; i < 18; i++) {
+  /* 6 + (CD_MAX_LINKS - 6) = CD_MAX_LINKS chain links (one too many), 17
+   * SDEs, 65 points */
+  for (int i = 0; i < CD_MAX_LINKS - 6; i++) {
     cJSON *l = cJSON_Duplicate(cJSON_GetArrayItem(links, 5), 1);
     char name[24];
     snprintf(name, sizeof name, "extra%d", i);
@@ -800,7 +801,9 @@ TEST(spec_count_limits) {
   cd_spec s;
   cd_errors err;
   CHECK(parse(txt, &s, &err, NULL) == CD_ESPEC);
-  CHECK(find_error(&err, "links", "at most 23 links") >= 0);
+  char most[64];
+  snprintf(most, sizeof most, "at most %d links", CD_MAX_LINKS - 1);
+  CHECK(find_error(&err, "links", most) >= 0);
   CHECK(find_error(&err, "base.sdes", "at most 16 SDEs") >= 0);
   CHECK(find_error(&err, "points", "at most 64 points") >= 0);
   /* the unnamed SDE copies are named E5, E6, ... by position: no clash */
@@ -808,7 +811,7 @@ TEST(spec_count_limits) {
   if (err.n != 3) dump(&err);
   cd_errors_free(&err);
   /* exactly at the limits: accepted */
-  cJSON_DeleteItemFromArray(links, 23);
+  cJSON_DeleteItemFromArray(links, CD_MAX_LINKS - 1);
   cJSON_DeleteItemFromArray(sdes, 16);
   cJSON_DeleteItemFromArray(points, 64);
   cJSON_free(txt);
