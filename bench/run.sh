@@ -11,6 +11,14 @@ if [ -x build/bench/engine_bench ]; then
   args=(--runs "${BENCH_RUNS:-21}")
   [ -d build/bench/baseline ] && args+=(--check build/bench/baseline)
   build/bench/engine_bench "${args[@]}"
+  # instructions per step (callgrind, cd_simulate inclusive / steps): the
+  # figure of issue 14, independent of the machine's load; and the 64-link
+  # chain of the tests (cost per step linear in the links)
+  if command -v valgrind >/dev/null; then
+    echo "== engine instructions per step (callgrind; $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores)"
+    for v in reference rigid small; do bash bench/callgrind.sh "$v"; done
+    echo -n "chain-64   " && bash bench/callgrind.sh reference tests/engine/chain-64.json | cut -c12-
+  fi
 fi
 if [ -x build/bench/render_bench ]; then
   echo "== render (reference crane, default sizes, both cores)"
