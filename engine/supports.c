@@ -25,8 +25,7 @@ static void element_state(const cd_sde_el *e, const double *q, const double *qd,
 
 /* tau += forces of the supports; fel[e] = c d + b d' of every element (the
  * reported force, > 0 when the point moved in +axis); *energy = spring
- * potential; *pdiss = dissipated power. tau, fel, energy, pdiss may be
- * NULL.
+ * potential; *pdiss = dissipated power. fel, energy, pdiss may be NULL.
  * Element e at base point p along axis a of {O}: d = q_a + L_a p - r0,
  * d' = q'_a + L'_a p with L' = sum_k L_k a'_k; its generalised force
  * f dd/dq is summed over the elements as the force sum f e_a on the
@@ -36,15 +35,16 @@ void cd_supports_forces(const cd_model *m, const double *q, const double *qd, co
   double V = 0, Pd = 0;
   if (!m->rigid) {
     double Ld[9], S[9] = {0}, ft[3] = {0};
+    const double *L = k->L;
     for (int e = 0; e < 9; e++)
       Ld[e] = k->Lk[0][e] * qd[3] + k->Lk[1][e] * qd[4] + k->Lk[2][e] * qd[5];
     for (int i = 0; i < m->nel; i++) {
       const cd_sde_el *e = &m->el[i];
       const int a = e->axis;
-      const double *La = k->L + 3 * a, *Lda = Ld + 3 * a, *p = e->p;
-      const double d = q[a] + La[0] * p[0] + La[1] * p[1] + La[2] * p[2] - e->r0;
-      const double dd = qd[a] + Lda[0] * p[0] + Lda[1] * p[1] + Lda[2] * p[2];
-      double f = e->c * d + e->b * dd, fs = e->c * d;
+      const double p0 = e->p[0], p1 = e->p[1], p2 = e->p[2];
+      const double d = q[a] + L[3 * a] * p0 + L[3 * a + 1] * p1 + L[3 * a + 2] * p2 - e->r0;
+      const double dd = qd[a] + Ld[3 * a] * p0 + Ld[3 * a + 1] * p1 + Ld[3 * a + 2] * p2;
+      double fs = e->c * d, f = fs + e->b * dd;
       if (e->unilateral) {
         /* compression only: no contact when the point is above its rest */
         if (d >= 0)
@@ -52,15 +52,14 @@ void cd_supports_forces(const cd_model *m, const double *q, const double *qd, co
         else if (f > 0)
           f = 0;
       }
-      if (tau) {
-        ft[a] += f;
-        for (int c = 0; c < 3; c++) S[3 * a + c] += f * p[c];
-      }
+      ft[a] += f;
+      S[3 * a] += f * p0, S[3 * a + 1] += f * p1, S[3 * a + 2] += f * p2;
       if (fel) fel[i] = f;
-      V += 0.5 * fs * d;
+      V += fs * d;
       Pd += (f - fs) * dd;
     }
-    for (int j = 0; j < 3 && tau; j++) {
+    V *= 0.5;
+    for (int j = 0; j < 3; j++) {
       double t = 0;
       for (int e = 0; e < 9; e++) t += k->Lk[j][e] * S[e];
       tau[j] += ft[j];
@@ -70,7 +69,7 @@ void cd_supports_forces(const cd_model *m, const double *q, const double *qd, co
   for (int s = 0; s < m->nspring; s++) {
     const int j = m->spring_q[s];
     const double x = q[j] - m->spring_q0[s];
-    if (tau) tau[j] += m->spring_c[s] * x + m->spring_b[s] * qd[j];
+    tau[j] += m->spring_c[s] * x + m->spring_b[s] * qd[j];
     V += 0.5 * m->spring_c[s] * x * x;
     Pd += m->spring_b[s] * qd[j] * qd[j];
   }
