@@ -41,36 +41,38 @@ static void local_N(const cd_model *m, const cd_kin *k, int q, const double *N, 
   }
 }
 
-/* out = H X^T + B~ N (4x3) for a fixed quarter turn of the alpha of B~:
- * the column of world axis col is H times row col of X plus B~ times
- * column col of N, the factors of B~ applied in turn as in local_times_N. */
-static inline __attribute__((always_inline)) void sweep_cols(int qt, double ca, double sa,
+/* The sweep works on Z_p = M_p^T (3x4, row a = world axis a), so that each
+ * row is one contiguous 4-vector: Z_p = B''_p H_p + (B~_{p+1} Z_{p+1}^T)^T.
+ * z = x H + t for x = row col of B''_p and t = B~ times row col of
+ * Z_{p+1} (the factors of B~ applied in turn as in local_times_N, for a
+ * fixed quarter turn of alpha). */
+static inline __attribute__((always_inline)) void sweep_rows(int qt, double ca, double sa,
                                                              double a, double s, double c,
                                                              double d, const double *H,
                                                              const double *X, const double *N,
-                                                             double *out) {
+                                                             double *Z) {
   for (int col = 0; col < 3; col++) {
-    const double x0 = X[F(col, 0)], x1 = X[F(col, 1)], x2 = X[F(col, 2)], x3 = X[F(col, 3)];
-    const double n0 = N[col], n1 = N[3 + col], n3 = N[9 + col];
-    const double n2 = N[6 + col] + d * n3;
-    double t1, t2;
-    cd_rotx_col(qt, ca, sa, s * n0 + c * n1, n2, &t1, &t2);
-    out[col] = c * n0 - s * n1 + a * n3 + H[0] * x0 + H[1] * x1 + H[2] * x2 + H[3] * x3;
-    out[3 + col] = t1 + H[4] * x0 + H[5] * x1 + H[6] * x2 + H[7] * x3;
-    out[6 + col] = t2 + H[8] * x0 + H[9] * x1 + H[10] * x2 + H[11] * x3;
-    out[9 + col] = n3 + H[12] * x0 + H[13] * x1 + H[14] * x2 + H[15] * x3;
+    const double *x = X + 4 * col, *n = N + 4 * col;
+    double *z = Z + 4 * col;
+    z[0] = c * n[0] - s * n[1] + a * n[3];
+    cd_rotx_col(qt, ca, sa, s * n[0] + c * n[1], n[2] + d * n[3], &z[1], &z[2]);
+    z[3] = n[3];
+    for (int k = 0; k < 4; k++)
+      for (int r = 0; r < 4; r++) z[r] += x[k] * H[4 * k + r]; /* H symmetric */
   }
 }
 
-/* One step of the backward sweep: out = H_p B''_p^T + B~_{p+1} N (N =
- * M_{p+1}, NULL for the last link). */
-static void sweep_link(const cd_model *m, const cd_kin *k, int p, const double *N, double *out) {
+/* One step of the backward sweep: Z = B''_p H_p + (B~_{p+1} N^T)^T (N =
+ * Z_{p+1}, NULL for the last link). */
+static void sweep_link(const cd_model *m, const cd_kin *k, int p, const double *N, double *Z) {
   const double *H = m->H[p], *X = k->Bdd[p];
   if (!N) {
     for (int col = 0; col < 3; col++) {
-      const double x0 = X[F(col, 0)], x1 = X[F(col, 1)], x2 = X[F(col, 2)], x3 = X[F(col, 3)];
-      for (int r = 0; r < 4; r++)
-        out[3 * r + col] = H[4 * r] * x0 + H[4 * r + 1] * x1 + H[4 * r + 2] * x2 + H[4 * r + 3] * x3;
+      const double *x = X + 4 * col;
+      double *z = Z + 4 * col;
+      for (int r = 0; r < 4; r++) z[r] = x[0] * H[r];
+      for (int k = 1; k < 4; k++)
+        for (int r = 0; r < 4; r++) z[r] += x[k] * H[4 * k + r];
     }
     return;
   }
@@ -78,40 +80,45 @@ static void sweep_link(const cd_model *m, const cd_kin *k, int p, const double *
   const double ca = m->ca[q], sa = m->sa[q], a = m->dh_a[q];
   const double s = k->sct[q][0], c = k->sct[q][1], d = k->sct[q][2];
   switch (m->quarter[q]) {
-  case 0: sweep_cols(0, ca, sa, a, s, c, d, H, X, N, out); break;
-  case 1: sweep_cols(1, ca, sa, a, s, c, d, H, X, N, out); break;
-  case 2: sweep_cols(2, ca, sa, a, s, c, d, H, X, N, out); break;
-  case 3: sweep_cols(3, ca, sa, a, s, c, d, H, X, N, out); break;
-  default: sweep_cols(-1, ca, sa, a, s, c, d, H, X, N, out); break;
+  case 0: sweep_rows(0, ca, sa, a, s, c, d, H, X, N, Z); break;
+  case 1: sweep_rows(1, ca, sa, a, s, c, d, H, X, N, Z); break;
+  case 2: sweep_rows(2, ca, sa, a, s, c, d, H, X, N, Z); break;
+  case 3: sweep_rows(3, ca, sa, a, s, c, d, H, X, N, Z); break;
+  default: sweep_rows(-1, ca, sa, a, s, c, d, H, X, N, Z); break;
   }
 }
 
-/* Generalised force of the joint of link p from its sweep matrix M:
- * tr(B_p Q M). */
-static double joint_force(int prismatic, const double *B, const double *M) {
+/* Generalised force of the joint of link p, tr(B_p Q M), from M^T = Z
+ * (zt = 1) or from a 4x3 M (zt = 0, the mass matrix's W). */
+static double joint_force(int prismatic, const double *B, const double *M, int zt) {
   double s = 0;
-  for (int a = 0; a < 3; a++)
-    s += prismatic ? B[F(a, 2)] * M[9 + a] : B[F(a, 1)] * M[a] - B[F(a, 0)] * M[3 + a];
+  for (int a = 0; a < 3; a++) {
+    const double m0 = zt ? M[4 * a] : M[a], m1 = zt ? M[4 * a + 1] : M[3 + a];
+    const double m3 = zt ? M[4 * a + 3] : M[9 + a];
+    s += prismatic ? B[F(a, 2)] * m3 : B[F(a, 1)] * m0 - B[F(a, 0)] * m1;
+  }
   return s;
 }
 
 /* tau = A q'' + velocity terms + gravity terms, for the state in k (made by
- * cd_kin_motion with gravity). One backward sweep of
- * M_p = H_p B_p''^T + B~_{p+1} M_{p+1}; tau_j = tr(dB_p/dq_j ... ). */
+ * cd_kin_motion with gravity): the kinetic energy trace of every link by
+ * one backward sweep of M_p = H_p B_p''^T + B~_{p+1} M_{p+1} (kept as its
+ * transpose Z_p), tau_j = tr(dB_p/dq_j M_p): tr(B_p Q_p M_p) for a joint,
+ * M_0[3][k] for a base translation, tr(L_k M_0[0:3][0:3]) for a base angle. */
 void cd_dyn_forces(const cd_model *m, const cd_kin *k, double *tau) {
-  double buf[2][12], *M = NULL;
+  double buf[2][12], *Z = NULL;
   for (int p = m->nlink - 1; p >= 0; p--) {
-    double *Mn = buf[p & 1];
-    sweep_link(m, k, p, M, Mn);
-    M = Mn;
-    if (p > 0) tau[m->nb + p - 1] = joint_force(m->prismatic[p], k->B[p], M);
+    double *Zn = buf[p & 1];
+    sweep_link(m, k, p, Z, Zn);
+    Z = Zn;
+    if (p > 0) tau[m->nb + p - 1] = joint_force(m->prismatic[p], k->B[p], Z, 1);
   }
-  if (m->rigid || !M) return;
-  for (int i = 0; i < 3; i++) tau[i] = M[9 + i];
+  if (m->rigid || !Z) return;
+  for (int i = 0; i < 3; i++) tau[i] = Z[4 * i + 3];
   for (int j = 0; j < 3; j++) {
     double s = 0;
     for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++) s += k->Lk[j][3 * a + b] * M[3 * b + a];
+      for (int b = 0; b < 3; b++) s += k->Lk[j][3 * a + b] * Z[4 * a + b];
     tau[3 + j] = s;
   }
 }
@@ -150,7 +157,7 @@ static double own_trace(const cd_model *m, const cd_kin *k, int i, const double 
     return s;
   }
   const int p = i - m->nb + 1;
-  return joint_force(m->prismatic[p], k->B[p], W);
+  return joint_force(m->prismatic[p], k->B[p], W, 0);
 }
 
 /* out = T X T^T for T homogeneous and X a symmetric 4x4. */
