@@ -162,7 +162,11 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
         for (int i = 0; i < 3; i++) el->p[i] = s->sde[k].at[i] + e->point[i];
         el->r0 = s->base_q0[a];
         for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
+        if (el->unilateral) m->uni_el[m->nuni++] = m->nel - 1;
       }
+    for (int k = 0; k < s->nsde; k++)
+      for (int i = 0; i < 3; i++)
+        m->sde_z[k][i] = s->sde[k].at[i] + (s->sde[k].e[2].present ? s->sde[k].e[2].point[i] : 0);
   }
 
   m->npoint = s->npoint;

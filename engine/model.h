@@ -56,6 +56,8 @@ struct cd_model {
   int nel;
   cd_sde_el el[CD_MAX_SDES * 3];
   int slot_el[CD_MAX_SDES * 3]; /* element of slot 3 k + axis of SDE k, or -1 */
+  double sde_z[CD_MAX_SDES][3]; /* base point of SDE k's z element (or its location) */
+  int nuni, uni_el[CD_MAX_SDES * 3]; /* the unilateral elements */
   /* joint springs on free joints: coordinate, c, b, q0 */
   int nspring;
   int spring_q[CD_MAX_LINKS];

@@ -9,10 +9,7 @@
 /* World (x, y) of SDE k's z element point (or its location if it has none),
  * with the base rotation in d->kin (at d->q: cd_summary_step computes it). */
 static void support_xy(const cd_model *m, const cd_data *d, int k, double xy[2]) {
-  const cd_sde *s = &m->spec.sde[k];
-  double b[3];
-  for (int i = 0; i < 3; i++) b[i] = s->at[i] + (s->e[2].present ? s->e[2].point[i] : 0);
-  const double *L = d->kin.L;
+  const double *b = m->sde_z[k], *L = d->kin.L;
   for (int i = 0; i < 2; i++)
     xy[i] = d->q[i] + L[3 * i] * b[0] + L[3 * i + 1] * b[1] + L[3 * i + 2] * b[2];
 }
@@ -27,7 +24,7 @@ static double restoring_moment(const double xy[][2], const double *Fz, int n, in
   for (int k = 0; k < n; k++) {
     if (k == a || k == b) continue;
     const double dist = fabs((xy[k][0] - xy[a][0]) * uy - (xy[k][1] - xy[a][1]) * ux) / len;
-    M += fmax(-Fz[k], 0) * dist;
+    M += (-Fz[k] > 0 ? -Fz[k] : 0) * dist;
   }
   return M;
 }
@@ -76,9 +73,8 @@ void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double
     }
   }
   /* contact changes of unilateral elements */
-  for (int e = 0; e < m->nel; e++) {
-    if (!m->el[e].unilateral) continue;
-    const int k = m->el[e].sde, ax = m->el[e].axis;
+  for (int u = 0; u < m->nuni; u++) {
+    const int e = m->uni_el[u], k = m->el[e].sde, ax = m->el[e].axis;
     const char contact = f[3 * k + ax] < 0;
     if (r->n > 0 && contact != d->contact[e]) {
       if (r->nevent < CD_MAX_EVENTS)
