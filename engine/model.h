@@ -14,7 +14,7 @@
 
 /* Highest order of the polynomial extrapolation that predicts the
  * accelerations of a Newmark step (newmark.c). */
-#define CD_PRED_MAX 6
+#define CD_PRED_MAX 5
 
 /* One spring-damper element acting along a fixed axis of {O}. */
 typedef struct {
@@ -206,7 +206,7 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j);
 void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r);
 
 /* stability.c */
-void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *f);
+void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *fel);
 
 /* newmark.c */
 cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *fail);

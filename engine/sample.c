@@ -130,11 +130,7 @@ void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r) {
   d->p_work = pw;
   d->p_diss = d->p_diss_eval;
   if (m->rigid) return;
-  double f[CD_MAX_SDES * 3];
-  sde_slots(m, d, f);
-  for (int e = 0; e < m->nel; e++) {
-    const int k = m->el[e].sde, a = m->el[e].axis;
-    range_update(&s->sde_step[k][a], f[3 * k + a], d->t);
-  }
-  cd_stability_step(m, d, r, f);
+  for (int e = 0; e < m->nel; e++)
+    range_update(&s->sde_step[m->el[e].sde][m->el[e].axis], d->fel[e], d->t);
+  cd_stability_step(m, d, r, d->fel);
 }

@@ -29,16 +29,17 @@ static double restoring_moment(const double xy[][2], const double *Fz, int n, in
   return M;
 }
 
-/* f: support forces per SDE (x, y, z) at the state of d, d->kin.L the base
- * rotation at d->q. The first call (t =
- * 0, after the equilibrium) stores the static forces in r->sde's sample 0. */
-void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *f) {
+/* fel: the force of every support element and d->kin.L the base rotation,
+ * both of the last evaluation (cd_eval_tau). The static forces are those of
+ * sample 0 (r->sde, recorded at t = 0 after the first call). */
+void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *fel) {
   const int n = m->spec.nsde;
   cd_summary *s = &r->summary;
   if (n == 0) return;
   double Fz[CD_MAX_SDES], Fz0[CD_MAX_SDES], xy[CD_MAX_SDES][2];
   for (int k = 0; k < n; k++) {
-    Fz[k] = f[3 * k + 2];
+    const int ez = m->slot_el[3 * k + 2];
+    Fz[k] = ez >= 0 ? fel[ez] : 0;
     Fz0[k] = r->n > 0 ? r->sde[3 * k + 2] : Fz[k];
     support_xy(m, d, k, xy[k]);
   }
@@ -75,7 +76,7 @@ void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double
   /* contact changes of unilateral elements */
   for (int u = 0; u < m->nuni; u++) {
     const int e = m->uni_el[u], k = m->el[e].sde, ax = m->el[e].axis;
-    const char contact = f[3 * k + ax] < 0;
+    const char contact = fel[e] < 0;
     if (r->n > 0 && contact != d->contact[e]) {
       if (r->nevent < CD_MAX_EVENTS)
         r->event[r->nevent++] = (cd_event){.t = d->t, .sde = k, .axis = ax, .liftoff = !contact};
