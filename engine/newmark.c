@@ -133,8 +133,10 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   /* the iteration matrix at the predicted state (the first iterate), kept
    * for some steps; formed afresh when the predictor has no history (after
    * an acceleration jump or a change of step size: a poorer first iterate,
-   * and J depends on h) */
-  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || d->iter_last > J_MAX_ITER ||
+   * and J depends on h), and after a step that needed many iterations
+   * unless J is only a few steps old (then a fresh one would not help: the
+   * first iterate was poor, not J) */
+  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || (d->iter_last > J_MAX_ITER && d->J_age > 4) ||
                       d->nhist == 0;
   d->J_age++;
   double corr[CD_MAX_COORDS];
