@@ -10,15 +10,30 @@
 /* tau += every generalised force at (q, q', q''): from the kinetic energy
  * trace d/dt dT/dq' - dT/dq = sum_p tr(dB_p/dq H_p B''_p^T) (inertia and
  * velocity terms), gravity folded into B'' (cd_kin_motion), the SDE forces
- * of the supports and the joint springs (cd_supports_forces). The
- * kinematics stay in d->kin, the supports' element forces, potential and
- * dissipated power in d->fel, d->v_spring, d->p_diss_eval: the step's
+ * of the supports and the joint springs (cd_supports_forces). With an
+ * orthogonal base rotation (large angles) the same forces come from the
+ * recursive Newton-Euler form (cd_dyn_recursive), else from the trace
+ * (cd_kin_motion, cd_dyn_forces). d->kin keeps the base rotation and the
+ * joints' sines and cosines, d->fel, d->v_spring, d->p_diss_eval the
+ * supports' element forces, potential and dissipated power: the step's
  * summary and the samples reuse them rather than computing them again. */
 void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *qd,
                  const double *qdd, double *tau) {
-  cd_kin_motion(m, q, qd, qdd, 1, &d->kin);
-  cd_dyn_forces(m, &d->kin, tau);
+  if (m->small) {
+    cd_kin_motion(m, q, qd, qdd, 1, &d->kin);
+    cd_dyn_forces(m, &d->kin, tau);
+  } else {
+    cd_dyn_recursive(m, q, qd, qdd, &d->kin, tau);
+  }
   cd_supports_forces(m, q, qd, &d->kin, tau, d->fel, &d->v_spring, &d->p_diss_eval);
+}
+
+/* The mass matrix A(q) into d->A (the frames at q, then cd_dyn_mass). */
+void cd_eval_mass(const cd_model *m, cd_data *d, const double *q) {
+  double qf[CD_MAX_COORDS];
+  cd_model_full_pose(m, q, qf);
+  cd_kin_frames(m, qf, &d->kin);
+  cd_dyn_mass(m, &d->kin, d->A);
 }
 
 /* fo = the non-inertial generalised forces at (q, q'): velocity terms,
@@ -57,7 +72,7 @@ void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side) {
   for (int k = 0; k < m->ndrive; k++)
     cd_profile_eval(m->profile[m->drive_q[k]], t, side, &x, &v, &d->qdd[m->drive_q[k]]);
   cd_eval_tau(m, d, d->q, d->qd, d->qdd, tau);
-  cd_dyn_mass(m, &d->kin, d->A);
+  cd_eval_mass(m, d, d->q);
   double acc[CD_MAX_COORDS];
   for (int i = 0; i < nf; i++) {
     acc[i] = -tau[m->free_q[i]];

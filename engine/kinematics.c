@@ -180,7 +180,7 @@ static void base_frame(const cd_model *m, const double *qf, cd_kin *k) {
 }
 
 /* sin, cos of theta and d of the local transform B~_p at joint value qj. */
-static void joint_local(const cd_model *m, cd_kin *k, int p, double qj) {
+void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
   double *sct = k->sct[p];
   trig(&k->trig, 5 + p, m->theta0[p] + (m->prismatic[p] ? 0 : qj), &sct[0], &sct[1]);
   sct[2] = m->d0[p] + (m->prismatic[p] ? qj : 0);
@@ -190,7 +190,7 @@ static void joint_local(const cd_model *m, cd_kin *k, int p, double qj) {
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
   base_frame(m, qf, k);
   for (int p = 1; p < m->nlink; p++) {
-    joint_local(m, k, p, qf[5 + p]);
+    cd_kin_joint(m, k, p, qf[5 + p]);
     compose_local(m, k, p, k->B[p - 1], k->B[p]);
   }
 }
@@ -201,6 +201,17 @@ void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
  * w = psi' e_z + theta' u_theta + phi' u_phi and alpha' = d u_theta/dt
  * theta' + d u_phi/dt phi' (the part of the angular acceleration not
  * linear in a''); for small angles L is linear in a, L'' = sum_k L_k a''_k. */
+void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]) {
+  const double sps = k->sc[0][0], cps = k->sc[0][1], sth = k->sc[1][0], cth = k->sc[1][1];
+  const double dps = ad[0], dth = ad[1], dph = ad[2];
+  w[0] = -sps * dth + cps * cth * dph;
+  w[1] = cps * dth + sps * cth * dph;
+  w[2] = dps - sth * dph;
+  al[0] = -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph;
+  al[1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph;
+  al[2] = -cth * dth * dph;
+}
+
 static void base_motion(const cd_model *m, const double *qd, const double *qdd, cd_kin *k) {
   double *Bd0 = k->Bd[0], *Bdd0 = k->Bdd[0];
   if (m->rigid) {
@@ -211,13 +222,8 @@ static void base_motion(const cd_model *m, const double *qd, const double *qdd, 
   const double *ad = qd + 3, *add = qdd + 3;
   double N[9] = {0};
   if (!m->small) {
-    const double sps = k->sc[0][0], cps = k->sc[0][1], sth = k->sc[1][0], cth = k->sc[1][1];
-    const double dps = ad[0], dth = ad[1], dph = ad[2];
-    const double w[3] = {-sps * dth + cps * cth * dph, cps * dth + sps * cth * dph,
-                         dps - sth * dph};
-    const double al[3] = {-cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph,
-                          -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph,
-                          -cth * dth * dph};
+    double w[3], al[3];
+    cd_base_rates(k, ad, w, al);
     /* N = [al]x + [w]x [w]x = [al]x + w w^T - |w|^2 I */
     const double w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
     for (int r = 0; r < 3; r++)
@@ -255,7 +261,7 @@ void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const d
     const double v = qd[j], u = qdd[j], v2 = 2 * v, vv = v * v;
     const double *B = k->B[p];
     double *Bd = k->Bd[p], *Bdd = k->Bdd[p];
-    joint_local(m, k, p, qf[5 + p]);
+    cd_kin_joint(m, k, p, qf[5 + p]);
     compose_local3(m, k, p, k->B[p - 1], k->B[p], k->Bd[p - 1], Bd, k->Bdd[p - 1], Bdd);
     for (int r = 0; r < 3; r++) {
       const double *b = B + 4 * r;

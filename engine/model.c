@@ -89,6 +89,9 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
       point_position(s, ld->point, (const double(*)[3])m->com, r);
       add_pseudo_inertia(m->H[p], ld->mass, r, ld->inertia);
     }
+    const double *H = m->H[p], trJ = H[0] + H[5] + H[10];
+    for (int r = 0; r < 3; r++)
+      for (int c = 0; c < 3; c++) m->Io[p][3 * r + c] = (r == c ? trJ : 0) - H[4 * r + c];
     if (p == 0) continue;
     /* alpha a whole multiple of 90 degrees (within rounding of the degree
      * conversion): cos and sin exactly 0 or +-1, RotX a signed permutation */

@@ -36,6 +36,7 @@ struct cd_model {
   int nfull;                   /* 6 + nchain */
   double g;                    /* m/s^2 */
   double H[CD_MAX_LINKS][16];  /* pseudo-inertia, link frame, with loads */
+  double Io[CD_MAX_LINKS][9];  /* inertia tensor about the link origin, tr(J) E - J */
   double mass[CD_MAX_LINKS];   /* kg, with loads */
   double com[CD_MAX_LINKS][3]; /* m, link frame, with loads */
   double Fx[CD_MAX_LINKS][12]; /* RotX(alpha) TransX(a) of chain link p */
@@ -164,12 +165,19 @@ void cd_base_rotation(int small, const double a[3], double L[9], double Lk[3][9]
 void cd_kin_init(cd_kin *k);
 void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);
+void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj);
+/* World angular velocity w of the base and the part al of its angular
+ * acceleration not linear in a'' (large angles; from k->sc). */
+void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]);
 void cd_kin_local(const cd_model *m, const cd_kin *k, int p, double *T);
 void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const double *qdd,
                    int with_gravity, cd_kin *k);
 
 /* dynamics.c */
 void cd_dyn_forces(const cd_model *m, const cd_kin *k, double *tau);
+/* recursive.c */
+void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
+                      cd_kin *k, double *tau);
 void cd_dyn_mass(const cd_model *m, const cd_kin *k, double *A);
 double cd_dyn_gravity_energy(const cd_model *m, const cd_kin *k);
 
@@ -196,6 +204,7 @@ cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *i
 void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *qd,
                  const double *qdd, double *tau);
 void cd_eval_rest(const cd_model *m, cd_data *d, const double *q, const double *qd, double *fo);
+void cd_eval_mass(const cd_model *m, cd_data *d, const double *q);
 void cd_drive_forces(const cd_model *m, const double *tau, const double *AKF, const double *da,
                      double *P);
 void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side);

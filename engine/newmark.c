@@ -80,9 +80,10 @@ static void invert_J(cd_data *d, int n) {
  * positions of d->kin, factorised and inverted; A_KF (driven rows) kept
  * for the driving forces. K and C are the supports' linearised
  * stiffness and damping: they only make the iteration converge faster. */
-static int iteration_matrix(const cd_model *m, cd_data *d, double gh, double bh2) {
+static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, double gh,
+                            double bh2) {
   const int n = m->nfree, nq = m->nq;
-  cd_dyn_mass(m, &d->kin, d->A);
+  cd_eval_mass(m, d, q);
   for (int i = 0; i < n; i++)
     for (int j = 0; j < n; j++) {
       const int a = m->free_q[i], b = m->free_q[j];
@@ -152,7 +153,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
     for (int i = 0; i < nq; i++) tau[i] = 0;
     cd_eval_tau(m, d, q, qd, a, tau);
     if (it == 1 && refresh) {
-      if (iteration_matrix(m, d, gh, bh2) != 0) {
+      if (iteration_matrix(m, d, q, gh, bh2) != 0) {
         fail->status = CD_ENAN;
         fail->t = t1;
         snprintf(fail->message, sizeof fail->message,

@@ -226,3 +226,57 @@ TEST(newmark_predictor_needs_one_iteration_per_step) {
   cd_data_free(d);
   cd_model_free(m);
 }
+
+/* The recursive Newton-Euler evaluation (recursive.c) against the kinetic
+ * energy trace (cd_kin_motion + cd_dyn_forces) at random states: the same
+ * generalised forces (inertia, velocity terms, gravity) to rounding, for
+ * the reference crane with quarter-turn and general DH angles, its rigid
+ * twin and the random chains of the regression data with prismatic
+ * joints. Tolerance: 1e-12 of the largest force (both sums round at
+ * ~1e-16 relative of terms up to ~1e3 times the result). */
+TEST(dyn_recursive_matches_kinetic_energy_trace) {
+  static const char *const files[] = {
+      "tests/engine/regression/reference.json", "tests/engine/regression/rigid.json",
+      "tests/engine/regression/random-02.json", "tests/engine/regression/random-03.json",
+      "tests/engine/regression/random-19.json", "tests/engine/regression/random-23.json"};
+  unsigned seed = 11;
+  for (size_t f = 0; f < sizeof files / sizeof *files + 1; f++) {
+    cd_model *m = NULL;
+    if (f < sizeof files / sizeof *files) {
+      char *json = tu_read_file(files[f], NULL);
+      CHECK(json != NULL);
+      if (!json) continue;
+      m = tu_model_from_json(json);
+      free(json);
+    } else {
+      m = crane_with_alpha(mixed_alpha);
+    }
+    if (!m) continue;
+    CHECK(!m->small);
+    const int nq = cd_model_ncoord(m);
+    double et = 0, st = 0;
+    for (int trial = 0; trial < 10; trial++) {
+      double qf[CD_MAX_COORDS], q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
+      random_pose(m, &seed, qf);
+      for (int i = 0; i < nq; i++) {
+        q[i] = qf[m->rigid ? i + 6 : i];
+        qd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
+        qdd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
+      }
+      double t1[CD_MAX_COORDS] = {0}, t2[CD_MAX_COORDS] = {0};
+      cd_kin k1, k2;
+      cd_kin_init(&k1);
+      cd_kin_init(&k2);
+      cd_kin_motion(m, q, qd, qdd, 1, &k1);
+      cd_dyn_forces(m, &k1, t1);
+      cd_dyn_recursive(m, q, qd, qdd, &k2, t2);
+      for (int i = 0; i < nq; i++) {
+        et = fmax(et, fabs(t1[i] - t2[i]));
+        st = fmax(st, fabs(t1[i]));
+      }
+    }
+    CHECK_MSG(et <= 1e-12 * st, "crane %zu: |tau difference| %.3g of %.3g", f, et, st);
+    printf("    crane %zu: largest difference %.2g of %.3g\n", f, et, st);
+    cd_model_free(m);
+  }
+}

@@ -1,0 +1,188 @@
+/* The generalised forces of eq. 10 by the recursive Newton-Euler form of
+ * the same mechanics, for a base whose rotation L is orthogonal (large
+ * angles, or a rigid base): angular velocities, angular accelerations and
+ * origin accelerations as 3-vectors in each link's frame, out from the
+ * base; the d'Alembert forces and moments back in. It gives the kinetic
+ * energy trace sum_p tr(dB_p/dq H_p B''_p^T) + gravity of cd_dyn_forces to
+ * rounding (tests/engine/test_fast_paths.c compares them) with 3x3 rotations
+ * instead of 3x4 frames and their two derivatives; engine/README.md derives
+ * it. The linearised small-angle base (L not a rotation) keeps the trace
+ * form. */
+#include "model.h"
+
+static inline __attribute__((always_inline)) void cross(const double a[3], const double b[3],
+                                                        double c[3]) {
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* Per link p in its own frame: angular velocity w, angular acceleration
+ * wd, acceleration of the origin ao (gravity folded in as an upward
+ * acceleration of the base). */
+typedef struct {
+  double w[3], wd[3], ao[3];
+} link_motion;
+
+/* The local rotation R~ = RotX(alpha) RotZ(theta) of link p and the
+ * origin r = RotX(alpha) (a, 0, d) of link p in the frame of link p-1, for
+ * a fixed quarter turn qt of alpha (one copy per case, as in
+ * kinematics.c). */
+typedef struct {
+  double ca, sa, s, c, r[3];
+} local_rot;
+
+static inline __attribute__((always_inline)) local_rot local(int qt, const cd_model *m,
+                                                             const cd_kin *k, int p) {
+  local_rot t = {m->ca[p], m->sa[p], k->sct[p][0], k->sct[p][1], {m->dh_a[p], 0, 0}};
+  cd_rotx_col(qt, t.ca, t.sa, 0, k->sct[p][2], &t.r[1], &t.r[2]);
+  return t;
+}
+
+/* y = R~^T x = RotZ(theta)^T RotX(alpha)^T x: a vector of frame p-1 in the
+ * frame of link p. */
+static inline __attribute__((always_inline)) void to_child(int qt, const local_rot *t,
+                                                           const double *x, double *y) {
+  double u1, u2;
+  cd_rotx_row(qt, t->ca, t->sa, x[1], x[2], &u1, &u2);
+  y[0] = t->c * x[0] + t->s * u1;
+  y[1] = t->c * u1 - t->s * x[0];
+  y[2] = u2;
+}
+
+/* y = R~ x = RotX(alpha) RotZ(theta) x: a vector of frame p in the frame of
+ * link p-1. */
+static inline __attribute__((always_inline)) void to_parent(int qt, const local_rot *t,
+                                                            const double *x, double *y) {
+  y[0] = t->c * x[0] - t->s * x[1];
+  cd_rotx_col(qt, t->ca, t->sa, t->s * x[0] + t->c * x[1], x[2], &y[1], &y[2]);
+}
+
+/* Link p's motion b from its parent's a: with r the origin of p in frame
+ * p-1, ao_p = R~^T (ao + wd x r + w x (w x r)) [+ 2 w_p x e3 v + e3 u,
+ * prismatic], w_p = R~^T w [+ e3 v], wd_p = R~^T wd [+ e3 u + (R~^T w) x
+ * e3 v, revolute]; v, u the joint's rate and acceleration. */
+static inline __attribute__((always_inline)) void link_out(int qt, const cd_model *m,
+                                                           const cd_kin *k, int p, double v,
+                                                           double u, const link_motion *a,
+                                                           link_motion *b) {
+  const local_rot t = local(qt, m, k, p);
+  double t1[3], t2[3], t3[3], acc[3];
+  cross(a->wd, t.r, t1);
+  cross(a->w, t.r, t2);
+  cross(a->w, t2, t3);
+  for (int i = 0; i < 3; i++) acc[i] = a->ao[i] + t1[i] + t3[i];
+  to_child(qt, &t, acc, b->ao);
+  to_child(qt, &t, a->w, b->w);
+  to_child(qt, &t, a->wd, b->wd);
+  if (m->prismatic[p]) {
+    b->ao[0] += 2 * v * b->w[1];
+    b->ao[1] -= 2 * v * b->w[0];
+    b->ao[2] += u;
+  } else {
+    b->wd[0] += v * b->w[1];
+    b->wd[1] -= v * b->w[0];
+    b->wd[2] += u;
+    b->w[2] += v;
+  }
+}
+
+/* F += R~ f, N += R~ n + r x R~ f: the force f and moment n (about its
+ * origin) that child link p passes to its parent, in the parent's frame. */
+static inline __attribute__((always_inline)) void link_in(int qt, const cd_model *m,
+                                                          const cd_kin *k, int p, const double *f,
+                                                          const double *n, double *F, double *N) {
+  const local_rot t = local(qt, m, k, p);
+  double fc[3], nc[3], rf[3];
+  to_parent(qt, &t, f, fc);
+  to_parent(qt, &t, n, nc);
+  cross(t.r, fc, rf);
+  for (int i = 0; i < 3; i++) F[i] += fc[i], N[i] += nc[i] + rf[i];
+}
+
+/* x = L^T y (a world vector in the base frame) and y = L x. */
+static void base_in(const double *L, const double *y, double *x) {
+  for (int i = 0; i < 3; i++) x[i] = L[i] * y[0] + L[3 + i] * y[1] + L[6 + i] * y[2];
+}
+static void base_out(const double *L, const double *x, double *y) {
+  for (int i = 0; i < 3; i++) y[i] = L[3 * i] * x[0] + L[3 * i + 1] * x[1] + L[3 * i + 2] * x[2];
+}
+
+void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
+                      cd_kin *k, double *tau) {
+  double qf[CD_MAX_COORDS];
+  link_motion lm[CD_MAX_LINKS];
+  cd_model_full_pose(m, q, qf);
+  cd_kin_base(m, qf + 3, k);
+  /* the base: w = sum_k u_k a'_k, angular acceleration sum_k u_k a''_k + al
+   * (world), origin acceleration x'' + g e3; in the base frame */
+  double w[3] = {0}, wd[3] = {0}, ao[3] = {0, 0, m->g};
+  if (!m->rigid) {
+    double al[3];
+    const double *add = qdd + 3, *L = k->L;
+    cd_base_rates(k, qd + 3, w, al);
+    /* u_psi = e_z, u_theta = (-sin psi, cos psi, 0), u_phi = L e_x */
+    const double sps = k->sc[0][0], cps = k->sc[0][1];
+    wd[0] = al[0] - sps * add[1] + L[0] * add[2];
+    wd[1] = al[1] + cps * add[1] + L[3] * add[2];
+    wd[2] = al[2] + add[0] + L[6] * add[2];
+    for (int i = 0; i < 3; i++) ao[i] += qdd[i];
+  }
+  base_in(k->L, w, lm[0].w);
+  base_in(k->L, wd, lm[0].wd);
+  base_in(k->L, ao, lm[0].ao);
+  /* out along the chain (link_out) */
+  for (int p = 1; p < m->nlink; p++) {
+    const int j = m->nb + p - 1;
+    cd_kin_joint(m, k, p, qf[5 + p]);
+    switch (m->quarter[p]) {
+    case 0: link_out(0, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
+    case 1: link_out(1, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
+    case 2: link_out(2, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
+    case 3: link_out(3, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
+    default: link_out(-1, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
+    }
+  }
+  /* back in: F = m ao + wd x h + w x (w x h), N = Io wd + w x (Io w) + h x ao
+   * (about the origin, h = m c the first moment), f_p = F + R~ f_{p+1},
+   * n_p = N + R~ n_{p+1} + r_{p+1} x R~ f_{p+1}; tau = e3 . n (revolute) or
+   * e3 . f (prismatic) */
+  double f[3] = {0}, n[3] = {0};
+  for (int p = m->nlink - 1; p >= 0; p--) {
+    const link_motion *b = &lm[p];
+    const double *H = m->H[p], *Io = m->Io[p];
+    const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
+    double t1[3], t2[3], t3[3], Iw[3], Iwd[3], F[3], N[3];
+    cross(b->wd, h, t1);
+    cross(b->w, h, t2);
+    cross(b->w, t2, t3);
+    for (int i = 0; i < 3; i++) {
+      F[i] = mass * b->ao[i] + t1[i] + t3[i];
+      Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
+      Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
+    }
+    cross(b->w, Iw, t1);
+    cross(h, b->ao, t2);
+    for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
+    if (p + 1 < m->nlink) switch (m->quarter[p + 1]) {
+      case 0: link_in(0, m, k, p + 1, f, n, F, N); break;
+      case 1: link_in(1, m, k, p + 1, f, n, F, N); break;
+      case 2: link_in(2, m, k, p + 1, f, n, F, N); break;
+      case 3: link_in(3, m, k, p + 1, f, n, F, N); break;
+      default: link_in(-1, m, k, p + 1, f, n, F, N); break;
+      }
+    for (int i = 0; i < 3; i++) f[i] = F[i], n[i] = N[i];
+    if (p > 0) tau[m->nb + p - 1] = m->prismatic[p] ? f[2] : n[2];
+  }
+  if (m->rigid) return;
+  /* the base: the world force on the translations, u_k . (world moment
+   * about the base origin) on angle k */
+  double fw[3], nw[3];
+  base_out(k->L, f, fw);
+  base_out(k->L, n, nw);
+  const double sps = k->sc[0][0], cps = k->sc[0][1], *L = k->L;
+  for (int i = 0; i < 3; i++) tau[i] = fw[i];
+  tau[3] = nw[2];
+  tau[4] = -sps * nw[0] + cps * nw[1];
+  tau[5] = L[0] * nw[0] + L[3] * nw[1] + L[6] * nw[2];
+}
