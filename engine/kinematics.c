@@ -243,6 +243,41 @@ static void base_motion(const cd_model *m, const double *qd, const double *qdd, 
   }
 }
 
+/* Frames and their first time derivatives for generalised q, q' (the
+ * samples' points and kinetic energy): B'_0 = [sum_k L_k a'_k, x'],
+ * B'_p = B'_{p-1} B~_p + v B_p Q (cd_kin_motion without B''). */
+void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k) {
+  double qf[CD_MAX_COORDS];
+  cd_model_full_pose(m, q, qf);
+  base_frame(m, qf, k);
+  double *Bd0 = k->Bd[0];
+  memset(Bd0, 0, 12 * sizeof(double));
+  if (!m->rigid)
+    for (int r = 0; r < 3; r++) {
+      for (int c = 0; c < 3; c++) {
+        const int e = 3 * r + c;
+        Bd0[F(r, c)] = k->Lk[0][e] * qd[3] + k->Lk[1][e] * qd[4] + k->Lk[2][e] * qd[5];
+      }
+      Bd0[F(r, 3)] = qd[r];
+    }
+  for (int p = 1; p < m->nlink; p++) {
+    const double v = qd[m->nb + p - 1];
+    cd_kin_joint(m, k, p, qf[5 + p]);
+    compose_local(m, k, p, k->B[p - 1], k->B[p]);
+    compose_local(m, k, p, k->Bd[p - 1], k->Bd[p]);
+    for (int r = 0; r < 3; r++) {
+      const double *b = k->B[p] + 4 * r;
+      double *x = k->Bd[p] + 4 * r;
+      if (m->prismatic[p]) {
+        x[3] += v * b[2];
+      } else {
+        x[0] += v * b[1];
+        x[1] -= v * b[0];
+      }
+    }
+  }
+}
+
 /* Frames and their first and second time derivatives for generalised q, q',
  * q''. with_gravity adds g e3 e4^T to every B'' so that the dynamics sees
  * gravity as an upward acceleration of the base (d'Alembert). Chain link p

@@ -166,6 +166,7 @@ void cd_kin_init(cd_kin *k);
 void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);
 void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj);
+void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k);
 /* World angular velocity w of the base and the part al of its angular
  * acceleration not linear in a'' (large angles; from k->sc). */
 void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]);

@@ -75,14 +75,14 @@ static double kinetic_energy(const cd_model *m, const cd_kin *k) {
  * last correction, at most tol; or the re-solve at that very state after a
  * jump and at t = 0). */
 void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
-  double qf[CD_MAX_COORDS], qdf[CD_MAX_COORDS] = {0}, zero[CD_MAX_COORDS] = {0};
+  double qf[CD_MAX_COORDS], qdf[CD_MAX_COORDS] = {0};
   cd_model_full_pose(m, d->q, qf);
   if (!m->rigid) memcpy(qdf, d->qd, 6 * sizeof(double));
   memcpy(qdf + 6, d->qd + m->nb, m->nchain * sizeof(double));
   r->t[j] = d->t;
   memcpy(r->q + (size_t)j * m->nfull, qf, m->nfull * sizeof(double));
   memcpy(r->qd + (size_t)j * m->nfull, qdf, m->nfull * sizeof(double));
-  cd_kin_motion(m, d->q, d->qd, zero, 0, &d->kin);
+  cd_kin_rates(m, d->q, d->qd, &d->kin);
   for (int k = 0; k < m->npoint; k++) {
     const double *T = d->kin.B[m->point_link[k]], *x = m->point_at[k];
     double *o = r->points + ((size_t)j * m->npoint + k) * 3;
