@@ -56,8 +56,8 @@ struct cd_model {
   /* supports */
   int nel;
   cd_sde_el el[CD_MAX_SDES * 3];
-  int slot_el[CD_MAX_SDES * 3]; /* element of slot 3 k + axis of SDE k, or -1 */
-  double sde_z[CD_MAX_SDES][3]; /* base point of SDE k's z element (or its location) */
+  int slot_el[CD_MAX_SDES * 3];      /* element of slot 3 k + axis of SDE k, or -1 */
+  double sde_z[CD_MAX_SDES][3];      /* base point of SDE k's z element (or its location) */
   int nuni, uni_el[CD_MAX_SDES * 3]; /* the unilateral elements */
   /* joint springs on free joints: coordinate, c, b, q0 */
   int nspring;
@@ -81,18 +81,26 @@ typedef struct {
   int ok[CD_MAX_COORDS];
 } cd_trig;
 
+/* Motion of a link in its own frame for the recursive evaluation
+ * (recursive.c): angular velocity w, angular acceleration wd, acceleration
+ * of the origin ao (gravity folded in as an upward acceleration). */
+typedef struct {
+  double w[3], wd[3], ao[3];
+} cd_link_motion;
+
 /* Kinematic state of all links for one (q, q', q'') (the workspace of the
  * dynamics stages). Zero-initialise it (or cd_kin_init) before first use. */
 typedef struct {
   cd_trig trig;
-  double sc[3][2];              /* sin, cos of psi, theta, phi */
-  double L[9];                  /* base rotation (or its linearisation), row-major */
-  double Lk[3][9];              /* dL/d(psi, theta, phi) */
-  double B[CD_MAX_LINKS][12];   /* frames in {O} */
-  double Bd[CD_MAX_LINKS][12];  /* time derivatives */
-  double Bdd[CD_MAX_LINKS][12]; /* second time derivatives (+ gravity) */
-  double sct[CD_MAX_LINKS][3];  /* sin, cos of theta and d of the local
-                                 * transform B~ of each chain link */
+  double sc[3][2];                 /* sin, cos of psi, theta, phi */
+  double L[9];                     /* base rotation (or its linearisation), row-major */
+  double Lk[3][9];                 /* dL/d(psi, theta, phi) */
+  double B[CD_MAX_LINKS][12];      /* frames in {O} */
+  double Bd[CD_MAX_LINKS][12];     /* time derivatives */
+  double Bdd[CD_MAX_LINKS][12];    /* second time derivatives (+ gravity) */
+  double sct[CD_MAX_LINKS][3];     /* sin, cos of theta and d of the local
+                                    * transform B~ of each chain link */
+  cd_link_motion lm[CD_MAX_LINKS]; /* recursive.c */
 } cd_kin;
 
 struct cd_data {

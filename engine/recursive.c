@@ -17,13 +17,6 @@ static inline __attribute__((always_inline)) void cross(const double a[3], const
   c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-/* Per link p in its own frame: angular velocity w, angular acceleration
- * wd, acceleration of the origin ao (gravity folded in as an upward
- * acceleration of the base). */
-typedef struct {
-  double w[3], wd[3], ao[3];
-} link_motion;
-
 /* The local rotation R~ = RotX(alpha) RotZ(theta) of link p and the
  * origin r = RotX(alpha) (a, 0, d) of link p in the frame of link p-1, for
  * a fixed quarter turn qt of alpha (one copy per case, as in
@@ -64,8 +57,8 @@ static inline __attribute__((always_inline)) void to_parent(int qt, const local_
  * e3 v, revolute]; v, u the joint's rate and acceleration. */
 static inline __attribute__((always_inline)) void link_out(int qt, const cd_model *m,
                                                            const cd_kin *k, int p, double v,
-                                                           double u, const link_motion *a,
-                                                           link_motion *b) {
+                                                           double u, const cd_link_motion *a,
+                                                           cd_link_motion *b) {
   const local_rot t = local(qt, m, k, p);
   double t1[3], t2[3], t3[3], acc[3];
   cross(a->wd, t.r, t1);
@@ -110,8 +103,9 @@ static void base_out(const double *L, const double *x, double *y) {
 
 void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
                       cd_kin *k, double *tau) {
+  const int nl = m->nlink;
   double qf[CD_MAX_COORDS];
-  link_motion lm[CD_MAX_LINKS];
+  cd_link_motion *lm = k->lm;
   cd_model_full_pose(m, q, qf);
   cd_kin_base(m, qf + 3, k);
   /* the base: w = sum_k u_k a'_k, angular acceleration sum_k u_k a''_k + al
@@ -132,7 +126,7 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
   base_in(k->L, wd, lm[0].wd);
   base_in(k->L, ao, lm[0].ao);
   /* out along the chain (link_out) */
-  for (int p = 1; p < m->nlink; p++) {
+  for (int p = 1; p < nl; p++) {
     const int j = m->nb + p - 1;
     cd_kin_joint(m, k, p, qf[5 + p]);
     switch (m->quarter[p]) {
@@ -148,8 +142,8 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
    * n_p = N + R~ n_{p+1} + r_{p+1} x R~ f_{p+1}; tau = e3 . n (revolute) or
    * e3 . f (prismatic) */
   double f[3] = {0}, n[3] = {0};
-  for (int p = m->nlink - 1; p >= 0; p--) {
-    const link_motion *b = &lm[p];
+  for (int p = nl - 1; p >= 0; p--) {
+    const cd_link_motion *b = &lm[p];
     const double *H = m->H[p], *Io = m->Io[p];
     const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
     double t1[3], t2[3], t3[3], Iw[3], Iwd[3], F[3], N[3];
@@ -164,7 +158,7 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
     cross(b->w, Iw, t1);
     cross(h, b->ao, t2);
     for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
-    if (p + 1 < m->nlink) switch (m->quarter[p + 1]) {
+    if (p + 1 < nl) switch (m->quarter[p + 1]) {
       case 0: link_in(0, m, k, p + 1, f, n, F, N); break;
       case 1: link_in(1, m, k, p + 1, f, n, F, N); break;
       case 2: link_in(2, m, k, p + 1, f, n, F, N); break;

@@ -130,7 +130,7 @@ static void check_expected(const char *name, const cd_result *r, deviation *dv) 
     return;
   }
   const int w = 1 + 3 * np + nd + 3 * ns + CD_NENERGY;
-  double *ref = malloc(sizeof(double) * (size_t)rows * w), *v = malloc(sizeof(double) * w);
+  double *ref = calloc((size_t)rows * w, sizeof(double)), *v = calloc(w, sizeof(double));
   int *js = malloc(sizeof(int) * rows);
   for (int i = 0; i < rows; i++) {
     js[i] = (int)strtol(p, &p, 10);
