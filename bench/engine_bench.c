@@ -178,7 +178,7 @@ int main(int argc, char **argv) {
   printf("%-10s %10s %8s %8s %8s %8s %6s\n", "variant", "engine_ms", "min_ms", "cpu_ms", "us/step",
          "iter", "steps");
   for (int v = 0; v < NVARIANT; v++) {
-    if (only && strcmp(only, variant_name[v])) continue;
+    if (only && strcmp(only, variant_name[v]) != 0) continue;
     cd_model *m = variant_model(json, len, v);
     if (!m) {
       bad = 1;

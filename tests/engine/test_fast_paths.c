@@ -256,7 +256,7 @@ TEST(dyn_recursive_matches_kinetic_energy_trace) {
     const int nq = cd_model_ncoord(m);
     double et = 0, st = 0;
     for (int trial = 0; trial < 10; trial++) {
-      double qf[CD_MAX_COORDS], q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
+      double qf[CD_MAX_COORDS] = {0}, q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
       random_pose(m, &seed, qf);
       for (int i = 0; i < nq; i++) {
         q[i] = qf[m->rigid ? i + 6 : i];
