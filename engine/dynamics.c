@@ -71,8 +71,8 @@ static void sweep_link(const cd_model *m, const cd_kin *k, int p, const double *
       const double *x = X + 4 * col;
       double *z = Z + 4 * col;
       for (int r = 0; r < 4; r++) z[r] = x[0] * H[r];
-      for (int k = 1; k < 4; k++)
-        for (int r = 0; r < 4; r++) z[r] += x[k] * H[4 * k + r];
+      for (int j = 1; j < 4; j++)
+        for (int r = 0; r < 4; r++) z[r] += x[j] * H[4 * j + r];
     }
     return;
   }
