@@ -34,6 +34,10 @@ typedef struct {
   int conn_timeout;       /* s of inactivity before a connection is closed */
   int body_deadline;      /* s a client may take to send one request body */
   int max_variants;       /* variants of one study (POST /studies) */
+  int max_conns;          /* open connections in all; beyond: refused (503) */
+  int max_per_client;     /* of one IPv4 address or IPv6 /64; 0 = no limit */
+  int max_idle;           /* idle keep-alive connections; the oldest closed first */
+  int header_timeout;     /* s to receive a request's whole header */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);
@@ -178,6 +182,18 @@ enum {
   CD_NWORK
 };
 
+/* What the connection guard (guard.c) refused or cut off, for the metrics. */
+enum {
+  CD_GUARD_PER_CLIENT,
+  CD_GUARD_GLOBAL,
+  CD_GUARD_IDLE_EVICTED,
+  CD_GUARD_HEADER_DEADLINE,
+  CD_GUARD_KEEPALIVE,
+  CD_GUARD_BODY_DEADLINE,
+  CD_GUARD_FRAMING,
+  CD_NGUARD
+};
+
 cd_metrics *cd_metrics_new(void);
 void cd_metrics_free(cd_metrics *m);
 void cd_metrics_request(cd_metrics *m, int route, int status);
@@ -186,6 +202,8 @@ void cd_metrics_simulation(cd_metrics *m, int ok, double engine_s, double json_s
 void cd_metrics_render(cd_metrics *m, double render_s);
 /* Counts one function job of kind CD_WORK_* and its wall time. */
 void cd_metrics_work(cd_metrics *m, int kind, double seconds);
+/* Counts one connection or request the guard refused or cut (CD_GUARD_*). */
+void cd_metrics_guard(cd_metrics *m, int kind);
 /* Prometheus text exposition (malloc'd). */
 char *cd_metrics_text(cd_metrics *m, int queue_len, int running, int store, size_t *len);
 const char *cd_metrics_route_name(int route);

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -35,6 +36,13 @@ void cd_server_config_defaults(cd_server_config *c) {
   c->conn_timeout = 30;
   c->body_deadline = 30;
   c->max_variants = 1000;
+  /* nginx's and HAProxy's habits: a whole header in 10 s (HAProxy's
+   * usual "timeout http-request"; its keep-alive wait falls back to it),
+   * idle keep-alive connections closed oldest first past a cap */
+  c->max_conns = 1024;
+  c->max_per_client = 64;
+  c->max_idle = 256;
+  c->header_timeout = 10;
 }
 
 /* Adds the CORS headers when the request's Origin is the allowed one. */
@@ -253,7 +261,11 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     rq->t0 = cd_http_now();
     *con_cls = rq;
     atomic_fetch_add(&srv->active, 1);
-    return first_call(rq, url, method);
+    if (cd_guard_doomed(srv, conn)) return MHD_NO;
+    cd_guard_headers_in(srv, conn);
+    enum MHD_Result ret = first_call(rq, url, method);
+    if (rq->answered) cd_guard_body_in(srv, conn);
+    return ret;
   }
   if (*upload_data_size) {
     /* a client that drips its body is cut off (slowloris) */
@@ -263,6 +275,10 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     return MHD_YES;
   }
   if (rq->answered) return MHD_YES;
+  if (!rq->body_in) {
+    rq->body_in = 1;
+    cd_guard_body_in(srv, conn);
+  }
   if (rq->too_large) {
     char d[96];
     snprintf(d, sizeof d, "the body exceeds --max-body %zu", srv->cfg.max_body);
@@ -274,8 +290,8 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
 /* Completion (also for aborted requests): metrics, references, memory. */
 static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
                       enum MHD_RequestTerminationCode toe) {
-  (void)conn;
   cd_server *srv = cls;
+  cd_guard_request_done(srv, conn);
   cd_req *rq = *con_cls;
   if (!rq) return;
   *con_cls = NULL;
@@ -321,9 +337,27 @@ static size_t unescape(void *cls, struct MHD_Connection *c, char *s) {
   return (size_t)(w - s);
 }
 
+/* Raises the soft limit of open files so that max connections, MHD's
+ * slack and the server's own files fit; returns the connections that fit. */
+static int room_for_connections(int want) {
+  struct rlimit rl;
+  if (getrlimit(RLIMIT_NOFILE, &rl) != 0) return want;
+  rlim_t need = (rlim_t)want + 256;
+  if (rl.rlim_cur != RLIM_INFINITY && rl.rlim_cur < need) {
+    rl.rlim_cur = rl.rlim_max == RLIM_INFINITY || rl.rlim_max > need ? need : rl.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &rl);
+    getrlimit(RLIMIT_NOFILE, &rl);
+  }
+  if (rl.rlim_cur != RLIM_INFINITY && rl.rlim_cur < need)
+    return rl.rlim_cur > 512 ? (int)(rl.rlim_cur - 256) : (int)(rl.rlim_cur / 2);
+  return want;
+}
+
 /* Frees what cd_server_start built. */
 static void destroy(cd_server *s) {
+  cd_guard_stop(s->guard);
   if (s->daemon) MHD_stop_daemon(s->daemon);
+  cd_guard_free(s->guard);
   cd_pool_free(s->pool);
   cd_store_free(s->store);
   cd_store_free(s->studies);
@@ -368,11 +402,15 @@ cd_server *cd_server_start(const cd_server_config *c, char *err, size_t errlen) 
   }
   cd_pool_opts po = {c->max_wall, 960, 720};
   s->metrics = cd_metrics_new();
+  s->cfg.max_conns = room_for_connections(c->max_conns);
+  cd_guard_limits gl = {s->cfg.max_conns, c->max_per_client, c->max_idle, c->header_timeout,
+                        c->body_deadline};
+  s->guard = s->metrics ? cd_guard_new(&gl, s->metrics) : NULL;
   s->store = cd_store_new(c->store);
   /* a study run keeps every variant's series: fewer of them are kept */
   s->studies = cd_store_new(c->store < 8 ? c->store : 8);
   s->pool = s->metrics ? cd_pool_new(c->workers, c->queue, &po, s->metrics) : NULL;
-  if (!s->metrics || !s->store || !s->studies || !s->pool) {
+  if (!s->metrics || !s->guard || !s->store || !s->studies || !s->pool) {
     snprintf(err, errlen, "cannot start the worker pool");
     destroy(s);
     return NULL;
@@ -380,11 +418,15 @@ cd_server *cd_server_start(const cd_server_config *c, char *err, size_t errlen) 
   unsigned flags = MHD_USE_AUTO_INTERNAL_THREAD | MHD_ALLOW_SUSPEND_RESUME | MHD_USE_ERROR_LOG;
   if (v6) flags |= MHD_USE_IPv6;
   unsigned threads = c->http_threads > 1 ? (unsigned)c->http_threads : 1;
+  /* MHD's own limit (split among its threads) stays above the guard's,
+   * which refuses with a 503 and makes room by closing idle connections */
+  unsigned mhd_limit = (unsigned)s->cfg.max_conns + 64u * threads;
   s->daemon = MHD_start_daemon(
       flags, (uint16_t)c->port, NULL, NULL, handler, s, MHD_OPTION_SOCK_ADDR,
       (struct sockaddr *)&ss, MHD_OPTION_THREAD_POOL_SIZE, threads, MHD_OPTION_CONNECTION_TIMEOUT,
-      (unsigned)c->conn_timeout, MHD_OPTION_CONNECTION_LIMIT, 1000u, MHD_OPTION_NOTIFY_COMPLETED,
-      completed, s, MHD_OPTION_UNESCAPE_CALLBACK, unescape, NULL, MHD_OPTION_END);
+      (unsigned)c->conn_timeout, MHD_OPTION_CONNECTION_LIMIT, mhd_limit,
+      MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_NOTIFY_CONNECTION, cd_guard_notify, s,
+      MHD_OPTION_UNESCAPE_CALLBACK, unescape, NULL, MHD_OPTION_END);
   if (!s->daemon) {
     snprintf(err, errlen, "cannot listen on %s:%d", c->bind, c->port);
     destroy(s);

@@ -14,6 +14,7 @@ struct cd_server {
   cd_store *store;
   cd_store *studies; /* study runs (studies.c) */
   cd_metrics *metrics;
+  struct cd_guard *guard; /* connection limits and deadlines (guard.c) */
   int port;
   atomic_int active;    /* requests between first call and completion */
   atomic_int suspended; /* of those, waiting on a simulation */
@@ -30,12 +31,34 @@ typedef struct cd_req {
   char *body;      /* NUL terminated */
   size_t len, cap;
   int too_large;
+  int body_in;       /* the whole body is in (the guard was told) */
   int answered;      /* a response is queued */
   int status;        /* its status code, for the metrics */
   double t0;         /* s, monotonic, first call */
   cd_sim *sim;       /* referenced while the request lives */
   char location[96]; /* Location header of the answer, if set */
 } cd_req;
+
+/* The connection guard (guard.c): limits and deadlines of connections. */
+typedef struct cd_guard cd_guard;
+typedef struct {
+  int max_conns, per_client, max_idle; /* 0 = no limit */
+  double header_s, body_s;             /* deadlines, 0 = none */
+} cd_guard_limits;
+cd_guard *cd_guard_new(const cd_guard_limits *lim, cd_metrics *m);
+/* Stops the sweeper (before the daemon stops). */
+void cd_guard_stop(cd_guard *g);
+void cd_guard_free(cd_guard *g);
+/* MHD_OPTION_NOTIFY_CONNECTION callback (cls: the server). */
+void cd_guard_notify(void *cls, struct MHD_Connection *c, void **socket_context,
+                     enum MHD_ConnectionNotificationCode toe);
+/* The request life cycle: header received, body received, answer sent. */
+void cd_guard_headers_in(cd_server *srv, struct MHD_Connection *c);
+void cd_guard_body_in(cd_server *srv, struct MHD_Connection *c);
+void cd_guard_request_done(cd_server *srv, struct MHD_Connection *c);
+/* Was this connection refused or cut off by the guard? */
+int cd_guard_doomed(cd_server *srv, struct MHD_Connection *c);
+void cd_guard_counts(cd_guard *g, int *conns, int *idle);
 
 double cd_http_now(void);
 /* Queues a response with the common headers; takes r. */

@@ -27,7 +27,14 @@ static void usage(FILE *f) {
         "  --cors      origin allowed to call the API from a browser (default: none)\n"
         "  --token     bearer token required on every route but health and the page\n"
         "  --idle-timeout S  close a connection idle this long (default 30)\n"
-        "  --body-timeout S  close a connection whose body takes longer (default 30)\n",
+        "  --body-timeout S  close a connection whose body takes longer (default 30)\n"
+        "  --header-timeout S  close a connection whose request header is not all in\n"
+        "              S after it opened or after its last answer (default 10)\n"
+        "  --max-connections N  open connections in all (default 1024); beyond: 503\n"
+        "  --max-per-client N   connections of one IPv4 address or IPv6 /64 (default\n"
+        "              64, 0 = no limit); beyond: 503\n"
+        "  --max-idle N  idle keep-alive connections kept (default 256); the oldest\n"
+        "              is closed when a new client comes\n",
         f);
 }
 
@@ -81,6 +88,14 @@ int main(int argc, char **argv) {
       c.conn_timeout = (int)num(a, v, 1, 86400);
     else if (!strcmp(a, "--body-timeout"))
       c.body_deadline = (int)num(a, v, 1, 86400);
+    else if (!strcmp(a, "--header-timeout"))
+      c.header_timeout = (int)num(a, v, 1, 86400);
+    else if (!strcmp(a, "--max-connections"))
+      c.max_conns = (int)num(a, v, 1, 1e6);
+    else if (!strcmp(a, "--max-per-client"))
+      c.max_per_client = (int)num(a, v, 0, 1e6);
+    else if (!strcmp(a, "--max-idle"))
+      c.max_idle = (int)num(a, v, 0, 1e6);
     else
       used = 0;
     if (!used) {

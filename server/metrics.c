@@ -16,7 +16,12 @@ struct cd_metrics {
   atomic_llong engine_us, json_us, render_us;
   atomic_long work[CD_NWORK];
   atomic_llong work_us[CD_NWORK];
+  atomic_long guard[CD_NGUARD];
 };
+
+static const char *const guard_names[CD_NGUARD] = {
+    "per_client_limit",   "connection_limit", "idle_evicted", "header_deadline",
+    "keepalive_deadline", "body_deadline",    "bad_framing"};
 
 static const char *const work_names[CD_NWORK] = {"study_run", "study_chart",  "variant_json",
                                                  "modes",     "mode_picture", "report"};
@@ -69,6 +74,11 @@ void cd_metrics_work(cd_metrics *m, int kind, double seconds) {
   if (!m || kind < 0 || kind >= CD_NWORK) return;
   atomic_fetch_add(&m->work[kind], 1);
   atomic_fetch_add(&m->work_us[kind], (long long)(seconds * 1e6));
+}
+
+/* Counts one guard action. */
+void cd_metrics_guard(cd_metrics *m, int kind) {
+  if (m && kind >= 0 && kind < CD_NGUARD) atomic_fetch_add(&m->guard[kind], 1);
 }
 
 /* Appends formatted text to a growing buffer. */
@@ -160,6 +170,13 @@ char *cd_metrics_text(cd_metrics *m, int queue_len, int running, int store, size
   for (int k = 0; k < CD_NWORK; k++)
     put(&b, &n, &cap, "cranedyn_work_seconds_total{kind=\"%s\"} %.6f\n", work_names[k],
         (double)atomic_load(&m->work_us[k]) * 1e-6);
+  put(&b, &n, &cap,
+      "# HELP cranedyn_guard_total Connections refused or cut off, and requests refused for "
+      "their framing, by reason.\n"
+      "# TYPE cranedyn_guard_total counter\n");
+  for (int k = 0; k < CD_NGUARD; k++)
+    put(&b, &n, &cap, "cranedyn_guard_total{reason=\"%s\"} %ld\n", guard_names[k],
+        atomic_load(&m->guard[k]));
   if (len) *len = b ? n : 0;
   return b;
 }

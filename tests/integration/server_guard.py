@@ -1,0 +1,367 @@
+"""One client must not take the service down (issue 13): connection limits
+and deadlines. Attackers on loopback from their own address (127.0.0.1),
+the normal client from another (127.0.0.2; all of 127/8 is loopback):
+1,000 sockets trickling header bytes, bodies trickled, an idle keep-alive
+flood, the per-client and the global limit. After each: a health check and
+a normal simulation that must succeed."""
+import json
+import re
+import socket
+import sys
+import threading
+import time
+import traceback
+
+from server_lib import Checks, Server, short_spec
+
+T = Checks()
+ok = T.check
+ATTACKER = "127.0.0.1"
+CLIENT = "127.0.0.2"
+
+
+def metric(srv, name, labels=""):
+    t = get(srv, "/metrics")[2].decode()
+    m = re.search(r"^%s%s (\d+)$" % (re.escape(name), re.escape(labels)), t, re.M)
+    return int(m.group(1)) if m else 0
+
+
+def guard(srv, reason):
+    return metric(srv, "cranedyn_guard_total", '{reason="%s"}' % reason)
+
+
+def request(srv, method, path, body=None, src=CLIENT, timeout=30):
+    """(status, headers, body) from the normal client's address."""
+    s = socket.create_connection(("127.0.0.1", srv.port), timeout=timeout, source_address=(src, 0))
+    head = "%s %s HTTP/1.1\r\nHost: x\r\nConnection: close\r\n" % (method, path)
+    data = b""
+    if body is not None:
+        data = body.encode() if isinstance(body, str) else body
+        head += "Content-Type: application/json\r\nContent-Length: %d\r\n" % len(data)
+    s.sendall(head.encode() + b"\r\n" + data)
+    buf = b""
+    try:
+        while True:
+            c = s.recv(65536)
+            if not c:
+                break
+            buf += c
+    except OSError:
+        pass
+    s.close()
+    head, _, rest = buf.partition(b"\r\n\r\n")
+    try:
+        st = int(head.split(b" ", 2)[1])
+    except (IndexError, ValueError):
+        st = 0
+    hd = {}
+    for line in head.split(b"\r\n")[1:]:
+        k, _, v = line.partition(b":")
+        hd[k.decode().lower()] = v.strip().decode()
+    return st, hd, rest
+
+
+def get(srv, path, **kw):
+    return request(srv, "GET", path, **kw)
+
+
+def health_time(srv):
+    t0 = time.time()
+    try:
+        st, _, b = get(srv, "/api/v1/health", timeout=5)
+        good = st == 200 and json.loads(b)["status"] == "ok"
+    except Exception:
+        good = False
+    return good, time.time() - t0
+
+
+SPEC = json.dumps(short_spec(3.0))  # 3,000 steps
+
+
+def simulate(srv):
+    """A normal simulation: (ok, seconds)."""
+    t0 = time.time()
+    try:
+        st, _, b = request(srv, "POST", "/api/v1/simulations", SPEC, timeout=60)
+        good = st == 201 and json.loads(b)["status"] == "done"
+    except Exception:
+        good = False
+    return good, time.time() - t0
+
+
+def after(srv, what):
+    good, dt = health_time(srv)
+    ok(good and dt < 1, "healthy after %s (%.2f s)" % (what, dt))
+    good, dt = simulate(srv)
+    ok(good, "a normal simulation after %s (%.2f s)" % (what, dt))
+
+
+class Flood:
+    """n non-blocking sockets from src; each sends head, then one byte of
+    filler every period (a header or body that never ends). Sockets the
+    server closes are counted, with the time they lived."""
+
+    def __init__(self, srv, n, head, src=ATTACKER, reconnect=False):
+        self.srv, self.head, self.src, self.reconnect = srv, head, src, reconnect
+        self.socks = {}
+        self.opened = {}
+        self.lifetimes = []
+        self.refused = 0
+        self.closed = 0
+        self.attempts = 0
+        for _ in range(n):
+            self.open()
+
+    def open(self):
+        s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        s.bind((self.src, 0))
+        s.setblocking(False)
+        s.connect_ex(("127.0.0.1", self.srv.port))
+        self.socks[s] = self.head
+        self.opened[s] = time.time()
+        self.attempts += 1
+
+    def tick(self):
+        """Sends one byte (or the head) on each live socket; reaps closed ones."""
+        for s in list(self.socks):
+            data = self.socks[s]
+            dead = False
+            try:
+                got = s.recv(4096)
+                if got == b"":
+                    dead = True
+                elif got.startswith(b"HTTP/1.1 503"):
+                    self.refused += 1
+                    dead = True
+            except BlockingIOError:
+                pass
+            except OSError:
+                dead = True
+            if not dead:
+                try:
+                    s.send(data[:1] if len(data) > 1 else b"a")
+                    if len(data) > 1:
+                        s.send(data[1:])
+                        self.socks[s] = b"a"
+                except BlockingIOError:
+                    pass
+                except OSError:
+                    dead = True
+            if dead:
+                self.lifetimes.append(time.time() - self.opened[s])
+                self.closed += 1
+                del self.socks[s]
+                s.close()
+                if self.reconnect:
+                    self.open()  # the attacker comes back at once
+
+    def close(self):
+        for s in self.socks:
+            s.close()
+        self.socks = {}
+
+
+def probe_during(srv, seconds, flood, period=0.5, sims=1):
+    """Health every 0.25 s and sims simulations while flood ticks every
+    period; returns (health times, failures, simulation times)."""
+    times, bad, sim_times = [], [0], []
+    stop = threading.Event()
+
+    def prober():
+        while not stop.is_set():
+            good, dt = health_time(srv)
+            times.append(dt)
+            if not good:
+                bad[0] += 1
+            time.sleep(0.25)
+
+    def simmer():
+        for _ in range(sims):
+            good, dt = simulate(srv)
+            sim_times.append(dt if good else float("inf"))
+            time.sleep(1)
+    threads = [threading.Thread(target=prober), threading.Thread(target=simmer)]
+    for t in threads:
+        t.start()
+    t_end = time.time() + seconds
+    while time.time() < t_end:
+        flood.tick()
+        time.sleep(period)
+    stop.set()
+    for t in threads:
+        t.join()
+    return times, bad[0], sim_times
+
+
+def baseline(srv):
+    ts = [simulate(srv)[1] for _ in range(3)]
+    return sorted(ts)[1]
+
+
+def trickle_headers():
+    """1,000 sockets from one address trickling a header byte every 0.5 s."""
+    srv = Server("--workers", "2", "--header-timeout", "3")
+    try:
+        base = baseline(srv)
+        flood = Flood(srv, 1000, b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nX-Filler: ", reconnect=True)
+        times, bad, sims = probe_during(srv, 8, flood)
+        flood.close()
+        print("trickled headers: %d health probes, worst %.3f s, simulation %.2f s (alone %.2f s); "
+              "%d connections tried, %d refused, %d cut, lifetimes max %.1f s"
+              % (len(times), max(times), sims[0], base, flood.attempts, flood.refused,
+                 flood.closed - flood.refused, max(flood.lifetimes or [0])), flush=True)
+        ok(len(times) >= 15 and bad == 0 and max(times) < 1,
+           "1,000 trickling sockets: every health probe within 1 s (%d probes, %d bad, worst %.3f s)"
+           % (len(times), bad, max(times or [9])))
+        # 2 x: the attacker's Python shares the 2 cores with the server
+        ok(sims[0] < 2 * base + 0.5, "a simulation in its usual time (%.2f s, alone %.2f s)" % (sims[0], base))
+        ok(flood.refused >= 900, "the per-client limit (64) refused the rest with 503 (%d)" % flood.refused)
+        cut = guard(srv, "header_deadline")
+        ok(cut >= 64, "the header deadline cut the trickling sockets that got in (%d)" % cut)
+        longest = max(flood.lifetimes or [99])
+        # deadline 3 s + the sweeper's 0.1 s + the flood's 0.5 s tick that notices
+        ok(longest < 3 + 0.1 + 0.5 + 0.4, "no trickler lived past the 3 s deadline by more than a tick (%.2f s)" % longest)
+        after(srv, "the header trickle")
+    finally:
+        rc, log = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s) %s" % (rc, log[-300:]))
+
+
+def trickle_bodies():
+    """Bodies trickled a byte every 0.5 s on every connection one address
+    may open: cut at the body deadline, others served meanwhile."""
+    srv = Server("--workers", "2", "--body-timeout", "2")
+    try:
+        head = (b"POST /api/v1/simulations HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                b"Content-Length: 100000\r\n\r\n{")
+        flood = Flood(srv, 64, head)
+        times, bad, sims = probe_during(srv, 4, flood)
+        flood.close()
+        cut = guard(srv, "body_deadline")
+        ok(bad == 0 and max(times) < 1, "bodies trickled: health within 1 s (%d probes, worst %.3f s)"
+           % (len(times), max(times or [9])))
+        ok(cut == 64 and max(flood.lifetimes or [99]) < 2 + 0.1 + 0.5 + 0.4,
+           "each trickled body cut at the 2 s body deadline (%d cut, longest %.2f s)" % (cut, max(flood.lifetimes or [99])))
+        after(srv, "the body trickle")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+
+
+def keepalive_flood():
+    """1,000 connections each make one request and stay idle: at most
+    --max-idle (256) are kept, the oldest closed first, and a new client
+    is served at once."""
+    srv = Server("--workers", "2", "--max-per-client", "0")
+    try:
+        socks = []
+        for i in range(1000):
+            s = socket.create_connection(("127.0.0.1", srv.port), timeout=5, source_address=(ATTACKER, 0))
+            s.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n")
+            buf = b""
+            while b"}" not in buf:
+                c = s.recv(4096)
+                if not c:
+                    break
+                buf += c
+            socks.append(s)
+        time.sleep(0.3)
+        alive = []
+        for s in socks:
+            s.setblocking(False)
+            try:
+                alive.append(s.recv(1) != b"")
+            except BlockingIOError:
+                alive.append(True)
+            except OSError:
+                alive.append(False)
+        n_alive = sum(alive)
+        first_closed = alive.index(True) if True in alive else -1
+        ok(n_alive <= 257 and all(alive[first_closed:]),
+           "idle keep-alive flood: %d of 1,000 kept, the oldest %d closed first" % (n_alive, 1000 - n_alive))
+        good, dt = health_time(srv)
+        ok(good and dt < 1, "a new client is served during the idle flood (%.3f s)" % dt)
+        ok(guard(srv, "idle_evicted") >= 1000 - 257, "evictions counted (%d)" % guard(srv, "idle_evicted"))
+        for s in socks:
+            s.close()
+        after(srv, "the idle keep-alive flood")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+
+
+def limits():
+    """The per-client limit (another address is not affected, IPv6 counted
+    by /64) and the global one."""
+    srv = Server("--workers", "2", "--max-per-client", "8", "--max-connections", "20")
+    try:
+        head = b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n"
+        a = Flood(srv, 10, head, src="127.0.0.3")
+        time.sleep(0.3)
+        a.tick()
+        ok(a.refused == 2 and len(a.socks) == 8, "per-client limit 8: 2 of 10 refused (%d refused, %d open)"
+           % (a.refused, len(a.socks)))
+        good, dt = health_time(srv)
+        ok(good and dt < 1, "another address is served while one is at its limit")
+        b = Flood(srv, 8, head, src="127.0.0.4")
+        c = Flood(srv, 8, head, src="127.0.0.5")
+        time.sleep(0.3)
+        b.tick()
+        c.tick()
+        open_now = len(a.socks) + len(b.socks) + len(c.socks)
+        ok(open_now == 20 and b.refused + c.refused == 4,
+           "global limit 20: %d open, %d refused" % (open_now, b.refused + c.refused))
+        st, hd, body = get(srv, "/api/v1/health", timeout=5)
+        ok(st == 503 and hd.get("retry-after") == "1", "at the global limit a newcomer gets 503 with Retry-After (%s)" % st)
+        for f in (a, b, c):
+            f.close()
+        time.sleep(0.3)
+        ok(guard(srv, "connection_limit") >= 5 and guard(srv, "per_client_limit") == 2,
+           "limits counted (%d global, %d per client)" % (guard(srv, "connection_limit"), guard(srv, "per_client_limit")))
+        after(srv, "the connection limits")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+    # IPv6: a connection of ::1 counts under its /64
+    try:
+        srv6 = Server("--workers", "1", "--max-per-client", "2", "--bind", "::1")
+    except Exception as e:
+        print("no IPv6 loopback here (%s): IPv6 limit not tried" % e)
+        return
+    try:
+        socks = [socket.create_connection(("::1", srv6.port), timeout=5) for _ in range(3)]
+        for s in socks:
+            s.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n")
+        time.sleep(0.3)
+        refused = 0
+        for s in socks:
+            s.settimeout(0.2)
+            try:
+                refused += s.recv(100).startswith(b"HTTP/1.1 503")
+            except OSError:
+                pass
+            s.close()
+        ok(refused == 1, "IPv6 per-client limit 2: 1 of 3 refused (%d)" % refused)
+    finally:
+        srv6.stop()
+
+
+def main():
+    which = sys.argv[1:] or ["limits", "keepalive", "bodies", "headers"]
+    if "limits" in which:
+        limits()
+    if "keepalive" in which:
+        keepalive_flood()
+    if "bodies" in which:
+        trickle_bodies()
+    if "headers" in which:
+        trickle_headers()
+
+
+if __name__ == "__main__":
+    try:
+        main()
+    except Exception:
+        traceback.print_exc()
+        T.check(False, "raised")
+    T.finish()
