@@ -62,6 +62,8 @@ enum MHD_Result cd_http_send(cd_req *rq, int status, struct MHD_Response *r) {
   if (!r) return MHD_NO;
   MHD_add_response_header(r, "X-Content-Type-Options", "nosniff");
   if (rq->location[0]) MHD_add_response_header(r, MHD_HTTP_HEADER_LOCATION, rq->location);
+  /* nothing after this request is read: MHD closes once it is sent */
+  if (rq->close) MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
   add_cors(rq, r);
   enum MHD_Result ret = MHD_queue_response(rq->conn, (unsigned)status, r);
   MHD_destroy_response(r);
@@ -250,7 +252,6 @@ static void append(cd_req *rq, const char *data, size_t n) {
 static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const char *url,
                                const char *method, const char *version, const char *upload_data,
                                size_t *upload_data_size, void **con_cls) {
-  (void)version;
   cd_server *srv = cls;
   cd_req *rq = *con_cls;
   if (!rq) {
@@ -263,7 +264,17 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     atomic_fetch_add(&srv->active, 1);
     if (cd_guard_doomed(srv, conn)) return MHD_NO;
     cd_guard_headers_in(srv, conn);
-    enum MHD_Result ret = first_call(rq, url, method);
+    char why[160];
+    int bad = cd_framing_check(conn, version, why, sizeof why);
+    enum MHD_Result ret;
+    if (bad) {
+      rq->close = 1;
+      cd_metrics_guard(srv->metrics, CD_GUARD_FRAMING);
+      ret = cd_http_problem(rq, bad, bad == 501 ? "not-implemented" : "bad-framing",
+                            bad == 501 ? "Not Implemented" : "Bad Request", why, NULL, NULL);
+    } else {
+      ret = first_call(rq, url, method);
+    }
     if (rq->answered) cd_guard_body_in(srv, conn);
     return ret;
   }

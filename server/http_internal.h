@@ -32,6 +32,7 @@ typedef struct cd_req {
   size_t len, cap;
   int too_large;
   int body_in;       /* the whole body is in (the guard was told) */
+  int close;         /* answer with Connection: close (bad framing) */
   int answered;      /* a response is queued */
   int status;        /* its status code, for the metrics */
   double t0;         /* s, monotonic, first call */
@@ -59,6 +60,9 @@ void cd_guard_request_done(cd_server *srv, struct MHD_Connection *c);
 /* Was this connection refused or cut off by the guard? */
 int cd_guard_doomed(cd_server *srv, struct MHD_Connection *c);
 void cd_guard_counts(cd_guard *g, int *conns, int *idle);
+
+/* Strict framing (framing.c): 0, or 400/501 with the broken rule in why. */
+int cd_framing_check(struct MHD_Connection *c, const char *version, char *why, size_t n);
 
 double cd_http_now(void);
 /* Queues a response with the common headers; takes r. */

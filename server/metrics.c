@@ -6,8 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const int status_codes[] = {200, 201, 202, 204, 304, 400, 401,
-                                   404, 405, 413, 415, 422, 500, 503};
+static const int status_codes[] = {200, 201, 202, 204, 304, 400, 401, 404,
+                                   405, 413, 415, 422, 500, 501, 503};
 enum { NSTATUS = sizeof status_codes / sizeof status_codes[0] + 1 }; /* + other */
 
 struct cd_metrics {

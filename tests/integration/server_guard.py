@@ -346,8 +346,97 @@ def limits():
         srv6.stop()
 
 
+SMUGGLED = b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n"
+POST = b"POST /api/v1/validate HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+
+
+def framing_cases():
+    """(name, bytes, status) of requests with broken framing, each followed
+    by a smuggled request that must never be answered."""
+    return [
+        ("two different Content-Length", POST + b"Content-Length: 2\r\nContent-Length: 40\r\n\r\n{}", 400),
+        ("duplicate equal Content-Length", POST + b"Content-Length: 2\r\nContent-Length: 2\r\n\r\n{}", 400),
+        ("Content-Length with Transfer-Encoding", POST + b"Content-Length: 40\r\nTransfer-Encoding: chunked\r\n\r\n"
+         b"2\r\n{}\r\n0\r\n\r\n", 400),
+        ("Transfer-Encoding: xchunked", POST + b"Transfer-Encoding: xchunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n", 501),
+        ("Transfer-Encoding: gzip, chunked", POST + b"Transfer-Encoding: gzip, chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n", 501),
+        ("two Transfer-Encoding", POST + b"Transfer-Encoding: chunked\r\nTransfer-Encoding: chunked\r\n\r\n"
+         b"2\r\n{}\r\n0\r\n\r\n", 501),
+        ("Content-Length not a number", POST + b"Content-Length: 2x\r\n\r\n{}", 400),
+        ("HTTP/1.1 without Host", b"GET /api/v1/health HTTP/1.1\r\nX-A: 1\r\n\r\n", 400),
+        ("two Host fields", b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nHost: y\r\n\r\n", 400),
+        ("bare LF line ends", b"GET /api/v1/health HTTP/1.1\nHost: x\nX-A: 1\n\n", 400),
+        ("a bare LF after the request line", b"GET /api/v1/health HTTP/1.1\nHost: x\r\n\r\n", 400),
+        ("a bare LF inside the header", b"GET /api/v1/health HTTP/1.1\r\nHost: x\nX-A: 1\r\n\r\n", 400),
+        ("a bare CR inside the header", b"GET /api/v1/health HTTP/1.1\r\nHost: x\rX-A: 1\r\n\r\n", 400),
+        ("a NUL in a field value", b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nX-A: a\x00b\r\n\r\n", 400),
+        ("a control byte in a field value", b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nX-A: a\x01b\r\n\r\n", 400),
+        ("DEL in a field value", b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nX-A: a\x7fb\r\n\r\n", 400),
+        ("a control byte in a field name", b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nX\x01A: 1\r\n\r\n", 400),
+        ("space before the colon", b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nX-A : 1\r\n\r\n", 400),
+    ]
+
+
+def exchange(port, data, timeout=3):
+    """Sends data, reads until the server closes (or timeout): (bytes, closed)."""
+    s = socket.create_connection(("127.0.0.1", port), timeout=timeout, source_address=(CLIENT, 0))
+    s.sendall(data)
+    buf, closed = b"", False
+    t0 = time.time()
+    try:
+        while time.time() - t0 < timeout:
+            c = s.recv(65536)
+            if not c:
+                closed = True
+                break
+            buf += c
+    except socket.timeout:
+        pass
+    except OSError:
+        closed = True
+    s.close()
+    return buf, closed
+
+
+def framing():
+    srv = Server("--workers", "1")
+    try:
+        for name, data, want in framing_cases():
+            buf, closed = exchange(srv.port, data + SMUGGLED)
+            # the smuggled health request would be answered 200 with "status":"ok"
+            smuggled = b"HTTP/1.1 200" in buf or b'"status":"ok"' in buf
+            try:
+                st = int(buf.split(b" ", 2)[1])
+            except (IndexError, ValueError):
+                st = 0
+            head = buf.partition(b"\r\n\r\n")[0].lower()
+            ok(st == want and not smuggled and closed and b"connection: close" in head,
+               "%s: %s (want %s), smuggled request answered %s, closed %s: %r" % (name, st, want, smuggled, closed, buf[:120]))
+            print("  %s: %d by %s" % (name, st, "the handler" if b"problem+json" in head else "MHD itself"))
+            ok(health_time(srv)[0], "healthy after %s" % name)
+        n = guard(srv, "bad_framing")
+        ok(n >= len(framing_cases()) - 1, "framing refusals counted (%d)" % n)
+        # sound framing still works: chunked, one Content-Length, HTTP/1.0 without Host, keep-alive
+        body = b'{"links": []}'
+        chunked = POST + b"Transfer-Encoding: chunked\r\n\r\n%x\r\n%s\r\n0\r\n\r\n" % (len(body), body)
+        buf, _ = exchange(srv.port, chunked + SMUGGLED, timeout=1.5)
+        ok(buf.count(b"HTTP/1.1 200") == 2, "a chunked body and a pipelined request: two answers %r" % buf[:80])
+        buf, _ = exchange(srv.port, POST + b"Content-Length: %d\r\n\r\n%s" % (len(body), body) + SMUGGLED, timeout=1.5)
+        ok(buf.count(b"HTTP/1.1 200") == 2, "one Content-Length and a pipelined request: two answers")
+        buf, _ = exchange(srv.port, b"GET /api/v1/health HTTP/1.0\r\n\r\n")
+        ok(buf.startswith(b"HTTP/1.") and b" 200 " in buf[:20], "HTTP/1.0 without Host: 200")
+        buf, _ = exchange(srv.port, b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nX-Tab: a\tb\r\nX-E:\r\n\r\n", timeout=1)
+        ok(b" 200 " in buf[:20], "a tab and an empty value are allowed: %r" % buf[:40])
+        after(srv, "the framing cases")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+
+
 def main():
-    which = sys.argv[1:] or ["limits", "keepalive", "bodies", "headers"]
+    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers"]
+    if "framing" in which:
+        framing()
     if "limits" in which:
         limits()
     if "keepalive" in which:
