@@ -327,6 +327,12 @@ static enum MHD_Result simulations(cd_req *rq) {
       return ret;
     }
     cd_errors_free(&errs);
+    enum MHD_Result refused;
+    if (cd_result_refused(rq, &spec, &refused)) {
+      cd_model_free(m);
+      cd_spec_free(&spec);
+      return refused;
+    }
     cd_sim *s = cd_sim_new(&spec, m);
     if (!s) {
       cd_model_free(m);

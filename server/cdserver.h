@@ -19,25 +19,27 @@
 
 /* ---------------------------------------------------------------- config */
 typedef struct {
-  const char *bind;       /* IPv4 address, default "127.0.0.1" */
-  int port;               /* 0 = ephemeral */
-  int workers;            /* simulation/render threads */
-  int queue;              /* pending jobs beyond the running ones */
-  size_t max_body;        /* bytes of a request body */
-  double max_steps;       /* integration steps per run, 0 = no limit */
-  double max_wall;        /* s of wall time per run, 0 = no limit */
-  int store;              /* results kept (least recently used out) */
-  const char *static_dir; /* page and assets; NULL = none */
-  const char *cors;       /* allowed origin, NULL = CORS off */
-  const char *token;      /* bearer token, NULL = no auth */
-  int http_threads;       /* MHD polling threads */
-  int conn_timeout;       /* s of inactivity before a connection is closed */
-  int body_deadline;      /* s a client may take to send one request body */
-  int max_variants;       /* variants of one study (POST /studies) */
-  int max_conns;          /* open connections in all; beyond: refused (503) */
-  int max_per_client;     /* of one IPv4 address or IPv6 /64; 0 = no limit */
-  int max_idle;           /* idle keep-alive connections; the oldest closed first */
-  int header_timeout;     /* s to receive a request's whole header */
+  const char *bind;        /* IPv4 address, default "127.0.0.1" */
+  int port;                /* 0 = ephemeral */
+  int workers;             /* simulation/render threads */
+  int queue;               /* pending jobs beyond the running ones */
+  size_t max_body;         /* bytes of a request body */
+  double max_steps;        /* integration steps per run, 0 = no limit */
+  double max_wall;         /* s of wall time per run, 0 = no limit */
+  int store;               /* results kept (least recently used out) */
+  const char *static_dir;  /* page and assets; NULL = none */
+  const char *cors;        /* allowed origin, NULL = CORS off */
+  const char *token;       /* bearer token, NULL = no auth */
+  int http_threads;        /* MHD polling threads */
+  int conn_timeout;        /* s of inactivity before a connection is closed */
+  int body_deadline;       /* s a client may take to send one request body */
+  int max_variants;        /* variants of one study (POST /studies) */
+  int max_conns;           /* open connections in all; beyond: refused (503) */
+  int max_per_client;      /* of one IPv4 address or IPv6 /64; 0 = no limit */
+  int max_idle;            /* idle keep-alive connections; the oldest closed first */
+  int header_timeout;      /* s to receive a request's whole header */
+  double max_result_bytes; /* estimated bytes of one result (series, JSON, CSV) */
+  double max_study_bytes;  /* series bytes of all the runs of one study */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);

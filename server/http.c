@@ -43,6 +43,8 @@ void cd_server_config_defaults(cd_server_config *c) {
   c->max_per_client = 64;
   c->max_idle = 256;
   c->header_timeout = 10;
+  c->max_result_bytes = 64.0 * 1024 * 1024;
+  c->max_study_bytes = 512.0 * 1024 * 1024;
 }
 
 /* Adds the CORS headers when the request's Origin is the allowed one. */

@@ -64,6 +64,14 @@ void cd_guard_counts(cd_guard *g, int *conns, int *idle);
 /* Strict framing (framing.c): 0, or 400/501 with the broken rule in why. */
 int cd_framing_check(struct MHD_Connection *c, const char *version, char *why, size_t n);
 
+/* Result sizes before a run (limits.c): bytes of the series alone, and of
+ * series, JSON and CSV together, estimated from the spec. */
+double cd_result_series_bytes(const cd_spec *s);
+double cd_result_estimate(const cd_spec *s);
+/* Is the result of s over --max-result-bytes? Then the 422 is queued in
+ * *ret (what names the document, "the result"). */
+int cd_result_refused(cd_req *rq, const cd_spec *s, enum MHD_Result *ret);
+
 double cd_http_now(void);
 /* Queues a response with the common headers; takes r. */
 enum MHD_Result cd_http_send(cd_req *rq, int status, struct MHD_Response *r);

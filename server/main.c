@@ -34,7 +34,11 @@ static void usage(FILE *f) {
         "  --max-per-client N   connections of one IPv4 address or IPv6 /64 (default\n"
         "              64, 0 = no limit); beyond: 503\n"
         "  --max-idle N  idle keep-alive connections kept (default 256); the oldest\n"
-        "              is closed when a new client comes\n",
+        "              is closed when a new client comes\n"
+        "  --max-result-bytes B  estimated size of one result, series + JSON + CSV\n"
+        "              (default 67108864); beyond: 422 before it runs\n"
+        "  --max-study-bytes B   series of all the runs of one study (default\n"
+        "              536870912); runs beyond it fail with the limit\n",
         f);
 }
 
@@ -96,6 +100,10 @@ int main(int argc, char **argv) {
       c.max_per_client = (int)num(a, v, 0, 1e6);
     else if (!strcmp(a, "--max-idle"))
       c.max_idle = (int)num(a, v, 0, 1e6);
+    else if (!strcmp(a, "--max-result-bytes"))
+      c.max_result_bytes = num(a, v, 1024, 1e13);
+    else if (!strcmp(a, "--max-study-bytes"))
+      c.max_study_bytes = num(a, v, 1024, 1e13);
     else
       used = 0;
     if (!used) {

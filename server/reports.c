@@ -117,7 +117,10 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
     cd_status st = cd_spec_parse(rq->body ? rq->body : "", rq->len, &lim, &spec, &errs);
     cd_model *m = st == CD_OK ? cd_model_new(&spec, &errs) : NULL;
     if (st == CD_OK && !m) cd_spec_free(&spec);
-    if (!m) {
+    if (m && cd_result_refused(rq, &spec, ret)) {
+      cd_model_free(m);
+      cd_spec_free(&spec);
+    } else if (!m) {
       *ret = cd_http_parse_problem(rq,
                                    st == CD_EJSON               ? 400
                                    : (st == CD_ESPEC || errs.n) ? 422

@@ -25,10 +25,23 @@ typedef struct {
   cd_result r;
   cd_study_item item;
   char message[400];
-  char *doc; /* the variants route's document, made on demand (mu) */
-  size_t doc_len;
-  int doc_pending; /* (mu) */
+  struct vdoc *doc; /* the variants route's document, made on demand (mu) */
+  int doc_pending;  /* (mu) */
 } run;
+
+/* A variant's document, shared by the study's cache and the responses
+ * sending it: the cache is bounded in bytes and may drop a document while
+ * a response still sends it. */
+typedef struct vdoc {
+  atomic_int refs;
+  size_t len;
+  char text[];
+} vdoc;
+
+static void vdoc_unref(void *p) {
+  vdoc *d = p;
+  if (d && atomic_fetch_sub(&d->refs, 1) == 1) free(d);
+}
 
 typedef struct {
   cd_study st;
@@ -38,6 +51,9 @@ typedef struct {
   cd_pool *pool;
   cd_metrics *metrics;
   double max_wall;
+  double max_result, max_study; /* bytes: --max-result-bytes, --max-study-bytes */
+  atomic_llong series_bytes;    /* held by the runs so far */
+  size_t doc_bytes;             /* of the cached variant documents (mu) */
   double t0, wall_s;
   char *json; /* the comparison, once done */
   size_t json_len;
@@ -50,7 +66,7 @@ static void study_free(void *p) {
   for (int i = 0; sr->runs && i < sr->n; i++) {
     cd_result_free(&sr->runs[i].r);
     cd_model_free(sr->runs[i].m);
-    free(sr->runs[i].doc);
+    vdoc_unref(sr->runs[i].doc);
   }
   for (int k = 0; k < NCHART; k++) free(sr->png[k].buf);
   free(sr->runs);
@@ -72,6 +88,38 @@ cd_study_item *cd_study_items(cd_sim *s, const cd_study **st) {
   return it;
 }
 
+/* Is run j's result over --max-result-bytes, or would it take the study
+ * over --max-study-bytes? Then it fails with the limit, unrun. */
+static int over_limits(study_run *sr, const cd_spec *s, run *j) {
+  double one = cd_result_estimate(s), series = cd_result_series_bytes(s);
+  const char *why = NULL;
+  double lim = 0;
+  if (sr->max_result > 0 && one > sr->max_result) {
+    why = "--max-result-bytes";
+    lim = sr->max_result;
+  } else if (sr->max_study > 0) {
+    long long add = (long long)series;
+    long long was = atomic_fetch_add(&sr->series_bytes, add);
+    if ((double)was + series > sr->max_study) {
+      atomic_fetch_sub(&sr->series_bytes, add);
+      why = "--max-study-bytes";
+      lim = sr->max_study;
+    }
+  }
+  if (!why) return 0;
+  j->item.status = CD_ELIMIT;
+  if (lim == sr->max_result)
+    snprintf(j->message, sizeof j->message,
+             "not run: its result would take about %.0f bytes, over this server's limit %s %.0f",
+             one, why, lim);
+  else
+    snprintf(j->message, sizeof j->message,
+             "not run: its series (about %.0f bytes) would take the study's over this server's "
+             "limit %s %.0f",
+             series, why, lim);
+  return 1;
+}
+
 /* Compiles and runs run i (its spec text was validated by cd_study_parse). */
 static void run_one(study_run *sr, int i) {
   run *j = &sr->runs[i];
@@ -81,7 +129,9 @@ static void run_one(study_run *sr, int i) {
   cd_errors err;
   cd_errors_init(&err);
   j->item.status = cd_spec_parse(json, strlen(json), NULL, &s, &err);
-  if (j->item.status == CD_OK) {
+  if (j->item.status == CD_OK && over_limits(sr, &s, j)) {
+    cd_spec_free(&s);
+  } else if (j->item.status == CD_OK) {
     j->m = cd_model_new(&s, &err);
     cd_spec_free(&s);
     cd_data *d = j->m ? cd_data_new(j->m) : NULL;
@@ -176,6 +226,8 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
   sr->pool = srv->pool;
   sr->metrics = srv->metrics;
   sr->max_wall = srv->cfg.max_wall;
+  sr->max_result = srv->cfg.max_result_bytes;
+  sr->max_study = srv->cfg.max_study_bytes;
   sr->t0 = cd_http_now();
   s->ext = sr;
   s->ext_free = study_free;
@@ -522,7 +574,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   cd_json_opts jo = {0, 1};
   size_t rl = 0;
   char *res = j->m && j->r.n > 0 ? cd_result_json(j->m, &j->r, &jo, &rl) : NULL;
-  char *doc = NULL;
+  vdoc *doc = NULL;
   size_t total = 0;
   if (head) {
     static const char key[] = ",\"result\":";
@@ -530,21 +582,32 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
     const char *body = res ? res : "null";
     const size_t bl = res ? rl : 4;
     total = hl - 1 + (sizeof key - 1) + bl + 1;
-    doc = malloc(total + 1);
+    doc = malloc(sizeof *doc + total + 1);
     if (doc) {
-      memcpy(doc, head, hl - 1);
-      memcpy(doc + hl - 1, key, sizeof key - 1);
-      memcpy(doc + hl - 1 + sizeof key - 1, body, bl);
-      doc[total - 1] = '}';
-      doc[total] = 0;
+      atomic_init(&doc->refs, 1);
+      doc->len = total;
+      memcpy(doc->text, head, hl - 1);
+      memcpy(doc->text + hl - 1, key, sizeof key - 1);
+      memcpy(doc->text + hl - 1 + sizeof key - 1, body, bl);
+      doc->text[total - 1] = '}';
+      doc->text[total] = 0;
     }
   }
   free(head);
   free(res);
   pthread_mutex_lock(&p->s->mu);
   j->doc = doc;
-  j->doc_len = doc ? total : 0;
   j->doc_pending = 0;
+  /* the cache keeps this one and as many others as fit in
+   * --max-result-bytes: reading every variant in turn holds one or a few */
+  sr->doc_bytes += doc ? doc->len : 0;
+  for (int i = 0; i < sr->st.nvariant && sr->doc_bytes > sr->max_result; i++) {
+    run *o = &sr->runs[i];
+    if (i == p->k || !o->doc) continue;
+    sr->doc_bytes -= o->doc->len;
+    vdoc_unref(o->doc);
+    o->doc = NULL;
+  }
   pthread_mutex_unlock(&p->s->mu);
   cd_metrics_work(sr->metrics, CD_WORK_VARIANT_JSON, cd_http_now() - t0);
   cd_sim_notify(p->s);
@@ -617,10 +680,18 @@ enum MHD_Result cd_api_study_variant(cd_req *rq) {
   for (;;) {
     pthread_mutex_lock(&s->mu);
     if (j->doc) {
+      vdoc *d = j->doc;
+      atomic_fetch_add(&d->refs, 1);
       pthread_mutex_unlock(&s->mu);
-      return cd_http_send_kept(
-          rq, 200, s, j->doc, j->doc_len, "application/json",
-          (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL, "no-store", NULL});
+      struct MHD_Response *r =
+          MHD_create_response_from_buffer_with_free_callback_cls(d->len, d->text, vdoc_unref, d);
+      if (!r) {
+        vdoc_unref(d);
+        return MHD_NO;
+      }
+      MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
+      MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+      return cd_http_send(rq, 200, r);
     }
     if (j->doc_pending) {
       cd_http_wait(rq, s);

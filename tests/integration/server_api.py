@@ -391,8 +391,10 @@ def limits():
         # wait in the queue of 1), and each takes ~1 s, so none ends before
         # the third is posted
         codes = []
+        long_run = short_spec(300.0)
+        long_run["simulation"]["output_dt"] = 0.1  # few samples: under --max-result-bytes
         for i in range(4):
-            st, h, b = srv.post_json("/api/v1/simulations?async=1", short_spec(300.0))
+            st, h, b = srv.post_json("/api/v1/simulations?async=1", long_run)
             codes.append(st)
             deadline = time.time() + 10
             while i == 0 and time.time() < deadline and json.loads(srv.get("/api/v1/health")[2])["queue"]["running"] < 1:

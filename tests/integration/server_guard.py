@@ -433,8 +433,85 @@ def framing():
         ok(rc == 0, "server exits 0 (rc %s)" % rc)
 
 
+def rss_mb(srv):
+    with open("/proc/%d/status" % srv.proc.pid) as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return -1
+
+
+def memory():
+    """The 10^6-sample spec is refused before it runs; one just under the
+    limit runs; reading 300 variants in turn keeps memory bounded."""
+    limit_mb = 16
+    srv = Server("--workers", "2", "--max-result-bytes", str(limit_mb << 20), "--queue", "64")
+    try:
+        simulate(srv)
+        r0 = rss_mb(srv)
+        huge = short_spec(1000.0)
+        huge["simulation"].update(dt=0.001, output_dt=0.001)  # 10^6 samples
+        t0 = time.time()
+        st, _, b = request(srv, "POST", "/api/v1/simulations", json.dumps(huge))
+        dt = time.time() - t0
+        p = json.loads(b) if b.startswith(b"{") else {}
+        ok(st == 422 and p.get("type") == "urn:cranedyn:problem:limit-exceeded"
+           and "--max-result-bytes %d" % (limit_mb << 20) in p.get("detail", ""),
+           "the 10^6-sample spec: 422 naming --max-result-bytes (%s) %s" % (st, p.get("detail", b[:200])))
+        ok(dt < 1, "refused before it runs (%.2f s)" % dt)
+        st, _, b = request(srv, "POST", "/api/v1/reports", json.dumps(huge))
+        ok(st == 422 and b"--max-result-bytes" in b, "its report too: 422 (%s)" % st)
+        r1 = rss_mb(srv)
+        ok(r1 - r0 < 5, "RSS after the refusals: %.1f -> %.1f MB" % (r0, r1))
+        # a result near the limit runs (the estimate is an upper bound: 27
+        # bytes of text a value where the writer's are ~18 on average)
+        near = short_spec(4.0)
+        near["simulation"].update(dt=0.001, output_dt=0.001)
+        st, _, b = request(srv, "POST", "/api/v1/simulations", json.dumps(near))
+        ok(st == 201, "a result under the limit (4,001 samples) runs: %s %s" % (st, b[:200]))
+        r2 = rss_mb(srv)
+        # the store keeps it: at most the limit, plus 8 MB of allocator slack
+        ok(r2 - r1 < limit_mb + 8, "RSS after it: %.1f -> %.1f MB (limit %d MB)" % (r1, r2, limit_mb))
+        print("memory: RSS %.1f MB at start, %.1f after the refused 10^6-sample spec, %.1f after a "
+              "4,001-sample result" % (r0, r1, r2), flush=True)
+        # 300 variants varying only the support stiffness (one rigid twin)
+        base = short_spec(1.0)
+        base["simulation"].update(output_dt=0.001)  # 1,001 samples: ~1.2 MB a variant's document
+        study = {"name": "readloop", "base": base,
+                 "vary": [{"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 300}}]}
+        st, _, b = request(srv, "POST", "/api/v1/studies?wait=1", json.dumps(study), timeout=120)
+        ok(st == 201, "the 300-variant study: %s %s" % (st, b[:200]))
+        sid = json.loads(b).get("id", "none") if st == 201 else "none"
+        get(srv, "/api/v1/studies/%s/variants/0" % sid)
+        r3 = rss_mb(srv)
+        sizes, worst = [], r3
+        for k in range(300):
+            st, _, b = get(srv, "/api/v1/studies/%s/variants/%d" % (sid, k), timeout=30)
+            if st != 200:
+                break
+            sizes.append(len(b))
+            worst = max(worst, rss_mb(srv))
+        r4 = rss_mb(srv)
+        ok(len(sizes) == 300, "all 300 variants read (%d)" % len(sizes))
+        total = sum(sizes) / 1048576.0
+        print("read loop: %d documents, %.0f MB in all (%.2f MB each); RSS %.1f MB before, %.1f after, "
+              "%.1f at most" % (len(sizes), total, total / max(1, len(sizes)), r3, r4, worst), flush=True)
+        # the cache holds at most --max-result-bytes, a document being made
+        # and one being sent lie beside it, and the allocator keeps up to
+        # 12 MB of freed blocks in its per-thread arenas (4 threads here)
+        bound = limit_mb + 2 * max(sizes or [0]) / 1048576.0 + 12
+        ok(worst - r3 < bound, "RSS grew %.1f MB over the read loop (bound %.1f MB; %.0f MB were read)"
+           % (worst - r3, bound, total))
+        after(srv, "the memory limits")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+
+
 def main():
-    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers"]
+    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers", "memory"]
+    if "memory" in which:
+        memory()
     if "framing" in which:
         framing()
     if "limits" in which:
