@@ -309,6 +309,18 @@ static int images_or_wait(cd_req *rq, cd_sim *s) {
   return all;
 }
 
+/* Has s ended, with every picture drawn when they are asked inline? */
+static int complete(cd_sim *s, int inline_images) {
+  int n = 0, all = 1;
+  cd_render_names(&n);
+  pthread_mutex_lock(&s->mu);
+  int ended = s->state == CD_SIM_DONE || s->state == CD_SIM_FAILED;
+  for (int k = 0; inline_images && k < n && k < CD_SIM_MAX_IMAGES; k++)
+    all &= s->png[k].buf != NULL;
+  pthread_mutex_unlock(&s->mu);
+  return ended && all;
+}
+
 /* POST /api/v1/simulations[?async=1][&images=inline]. */
 static enum MHD_Result simulations(cd_req *rq) {
   const char *inl = MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, "images");
@@ -351,10 +363,17 @@ static enum MHD_Result simulations(cd_req *rq) {
     rq->sim = s;
     snprintf(rq->location, sizeof rq->location, API "/simulations/%s", s->id);
     if (async) return send_sim(rq, s, 202, 0);
+    cd_http_deadline(rq, rq->srv->cfg.max_wall);
   }
+  if (cd_http_past_deadline(rq) && !complete(rq->sim, inline_images))
+    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
   if (!ended_or_wait(rq, rq->sim)) return MHD_YES;
   if (rq->sim->state == CD_SIM_FAILED) return failed_run(rq, rq->sim);
   if (inline_images && !images_or_wait(rq, rq->sim)) return MHD_YES;
+  /* pictures left undrawn because the job reached its --max-wall */
+  if (inline_images && !complete(rq->sim, 1) && rq->sim->deadline > 0 &&
+      cd_http_now() >= rq->sim->deadline)
+    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
   return send_sim(rq, rq->sim, 201, inline_images);
 }
 

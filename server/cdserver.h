@@ -40,6 +40,7 @@ typedef struct {
   int header_timeout;      /* s to receive a request's whole header */
   double max_result_bytes; /* estimated bytes of one result (series, JSON, CSV) */
   double max_study_bytes;  /* series bytes of all the runs of one study */
+  double max_study_wall;   /* s of wall time of one whole study, 0 = no limit */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);
@@ -76,10 +77,11 @@ typedef struct cd_sim {
   size_t json_len;
   char *csv;
   size_t csv_len;
-  int render_all;                             /* render every image at the end of the run */
-  cd_png png[CD_SIM_MAX_IMAGES];              /* (mu), indexed like cd_render_names */
-  cd_waiter *waiters;                         /* (mu) */
-  double engine_s, json_s, render_s;          /* timings */
+  int render_all;                    /* render every image at the end of the run */
+  cd_png png[CD_SIM_MAX_IMAGES];     /* (mu), indexed like cd_render_names */
+  cd_waiter *waiters;                /* (mu) */
+  double engine_s, json_s, render_s; /* timings */
+  double deadline;                   /* monotonic s: end of the job's --max-wall (0 = none) */
   struct cd_sim *lru_prev, *lru_next, *hnext; /* owned by the store */
   /* What the studies, modes and reports routes hang on an entry (a study
    * run, a sim's modes, a report being made); freed with the entry by
@@ -103,6 +105,11 @@ void cd_sim_notify(cd_sim *s);
 int cd_random_id(char out[CD_ID_HEX + 1]);
 
 typedef struct cd_metrics cd_metrics;
+
+/* Estimated bytes of a spec's result: its series, and series + JSON + CSV
+ * (limits.c). */
+double cd_result_series_bytes(const cd_spec *s);
+double cd_result_estimate(const cd_spec *s);
 
 /* ----------------------------------------------------------------- store */
 typedef struct cd_store cd_store;
@@ -134,6 +141,8 @@ int cd_pool_queued(cd_pool *p);  /* jobs waiting */
 int cd_pool_running(cd_pool *p); /* jobs being run */
 int cd_pool_workers(cd_pool *p);
 int cd_pool_capacity(cd_pool *p);
+/* Is the pool draining (the server stopping)? */
+int cd_pool_closing(cd_pool *p);
 /* Refuses new jobs, runs every queued one, joins the workers. */
 void cd_pool_drain(cd_pool *p);
 /* Simulation jobs accepted so far, and those that ran to an end. */

@@ -34,7 +34,15 @@ typedef struct conn_rec {
   int doomed;   /* shut down by the guard */
 } conn_rec;
 
+/* An entry whose waiters are woken at a deadline (their job's --max-wall). */
+typedef struct watch {
+  struct watch *next;
+  cd_sim *sim; /* referenced */
+  double at;
+} watch;
+
 struct cd_guard {
+  watch *watches;
   pthread_mutex_t mu;
   pthread_cond_t cv;
   conn_rec *head, *tail; /* oldest first */
@@ -219,11 +227,78 @@ int cd_guard_doomed(cd_server *srv, struct MHD_Connection *c) {
   return d;
 }
 
-/* Sweeper: every 100 ms, shuts down connections past their deadline. */
+/* Wakes s's waiters at time at (monotonic s): a request suspended on a job
+ * answers its limit then even if the job goes on. */
+struct watch *cd_guard_watch(cd_guard *g, cd_sim *s, double at) {
+  watch *w = malloc(sizeof *w);
+  if (!w) return NULL; /* the request then waits for its job's end */
+  cd_sim_ref(s);
+  w->sim = s;
+  w->at = at;
+  pthread_mutex_lock(&g->mu);
+  w->next = g->watches;
+  g->watches = w;
+  pthread_mutex_unlock(&g->mu);
+  return w;
+}
+
+/* Drops a watch that has not fired (its request is complete): whoever
+ * takes it off the list frees it. */
+void cd_guard_unwatch(cd_guard *g, struct watch *w) {
+  if (!w) return;
+  int found = 0;
+  pthread_mutex_lock(&g->mu);
+  for (watch **p = &g->watches; *p; p = &(*p)->next)
+    if (*p == w) {
+      *p = w->next;
+      found = 1;
+      break;
+    }
+  pthread_mutex_unlock(&g->mu);
+  if (!found) return;
+  cd_sim_unref(w->sim);
+  free(w);
+}
+
+/* Takes the watches that are due (all when stopping) off the list (lock
+ * held); the caller wakes and frees them without the lock. */
+static watch *due_locked(cd_guard *g, double now) {
+  watch *due = NULL;
+  for (watch **p = &g->watches; *p;) {
+    watch *w = *p;
+    if (g->stop || now >= w->at) {
+      *p = w->next;
+      w->next = due;
+      due = w;
+    } else {
+      p = &w->next;
+    }
+  }
+  return due;
+}
+
+static void fire(watch *w) {
+  while (w) {
+    watch *n = w->next;
+    cd_sim_notify(w->sim);
+    cd_sim_unref(w->sim);
+    free(w);
+    w = n;
+  }
+}
+
+/* Sweeper: every 100 ms, shuts down connections past their deadline and
+ * wakes the requests whose job is past its wall time. */
 static void *sweeper(void *arg) {
   cd_guard *g = arg;
   pthread_mutex_lock(&g->mu);
   while (!g->stop) {
+    watch *due = due_locked(g, cd_http_now());
+    if (due) {
+      pthread_mutex_unlock(&g->mu);
+      fire(due);
+      pthread_mutex_lock(&g->mu);
+    }
     struct timespec ts;
     clock_gettime(CLOCK_REALTIME, &ts);
     ts.tv_nsec += 100000000L;
@@ -244,7 +319,9 @@ static void *sweeper(void *arg) {
       }
     }
   }
+  watch *rest = due_locked(g, 0);
   pthread_mutex_unlock(&g->mu);
+  fire(rest);
   return NULL;
 }
 

@@ -45,6 +45,7 @@ void cd_server_config_defaults(cd_server_config *c) {
   c->header_timeout = 10;
   c->max_result_bytes = 64.0 * 1024 * 1024;
   c->max_study_bytes = 512.0 * 1024 * 1024;
+  c->max_study_wall = 600;
 }
 
 /* Adds the CORS headers when the request's Origin is the allowed one. */
@@ -308,6 +309,7 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
   cd_req *rq = *con_cls;
   if (!rq) return;
   *con_cls = NULL;
+  for (int k = 0; k < 2; k++) cd_guard_unwatch(srv->guard, rq->watch[k]);
   cd_metrics_request(srv->metrics, rq->route ? rq->route->route : CD_ROUTE_NONE,
                      rq->answered ? rq->status
                                   : (toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? 0 : 499));

@@ -31,13 +31,15 @@ typedef struct cd_req {
   char *body;      /* NUL terminated */
   size_t len, cap;
   int too_large;
-  int body_in;       /* the whole body is in (the guard was told) */
-  int close;         /* answer with Connection: close (bad framing) */
-  int answered;      /* a response is queued */
-  int status;        /* its status code, for the metrics */
-  double t0;         /* s, monotonic, first call */
-  cd_sim *sim;       /* referenced while the request lives */
-  char location[96]; /* Location header of the answer, if set */
+  int body_in;            /* the whole body is in (the guard was told) */
+  int close;              /* answer with Connection: close (bad framing) */
+  int answered;           /* a response is queued */
+  int status;             /* its status code, for the metrics */
+  double t0;              /* s, monotonic, first call */
+  double deadline;        /* s, monotonic: the job's wall limit (0 = none) */
+  struct watch *watch[2]; /* wake-ups at the deadline (guard.c) */
+  cd_sim *sim;            /* referenced while the request lives */
+  char location[96];      /* Location header of the answer, if set */
 } cd_req;
 
 /* The connection guard (guard.c): limits and deadlines of connections. */
@@ -60,14 +62,24 @@ void cd_guard_request_done(cd_server *srv, struct MHD_Connection *c);
 /* Was this connection refused or cut off by the guard? */
 int cd_guard_doomed(cd_server *srv, struct MHD_Connection *c);
 void cd_guard_counts(cd_guard *g, int *conns, int *idle);
+/* Wakes the waiters of s at the monotonic time at (s is referenced until
+ * then, or until cd_guard_unwatch). */
+struct watch *cd_guard_watch(cd_guard *g, cd_sim *s, double at);
+void cd_guard_unwatch(cd_guard *g, struct watch *w);
+/* Sets rq's deadline to now + seconds (none if seconds <= 0) and wakes
+ * rq->sim's waiters then; is rq past it? */
+void cd_http_deadline(cd_req *rq, double seconds);
+/* Wakes rq when its deadline comes while it waits on rq->sim (set now). */
+void cd_http_watch(cd_req *rq);
+int cd_http_past_deadline(cd_req *rq);
+/* The 422 of a job over its wall time; what names the limit's flag. */
+enum MHD_Result cd_http_over_wall(cd_req *rq, const char *flag, double limit, const char *what);
 
 /* Strict framing (framing.c): 0, or 400/501 with the broken rule in why. */
 int cd_framing_check(struct MHD_Connection *c, const char *version, char *why, size_t n);
 
 /* Result sizes before a run (limits.c): bytes of the series alone, and of
  * series, JSON and CSV together, estimated from the spec. */
-double cd_result_series_bytes(const cd_spec *s);
-double cd_result_estimate(const cd_spec *s);
 /* Is the result of s over --max-result-bytes? Then the 422 is queued in
  * *ret (what names the document, "the result"). */
 int cd_result_refused(cd_req *rq, const cd_spec *s, enum MHD_Result *ret);

@@ -50,3 +50,31 @@ int cd_result_refused(cd_req *rq, const cd_spec *s, enum MHD_Result *ret) {
   cd_errors_free(&errs);
   return 1;
 }
+
+/* The wall limit of the job a request waits on. */
+void cd_http_deadline(cd_req *rq, double seconds) {
+  if (!(seconds > 0) || !rq->sim) return;
+  /* half a second of grace: a job that stops itself at the limit (the
+   * engine does) ends first, and its failed entry is what is answered */
+  rq->deadline = cd_http_now() + seconds + 0.5;
+  cd_http_watch(rq);
+}
+
+void cd_http_watch(cd_req *rq) {
+  int k = rq->watch[0] ? 1 : 0;
+  if (rq->deadline > 0 && !rq->watch[k])
+    rq->watch[k] = cd_guard_watch(rq->srv->guard, rq->sim, rq->deadline);
+}
+
+int cd_http_past_deadline(cd_req *rq) { return rq->deadline > 0 && cd_http_now() >= rq->deadline; }
+
+enum MHD_Result cd_http_over_wall(cd_req *rq, const char *flag, double limit, const char *what) {
+  char d[256], extra[96];
+  snprintf(d, sizeof d,
+           "%s took longer than this server's limit %s %g s (the whole job: run, result, "
+           "pictures, report)",
+           what, flag, limit);
+  snprintf(extra, sizeof extra, "{\"id\":\"%s\",\"failure_status\":\"limit\"}",
+           rq->sim ? rq->sim->id : "");
+  return cd_http_problem(rq, 422, "limit-exceeded", "Limit Exceeded", d, NULL, extra);
+}

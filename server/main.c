@@ -38,7 +38,9 @@ static void usage(FILE *f) {
         "  --max-result-bytes B  estimated size of one result, series + JSON + CSV\n"
         "              (default 67108864); beyond: 422 before it runs\n"
         "  --max-study-bytes B   series of all the runs of one study (default\n"
-        "              536870912); runs beyond it fail with the limit\n",
+        "              536870912); runs beyond it fail with the limit\n"
+        "  --max-study-wall S    seconds of one whole study (default 600); the runs\n"
+        "              left are not run, ?wait=1 answers 422 at the limit\n",
         f);
 }
 
@@ -104,6 +106,8 @@ int main(int argc, char **argv) {
       c.max_result_bytes = num(a, v, 1024, 1e13);
     else if (!strcmp(a, "--max-study-bytes"))
       c.max_study_bytes = num(a, v, 1024, 1e13);
+    else if (!strcmp(a, "--max-study-wall"))
+      c.max_study_wall = num(a, v, 0, 1e7);
     else
       used = 0;
     if (!used) {

@@ -51,8 +51,10 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
   size_t len = 0;
   int rc = -3;
   double t0 = now_s();
-  if (!*r) *r = cd_render_new();
-  if (*r && k >= 0 && k < n) {
+  /* a picture of a job past its wall time is not drawn */
+  int late = s->deadline > 0 && t0 >= s->deadline;
+  if (!late && !*r) *r = cd_render_new();
+  if (!late && *r && k >= 0 && k < n) {
     cd_render_opts o = {size[0], size[1], NULL};
     rc = cd_render_png(*r, s->model, &s->res, names[k], &o, &png, &len);
   }
@@ -80,10 +82,18 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   cd_sim_notify(s);
 
   double t0 = now_s();
+  /* the limit is the whole job's: the engine gets what the writers (at a
+   * conservative 100 MB/s of estimated text) leave of it */
+  double engine_wall = max_wall;
+  if (max_wall > 0) {
+    s->deadline = t0 + max_wall;
+    double write_s = (cd_result_estimate(&s->spec) - cd_result_series_bytes(&s->spec)) / 100e6;
+    engine_wall = max_wall - (write_s < max_wall / 2 ? write_s : max_wall / 2);
+  }
   cd_data *d = cd_data_new(s->model);
   cd_status st;
   if (d) {
-    cd_run_opts o = {on_progress, s, max_wall};
+    cd_run_opts o = {on_progress, s, engine_wall};
     st = cd_simulate(s->model, d, &s->res, &o);
     cd_data_free(d);
   } else {
@@ -96,6 +106,13 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   s->json = cd_result_json(s->model, &s->res, &jo, &s->json_len);
   double t2 = now_s();
   s->csv = cd_result_csv(s->model, &s->res, &s->csv_len);
+  if (st == CD_OK && max_wall > 0 && now_s() > s->deadline) {
+    st = CD_ELIMIT; /* the writers took the job over its wall time */
+    s->res.failure.status = CD_ELIMIT;
+    s->res.failure.t = s->spec.t_end;
+    snprintf(s->res.failure.message, sizeof s->res.failure.message,
+             "writing the result took the job over --max-wall (%.2f s)", now_s() - t0);
+  }
   s->status = st;
   s->engine_s = t1 - t0;
   s->json_s = t2 - t1;
@@ -265,6 +282,8 @@ int cd_pool_running(cd_pool *p) { return read_locked(p, &p->running); }
 int cd_pool_workers(cd_pool *p) { return p->nworker; }
 /* Room of the queue. */
 int cd_pool_capacity(cd_pool *p) { return p->cap; }
+/* Is it draining? */
+int cd_pool_closing(cd_pool *p) { return read_locked(p, &p->closing); }
 
 /* Simulation jobs accepted and finished. */
 long cd_pool_accepted(cd_pool *p, long *finished) {

@@ -66,8 +66,12 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   if (!*r) *r = cd_render_new(); /* NULL: the report has charts only */
   unsigned char *out = NULL;
   size_t len = 0;
-  int rc = cd_study_is(rp->target) ? study_report(*r, rp->target, rp->html, &out, &len)
-                                   : run_report(*r, rp->target, rp->html, &out, &len);
+  /* a report whose request is past its --max-wall is not drawn (a drawing
+   * once begun runs to its end: the renderer has no cancel hook) */
+  int late = e->deadline > 0 && t0 >= e->deadline;
+  int rc = late                      ? -3
+           : cd_study_is(rp->target) ? study_report(*r, rp->target, rp->html, &out, &len)
+                                     : run_report(*r, rp->target, rp->html, &out, &len);
   pthread_mutex_lock(&e->mu);
   if (rc == 0 && out) {
     rp->bytes = out;
@@ -172,6 +176,7 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   rp->metrics = rq->srv->metrics;
   e->ext = rp;
   e->ext_free = report_free;
+  e->deadline = rq->deadline; /* the job skips the drawing past it */
   rq->sim = e;
   cd_sim_ref(e);
   if (cd_pool_call(rq->srv->pool, report_job, e) != 0) {
@@ -191,11 +196,21 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
                            NULL);
   const int html = fmt && !strcmp(fmt, "html");
   enum MHD_Result ret = MHD_NO;
-  if (!rq->sim && !(rq->sim = target_of(rq, &ret))) return ret;
+  if (!rq->sim) {
+    if (!(rq->sim = target_of(rq, &ret))) return ret;
+    /* --max-wall covers the whole request: the run (if it is one), the
+     * pictures and the document */
+    if (!cd_study_is(rq->sim) && !cd_study_parsing(rq->sim))
+      cd_http_deadline(rq, rq->srv->cfg.max_wall);
+  }
+  if (cd_http_past_deadline(rq) &&
+      !(rq->sim->ext_free == report_free && rq->sim->state == CD_SIM_DONE))
+    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the report");
   if (cd_study_parsing(rq->sim) && !cd_study_after_parse(rq, &ret)) return ret;
   if (rq->sim->ext_free != report_free) {
     if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
     if (start_report(rq, html, &ret) != 0) return ret;
+    cd_http_watch(rq);
   }
   cd_sim *e = rq->sim;
   if (!cd_http_ended_or_wait(rq, e)) return MHD_YES;

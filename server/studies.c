@@ -52,6 +52,8 @@ typedef struct {
   cd_metrics *metrics;
   double max_wall;
   double max_result, max_study; /* bytes: --max-result-bytes, --max-study-bytes */
+  double max_study_wall;        /* s of the whole study, 0 = none */
+  atomic_int cut;               /* why the rest was not run: CUT_* */
   atomic_llong series_bytes;    /* held by the runs so far */
   size_t doc_bytes;             /* of the cached variant documents (mu) */
   double t0, wall_s;
@@ -120,6 +122,34 @@ static int over_limits(study_run *sr, const cd_spec *s, run *j) {
   return 1;
 }
 
+enum { CUT_NONE, CUT_WALL, CUT_STOP };
+
+/* Should the study stop before its next run: over --max-study-wall, or the
+ * server stopping (SIGTERM)? The runs done are kept; the rest are marked. */
+static int cut_now(study_run *sr) {
+  int why = atomic_load(&sr->cut);
+  if (why) return why;
+  if (sr->max_study_wall > 0 && cd_http_now() - sr->t0 >= sr->max_study_wall)
+    why = CUT_WALL;
+  else if (cd_pool_closing(sr->pool))
+    why = CUT_STOP;
+  if (why) atomic_store(&sr->cut, why);
+  return why;
+}
+
+/* Marks run i as not run because the study was cut. */
+static void mark_cut(study_run *sr, int i, int why) {
+  run *j = &sr->runs[i];
+  j->item.status = why == CUT_WALL ? CD_ELIMIT : CD_ECANCEL;
+  if (why == CUT_WALL)
+    snprintf(j->message, sizeof j->message,
+             "not run: the study went over this server's limit --max-study-wall %g s",
+             sr->max_study_wall);
+  else
+    snprintf(j->message, sizeof j->message, "not run: the server was stopping (SIGTERM)");
+  j->item.message = j->message;
+}
+
 /* Compiles and runs run i (its spec text was validated by cd_study_parse). */
 static void run_one(study_run *sr, int i) {
   run *j = &sr->runs[i];
@@ -136,7 +166,14 @@ static void run_one(study_run *sr, int i) {
     cd_spec_free(&s);
     cd_data *d = j->m ? cd_data_new(j->m) : NULL;
     if (d) {
-      cd_run_opts o = {NULL, NULL, sr->max_wall};
+      /* a run gets --max-wall, and no more than the study has left */
+      double wall = sr->max_wall;
+      if (sr->max_study_wall > 0) {
+        double left = sr->max_study_wall - (cd_http_now() - sr->t0);
+        if (left < 0.001) left = 0.001;
+        if (!(wall > 0) || left < wall) wall = left;
+      }
+      cd_run_opts o = {NULL, NULL, wall};
       j->item.status = cd_simulate(j->m, d, &j->r, &o);
       snprintf(j->message, sizeof j->message, "%s", j->r.failure.message);
       j->item.r = &j->r;
@@ -186,7 +223,11 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
     pthread_mutex_unlock(&s->mu);
     if (first) cd_sim_notify(s);
     const double t0 = cd_http_now();
-    run_one(sr, i);
+    const int why = cut_now(sr);
+    if (why)
+      mark_cut(sr, i, why);
+    else
+      run_one(sr, i);
     cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_http_now() - t0);
     if (sr->runs[i].item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
     const int done = atomic_fetch_add(&sr->done, 1) + 1;
@@ -228,6 +269,7 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
   sr->max_wall = srv->cfg.max_wall;
   sr->max_result = srv->cfg.max_result_bytes;
   sr->max_study = srv->cfg.max_study_bytes;
+  sr->max_study_wall = srv->cfg.max_study_wall;
   sr->t0 = cd_http_now();
   s->ext = sr;
   s->ext_free = study_free;
@@ -307,6 +349,16 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
     }
   }
   if (state == CD_SIM_FAILED) cJSON_AddStringToObject(o, "failure", s->res.failure.message);
+  const int cut = atomic_load(&sr->cut);
+  if (state == CD_SIM_DONE && cut) {
+    char why[160];
+    if (cut == CUT_WALL)
+      snprintf(why, sizeof why, "stopped by this server's limit --max-study-wall %g s",
+               sr->max_study_wall);
+    else
+      snprintf(why, sizeof why, "stopped at a variant boundary: the server was stopping");
+    cJSON_AddStringToObject(o, "stopped", why);
+  }
   char *head = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
   if (!head) return cd_http_owned(rq, 500, "application/json", NULL, 0);
@@ -490,8 +542,14 @@ enum MHD_Result cd_api_studies(cd_req *rq) {
     snprintf(rq->location, sizeof rq->location, API "/studies/%s", s->id);
     const char *w = cd_http_arg(rq, "wait");
     if (!(w && (!strcmp(w, "1") || !strcmp(w, "true")))) return send_study(rq, s, 202);
+    cd_http_deadline(rq, rq->srv->cfg.max_study_wall);
   }
+  if (cd_http_past_deadline(rq) && rq->sim->state != CD_SIM_DONE)
+    return cd_http_over_wall(rq, "--max-study-wall", rq->srv->cfg.max_study_wall, "the study");
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
+  study_run *sr = rq->sim->ext;
+  if (atomic_load(&sr->cut) == CUT_WALL)
+    return cd_http_over_wall(rq, "--max-study-wall", rq->srv->cfg.max_study_wall, "the study");
   return send_study(rq, rq->sim, 201);
 }
 

@@ -508,8 +508,116 @@ def memory():
         ok(rc == 0, "server exits 0 (rc %s)" % rc)
 
 
+def timed_post(srv, path, body, timeout=60):
+    t0 = time.time()
+    st, h, b = request(srv, "POST", path, json.dumps(body), timeout=timeout)
+    return st, h, b, time.time() - t0
+
+
+def wall():
+    """--max-wall bounds the whole job: with 12,001 samples the run takes
+    ~1 s alone, its nine pictures ~3 s more and its PDF report ~5 s (both
+    measured on this machine with --max-wall 60): under --max-wall 1.5 each
+    answers 422 naming the limit within the limit plus a second."""
+    srv = Server("--workers", "2", "--max-wall", "1.5")
+    try:
+        spec = short_spec(12.0)
+        spec["simulation"]["output_dt"] = 0.001
+        for path, what in (("/api/v1/simulations?images=inline", "inline pictures"),
+                           ("/api/v1/reports", "a PDF report")):
+            st, _, b, dt = timed_post(srv, path, spec)
+            p = json.loads(b) if b.startswith(b"{") else {}
+            print("--max-wall 1.5 with %s: %s in %.2f s" % (what, st, dt), flush=True)
+            ok(st == 422 and p.get("type") == "urn:cranedyn:problem:limit-exceeded"
+               and "--max-wall 1.5" in p.get("detail", ""),
+               "%s over --max-wall: 422 naming the limit (%s) %s" % (what, st, b[:160]))
+            ok(dt < 1.5 + 1, "%s: answered within the limit + 1 s (%.2f s)" % (what, dt))
+            ok(health_time(srv)[0], "healthy after %s" % what)
+        # a report drawing once begun runs to its end on its worker (the
+        # renderer has no cancel hook): the normal run below waits for it
+        deadline = time.time() + 15
+        while time.time() < deadline and json.loads(get(srv, "/api/v1/health")[2])["queue"]["running"] > 0:
+            time.sleep(0.1)
+        print("the abandoned drawings ended %.1f s after the last answer" % (time.time() - deadline + 15), flush=True)
+        after(srv, "the --max-wall cases")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+    # a whole study: --max-study-wall 1 for ~300 runs of 3 s of crane time
+    srv = Server("--workers", "2", "--max-study-wall", "1")
+    try:
+        study = {"name": "long", "base": short_spec(3.0),
+                 "vary": [{"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 300}}]}
+        st, h, b, dt = timed_post(srv, "/api/v1/studies?wait=1", study)
+        p = json.loads(b) if b.startswith(b"{") else {}
+        print("--max-study-wall 1: %s in %.2f s" % (st, dt), flush=True)
+        ok(st == 422 and "--max-study-wall 1" in p.get("detail", "") and dt < 2,
+           "a study over --max-study-wall: 422 naming it within the limit + 1 s (%s, %.2f s)" % (st, dt))
+        doc = {}
+        for _ in range(50):
+            st, _, b = get(srv, "/api/v1/studies/%s" % p.get("id", "none"))
+            doc = json.loads(b) if st == 200 else {}
+            if doc.get("status") == "done":
+                break
+            time.sleep(0.1)
+        ok(doc.get("status") == "done" and "--max-study-wall" in doc.get("stopped", ""),
+           "the study ends at once, its runs kept, the rest marked: %s" % {k: doc.get(k) for k in ("status", "stopped", "runs_done")})
+        cut = [v for v in doc.get("result", {}).get("variants", []) if "max-study-wall" in (v.get("message") or "")]
+        ok(0 < len(cut) < 300, "%d of 300 variants not run, named by the limit" % len(cut))
+        after(srv, "the study over its wall limit")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+
+
+def sigterm_study():
+    """SIGTERM during a 1,000-variant study: the running single simulation
+    finishes and is answered, the study stops at a variant boundary and
+    its waiting client gets the runs done; the server exits at once."""
+    srv = Server("--workers", "2")
+    study = {"name": "thousand", "base": short_spec(2.0),
+             "vary": [{"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 1000}}]}
+    got = {}
+
+    def waiter():
+        got["study"] = request(srv, "POST", "/api/v1/studies?wait=1", json.dumps(study), timeout=60)
+
+    def single():
+        got["sim"] = request(srv, "POST", "/api/v1/simulations", json.dumps(short_spec(30.0)), timeout=60)
+    tw = threading.Thread(target=waiter)
+    tw.start()
+    deadline = time.time() + 20  # the parse of 1,000 variants comes first
+    while metric(srv, "cranedyn_work_total", '{kind="study_run"}') < 50 and time.time() < deadline:
+        time.sleep(0.05)
+    ts = threading.Thread(target=single)
+    ts.start()
+    time.sleep(0.1)
+    t0 = time.time()
+    srv.proc.send_signal(15)
+    tw.join()
+    ts.join()
+    rc, log = srv.stop()
+    dt = time.time() - t0
+    st, _, b = got.get("study", (0, {}, b""))
+    doc = json.loads(b) if b.startswith(b"{") else {}
+    print("SIGTERM during a 1,000-variant study: exit in %.2f s, study %s with %s of %s runs done"
+          % (dt, st, doc.get("runs_done"), doc.get("runs_total")), flush=True)
+    ok(rc == 0 and dt < 5, "exit 0 soon after SIGTERM (%.2f s, rc %s)" % (dt, rc))
+    ok(st == 201 and "stopping" in doc.get("stopped", ""), "the waiting study client got its state: %s %s" % (st, doc.get("stopped")))
+    variants = doc.get("result", {}).get("variants", [])
+    ran = [v for v in variants if v.get("status") == "ok"]
+    ok(0 < len(ran) < 1000, "the runs done are kept (%d of 1000)" % len(ran))
+    ok(got.get("sim", (0,))[0] == 201, "the single simulation running at SIGTERM finished: %s" % got.get("sim", (0,))[0])
+
+
 def main():
-    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers", "memory"]
+    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers", "memory", "wall", "sigterm"]
+    if "wall" in which:
+        wall()
+    if "sigterm" in which:
+        sigterm_study()
+    if "memory" in which:
+        memory()
     if "memory" in which:
         memory()
     if "framing" in which:
