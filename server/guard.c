@@ -150,7 +150,7 @@ void cd_guard_notify(void *cls, struct MHD_Connection *c, void **socket_context,
   r->fd = fi->connect_fd;
   addr_key(ai ? ai->client_addr : NULL, r->key);
   r->ph = PH_WAIT;
-  r->since = cd_http_now();
+  r->since = cd_clock_s();
   const char *why = NULL;
   pthread_mutex_lock(&g->mu);
   int same = 0;
@@ -201,7 +201,7 @@ static void set_phase(cd_server *srv, struct MHD_Connection *c, phase p, int ans
   pthread_mutex_lock(&g->mu);
   if (is_idle(r)) g->idle--;
   r->ph = p;
-  r->since = cd_http_now();
+  r->since = cd_clock_s();
   r->served += answered;
   if (is_idle(r)) g->idle++;
   pthread_mutex_unlock(&g->mu);
@@ -293,7 +293,7 @@ static void *sweeper(void *arg) {
   cd_guard *g = arg;
   pthread_mutex_lock(&g->mu);
   while (!g->stop) {
-    watch *due = due_locked(g, cd_http_now());
+    watch *due = due_locked(g, cd_clock_s());
     if (due) {
       pthread_mutex_unlock(&g->mu);
       fire(due);
@@ -307,7 +307,7 @@ static void *sweeper(void *arg) {
       ts.tv_nsec -= 1000000000L;
     }
     pthread_cond_timedwait(&g->cv, &g->mu, &ts);
-    double now = cd_http_now();
+    double now = cd_clock_s();
     for (conn_rec *r = g->head; r; r = r->next) {
       if (r->doomed) continue;
       if (r->ph == PH_WAIT && g->lim.header_s > 0 && now - r->since > g->lim.header_s) {

@@ -56,7 +56,7 @@ void cd_http_deadline(cd_req *rq, double seconds) {
   if (!(seconds > 0) || !rq->sim) return;
   /* half a second of grace: a job that stops itself at the limit (the
    * engine does) ends first, and its failed entry is what is answered */
-  rq->deadline = cd_http_now() + seconds + 0.5;
+  rq->deadline = cd_clock_s() + seconds + 0.5;
   cd_http_watch(rq);
 }
 
@@ -66,7 +66,7 @@ void cd_http_watch(cd_req *rq) {
     rq->watch[k] = cd_guard_watch(rq->srv->guard, rq->sim, rq->deadline);
 }
 
-int cd_http_past_deadline(cd_req *rq) { return rq->deadline > 0 && cd_http_now() >= rq->deadline; }
+int cd_http_past_deadline(cd_req *rq) { return rq->deadline > 0 && cd_clock_s() >= rq->deadline; }
 
 enum MHD_Result cd_http_over_wall(cd_req *rq, const char *flag, double limit, const char *what) {
   char d[256], extra[96];

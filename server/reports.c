@@ -62,16 +62,16 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)size;
   cd_sim *e = arg;
   report *rp = e->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   if (!*r) *r = cd_render_new(); /* NULL: the report has charts only */
   unsigned char *out = NULL;
   size_t len = 0;
   /* a report whose request is past its --max-wall is not drawn (a drawing
    * once begun runs to its end: the renderer has no cancel hook) */
   int late = e->deadline > 0 && t0 >= e->deadline;
-  int rc = late                      ? -3
-           : cd_study_is(rp->target) ? study_report(*r, rp->target, rp->html, &out, &len)
-                                     : run_report(*r, rp->target, rp->html, &out, &len);
+  int rc = late                                 ? -3
+           : rp->target->kind == CD_ENTRY_STUDY ? study_report(*r, rp->target, rp->html, &out, &len)
+                                                : run_report(*r, rp->target, rp->html, &out, &len);
   pthread_mutex_lock(&e->mu);
   if (rc == 0 && out) {
     rp->bytes = out;
@@ -82,7 +82,7 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
     e->state = CD_SIM_FAILED;
   }
   pthread_mutex_unlock(&e->mu);
-  cd_metrics_work(rp->metrics, CD_WORK_REPORT, cd_http_now() - t0);
+  cd_metrics_work(rp->metrics, CD_WORK_REPORT, cd_clock_s() - t0);
   cd_sim_notify(e);
   cd_sim_unref(e);
 }
@@ -155,10 +155,10 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
  * entry. 0 ok, else the answer is queued in *ret. */
 static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   cd_sim *t = rq->sim;
-  if (cd_study_is(t) ? t->state != CD_SIM_DONE : t->res.n == 0) {
+  if (t->kind == CD_ENTRY_STUDY ? t->state != CD_SIM_DONE : t->res.n == 0) {
     *ret = cd_http_problem(rq, 422, "nothing-to-report", "Nothing To Report",
-                           cd_study_is(t) ? "the study did not finish"
-                                          : "the run has no samples to report",
+                           t->kind == CD_ENTRY_STUDY ? "the study did not finish"
+                                                     : "the run has no samples to report",
                            NULL, NULL);
     return -1;
   }
@@ -174,6 +174,7 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   rp->target = t; /* the request's reference goes to the report */
   rp->html = html;
   rp->metrics = rq->srv->metrics;
+  e->kind = CD_ENTRY_REPORT;
   e->ext = rp;
   e->ext_free = report_free;
   e->deadline = rq->deadline; /* the job skips the drawing past it */
@@ -188,6 +189,14 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   return 0;
 }
 
+/* Has entry e's job published a result? */
+static int entry_done(cd_sim *e) {
+  pthread_mutex_lock(&e->mu);
+  int done = e->state == CD_SIM_DONE;
+  pthread_mutex_unlock(&e->mu);
+  return done;
+}
+
 /* POST /api/v1/reports[?format=pdf|html] */
 enum MHD_Result cd_api_reports(cd_req *rq) {
   const char *fmt = cd_http_arg(rq, "format");
@@ -200,14 +209,12 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
     if (!(rq->sim = target_of(rq, &ret))) return ret;
     /* --max-wall covers the whole request: the run (if it is one), the
      * pictures and the document */
-    if (!cd_study_is(rq->sim) && !cd_study_parsing(rq->sim))
-      cd_http_deadline(rq, rq->srv->cfg.max_wall);
+    if (rq->sim->kind == CD_ENTRY_SIM) cd_http_deadline(rq, rq->srv->cfg.max_wall);
   }
-  if (cd_http_past_deadline(rq) &&
-      !(rq->sim->ext_free == report_free && rq->sim->state == CD_SIM_DONE))
+  if (cd_http_past_deadline(rq) && !(rq->sim->kind == CD_ENTRY_REPORT && entry_done(rq->sim)))
     return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the report");
-  if (cd_study_parsing(rq->sim) && !cd_study_after_parse(rq, &ret)) return ret;
-  if (rq->sim->ext_free != report_free) {
+  if (rq->sim->kind == CD_ENTRY_STUDY_PARSE && !cd_study_after_parse(rq, &ret)) return ret;
+  if (rq->sim->kind != CD_ENTRY_REPORT) {
     if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
     if (start_report(rq, html, &ret) != 0) return ret;
     cd_http_watch(rq);
@@ -221,8 +228,8 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
   char disp[128];
   cd_sim *t = rp->target;
   snprintf(disp, sizeof disp, "%s; filename=\"cranedyn-%s-%.16s.%s\"",
-           html ? "inline" : "attachment", cd_study_is(t) ? "study" : "report",
-           cd_study_is(t) ? t->id : t->spec.hash_hex, html ? "html" : "pdf");
+           html ? "inline" : "attachment", t->kind == CD_ENTRY_STUDY ? "study" : "report",
+           t->kind == CD_ENTRY_STUDY ? t->id : t->spec.hash_hex, html ? "html" : "pdf");
   /* the report is one file: nothing outside it may load */
   static const char csp[] = "default-src 'none'; img-src data:; style-src 'unsafe-inline'; "
                             "base-uri 'none'; form-action 'none'; frame-ancestors 'none'";

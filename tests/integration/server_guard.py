@@ -610,8 +610,47 @@ def sigterm_study():
     ok(got.get("sim", (0,))[0] == 201, "the single simulation running at SIGTERM finished: %s" % got.get("sim", (0,))[0])
 
 
+def csv_formulas():
+    """Names that a spreadsheet would run as formulas become quoted text
+    cells in the CSV; numbers (negative ones too) stay plain numbers."""
+    import csv as csvmod
+    import io
+    srv = Server("--workers", "1")
+    try:
+        spec = short_spec(0.2)
+        names = ["=HYPERLINK(1)", "+cmd", "-2+3", "@SUM(1)"]
+        for i, n in enumerate(names):
+            spec["links"][i + 1]["name"] = n
+        spec["points"][0]["name"] = "=1+1"
+        body = json.dumps(spec)
+        st, h, b = request(srv, "POST", "/api/v1/simulations", body)
+        if st != 201:
+            print("spec with formula names: %s %s" % (st, b[:300]))
+        ok(st == 201, "a spec whose names look like formulas runs: %s" % st)
+        sid = json.loads(b).get("id", "none") if st == 201 else "none"
+        st, _, text = get(srv, "/api/v1/simulations/%s/result.csv" % sid)
+        text = text.decode()
+        head = text.split("\n", 1)[0].split(",")
+        risky = [c for c in head if c[:1] in "=+-@\t\r"]
+        ok(st == 200 and not risky, "no header cell starts with = + - @ tab or CR: %s" % risky)
+        for n in names:
+            ok(('"\'%s' % n) in text.split("\n", 1)[0], "%s written as a quoted text cell" % n)
+        rows = list(csvmod.reader(io.StringIO(text)))
+        ok(len(set(len(r) for r in rows if r)) == 1, "every row has as many cells as the header")
+        values = [c for r in rows[1:] for c in r if c]
+        neg = [c for c in values if c.startswith("-")]
+        ok(neg and all(float(c) < 0 for c in neg) and not any(c.startswith('"') for c in values),
+           "value cells are plain numbers, negative ones unquoted (%d negative cells)" % len(neg))
+        after(srv, "the formula names")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+
+
 def main():
-    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers", "memory", "wall", "sigterm"]
+    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers", "memory", "wall", "sigterm", "csv"]
+    if "csv" in which:
+        csv_formulas()
     if "wall" in which:
         wall()
     if "sigterm" in which:
