@@ -18,7 +18,7 @@
 static enum MHD_Result health(cd_req *rq) {
   cd_server *s = rq->srv;
   cJSON *o = cJSON_CreateObject();
-  cJSON_AddStringToObject(o, "status", "ok");
+  cJSON_AddStringToObject(o, "status", cd_metrics_degraded(s->metrics) ? "degraded" : "ok");
   cJSON_AddStringToObject(o, "version", CD_VERSION);
   cJSON_AddNumberToObject(o, "workers", cd_pool_workers(s->pool));
   cJSON *q = cJSON_AddObjectToObject(o, "queue");
@@ -255,6 +255,8 @@ static enum MHD_Result failed_run(cd_req *rq, cd_sim *s) {
   }
   snprintf(extra, sizeof extra, "{\"id\":\"%s\",\"failure_status\":\"%s\",\"t\":%.17g}", s->id,
            cd_status_name(s->status), f->t);
+  if (s->status == CD_ENOMEM) /* the server's trouble: 503, retry later */
+    return cd_http_problem(rq, 503, "out-of-memory", "Out of memory", d, NULL, extra);
   return cd_http_problem(rq, 422, slug, title, d, NULL, extra);
 }
 

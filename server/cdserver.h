@@ -225,6 +225,10 @@ void cd_metrics_simulation(cd_metrics *m, int ok, double engine_s, double json_s
 void cd_metrics_render(cd_metrics *m, double render_s);
 /* Counts one function job of kind CD_WORK_* and its wall time. */
 void cd_metrics_work(cd_metrics *m, int kind, double seconds);
+/* Counts running out of memory: in a job (1) or in answering (0). */
+void cd_metrics_oom(cd_metrics *m, int in_job);
+/* Did memory run out in the last 30 s with no run finished since? */
+int cd_metrics_degraded(cd_metrics *m);
 /* Counts one connection or request the guard refused or cut (CD_GUARD_*). */
 void cd_metrics_guard(cd_metrics *m, int kind);
 /* Prometheus text exposition (malloc'd). */

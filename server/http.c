@@ -86,7 +86,13 @@ enum MHD_Result cd_http_owned(cd_req *rq, int status, const char *type, char *te
 enum MHD_Result cd_http_problem(cd_req *rq, int status, const char *slug, const char *title,
                                 const char *detail, const cd_errors *errs, const char *extra) {
   static const char oom[] = "{\"type\":\"urn:cranedyn:problem:out-of-memory\",\"title\":\"Out of "
-                            "memory\",\"status\":500}";
+                            "memory\",\"status\":503}";
+  /* running out of memory is the server's trouble, not the client's: 503
+   * with Retry-After, counted, and /health says degraded for a while */
+  if (slug && !strcmp(slug, "out-of-memory")) {
+    status = 503;
+    cd_metrics_oom(rq->srv->metrics, 0);
+  }
   size_t len = 0;
   char *s = cd_problem_json(status, slug, title, detail, errs, extra, &len);
   struct MHD_Response *r;
@@ -94,7 +100,8 @@ enum MHD_Result cd_http_problem(cd_req *rq, int status, const char *slug, const 
     r = MHD_create_response_from_buffer(len, s, MHD_RESPMEM_MUST_FREE);
     if (!r) free(s);
   } else {
-    status = 500;
+    status = 503;
+    cd_metrics_oom(rq->srv->metrics, 0);
     r = MHD_create_response_from_buffer(sizeof oom - 1, (void *)oom, MHD_RESPMEM_PERSISTENT);
   }
   if (!r) return MHD_NO;

@@ -16,6 +16,8 @@ struct cd_metrics {
   atomic_long work[CD_NWORK];
   atomic_llong work_us[CD_NWORK];
   atomic_long guard[CD_NGUARD];
+  atomic_long oom[2];                     /* answering, in a job */
+  atomic_llong last_oom_us, last_done_us; /* monotonic */
 };
 
 static const char *const guard_names[CD_NGUARD] = {
@@ -52,6 +54,7 @@ void cd_metrics_request(cd_metrics *m, int route, int status) {
 
 /* Counts one simulation and its engine and JSON-writer time. */
 void cd_metrics_simulation(cd_metrics *m, int ok, double engine_s, double json_s) {
+  if (ok) atomic_store(&m->last_done_us, (long long)(cd_clock_s() * 1e6));
   atomic_fetch_add(ok ? &m->sims_ok : &m->sims_failed, 1);
   atomic_fetch_add(&m->engine_us, (long long)(engine_s * 1e6));
   atomic_fetch_add(&m->json_us, (long long)(json_s * 1e6));
@@ -68,6 +71,18 @@ void cd_metrics_work(cd_metrics *m, int kind, double seconds) {
   if (!m || kind < 0 || kind >= CD_NWORK) return;
   atomic_fetch_add(&m->work[kind], 1);
   atomic_fetch_add(&m->work_us[kind], (long long)(seconds * 1e6));
+}
+
+/* Counts running out of memory and when. */
+void cd_metrics_oom(cd_metrics *m, int in_job) {
+  if (!m) return;
+  atomic_fetch_add(&m->oom[in_job ? 1 : 0], 1);
+  atomic_store(&m->last_oom_us, (long long)(cd_clock_s() * 1e6));
+}
+
+int cd_metrics_degraded(cd_metrics *m) {
+  long long oom = atomic_load(&m->last_oom_us), done = atomic_load(&m->last_done_us);
+  return oom > 0 && oom > done && cd_clock_s() * 1e6 - (double)oom < 30e6;
 }
 
 /* Counts one guard action. */
@@ -140,5 +155,12 @@ char *cd_metrics_text(cd_metrics *m, int queue_len, int running, int store, size
   for (int k = 0; k < CD_NGUARD; k++)
     cd_buf_printf(&b, "cranedyn_guard_total{reason=\"%s\"} %ld\n", guard_names[k],
                   atomic_load(&m->guard[k]));
+  cd_buf_printf(&b,
+                "# HELP cranedyn_out_of_memory_total Times memory ran out, in a job or in "
+                "answering (each answered 503).\n"
+                "# TYPE cranedyn_out_of_memory_total counter\n"
+                "cranedyn_out_of_memory_total{where=\"job\"} %ld\n"
+                "cranedyn_out_of_memory_total{where=\"answer\"} %ld\n",
+                atomic_load(&m->oom[1]), atomic_load(&m->oom[0]));
   return cd_buf_take(&b, len);
 }

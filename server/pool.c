@@ -167,6 +167,7 @@ static void *worker(void *arg) {
       if (p->metrics)
         cd_metrics_simulation(p->metrics, j.sim->state == CD_SIM_DONE, j.sim->engine_s,
                               j.sim->json_s);
+      if (p->metrics && j.sim->status == CD_ENOMEM) cd_metrics_oom(p->metrics, 1);
       if (j.sim->state == CD_SIM_DONE && j.sim->render_all) render_all(p, j.sim, &r, size);
     } else {
       double t0 = cd_clock_s();

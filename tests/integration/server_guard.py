@@ -647,8 +647,35 @@ def csv_formulas():
         ok(rc == 0, "server exits 0 (rc %s)" % rc)
 
 
+def out_of_memory():
+    """Under an address-space limit (prlimit --as 600 MB; the idle server
+    maps ~370 MB), a run whose series alone need 470 MB (10^6 samples,
+    allowed here by --max-result-bytes 1e12) runs out of memory: 503 with
+    Retry-After, counted, /health degraded until a run succeeds again."""
+    srv = Server("--workers", "1", "--max-result-bytes", "1e12", wrap=["prlimit", "--as=%d" % (600 << 20)])
+    try:
+        ok(simulate(srv)[0], "a normal run under the address-space limit")
+        big = short_spec(1000.0)
+        big["simulation"]["output_dt"] = 0.001
+        st, h, b = request(srv, "POST", "/api/v1/simulations", json.dumps(big))
+        p = json.loads(b) if b.startswith(b"{") else {}
+        ok(st == 503 and h.get("retry-after") == "1" and p.get("type") == "urn:cranedyn:problem:out-of-memory",
+           "out of memory: 503 with Retry-After (%s %s)" % (st, b[:160]))
+        ok(metric(srv, "cranedyn_out_of_memory_total", '{where="job"}') == 1, "counted in /metrics")
+        st, _, b = get(srv, "/api/v1/health")
+        ok(st == 200 and json.loads(b)["status"] == "degraded", "/health says degraded: %s" % b[:60])
+        ok(simulate(srv)[0], "the next normal run succeeds")
+        time.sleep(0.1)  # the worker counts its run just after answering it
+        after(srv, "running out of memory")
+    finally:
+        rc, _ = srv.stop()
+        ok(rc == 0, "server exits 0 (rc %s)" % rc)
+
+
 def main():
-    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers", "memory", "wall", "sigterm", "csv"]
+    which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers", "memory", "wall", "sigterm", "csv", "oom"]
+    if "oom" in which:
+        out_of_memory()
     if "csv" in which:
         csv_formulas()
     if "wall" in which:
