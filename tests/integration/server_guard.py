@@ -684,8 +684,6 @@ def main():
         sigterm_study()
     if "memory" in which:
         memory()
-    if "memory" in which:
-        memory()
     if "framing" in which:
         framing()
     if "limits" in which:
