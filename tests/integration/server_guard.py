@@ -5,6 +5,7 @@ the normal client from another (127.0.0.2; all of 127/8 is loopback):
 flood, the per-client and the global limit. After each: a health check and
 a normal simulation that must succeed."""
 import json
+import os
 import re
 import socket
 import sys
@@ -674,6 +675,12 @@ def out_of_memory():
 
 def main():
     which = sys.argv[1:] or ["framing", "limits", "keepalive", "bodies", "headers", "memory", "wall", "sigterm", "csv", "oom"]
+    if os.environ.get("CD_SANITIZED") and not sys.argv[1:]:
+        # ASan keeps freed memory in quarantine and maps terabytes of shadow:
+        # RSS bounds and an address-space limit mean nothing there; its
+        # slower runs would also miss the wall-time cases' timings
+        which = [w for w in which if w not in ("memory", "oom", "wall", "headers")]
+        print("sanitized build: memory, oom, wall and the 1,000-socket trickle are left to the normal build")
     if "oom" in which:
         out_of_memory()
     if "csv" in which:
