@@ -333,8 +333,8 @@ static enum MHD_Result simulations(cd_req *rq) {
   if (rq->sim->state == CD_SIM_FAILED) return failed_run(rq, rq->sim);
   if (inline_images && !images_or_wait(rq, rq->sim)) return MHD_YES;
   /* pictures left undrawn because the job reached its --max-wall */
-  if (inline_images && !complete(rq->sim, 1) && rq->sim->deadline > 0 &&
-      cd_clock_s() >= rq->sim->deadline)
+  const double end = atomic_load(&rq->sim->deadline);
+  if (inline_images && !complete(rq->sim, 1) && end > 0 && cd_clock_s() >= end)
     return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
   return send_sim(rq, rq->sim, 201, inline_images);
 }

@@ -89,7 +89,7 @@ typedef struct cd_sim {
   cd_png png[CD_SIM_MAX_IMAGES];     /* (mu), indexed like cd_render_names */
   cd_waiter *waiters;                /* (mu) */
   double engine_s, json_s, render_s; /* timings */
-  double deadline;                   /* monotonic s: end of the job's --max-wall (0 = none) */
+  _Atomic double deadline;           /* monotonic s: end of the job's --max-wall (0 = none) */
   struct cd_sim *lru_prev, *lru_next, *hnext; /* owned by the store */
   cd_entry_kind kind;                         /* immutable once the entry is shared */
   /* What the studies, modes and reports routes hang on an entry (a study

@@ -56,7 +56,7 @@ struct cd_guard {
 
 /* Key of a client address: IPv4 whole, IPv6 by its /64 prefix, IPv4
  * mapped into IPv6 as the IPv4 address. */
-static void addr_key(const struct sockaddr *sa, unsigned char key[17]) {
+void cd_guard_client_key(const struct sockaddr *sa, unsigned char key[17]) {
   memset(key, 0, 17);
   if (!sa) return;
   if (sa->sa_family == AF_INET) {
@@ -148,7 +148,7 @@ void cd_guard_notify(void *cls, struct MHD_Connection *c, void **socket_context,
     return;
   }
   r->fd = fi->connect_fd;
-  addr_key(ai ? ai->client_addr : NULL, r->key);
+  cd_guard_client_key(ai ? ai->client_addr : NULL, r->key);
   r->ph = PH_WAIT;
   r->since = cd_clock_s();
   const char *why = NULL;
@@ -363,12 +363,4 @@ void cd_guard_free(cd_guard *g) {
   pthread_cond_destroy(&g->cv);
   pthread_mutex_destroy(&g->mu);
   free(g);
-}
-
-/* Connections and idle keep-alive connections now. */
-void cd_guard_counts(cd_guard *g, int *conns, int *idle) {
-  pthread_mutex_lock(&g->mu);
-  *conns = g->count;
-  *idle = g->idle;
-  pthread_mutex_unlock(&g->mu);
 }

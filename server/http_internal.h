@@ -64,7 +64,9 @@ void cd_guard_body_in(cd_server *srv, struct MHD_Connection *c);
 void cd_guard_request_done(cd_server *srv, struct MHD_Connection *c);
 /* Was this connection refused or cut off by the guard? */
 int cd_guard_doomed(cd_server *srv, struct MHD_Connection *c);
-void cd_guard_counts(cd_guard *g, int *conns, int *idle);
+/* The key the per-client limit counts by: an IPv4 address (also mapped into
+ * IPv6) whole, an IPv6 address by its /64 prefix. */
+void cd_guard_client_key(const struct sockaddr *sa, unsigned char key[17]);
 /* Wakes the waiters of s at the monotonic time at (s is referenced until
  * then, or until cd_guard_unwatch). */
 struct watch *cd_guard_watch(cd_guard *g, cd_sim *s, double at);

@@ -45,7 +45,8 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
   int rc = -3;
   double t0 = cd_clock_s();
   /* a picture of a job past its wall time is not drawn */
-  int late = s->deadline > 0 && t0 >= s->deadline;
+  const double end = atomic_load(&s->deadline);
+  int late = end > 0 && t0 >= end;
   if (!late && !*r) *r = cd_render_new();
   if (!late && *r && k >= 0 && k < n) {
     cd_render_opts o = {size[0], size[1], NULL};
@@ -79,7 +80,7 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
    * conservative 100 MB/s of estimated text) leave of it */
   double engine_wall = max_wall;
   if (max_wall > 0) {
-    s->deadline = t0 + max_wall;
+    atomic_store(&s->deadline, t0 + max_wall);
     double write_s = (cd_result_estimate(&s->spec) - cd_result_series_bytes(&s->spec)) / 100e6;
     engine_wall = max_wall - (write_s < max_wall / 2 ? write_s : max_wall / 2);
   }
@@ -99,7 +100,7 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   s->json = cd_result_json(s->model, &s->res, &jo, &s->json_len);
   double t2 = cd_clock_s();
   s->csv = cd_result_csv(s->model, &s->res, &s->csv_len);
-  if (st == CD_OK && max_wall > 0 && cd_clock_s() > s->deadline) {
+  if (st == CD_OK && max_wall > 0 && cd_clock_s() > atomic_load(&s->deadline)) {
     st = CD_ELIMIT; /* the writers took the job over its wall time */
     s->res.failure.status = CD_ELIMIT;
     s->res.failure.t = s->spec.t_end;

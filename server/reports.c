@@ -68,7 +68,8 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   size_t len = 0;
   /* a report whose request is past its --max-wall is not drawn (a drawing
    * once begun runs to its end: the renderer has no cancel hook) */
-  int late = e->deadline > 0 && t0 >= e->deadline;
+  const double end = atomic_load(&e->deadline);
+  int late = end > 0 && t0 >= end;
   int rc = late                                 ? -3
            : rp->target->kind == CD_ENTRY_STUDY ? study_report(*r, rp->target, rp->html, &out, &len)
                                                 : run_report(*r, rp->target, rp->html, &out, &len);
@@ -177,7 +178,7 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   e->kind = CD_ENTRY_REPORT;
   e->ext = rp;
   e->ext_free = report_free;
-  e->deadline = rq->deadline; /* the job skips the drawing past it */
+  atomic_store(&e->deadline, rq->deadline); /* the job skips the drawing past it */
   rq->sim = e;
   cd_sim_ref(e);
   if (cd_pool_call(rq->srv->pool, report_job, e) != 0) {

@@ -231,8 +231,23 @@ def trickle_headers():
 def trickle_bodies():
     """Bodies trickled a byte every 0.5 s on every connection one address
     may open: cut at the body deadline, others served meanwhile."""
-    srv = Server("--workers", "2", "--body-timeout", "2")
+    srv = Server("--workers", "2", "--body-timeout", "2", "--header-timeout", "2")
     try:
+        # a kept-alive connection that sends nothing more: closed once its
+        # next header has not come within --header-timeout of the answer
+        k = socket.create_connection(("127.0.0.1", srv.port), timeout=6, source_address=(ATTACKER, 0))
+        k.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n")
+        first = k.recv(4096)
+        t0 = time.time()
+        try:
+            rest = k.recv(4096)
+        except OSError:
+            rest = b""
+        dt = time.time() - t0
+        k.close()
+        ok(first.startswith(b"HTTP/1.1 200") and rest == b"" and 1.9 < dt < 2.6,
+           "an idle kept-alive connection closed at the 2 s header deadline (%.2f s)" % dt)
+        ok(guard(srv, "keepalive_deadline") == 1, "counted as keepalive_deadline")
         head = (b"POST /api/v1/simulations HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
                 b"Content-Length: 100000\r\n\r\n{")
         flood = Flood(srv, 64, head)
