@@ -355,6 +355,16 @@ void cd_guard_stop(cd_guard *g) {
 void cd_guard_free(cd_guard *g) {
   if (!g) return;
   cd_guard_stop(g);
+  /* watches a request set after the sweeper stopped (the daemon is gone
+   * now: nobody waits on them) */
+  watch *w = g->watches;
+  g->watches = NULL;
+  while (w) {
+    watch *n = w->next;
+    cd_sim_unref(w->sim);
+    free(w);
+    w = n;
+  }
   while (g->head) {
     conn_rec *n = g->head->next;
     free(g->head);
