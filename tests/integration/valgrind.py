@@ -61,7 +61,9 @@ def cli():
 
 def server():
     log = os.path.join(OUT, "vg-server.log")
-    srv = Server("--workers", "1", "--store", "4", wrap=vg(log))  # one renderer: valgrind makes its start slow
+    # one renderer: valgrind makes its start slow; --max-wall bounds the
+    # whole job (pictures included), which valgrind makes ~50 times slower
+    srv = Server("--workers", "1", "--store", "4", "--max-wall", "900", wrap=vg(log))
     served = 0
     try:
         codes = {}
