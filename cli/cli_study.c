@@ -103,19 +103,10 @@ int cli_study_load(const char *path, cd_study *st_out) {
 
 /* cranesim study: runs a study and prints the comparison. */
 int cli_study(int argc, char **argv) {
-  const char *path = NULL, *out = NULL;
-  int threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
-  for (int i = 0; i < argc; i++) {
-    if (!strcmp(argv[i], "-o") && i + 1 < argc)
-      out = argv[++i];
-    else if (!strcmp(argv[i], "-j") && i + 1 < argc)
-      threads = atoi(argv[++i]);
-    else if (!path)
-      path = argv[i];
-    else
-      return cli_usage(), 1;
-  }
-  if (!path) return cli_usage(), 1;
+  cli_opts op;
+  if (cli_parse(argc, argv, "oj", 1, 1, &op)) return 1;
+  const char *path = op.arg[0], *out = op.out;
+  const int threads = op.threads;
   cd_study st;
   const int lrc = cli_study_load(path, &st);
   if (lrc) return lrc;

@@ -102,7 +102,7 @@ static void finish(cd_sim *s, study_run *sr) {
 
 /* Is run i's result over --max-result-bytes, or would it take the study
  * over --max-study-bytes? Then it fails with the limit, unrun. */
-static int over_limits(study_run *sr, int i, cd_study_run *run) {
+static int over_limits(study_run *sr, int i, cd_study_run *out) {
   const char *json =
       i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
   cd_spec s;
@@ -113,11 +113,11 @@ static int over_limits(study_run *sr, int i, cd_study_run *run) {
   if (!parsed) return 0; /* cd_study_run_item reports it */
   double one = cd_result_estimate(&s), series = cd_result_series_bytes(&s);
   cd_spec_free(&s);
-  memset(run, 0, sizeof *run);
-  run->item.message = run->message;
-  run->item.status = CD_ELIMIT;
+  memset(out, 0, sizeof *out);
+  out->item.message = out->message;
+  out->item.status = CD_ELIMIT;
   if (sr->max_result > 0 && one > sr->max_result) {
-    snprintf(run->message, sizeof run->message,
+    snprintf(out->message, sizeof out->message,
              "not run: its result would take about %.0f bytes, over this server's limit "
              "--max-result-bytes %.0f",
              one, sr->max_result);
@@ -128,14 +128,14 @@ static int over_limits(study_run *sr, int i, cd_study_run *run) {
     long long was = atomic_fetch_add(&sr->series_bytes, add);
     if ((double)was + series > sr->max_study) {
       atomic_fetch_sub(&sr->series_bytes, add);
-      snprintf(run->message, sizeof run->message,
+      snprintf(out->message, sizeof out->message,
                "not run: its series (about %.0f bytes) would take the study's over this "
                "server's limit --max-study-bytes %.0f",
                series, sr->max_study);
       return 1;
     }
   }
-  run->item.status = CD_OK;
+  out->item.status = CD_OK;
   return 0;
 }
 
@@ -155,28 +155,28 @@ static int cut_now(study_run *sr) {
 }
 
 /* Marks run i as not run because the study was cut. */
-static void mark_cut(study_run *sr, cd_study_run *run, int why) {
-  memset(run, 0, sizeof *run);
-  run->item.message = run->message;
-  run->item.status = why == CUT_WALL ? CD_ELIMIT : CD_ECANCEL;
+static void mark_cut(study_run *sr, cd_study_run *out, int why) {
+  memset(out, 0, sizeof *out);
+  out->item.message = out->message;
+  out->item.status = why == CUT_WALL ? CD_ELIMIT : CD_ECANCEL;
   if (why == CUT_WALL)
-    snprintf(run->message, sizeof run->message,
+    snprintf(out->message, sizeof out->message,
              "not run: the study went over this server's limit --max-study-wall %g s",
              sr->max_study_wall);
   else
-    snprintf(run->message, sizeof run->message, "not run: the server was stopping (SIGTERM)");
+    snprintf(out->message, sizeof out->message, "not run: the server was stopping (SIGTERM)");
 }
 
 /* Runs run i: cut, over a byte limit, or given --max-wall and no more than
  * the study has left. */
 static void run_one(study_run *sr, int i) {
-  cd_study_run *run = &sr->runs[i].run;
+  cd_study_run *out = &sr->runs[i].run;
   const int why = cut_now(sr);
   if (why) {
-    mark_cut(sr, run, why);
+    mark_cut(sr, out, why);
     return;
   }
-  if (over_limits(sr, i, run)) return;
+  if (over_limits(sr, i, out)) return;
   double wall = sr->max_wall;
   if (sr->max_study_wall > 0) {
     double left = sr->max_study_wall - (cd_clock_s() - sr->t0);
@@ -184,7 +184,7 @@ static void run_one(study_run *sr, int i) {
     if (!(wall > 0) || left < wall) wall = left;
   }
   cd_run_opts o = {NULL, NULL, wall};
-  cd_study_run_item(&sr->st, i, &o, run);
+  cd_study_run_item(&sr->st, i, &o, out);
 }
 
 /* Job: runs the next runs of the study; arg is the entry (one reference,
@@ -621,11 +621,11 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
    * --max-result-bytes: reading every variant in turn holds one or a few */
   sr->doc_bytes += doc ? doc->len : 0;
   for (int i = 0; i < sr->st.nvariant && sr->doc_bytes > sr->max_result; i++) {
-    run *o = &sr->runs[i];
-    if (i == p->k || !o->doc) continue;
-    sr->doc_bytes -= o->doc->len;
-    vdoc_unref(o->doc);
-    o->doc = NULL;
+    run *other = &sr->runs[i];
+    if (i == p->k || !other->doc) continue;
+    sr->doc_bytes -= other->doc->len;
+    vdoc_unref(other->doc);
+    other->doc = NULL;
   }
   pthread_mutex_unlock(&p->s->mu);
   cd_metrics_work(sr->metrics, CD_WORK_VARIANT_JSON, cd_clock_s() - t0);
