@@ -19,21 +19,28 @@
 
 /* ---------------------------------------------------------------- config */
 typedef struct {
-  const char *bind;       /* IPv4 address, default "127.0.0.1" */
-  int port;               /* 0 = ephemeral */
-  int workers;            /* simulation/render threads */
-  int queue;              /* pending jobs beyond the running ones */
-  size_t max_body;        /* bytes of a request body */
-  double max_steps;       /* integration steps per run, 0 = no limit */
-  double max_wall;        /* s of wall time per run, 0 = no limit */
-  int store;              /* results kept (least recently used out) */
-  const char *static_dir; /* page and assets; NULL = none */
-  const char *cors;       /* allowed origin, NULL = CORS off */
-  const char *token;      /* bearer token, NULL = no auth */
-  int http_threads;       /* MHD polling threads */
-  int conn_timeout;       /* s of inactivity before a connection is closed */
-  int body_deadline;      /* s a client may take to send one request body */
-  int max_variants;       /* variants of one study (POST /studies) */
+  const char *bind;        /* IPv4 address, default "127.0.0.1" */
+  int port;                /* 0 = ephemeral */
+  int workers;             /* simulation/render threads */
+  int queue;               /* pending jobs beyond the running ones */
+  size_t max_body;         /* bytes of a request body */
+  double max_steps;        /* integration steps per run, 0 = no limit */
+  double max_wall;         /* s of wall time per run, 0 = no limit */
+  int store;               /* results kept (least recently used out) */
+  const char *static_dir;  /* page and assets; NULL = none */
+  const char *cors;        /* allowed origin, NULL = CORS off */
+  const char *token;       /* bearer token, NULL = no auth */
+  int http_threads;        /* MHD polling threads */
+  int conn_timeout;        /* s of inactivity before a connection is closed */
+  int body_deadline;       /* s a client may take to send one request body */
+  int max_variants;        /* variants of one study (POST /studies) */
+  int max_conns;           /* open connections in all; beyond: refused (503) */
+  int max_per_client;      /* of one IPv4 address or IPv6 /64; 0 = no limit */
+  int max_idle;            /* idle keep-alive connections; the oldest closed first */
+  int header_timeout;      /* s to receive a request's whole header */
+  double max_result_bytes; /* estimated bytes of one result (series, JSON, CSV) */
+  double max_study_bytes;  /* series bytes of all the runs of one study */
+  double max_study_wall;   /* s of wall time of one whole study, 0 = no limit */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);
@@ -78,10 +85,11 @@ typedef struct cd_sim {
   size_t json_len;
   char *csv;
   size_t csv_len;
-  int render_all;                             /* render every image at the end of the run */
-  cd_png png[CD_SIM_MAX_IMAGES];              /* (mu), indexed like cd_render_names */
-  cd_waiter *waiters;                         /* (mu) */
-  double engine_s, json_s, render_s;          /* timings */
+  int render_all;                    /* render every image at the end of the run */
+  cd_png png[CD_SIM_MAX_IMAGES];     /* (mu), indexed like cd_render_names */
+  cd_waiter *waiters;                /* (mu) */
+  double engine_s, json_s, render_s; /* timings */
+  _Atomic double deadline;           /* monotonic s: end of the job's --max-wall (0 = none) */
   struct cd_sim *lru_prev, *lru_next, *hnext; /* owned by the store */
   cd_entry_kind kind;                         /* immutable once the entry is shared */
   /* What the studies, modes and reports routes hang on an entry (a study
@@ -109,6 +117,11 @@ void cd_sim_notify(cd_sim *s);
 int cd_random_id(char out[CD_ID_HEX + 1]);
 
 typedef struct cd_metrics cd_metrics;
+
+/* Estimated bytes of a spec's result: its series, and series + JSON + CSV
+ * (limits.c). */
+double cd_result_series_bytes(const cd_spec *s);
+double cd_result_estimate(const cd_spec *s);
 
 /* ----------------------------------------------------------------- store */
 typedef struct cd_store cd_store;
@@ -140,6 +153,8 @@ int cd_pool_queued(cd_pool *p);  /* jobs waiting */
 int cd_pool_running(cd_pool *p); /* jobs being run */
 int cd_pool_workers(cd_pool *p);
 int cd_pool_capacity(cd_pool *p);
+/* Is the pool draining (the server stopping)? */
+int cd_pool_closing(cd_pool *p);
 /* Refuses new jobs, runs every queued one, joins the workers. */
 void cd_pool_drain(cd_pool *p);
 /* Simulation jobs accepted so far, and those that ran to an end. */
@@ -191,6 +206,18 @@ enum {
   CD_NWORK
 };
 
+/* What the connection guard (guard.c) refused or cut off, for the metrics. */
+enum {
+  CD_GUARD_PER_CLIENT,
+  CD_GUARD_GLOBAL,
+  CD_GUARD_IDLE_EVICTED,
+  CD_GUARD_HEADER_DEADLINE,
+  CD_GUARD_KEEPALIVE,
+  CD_GUARD_BODY_DEADLINE,
+  CD_GUARD_FRAMING,
+  CD_NGUARD
+};
+
 cd_metrics *cd_metrics_new(void);
 void cd_metrics_free(cd_metrics *m);
 void cd_metrics_request(cd_metrics *m, int route, int status);
@@ -199,6 +226,12 @@ void cd_metrics_simulation(cd_metrics *m, int ok, double engine_s, double json_s
 void cd_metrics_render(cd_metrics *m, double render_s);
 /* Counts one function job of kind CD_WORK_* and its wall time. */
 void cd_metrics_work(cd_metrics *m, int kind, double seconds);
+/* Counts running out of memory: in a job (1) or in answering (0). */
+void cd_metrics_oom(cd_metrics *m, int in_job);
+/* Did memory run out in the last 30 s with no run finished since? */
+int cd_metrics_degraded(cd_metrics *m);
+/* Counts one connection or request the guard refused or cut (CD_GUARD_*). */
+void cd_metrics_guard(cd_metrics *m, int kind);
 /* Prometheus text exposition (malloc'd). */
 char *cd_metrics_text(cd_metrics *m, int queue_len, int running, int store, size_t *len);
 

@@ -17,6 +17,7 @@ struct cd_server {
   cd_store *store;
   cd_store *studies; /* study runs (studies.c) */
   cd_metrics *metrics;
+  struct cd_guard *guard; /* connection limits and deadlines (guard.c) */
   int port;
   atomic_int active;    /* requests between first call and completion */
   atomic_int suspended; /* of those, waiting on a simulation */
@@ -33,12 +34,60 @@ typedef struct cd_req {
   char *body;      /* NUL terminated */
   size_t len, cap;
   int too_large;
-  int answered;      /* a response is queued */
-  int status;        /* its status code, for the metrics */
-  double t0;         /* s, monotonic, first call */
-  cd_sim *sim;       /* referenced while the request lives */
-  char location[96]; /* Location header of the answer, if set */
+  int body_in;            /* the whole body is in (the guard was told) */
+  int close;              /* answer with Connection: close (bad framing) */
+  int answered;           /* a response is queued */
+  int status;             /* its status code, for the metrics */
+  double t0;              /* s, monotonic, first call */
+  double deadline;        /* s, monotonic: the job's wall limit (0 = none) */
+  struct watch *watch[2]; /* wake-ups at the deadline (guard.c) */
+  cd_sim *sim;            /* referenced while the request lives */
+  char location[96];      /* Location header of the answer, if set */
 } cd_req;
+
+/* The connection guard (guard.c): limits and deadlines of connections. */
+typedef struct cd_guard cd_guard;
+typedef struct {
+  int max_conns, per_client, max_idle; /* 0 = no limit */
+  double header_s, body_s;             /* deadlines, 0 = none */
+} cd_guard_limits;
+cd_guard *cd_guard_new(const cd_guard_limits *lim, cd_metrics *m);
+/* Stops the sweeper (before the daemon stops). */
+void cd_guard_stop(cd_guard *g);
+void cd_guard_free(cd_guard *g);
+/* MHD_OPTION_NOTIFY_CONNECTION callback (cls: the server). */
+void cd_guard_notify(void *cls, struct MHD_Connection *c, void **socket_context,
+                     enum MHD_ConnectionNotificationCode toe);
+/* The request life cycle: header received, body received, answer sent. */
+void cd_guard_headers_in(cd_server *srv, struct MHD_Connection *c);
+void cd_guard_body_in(cd_server *srv, struct MHD_Connection *c);
+void cd_guard_request_done(cd_server *srv, struct MHD_Connection *c);
+/* Was this connection refused or cut off by the guard? */
+int cd_guard_doomed(cd_server *srv, struct MHD_Connection *c);
+/* The key the per-client limit counts by: an IPv4 address (also mapped into
+ * IPv6) whole, an IPv6 address by its /64 prefix. */
+void cd_guard_client_key(const struct sockaddr *sa, unsigned char key[17]);
+/* Wakes the waiters of s at the monotonic time at (s is referenced until
+ * then, or until cd_guard_unwatch). */
+struct watch *cd_guard_watch(cd_guard *g, cd_sim *s, double at);
+void cd_guard_unwatch(cd_guard *g, struct watch *w);
+/* Sets rq's deadline to now + seconds (none if seconds <= 0) and wakes
+ * rq->sim's waiters then; is rq past it? */
+void cd_http_deadline(cd_req *rq, double seconds);
+/* Wakes rq when its deadline comes while it waits on rq->sim (set now). */
+void cd_http_watch(cd_req *rq);
+int cd_http_past_deadline(cd_req *rq);
+/* The 422 of a job over its wall time; what names the limit's flag. */
+enum MHD_Result cd_http_over_wall(cd_req *rq, const char *flag, double limit, const char *what);
+
+/* Strict framing (framing.c): 0, or 400/501 with the broken rule in why. */
+int cd_framing_check(struct MHD_Connection *c, const char *version, char *why, size_t n);
+
+/* Result sizes before a run (limits.c): bytes of the series alone, and of
+ * series, JSON and CSV together, estimated from the spec. */
+/* Is the result of s over --max-result-bytes? Then the 422 is queued in
+ * *ret (what names the document, "the result"). */
+int cd_result_refused(cd_req *rq, const cd_spec *s, enum MHD_Result *ret);
 
 /* Queues a response with the common headers; takes r. */
 enum MHD_Result cd_http_send(cd_req *rq, int status, struct MHD_Response *r);
@@ -73,6 +122,8 @@ int cd_http_flag(cd_req *rq, const char *key);
 int cd_http_lookup(cd_req *rq, cd_store *store, const char *what, enum MHD_Result *ret);
 /* Has s ended (done or failed)? If not, suspends rq on it (returns 0). */
 int cd_http_ended_or_wait(cd_req *rq, cd_sim *s);
+/* Has s ended (done or failed)? */
+int cd_http_ended(cd_sim *s);
 /* Serves the PNG in slot g of s, drawn first by queue(rq, s, k) on a
  * worker; ETag "<id>-<tag><k>", 500 "could not draw this <what>", 503. */
 enum MHD_Result cd_http_lazy_png(cd_req *rq, cd_sim *s, cd_png *g, const char *tag, int k,

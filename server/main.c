@@ -31,7 +31,7 @@ static int flags(cd_server_config *c, flag *f) {
       {"max-body", "BYTES", F_SIZE, &c->max_body, 1, 1e10, "request body limit; beyond: 413"},
       {"max-steps", "N", F_DBL, &c->max_steps, 1, 1e12, "integration steps per run; beyond: 422"},
       {"max-wall", "S", F_DBL, &c->max_wall, 0.001, 1e6,
-       "seconds of wall time per run; beyond: 422"},
+       "seconds of wall time per job (run, result, pictures, report); beyond: 422"},
       {"store", "N", F_INT, &c->store, 1, 1e6, "finished results kept, least recently used out"},
       {"max-variants", "N", F_INT, &c->max_variants, 1, CD_MAX_VARIANTS,
        "variants of one study; beyond: 422"},
@@ -42,6 +42,21 @@ static int flags(cd_server_config *c, flag *f) {
       {"idle-timeout", "S", F_INT, &c->conn_timeout, 1, 86400, "close a connection idle this long"},
       {"body-timeout", "S", F_INT, &c->body_deadline, 1, 86400,
        "close a connection whose body takes longer"},
+      {"header-timeout", "S", F_INT, &c->header_timeout, 1, 86400,
+       "close a connection whose request header is not all in this long after it opened or "
+       "after its last answer"},
+      {"max-connections", "N", F_INT, &c->max_conns, 1, 1e6,
+       "open connections in all; beyond: the oldest idle one closed, or 503"},
+      {"max-per-client", "N", F_INT, &c->max_per_client, 0, 1e6,
+       "connections of one IPv4 address or IPv6 /64, 0 = no limit; beyond: 503"},
+      {"max-idle", "N", F_INT, &c->max_idle, 0, 1e6,
+       "idle keep-alive connections kept; a new client closes the oldest"},
+      {"max-result-bytes", "B", F_DBL, &c->max_result_bytes, 1024, 1e13,
+       "estimated size of one result (series, JSON, CSV); beyond: 422 before it runs"},
+      {"max-study-bytes", "B", F_DBL, &c->max_study_bytes, 1024, 1e13,
+       "series of all the runs of one study; runs beyond it are not run"},
+      {"max-study-wall", "S", F_DBL, &c->max_study_wall, 0, 1e7,
+       "seconds of one whole study, 0 = no limit; the runs left are not run"},
   };
   const int n = (int)(sizeof all / sizeof all[0]);
   if (f) memcpy(f, all, sizeof all);
