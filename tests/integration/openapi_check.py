@@ -3,6 +3,7 @@ operation of the method and path, the documented status, the documented
 content type and, for JSON, the body against the response's schema (with
 its references into schemas/) by a real JSON Schema validator. A suite
 installs it with install(T), and every Server.request is checked."""
+import hashlib
 import json
 import os
 import re
@@ -54,10 +55,34 @@ def operation(method, path):
 
 
 PROBLEM = {"$ref": "#/components/schemas/Problem"}
+# A suite under load gets the same answer many times over, differing only
+# in its ids and the measured seconds; the validator takes ~0.1 s for a
+# short result and ~2 s for a 6 s run's (pure Python), so a body is
+# validated once: the key masks each 32-hex id with another 32-hex id and
+# each measured time (the envelope's timing.engine_s and json_s, typed
+# "number"; the summary's engine_ms, a number or null) with 0, which keeps
+# the body exactly as valid as it was.
+_ID = re.compile(rb'([/"])[0-9a-f]{32}(?=[/"])')  # an id, as a string or in a link
+_TIMING = re.compile(rb'"(engine_s|json_s|engine_ms)":\s*-?[0-9][0-9.eE+-]*')
+_clean = set()  # keys of bodies found valid
+
+
+def _body_key(schema, body):
+    masked = _TIMING.sub(rb'"\1":0', _ID.sub(rb"\g<1>" + b"0" * 32, body))
+    return id(schema), hashlib.sha256(masked).digest()  # schema: an object of DOC, kept
+
+
+_lock = threading.RLock()  # the validators' resolvers (their scope stacks) and _clean are shared
 
 
 def check(method, path, status, headers, body):
-    """List of what disagrees with the document (empty when the answer is documented)."""
+    """List of what disagrees with the document (empty when the answer is
+    documented); safe to call from several threads."""
+    with _lock:
+        return _check(method, path, status, headers, body)
+
+
+def _check(method, path, status, headers, body):
     what = "%s %s -> %d" % (method, path, status)
     tpl, op = operation(method, path)
     ctype = headers.get("content-type", "").split(";")[0].strip()
@@ -84,11 +109,16 @@ def check(method, path, status, headers, body):
         return []
     if not (ctype.endswith("json")):
         return []
+    key = _body_key(schema, body if isinstance(body, bytes) else body.encode())
+    if key in _clean:
+        return []
     try:
         doc = json.loads(body)
     except ValueError as e:
         return [what + ": not JSON: %s" % e]
     errs = schema_lib.errors(_validator(schema), doc, 3)
+    if not errs:
+        _clean.add(key)
     return [what + ": " + e for e in errs]
 
 
@@ -99,10 +129,9 @@ class Recorder:
         self.T = T
         self.n = 0
         self.routes = set()
-        self.lock = threading.Lock()  # the validators' resolvers are not thread-safe
 
     def __call__(self, method, path, status, headers, body):
-        with self.lock:
+        with _lock:
             self.n += 1
             tpl, op = operation(method, path)
             if op:

@@ -26,11 +26,16 @@ SCHEMAS = load_all()
 STORE = {BASE + k: v for k, v in SCHEMAS.items()}
 
 
+def _no_fetch(uri):
+    """A reference outside the store is an error of the schemas, never a download."""
+    raise jsonschema.RefResolutionError("%s is not in schemas/ (nothing is fetched)" % uri)
+
+
 def validator(schema, base=BASE + "openapi.json"):
     """A Draft 2020-12 validator of schema, with refs resolved in the folder."""
     with warnings.catch_warnings():  # RefResolver is deprecated in newer releases, not in Debian 12's
         warnings.simplefilter("ignore", DeprecationWarning)
-        res = jsonschema.RefResolver(base, schema, store=STORE)
+        res = jsonschema.RefResolver(base, schema, store=STORE, handlers={"http": _no_fetch, "https": _no_fetch})
     return jsonschema.Draft202012Validator(schema, resolver=res)
 
 

@@ -13,10 +13,12 @@ import threading
 import time
 import traceback
 
+import openapi_check
 from server_lib import Checks, Server, short_spec
 
 T = Checks()
 ok = T.check
+OPENAPI = openapi_check.install(T)  # every answer is checked against its schema (each distinct body validated once)
 
 
 def metric(srv, name, labels=""):
@@ -249,4 +251,5 @@ try:
 except Exception:
     traceback.print_exc()
     T.check(False, "raised")
+OPENAPI.summary()
 T.finish()

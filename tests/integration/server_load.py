@@ -9,10 +9,12 @@ import threading
 import time
 import traceback
 
+import openapi_check
 from server_lib import CLI, OUT, Checks, Server, reference_spec, short_spec
 
 T = Checks()
 ok = T.check
+OPENAPI = openapi_check.install(T)  # every answer is checked against its schema (each distinct body validated once)
 SERIES = ("t", "points", "q", "qd", "drives", "sdes")
 
 
@@ -233,4 +235,5 @@ for fn in (thirty_two, concurrent_images, memory_flat, shutdown):
     except Exception:
         traceback.print_exc()
         T.check(False, "%s raised" % fn.__name__)
+OPENAPI.summary()
 T.finish()
