@@ -8,6 +8,7 @@ server/openapi.json and its schemas."""
 import json
 import os
 import shutil
+import struct
 import subprocess
 import sys
 import tempfile
@@ -111,24 +112,25 @@ def test_methods(srv, c):
     st, _, raw = srv.get("/api/v1/simulations/" + r.id)
     api = json.loads(raw)["result"]
     ok(r.summary == api["summary"] and r.data == api, "Result.summary and data are the API's")
-    try:
-        import numpy
-        z = r.series("points.Pk1.z")
-        ok(isinstance(z, numpy.ndarray) and z.tolist() == api["points"]["Pk1"]["z"], "series: a numpy array")
-    except ImportError:
-        ok(r.series("points.Pk1.z") == api["points"]["Pk1"]["z"] and r.t == api["t"], "series and t: lists without numpy")
-        print("numpy is not installed: the array path of series() was not exercised")
+    import numpy
+    z = r.series("points.Pk1.z")
+    ok(isinstance(z, numpy.ndarray) and z.dtype == float and z.tolist() == api["points"]["Pk1"]["z"]
+       and r.t.tolist() == api["t"], "series and t: numpy arrays of the JSON's values")
     ok(r.unit("points.Pk1.z") == "m" and r.unit("drives.boom") == "N m" and r.unit("drives.telescope") == "N"
        and r.unit("q.boom") == "deg" and r.unit("t") == "s" and r.unit("summary.max_tilt") == "deg", "units by path")
     missing = units_cover(api)
     ok(not missing, "every number of the result has a unit: %s" % missing[:5])
     st, _, csv = srv.get("/api/v1/simulations/%s/result.csv" % r.id)
     ok(r.csv() == csv.decode(), "csv() is the API's CSV")
+    import pandas
     fr = r.frame()
-    if isinstance(fr, dict):
-        ok(fr["t_s"] == api["t"] and fr["z_m"] == api["q"]["z"], "frame() without pandas: columns of the CSV")
-    else:
-        ok(list(fr["t_s"]) == api["t"], "frame(): a DataFrame of the CSV")
+    header, *rows = [ln.split(",") for ln in csv.decode().splitlines()]
+    cols = {h: [float(x[i]) if x[i] else None for x in rows] for i, h in enumerate(header)}
+    ok(isinstance(fr, pandas.DataFrame) and list(fr.columns) == header and len(fr) == len(api["t"])
+       and all([None if numpy.isnan(v) else v for v in fr[h].tolist()] == cols[h] for h in header)
+       and fr["t_s"].tolist() == api["t"] and fr["z_m"].tolist() == api["q"]["z"],
+       "frame(): a DataFrame with the CSV's columns, each value the CSV's and the JSON's double")
+    test_without_numpy(r, api, cols)
     png = r.image("z")
     st, _, api_png = srv.get("/api/v1/simulations/%s/images/z.png" % r.id)
     ok(png[:8] == b"\x89PNG\r\n\x1a\n" and png == api_png, "image('z') is the API's PNG")
@@ -169,6 +171,49 @@ def test_methods(srv, c):
     ok(html.lstrip()[:15].lower().startswith(b"<!doctype html"), "report(fmt='html') is HTML")
     ok(c.report(short_spec(0.1))[:5] == b"%PDF-", "report(spec) runs it and reports")
     return url
+
+
+# run before a script: importing the modules named in $CRANEDYN_BLOCK fails,
+# as on a python3 without them
+BLOCKER = (
+    "import importlib.abc, os, sys\n"
+    "class Block(importlib.abc.MetaPathFinder):\n"
+    "    def find_spec(self, name, path=None, target=None):\n"
+    "        if name.split('.')[0] in os.environ['CRANEDYN_BLOCK'].split(','):\n"
+    "            raise ImportError('%s is blocked' % name)\n"
+    "sys.meta_path.insert(0, Block())\n")
+
+
+def python_without(modules, script_args, **kw):
+    """Runs python3 with a script (or -c code) where importing modules fails."""
+    if script_args[0] == "-c":
+        code = BLOCKER + script_args[1]
+        argv = []
+    else:
+        code = BLOCKER + ("import runpy; sys.argv = sys.argv[1:]; sys.path.insert(0, os.path.dirname(sys.argv[0]))\n"
+                          "runpy.run_path(sys.argv[0], run_name='__main__')")
+        argv = list(script_args)
+    env = dict(os.environ, CRANEDYN_BLOCK=",".join(modules), PYTHONPATH=CLIENT_DIR)
+    return subprocess.run([sys.executable, "-c", code] + argv, capture_output=True, text=True, env=env, timeout=600, **kw)
+
+
+def test_without_numpy(r, api, cols):
+    """Without numpy and pandas: series() and t are lists, frame() a dict of the CSV's columns."""
+    probe = ("import json, cranedyn\n"
+             "r = cranedyn.Client(%r).simulation(%r)\n"
+             "fr = r.frame()\n"
+             "print(json.dumps({'types': [type(r.series('points.Pk1.z')).__name__, type(r.t).__name__, type(fr).__name__],\n"
+             "                  'z': r.series('points.Pk1.z'), 't': r.t, 'frame': fr,\n"
+             "                  'loaded': [m for m in ('numpy', 'pandas') if m in sys.modules]}))\n") % (r.client.url, r.id)
+    p = python_without(("numpy", "pandas"), ["-c", probe])
+    try:
+        out = json.loads(p.stdout)
+    except ValueError:
+        ok(False, "the no-numpy probe prints JSON: %s %s" % (p.stdout[:200], p.stderr[-400:]))
+        return
+    ok(out["types"] == ["list", "list", "dict"] and out["loaded"] == [], "without numpy/pandas: lists and a dict: %s" % out["types"])
+    ok(out["z"] == api["points"]["Pk1"]["z"] and out["t"] == api["t"] and out["frame"] == cols,
+       "without numpy/pandas: the same values as the JSON and the CSV")
 
 
 def test_study(srv, c):
@@ -288,7 +333,13 @@ def test_examples(srv, url):
        "table 4 equals the API's study")
     folder = os.path.join(OUT, "py-sweep")
     shutil.rmtree(folder, ignore_errors=True)
-    out = run_example("sde_stiffness_sweep.py", url, "--n", "3", "--out", folder, "--csv")
+    # without matplotlib the sweep falls back to sweep.csv
+    p = python_without(("matplotlib",), [os.path.join(EXAMPLES, "sde_stiffness_sweep.py"), "--url", url, "--json",
+                                        "--n", "3", "--out", folder])
+    ok(p.returncode == 0, "the sweep runs without matplotlib: %s" % p.stderr[-400:])
+    out = json.loads(p.stdout or "{}")
+    ok(out.get("file") == os.path.join(folder, "sweep.csv") and not os.path.exists(os.path.join(folder, "sweep.png")),
+       "without matplotlib: sweep.csv, no plot")
     st, _, raw = srv.get("/api/v1/studies/%s" % out.get("study_id"))
     variants = json.loads(raw)["result"]["variants"]
     rows = out.get("rows", [])
@@ -301,6 +352,14 @@ def test_examples(srv, url):
     with open(os.path.join(folder, "sweep.csv")) as f:
         lines = f.read().splitlines()
     ok(len(lines) == 4 and lines[0].startswith("factor,c_z_N_per_m,deviation_max_m"), "sweep.csv written")
+    plotted = run_example("sde_stiffness_sweep.py", url, "--n", "3", "--out", folder)
+    with open(os.path.join(folder, "sweep.png"), "rb") as f:
+        png = f.read()
+    # figsize 6 x 8 in at 100 dpi; IHDR: width, height, bit depth 8, colour type 6 (RGBA)
+    ok(plotted.get("file") == os.path.join(folder, "sweep.png") and png[:8] == b"\x89PNG\r\n\x1a\n" and png[12:16] == b"IHDR"
+       and struct.unpack(">IIBB", png[16:26]) == (600, 800, 8, 6) and png[-8:-4] == b"IEND",
+       "with matplotlib: sweep.png, a 600 x 800 PNG (%r)" % (png[16:26],))
+    ok(plotted.get("rows") == rows, "the plotted sweep has the same figures")
     p = subprocess.run([sys.executable, os.path.join(EXAMPLES, "table3_rigid_vs_flexible.py"), "--url", url],
                        capture_output=True, text=True, timeout=600)
     ok(p.returncode == 0 and "%.2f" % (1000 * flex["deviation_from_rigid"]["Pk1"]) in p.stdout, "table 3 printed in mm")

@@ -297,7 +297,9 @@ class Result:
             rows = [[float(x) if x else None for x in ln.split(",")] for ln in lines[1:] if ln]
             return {c: [r[i] for r in rows] for i, c in enumerate(cols)}
         import io
-        return pandas.read_csv(io.StringIO(text))
+        # round_trip: each cell the same double as in the JSON (the CSV
+        # writes the shortest decimal that reads back to it)
+        return pandas.read_csv(io.StringIO(text), float_precision="round_trip")
 
     def image(self, name):
         """PNG bytes of one picture: initial, final, configurations,
