@@ -54,7 +54,6 @@ def operation(method, path):
     return None, None
 
 
-PROBLEM = {"$ref": "#/components/schemas/Problem"}
 # A suite under load gets the same answer many times over, differing only
 # in its ids and the measured seconds; the validator takes ~0.1 s for a
 # short result and ~2 s for a 6 s run's (pure Python), so a body is
@@ -89,11 +88,17 @@ def _check(method, path, status, headers, body):
     if method == "OPTIONS":
         return [] if status in (204, 401, 404) else [what + ": OPTIONS answers 204 (or 404 off the routes)"]
     if op is None or status == 405:
-        # an unknown path or a method the route does not take: a documented
-        # problem (info.description), and nothing else
-        schema, ok_status = PROBLEM, status in (404, 405) and (tpl is None) == (status == 404)
-        if not ok_status:
+        # an unknown path or a method the route does not take: the document's
+        # components.responses NotFound and MethodNotAllowed, and nothing else
+        if not (status in (404, 405) and (tpl is None) == (status == 404)):
             return [what + ": neither a route of the document nor its 404/405"]
+        resp = DOC["components"]["responses"]["NotFound" if status == 404 else "MethodNotAllowed"]
+        if status == 405 and not headers.get("allow"):
+            return [what + ": 405 without Allow"]
+        media = resp["content"].get(ctype)
+        if media is None:
+            return [what + ": content type %r, not a problem document" % ctype]
+        schema = media["schema"]
     else:
         resp = op["responses"].get(str(status))
         if resp is None:
@@ -107,6 +112,9 @@ def _check(method, path, status, headers, body):
         schema = media.get("schema", {})
     if method == "HEAD" or status == 304:
         return []
+    for sig_type, sig in (("image/png", b"\x89PNG\r\n\x1a\n"), ("application/pdf", b"%PDF-")):
+        if ctype == sig_type and not body.startswith(sig):
+            return [what + ": %s that does not start as one" % ctype]
     if not (ctype.endswith("json")):
         return []
     key = _body_key(schema, body if isinstance(body, bytes) else body.encode())

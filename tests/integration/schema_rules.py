@@ -197,8 +197,7 @@ def lint_openapi():
                     if code >= "400":
                         ok(ctype == "application/problem+json", "%s %s: a problem document" % (name, code))
                     has_example |= "example" in m or "examples" in m
-            ok(has_example or path in ("/", "/{path}", "/metrics") or path.endswith(".png") or path.endswith("openapi.json")
-               or path.endswith("{name}.json") or path.endswith("variants/{k}"), name + ": an example")
+            ok(has_example, name + ": an example")
             errors = [c for c in op["responses"] if c >= "400"]
             ok(errors, name + ": its error answers")
     ok(len(ids) == len(set(ids)), "operationIds are unique")
@@ -219,6 +218,13 @@ def lint_openapi():
                         if ctype.endswith("json"):
                             errs = schema_lib.errors(openapi_check._validator(m["schema"]), ex)
                             ok(not errs, "%s %s %s example by its schema: %s" % (method, path, code, errs))
+
+
+    for name, r in doc["components"].get("responses", {}).items():  # NotFound, MethodNotAllowed
+        for ctype, m in r["content"].items():
+            errs = schema_lib.errors(openapi_check._validator(m["schema"]), m.get("example"))
+            ok("example" in m and not errs and ctype == "application/problem+json",
+               "components.responses.%s: a problem with a valid example: %s" % (name, errs))
 
 
 def cli_outputs():
