@@ -79,22 +79,16 @@ static void base_rotation_sc(int small, const double a[3], const double sc[3][2]
   L[7] = cth * sph;
   L[8] = cth * cph;
   if (Lk) {
-    const double u0[3] = {0, 0, 1};
-    const double u1[3] = {-sps, cps, 0};
+    /* [u_k]x L with u_psi = e_z, u_theta = (-sin psi, cos psi, 0) (the
+     * zeros of u spelled out: rows of L moved and scaled) and u_phi = the
+     * first column of L */
     const double u2[3] = {cps * cth, sps * cth, -sth};
-    skew_mul(u0, L, Lk[0]);
-    skew_mul(u1, L, Lk[1]);
+    for (int c = 0; c < 3; c++) {
+      Lk[0][c] = -L[3 + c], Lk[0][3 + c] = L[c], Lk[0][6 + c] = 0;
+      Lk[1][c] = cps * L[6 + c], Lk[1][3 + c] = sps * L[6 + c];
+      Lk[1][6 + c] = -cps * L[c] - sps * L[3 + c];
+    }
     skew_mul(u2, L, Lk[2]);
-  }
-}
-
-/* out = X * T for X the top 3 rows of a 4x4 and T a homogeneous transform
- * (last row 0 0 0 1, so X's fourth column is carried into out's). */
-void cd_compose(const double *X, const double *T, double *out) {
-  for (int r = 0; r < 3; r++) {
-    const double x0 = X[F(r, 0)], x1 = X[F(r, 1)], x2 = X[F(r, 2)];
-    for (int c = 0; c < 4; c++) out[F(r, c)] = x0 * T[F(0, c)] + x1 * T[F(1, c)] + x2 * T[F(2, c)];
-    out[F(r, 3)] += X[F(r, 3)];
   }
 }
 
@@ -145,23 +139,26 @@ static inline void compose_local(const cd_model *m, const cd_kin *k, int p, cons
   }
 }
 
-/* out1 = X1 B~_p and out2 = X2 B~_p (compose_local twice, one dispatch). */
-static inline void compose_local2(const cd_model *m, const cd_kin *k, int p, const double *X1,
-                                  double *out1, const double *X2, double *out2) {
+/* out_i = X_i B~_p for the frame and its two time derivatives
+ * (compose_local three times, one dispatch). */
+static inline void compose_local3(const cd_model *m, const cd_kin *k, int p, const double *X1,
+                                  double *out1, const double *X2, double *out2, const double *X3,
+                                  double *out3) {
   const double ca = m->ca[p], sa = m->sa[p], a = m->dh_a[p];
   const double s = k->sct[p][0], c = k->sct[p][1], d = k->sct[p][2];
-#define TWICE(q)                                                                                   \
+#define THRICE(q)                                                                                  \
   compose_rows(q, ca, sa, a, s, c, d, X1, out1);                                                   \
   compose_rows(q, ca, sa, a, s, c, d, X2, out2);                                                   \
+  compose_rows(q, ca, sa, a, s, c, d, X3, out3);                                                   \
   break
   switch (m->quarter[p]) {
-  case 0: TWICE(0);
-  case 1: TWICE(1);
-  case 2: TWICE(2);
-  case 3: TWICE(3);
-  default: TWICE(-1);
+  case 0: THRICE(0);
+  case 1: THRICE(1);
+  case 2: THRICE(2);
+  case 3: THRICE(3);
+  default: THRICE(-1);
   }
-#undef TWICE
+#undef THRICE
 }
 
 /* Base rotation k->L, its partials k->Lk (not for a rigid base) and k->sc
@@ -173,18 +170,27 @@ void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k) {
   base_rotation_sc(m->small, a, (const double(*)[2])k->sc, k->L, m->rigid ? NULL : k->Lk);
 }
 
-/* Frames of all links at the full pose qf (positions only). */
-void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
+/* The base frame B_0 = [L, (x, y, z)] at the full pose qf (eq. 5.1/5.2). */
+static void base_frame(const cd_model *m, const double *qf, cd_kin *k) {
   cd_kin_base(m, qf + 3, k);
   for (int r = 0; r < 3; r++) {
     for (int c = 0; c < 3; c++) k->B[0][F(r, c)] = k->L[3 * r + c];
     k->B[0][F(r, 3)] = qf[r];
   }
+}
+
+/* sin, cos of theta and d of the local transform B~_p at joint value qj. */
+void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
+  double *sct = k->sct[p];
+  trig(&k->trig, 5 + p, m->theta0[p] + (m->prismatic[p] ? 0 : qj), &sct[0], &sct[1]);
+  sct[2] = m->d0[p] + (m->prismatic[p] ? qj : 0);
+}
+
+/* Frames of all links at the full pose qf (positions only). */
+void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
+  base_frame(m, qf, k);
   for (int p = 1; p < m->nlink; p++) {
-    const double qj = qf[5 + p];
-    double *sct = k->sct[p];
-    trig(&k->trig, 5 + p, m->theta0[p] + (m->prismatic[p] ? 0 : qj), &sct[0], &sct[1]);
-    sct[2] = m->d0[p] + (m->prismatic[p] ? qj : 0);
+    cd_kin_joint(m, k, p, qf[5 + p]);
     compose_local(m, k, p, k->B[p - 1], k->B[p]);
   }
 }
@@ -195,6 +201,17 @@ void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
  * w = psi' e_z + theta' u_theta + phi' u_phi and alpha' = d u_theta/dt
  * theta' + d u_phi/dt phi' (the part of the angular acceleration not
  * linear in a''); for small angles L is linear in a, L'' = sum_k L_k a''_k. */
+void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]) {
+  const double sps = k->sc[0][0], cps = k->sc[0][1], sth = k->sc[1][0], cth = k->sc[1][1];
+  const double dps = ad[0], dth = ad[1], dph = ad[2];
+  w[0] = -sps * dth + cps * cth * dph;
+  w[1] = cps * dth + sps * cth * dph;
+  w[2] = dps - sth * dph;
+  al[0] = -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph;
+  al[1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph;
+  al[2] = -cth * dth * dph;
+}
+
 static void base_motion(const cd_model *m, const double *qd, const double *qdd, cd_kin *k) {
   double *Bd0 = k->Bd[0], *Bdd0 = k->Bdd[0];
   if (m->rigid) {
@@ -205,13 +222,8 @@ static void base_motion(const cd_model *m, const double *qd, const double *qdd, 
   const double *ad = qd + 3, *add = qdd + 3;
   double N[9] = {0};
   if (!m->small) {
-    const double sps = k->sc[0][0], cps = k->sc[0][1], sth = k->sc[1][0], cth = k->sc[1][1];
-    const double dps = ad[0], dth = ad[1], dph = ad[2];
-    const double w[3] = {-sps * dth + cps * cth * dph, cps * dth + sps * cth * dph,
-                         dps - sth * dph};
-    const double al[3] = {-cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph,
-                          -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph,
-                          -cth * dth * dph};
+    double w[3], al[3];
+    cd_base_rates(k, ad, w, al);
     /* N = [al]x + [w]x [w]x = [al]x + w w^T - |w|^2 I */
     const double w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
     for (int r = 0; r < 3; r++)
@@ -231,6 +243,41 @@ static void base_motion(const cd_model *m, const double *qd, const double *qdd, 
   }
 }
 
+/* Frames and their first time derivatives for generalised q, q' (the
+ * samples' points and kinetic energy): B'_0 = [sum_k L_k a'_k, x'],
+ * B'_p = B'_{p-1} B~_p + v B_p Q (cd_kin_motion without B''). */
+void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k) {
+  double qf[CD_MAX_COORDS];
+  cd_model_full_pose(m, q, qf);
+  base_frame(m, qf, k);
+  double *Bd0 = k->Bd[0];
+  memset(Bd0, 0, 12 * sizeof(double));
+  if (!m->rigid)
+    for (int r = 0; r < 3; r++) {
+      for (int c = 0; c < 3; c++) {
+        const int e = 3 * r + c;
+        Bd0[F(r, c)] = k->Lk[0][e] * qd[3] + k->Lk[1][e] * qd[4] + k->Lk[2][e] * qd[5];
+      }
+      Bd0[F(r, 3)] = qd[r];
+    }
+  for (int p = 1; p < m->nlink; p++) {
+    const double v = qd[m->nb + p - 1];
+    cd_kin_joint(m, k, p, qf[5 + p]);
+    compose_local(m, k, p, k->B[p - 1], k->B[p]);
+    compose_local(m, k, p, k->Bd[p - 1], k->Bd[p]);
+    for (int r = 0; r < 3; r++) {
+      const double *b = k->B[p] + 4 * r;
+      double *x = k->Bd[p] + 4 * r;
+      if (m->prismatic[p]) {
+        x[3] += v * b[2];
+      } else {
+        x[0] += v * b[1];
+        x[1] -= v * b[0];
+      }
+    }
+  }
+}
+
 /* Frames and their first and second time derivatives for generalised q, q',
  * q''. with_gravity adds g e3 e4^T to every B'' so that the dynamics sees
  * gravity as an upward acceleration of the base (d'Alembert). Chain link p
@@ -241,7 +288,7 @@ void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const d
                    int with_gravity, cd_kin *k) {
   double qf[CD_MAX_COORDS];
   cd_model_full_pose(m, q, qf);
-  cd_kin_frames(m, qf, k);
+  base_frame(m, qf, k);
   base_motion(m, qd, qdd, k);
   if (with_gravity) k->Bdd[0][F(2, 3)] += m->g;
   for (int p = 1; p < m->nlink; p++) {
@@ -249,7 +296,8 @@ void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const d
     const double v = qd[j], u = qdd[j], v2 = 2 * v, vv = v * v;
     const double *B = k->B[p];
     double *Bd = k->Bd[p], *Bdd = k->Bdd[p];
-    compose_local2(m, k, p, k->Bd[p - 1], Bd, k->Bdd[p - 1], Bdd);
+    cd_kin_joint(m, k, p, qf[5 + p]);
+    compose_local3(m, k, p, k->B[p - 1], k->B[p], k->Bd[p - 1], Bd, k->Bdd[p - 1], Bdd);
     for (int r = 0; r < 3; r++) {
       const double *b = B + 4 * r;
       double *x = Bd + 4 * r, *y = Bdd + 4 * r;

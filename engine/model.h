@@ -14,7 +14,7 @@
 
 /* Highest order of the polynomial extrapolation that predicts the
  * accelerations of a Newmark step (newmark.c). */
-#define CD_PRED_MAX 6
+#define CD_PRED_MAX 5
 
 /* One spring-damper element acting along a fixed axis of {O}. */
 typedef struct {
@@ -36,6 +36,7 @@ struct cd_model {
   int nfull;                   /* 6 + nchain */
   double g;                    /* m/s^2 */
   double H[CD_MAX_LINKS][16];  /* pseudo-inertia, link frame, with loads */
+  double Io[CD_MAX_LINKS][9];  /* inertia tensor about the link origin, tr(J) E - J */
   double mass[CD_MAX_LINKS];   /* kg, with loads */
   double com[CD_MAX_LINKS][3]; /* m, link frame, with loads */
   double Fx[CD_MAX_LINKS][12]; /* RotX(alpha) TransX(a) of chain link p */
@@ -55,7 +56,9 @@ struct cd_model {
   /* supports */
   int nel;
   cd_sde_el el[CD_MAX_SDES * 3];
-  int slot_el[CD_MAX_SDES * 3]; /* element of slot 3 k + axis of SDE k, or -1 */
+  int slot_el[CD_MAX_SDES * 3];      /* element of slot 3 k + axis of SDE k, or -1 */
+  double sde_z[CD_MAX_SDES][3];      /* base point of SDE k's z element (or its location) */
+  int nuni, uni_el[CD_MAX_SDES * 3]; /* the unilateral elements */
   /* joint springs on free joints: coordinate, c, b, q0 */
   int nspring;
   int spring_q[CD_MAX_LINKS];
@@ -78,18 +81,26 @@ typedef struct {
   int ok[CD_MAX_COORDS];
 } cd_trig;
 
+/* Motion of a link in its own frame for the recursive evaluation
+ * (recursive.c): angular velocity w, angular acceleration wd, acceleration
+ * of the origin ao (gravity folded in as an upward acceleration). */
+typedef struct {
+  double w[3], wd[3], ao[3];
+} cd_link_motion;
+
 /* Kinematic state of all links for one (q, q', q'') (the workspace of the
  * dynamics stages). Zero-initialise it (or cd_kin_init) before first use. */
 typedef struct {
   cd_trig trig;
-  double sc[3][2];              /* sin, cos of psi, theta, phi */
-  double L[9];                  /* base rotation (or its linearisation), row-major */
-  double Lk[3][9];              /* dL/d(psi, theta, phi) */
-  double B[CD_MAX_LINKS][12];   /* frames in {O} */
-  double Bd[CD_MAX_LINKS][12];  /* time derivatives */
-  double Bdd[CD_MAX_LINKS][12]; /* second time derivatives (+ gravity) */
-  double sct[CD_MAX_LINKS][3];  /* sin, cos of theta and d of the local
-                                 * transform B~ of each chain link */
+  double sc[3][2];                 /* sin, cos of psi, theta, phi */
+  double L[9];                     /* base rotation (or its linearisation), row-major */
+  double Lk[3][9];                 /* dL/d(psi, theta, phi) */
+  double B[CD_MAX_LINKS][12];      /* frames in {O} */
+  double Bd[CD_MAX_LINKS][12];     /* time derivatives */
+  double Bdd[CD_MAX_LINKS][12];    /* second time derivatives (+ gravity) */
+  double sct[CD_MAX_LINKS][3];     /* sin, cos of theta and d of the local
+                                    * transform B~ of each chain link */
+  cd_link_motion lm[CD_MAX_LINKS]; /* recursive.c */
 } cd_kin;
 
 struct cd_data {
@@ -98,27 +109,40 @@ struct cd_data {
   double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
   double P[CD_MAX_LINKS];
   cd_kin kin;
-  /* workspace */
-  double A[CD_MAX_COORDS * CD_MAX_COORDS];
-  double J[CD_MAX_COORDS * CD_MAX_COORDS];
-  double Jinv[CD_MAX_COORDS * CD_MAX_COORDS]; /* J^-1 (nfree x nfree) */
-  double AKF[CD_MAX_LINKS * CD_MAX_COORDS];   /* A_KF (ndrive x nfree) with J */
-  double tau[CD_MAX_COORDS];
-  double Ksde[CD_MAX_COORDS * CD_MAX_COORDS]; /* constant support stiffness */
-  double Csde[CD_MAX_COORDS * CD_MAX_COORDS]; /* and damping (base coords) */
+  /* workspace: the matrices below point into one block sized from the
+   * model (nq x nq each, A_KF ndrive x nfree) by cd_data_new, so that a run
+   * allocates nothing and a long chain costs memory as its size */
+  double *A; /* mass matrix (nq x nq) */
+  /* Newmark's iteration matrix J (Cholesky factor), its inverse (nfree x
+   * nfree), the scratch of the inversion and the driven rows A_KF (ndrive
+   * x nfree) of the mass matrix it was formed with; only cd_newmark_step
+   * writes them */
+  double *J, *Jinv, *Jx, *AKF;
+  /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
+  double *Aff, *Akf;
+  double *Ksde, *Csde; /* constant support stiffness and damping */
+  /* static equilibrium and modes: stiffness, mass, eigenvectors and the
+   * generalised eigenproblem's scratch (3 nq x nq) */
+  double *eqK, *eqM, *eqV, *eig;
+  double *block; /* the allocation the pointers above share */
   /* backward differences nabla^l q''_F of the free accelerations at the
-   * current step, l = 0..nhist (nabla^0 = q''), for the predictor */
-  double nabla[CD_PRED_MAX + 1][CD_MAX_COORDS];
+   * current step, l = 0..nhist (nabla^0 = q''), for the predictor; one
+   * level more than the highest order, whose error it measures */
+  double nabla[CD_PRED_MAX + 2][CD_MAX_COORDS];
   int nhist;                     /* how many of them are valid (same step size) */
   int pred_order;                /* order of the next prediction, <= nhist */
   double h_last;                 /* s, size of the last step */
-  int J_valid, J_age;            /* factorised iteration matrix in J, steps since */
+  int J_valid, J_age;            /* J formed in this run; steps since */
   int iter_last;                 /* iterations of the last step */
   char contact[CD_MAX_SDES * 3]; /* unilateral element in contact */
   long iter_total, steps;
   int iter_max;
   double e_diss, e_work; /* J, accumulated */
   double p_diss, p_work; /* W, at the current state */
+  /* the supports at the state of the last evaluation (cd_eval_tau): the
+   * force of every SDE element, the spring potential, the dissipated
+   * power; the summary and the samples take them from here */
+  double fel[CD_MAX_SDES * 3], v_spring, p_diss_eval;
 };
 
 /* Columns 1, 2 of X RotX(alpha) from columns x1, x2 of X (a row vector
@@ -146,16 +170,23 @@ void cd_model_full_pose(const cd_model *m, const double *q, double *qf);
 
 /* kinematics.c */
 void cd_base_rotation(int small, const double a[3], double L[9], double Lk[3][9]);
-void cd_compose(const double *X, const double *T, double *out);
 void cd_kin_init(cd_kin *k);
 void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);
+void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj);
+void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k);
+/* World angular velocity w of the base and the part al of its angular
+ * acceleration not linear in a'' (large angles; from k->sc). */
+void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]);
 void cd_kin_local(const cd_model *m, const cd_kin *k, int p, double *T);
 void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const double *qdd,
                    int with_gravity, cd_kin *k);
 
 /* dynamics.c */
 void cd_dyn_forces(const cd_model *m, const cd_kin *k, double *tau);
+/* recursive.c */
+void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
+                      cd_kin *k, double *tau);
 void cd_dyn_mass(const cd_model *m, const cd_kin *k, double *A);
 double cd_dyn_gravity_energy(const cd_model *m, const cd_kin *k);
 
@@ -171,20 +202,29 @@ int cd_drives_jumps(const cd_spec *s, double t_end, double **jumps);
 int cd_chol(double *a, int n, int lda);
 void cd_chol_solve(const double *l, int n, int lda, double *b);
 int cd_sym_eig(double *a, int n, double *w, double *v);
-int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v);
+int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v, double *work);
 
 /* equilibrium.c */
 void cd_equilibrium_matrices(const cd_model *m, cd_data *d, const double *q, double *K, double *M);
 cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *iterations,
                          cd_failure *fail);
 
-/* evaluation shared by equilibrium, newmark and sampling */
+/* evaluate.c: the forward evaluation (equilibrium, Newmark, re-solves) */
 void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *qd,
-                 const double *qdd, double *tau, double *fel);
+                 const double *qdd, double *tau);
+void cd_eval_rest(const cd_model *m, cd_data *d, const double *q, const double *qd, double *fo);
+void cd_eval_mass(const cd_model *m, cd_data *d, const double *q);
+void cd_drive_forces(const cd_model *m, const double *tau, const double *AKF, const double *da,
+                     double *P);
 void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side);
 
+/* sample.c: the result series, the samples and the per-step summary */
+void cd_result_alloc_series(const cd_model *m, cd_result *r, int n);
+void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j);
+void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r);
+
 /* stability.c */
-void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *f);
+void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *fel);
 
 /* newmark.c */
 cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *fail);
