@@ -3,6 +3,7 @@
  * a handler that must wait suspends its connection and runs again when the
  * simulation changes. */
 #include "http_internal.h"
+#include "store_db.h"
 
 #include <cJSON.h>
 #include <fcntl.h>
@@ -35,6 +36,8 @@ static enum MHD_Result health(cd_req *rq) {
   cJSON *st = cJSON_AddObjectToObject(o, "store");
   cJSON_AddNumberToObject(st, "entries", cd_store_count(s->store));
   cJSON_AddNumberToObject(st, "capacity", s->cfg.store);
+  cJSON_AddNumberToObject(st, "cache_bytes", (double)cd_store_bytes(s->store));
+  cd_persist_health(s->persist, st);
   return send_json(rq, 200, o);
 }
 
@@ -327,7 +330,20 @@ static enum MHD_Result simulations(cd_req *rq) {
       return ret;
     }
     cd_errors_free(&errs);
-    cd_sim *s = cd_sim_new(&spec, m);
+    /* the same spec and engine build: the stored result, unless ?fresh=1 */
+    const char *fr = cd_http_arg(rq, "fresh");
+    const int fresh = fr && (!strcmp(fr, "1") || !strcmp(fr, "true"));
+    cd_sim *s = fresh || inline_images ? NULL
+                                       : cd_persist_same(rq->srv->persist, rq->srv->store, &spec);
+    if (s) {
+      cd_model_free(m);
+      cd_spec_free(&spec);
+      rq->sim = s;
+      snprintf(rq->location, sizeof rq->location, API "/simulations/%s", s->id);
+      if (async) return send_sim(rq, s, 202, 0);
+      return s->state == CD_SIM_FAILED ? failed_run(rq, s) : send_sim(rq, s, 201, 0);
+    }
+    s = cd_sim_new(&spec, m);
     if (!s) {
       cd_model_free(m);
       cd_spec_free(&spec);
@@ -335,8 +351,14 @@ static enum MHD_Result simulations(cd_req *rq) {
                              "cannot create the entry", NULL, NULL);
     }
     s->render_all = inline_images;
+    enum MHD_Result ret;
+    if (cd_http_commit(rq, s, CD_DB_SIM, rq->body ? rq->body : "", rq->len, &ret) != 0) {
+      cd_sim_unref(s);
+      return ret;
+    }
     cd_store_put(rq->srv->store, s);
     if (cd_pool_submit(rq->srv->pool, CD_JOB_SIMULATE, s, -1) != 0) {
+      cd_persist_drop(rq->srv->persist, s);
       cd_store_remove(rq->srv->store, s);
       cd_sim_unref(s);
       return cd_http_problem(rq, 503, "busy", "Service Unavailable",
@@ -352,14 +374,11 @@ static enum MHD_Result simulations(cd_req *rq) {
   return send_sim(rq, rq->sim, 201, inline_images);
 }
 
-/* Looks the {id} up into rq->sim; queues 404 and returns 0 when absent. */
+/* Looks the {id} up into rq->sim; queues 404 (410) and returns 0 when absent. */
 static int lookup(cd_req *rq, enum MHD_Result *ret) {
   if (rq->sim) return 1;
-  rq->sim = cd_store_get(rq->srv->store, rq->par[0]);
-  if (rq->sim) return 1;
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                         "no simulation with this id (it may have been evicted)", NULL, NULL);
-  return 0;
+  rq->sim = cd_http_find_sim(rq, rq->par[0], ret);
+  return rq->sim != NULL;
 }
 
 /* GET /api/v1/simulations/{id} */
@@ -400,7 +419,7 @@ static enum MHD_Result image(cd_req *rq) {
   if (!lookup(rq, &ret)) return ret;
   cd_sim *s = rq->sim;
   if (!ended_or_wait(rq, s)) return MHD_YES;
-  if (s->res.n == 0)
+  if (s->samples == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found", "the run has no samples to draw",
                            NULL, NULL);
   char etag[64];
@@ -483,6 +502,15 @@ static enum MHD_Result metrics(cd_req *rq) {
                            NULL);
   }
   memcpy(all + len, active, (size_t)n + 1);
+  size_t sl = 0;
+  char *st = cd_persist_metrics(s->persist, cd_store_bytes(s->store), &sl);
+  char *more = st ? realloc(all, len + (size_t)n + sl + 1) : NULL;
+  if (more) {
+    memcpy(more + len + n, st, sl + 1);
+    all = more;
+    len += sl;
+  }
+  free(st);
   return cd_http_owned(rq, 200, "text/plain; version=0.0.4; charset=utf-8", all, len + (size_t)n);
 }
 

@@ -34,6 +34,11 @@ typedef struct {
   int conn_timeout;       /* s of inactivity before a connection is closed */
   int body_deadline;      /* s a client may take to send one request body */
   int max_variants;       /* variants of one study (POST /studies) */
+  const char *data_dir;   /* durable store DIR/cranedyn.db; NULL = memory only */
+  size_t cache_bytes;     /* bytes of results kept in memory (0 = no bound) */
+  int max_attempts;       /* starts of one job before it fails for good */
+  double keep_days;       /* finished jobs older than this removed (0 = kept) */
+  long long keep_bytes;   /* oldest finished removed beyond this (0 = no bound) */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);
@@ -80,6 +85,12 @@ typedef struct cd_sim {
    * ext_free, which also tells the kinds apart. (mu) */
   void *ext;
   void (*ext_free)(void *ext);
+  /* The durable store's side (store_persist.c). */
+  int persist;             /* the entry is a job of the durable store */
+  int attempt;             /* its lease: the attempt this process runs */
+  int samples;             /* samples of the run, also when res is not loaded */
+  int res_missing;         /* (res_mu) loaded from the store without its series */
+  pthread_mutex_t res_mu;  /* guards reloading res */
 } cd_sim;
 
 /* New entry with a random id, state QUEUED, one reference; takes over spec
@@ -93,6 +104,13 @@ void cd_sim_wait_locked(cd_sim *s, cd_waiter *w);
 void cd_sim_unwait_locked(cd_sim *s, cd_waiter *w);
 /* Wakes every waiter (takes s->mu). */
 void cd_sim_notify(cd_sim *s);
+/* Makes sure s->res holds the run's series: an entry loaded from the
+ * durable store has only its JSON, CSV and pictures, and is run again
+ * (deterministic: the same series) the first time a picture or report
+ * needs it. 0 ok. */
+int cd_sim_need_result(cd_sim *s, double max_wall);
+/* Bytes an entry holds in memory (results, pictures, series). */
+size_t cd_sim_bytes(cd_sim *s);
 /* Random 128-bit id as 32 lower-case hex digits; 0 ok. */
 int cd_random_id(char out[CD_ID_HEX + 1]);
 
@@ -101,7 +119,9 @@ typedef struct cd_metrics cd_metrics;
 /* ----------------------------------------------------------------- store */
 typedef struct cd_store cd_store;
 
-cd_store *cd_store_new(int capacity);
+/* At most capacity entries and max_bytes bytes (cd_sim_bytes; 0 = no
+ * bound) of finished ones; queued and running entries are never evicted. */
+cd_store *cd_store_new(int capacity, size_t max_bytes);
 void cd_store_free(cd_store *st);
 /* Lists s (takes a reference); evicts finished entries beyond capacity. */
 void cd_store_put(cd_store *st, cd_sim *s);
@@ -110,15 +130,22 @@ cd_sim *cd_store_get(cd_store *st, const char *id);
 /* Unlists s if present (drops the store's reference). */
 void cd_store_remove(cd_store *st, cd_sim *s);
 int cd_store_count(cd_store *st);
+/* Bytes the finished entries hold (as of the last put or trim). */
+size_t cd_store_bytes(cd_store *st);
+/* Evicts finished entries beyond the bounds (entries grow as they end). */
+void cd_store_trim(cd_store *st);
 
 /* ------------------------------------------------------------------ pool */
 typedef struct cd_pool cd_pool;
 
 typedef enum { CD_JOB_SIMULATE, CD_JOB_RENDER } cd_job_kind;
 
+typedef struct cd_persist cd_persist;
+
 typedef struct {
   double max_wall; /* s per run, 0 = none */
   int render_width, render_height;
+  cd_persist *persist; /* the durable store, NULL = memory only */
 } cd_pool_opts;
 
 cd_pool *cd_pool_new(int workers, int queue, const cd_pool_opts *o, cd_metrics *metrics);
@@ -142,6 +169,13 @@ int cd_pool_call(cd_pool *p, cd_job_fn fn, void *arg);
 void cd_job_simulate(cd_sim *s, double max_wall);
 /* Renders image k of s into s->png[k] (the worker's body). */
 void cd_job_render(cd_sim *s, cd_renderer **renderer, int k, const int size[2]);
+
+/* -------------------------------------------------- durable store (glue) */
+/* What the workers tell the durable store (store_persist.c); each does
+ * nothing for an entry that is not a durable job. */
+void cd_persist_started(cd_persist *p, cd_sim *s);
+void cd_persist_ended(cd_persist *p, cd_sim *s);
+void cd_persist_png(cd_persist *p, cd_sim *s, int k);
 
 /* --------------------------------------------------------------- metrics */
 enum {

@@ -35,6 +35,8 @@ void cd_server_config_defaults(cd_server_config *c) {
   c->conn_timeout = 30;
   c->body_deadline = 30;
   c->max_variants = 1000;
+  c->cache_bytes = (size_t)256 << 20;
+  c->max_attempts = 3;
 }
 
 /* Adds the CORS headers when the request's Origin is the allowed one. */
@@ -324,7 +326,9 @@ static size_t unescape(void *cls, struct MHD_Connection *c, char *s) {
 /* Frees what cd_server_start built. */
 static void destroy(cd_server *s) {
   if (s->daemon) MHD_stop_daemon(s->daemon);
-  cd_pool_free(s->pool);
+  cd_persist_quiesce(s->persist); /* no more feeding of the pool */
+  cd_pool_free(s->pool);           /* the last jobs still write their ends */
+  cd_persist_close(s->persist);
   cd_store_free(s->store);
   cd_store_free(s->studies);
   cd_metrics_free(s->metrics);
@@ -366,14 +370,24 @@ cd_server *cd_server_start(const cd_server_config *c, char *err, size_t errlen) 
     free(s);
     return NULL;
   }
-  cd_pool_opts po = {c->max_wall, 960, 720};
+  s->persist = cd_persist_open(c, err, errlen);
+  if (!s->persist && err[0]) {
+    free(s);
+    return NULL;
+  }
+  cd_pool_opts po = {c->max_wall, 960, 720, s->persist};
   s->metrics = cd_metrics_new();
-  s->store = cd_store_new(c->store);
+  /* with the durable store the entries are only a cache: bounded in bytes */
+  s->store = cd_store_new(s->persist ? 1 << 30 : c->store, c->cache_bytes);
   /* a study run keeps every variant's series: fewer of them are kept */
-  s->studies = cd_store_new(c->store < 8 ? c->store : 8);
+  s->studies = cd_store_new(c->store < 8 ? c->store : 8, c->cache_bytes);
   s->pool = s->metrics ? cd_pool_new(c->workers, c->queue, &po, s->metrics) : NULL;
   if (!s->metrics || !s->store || !s->studies || !s->pool) {
     snprintf(err, errlen, "cannot start the worker pool");
+    destroy(s);
+    return NULL;
+  }
+  if (s->persist && cd_persist_attach(s->persist, s->pool, s->store, err, errlen) != 0) {
     destroy(s);
     return NULL;
   }

@@ -14,6 +14,7 @@ struct cd_server {
   cd_store *store;
   cd_store *studies; /* study runs (studies.c) */
   cd_metrics *metrics;
+  cd_persist *persist; /* the durable store, NULL = memory only */
   int port;
   atomic_int active;    /* requests between first call and completion */
   atomic_int suspended; /* of those, waiting on a simulation */
@@ -96,5 +97,33 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret);
 int cd_study_is(const cd_sim *s);
 /* The study of a run and its items (variants, then twins; malloc'd). */
 cd_study_item *cd_study_items(cd_sim *s, const cd_study **st);
+
+/* The durable store (store_persist.c). */
+/* Opens the store the flags name; NULL with err[0] == 0 when none is. */
+cd_persist *cd_persist_open(const cd_server_config *c, char *err, size_t errlen);
+/* Takes the unfinished jobs up again, starts the janitor. 0 ok. */
+int cd_persist_attach(cd_persist *p, cd_pool *pool, cd_store *cache, char *err, size_t errlen);
+void cd_persist_quiesce(cd_persist *p); /* stops the janitor */
+void cd_persist_close(cd_persist *p);
+const char *cd_persist_backend(const cd_persist *p); /* "sqlite", "memory" */
+/* Forgets a committed job refused afterwards (queue full). */
+void cd_persist_drop(cd_persist *p, cd_sim *s);
+/* A finished simulation of the same spec and engine build, or NULL. */
+cd_sim *cd_persist_same(cd_persist *p, cd_store *cache, const cd_spec *spec);
+/* A kept blob of an entry (malloc'd, NUL terminated), or NULL. */
+char *cd_persist_blob(cd_persist *p, const char *id, const char *name, size_t *len);
+/* Keeps a blob of an entry that is a durable job. */
+void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void *buf,
+                         size_t len);
+/* The health document's store part (a cJSON object) and the metrics text. */
+void cd_persist_health(cd_persist *p, void *cjson_obj);
+char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len);
+/* The simulation {id} (a new reference), from the cache or the store, or
+ * NULL with the 404 / 410 Gone / 503 queued in *ret. */
+cd_sim *cd_http_find_sim(cd_req *rq, const char *id, enum MHD_Result *ret);
+/* Commits the job s (kind CD_DB_SIM or CD_DB_STUDY, with the text as
+ * posted) before its answer; 0 ok, else the 507 or 503 queued in *ret. */
+int cd_http_commit(cd_req *rq, cd_sim *s, int kind, const char *text, size_t len,
+                   enum MHD_Result *ret);
 
 #endif

@@ -13,7 +13,8 @@ static void usage(FILE *f) {
   fputs("usage: crane-server [--bind ADDR] [--port N] [--workers N] [--queue N]\n"
         "                    [--max-body BYTES] [--max-steps N] [--max-wall S]\n"
         "                    [--store N] [--static DIR] [--cors ORIGIN] [--token TOKEN]\n"
-        "                    [--max-variants N]\n"
+        "                    [--max-variants N] [--data DIR] [--cache-bytes N]\n"
+        "                    [--max-attempts N] [--keep-days D] [--keep-bytes N]\n"
         "  --bind      address to listen on (default 127.0.0.1: loopback only)\n"
         "  --port      TCP port, 0 = ephemeral (default 8080); printed first on stdout\n"
         "  --workers   simulation/render threads (default: number of cores)\n"
@@ -21,7 +22,13 @@ static void usage(FILE *f) {
         "  --max-body  request body limit in bytes (default 1048576); beyond: 413\n"
         "  --max-steps integration steps per run (default 1e6); beyond: 422\n"
         "  --max-wall  seconds of wall time per run (default 60); beyond: 422\n"
-        "  --store     finished results kept, least recently used out (default 64)\n"
+        "  --store     finished results kept in memory without --data (default 64)\n"
+        "  --data DIR  keep every job and result in DIR/cranedyn.db (SQLite, WAL): they\n"
+        "              survive a restart; without it results live in memory only\n"
+        "  --cache-bytes N   bytes of results held in memory (default 268435456)\n"
+        "  --max-attempts N  starts of a job cut short by a crash before it fails (default 3)\n"
+        "  --keep-days D     remove finished jobs older than D days (default: keep)\n"
+        "  --keep-bytes N    remove the oldest finished jobs beyond N bytes (default: keep)\n"
         "  --max-variants N  variants of one study (default 1000); beyond: 422\n"
         "  --static    directory of the page (default static)\n"
         "  --cors      origin allowed to call the API from a browser (default: none)\n"
@@ -71,6 +78,16 @@ int main(int argc, char **argv) {
       c.store = (int)num(a, v, 1, 1e6);
     else if (!strcmp(a, "--max-variants"))
       c.max_variants = (int)num(a, v, 1, CD_MAX_VARIANTS);
+    else if (!strcmp(a, "--data") && v)
+      c.data_dir = v;
+    else if (!strcmp(a, "--cache-bytes"))
+      c.cache_bytes = (size_t)num(a, v, 0, 1e15);
+    else if (!strcmp(a, "--max-attempts"))
+      c.max_attempts = (int)num(a, v, 1, 1000);
+    else if (!strcmp(a, "--keep-days"))
+      c.keep_days = num(a, v, 0, 1e5);
+    else if (!strcmp(a, "--keep-bytes"))
+      c.keep_bytes = (long long)num(a, v, 0, 1e15);
     else if (!strcmp(a, "--static") && v)
       c.static_dir = v;
     else if (!strcmp(a, "--cors") && v)
@@ -98,6 +115,7 @@ int main(int argc, char **argv) {
   sigaddset(&sigs, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &sigs, NULL);
   signal(SIGPIPE, SIG_IGN);
+  signal(SIGXFSZ, SIG_IGN); /* a file size limit is a full disk to the store, not a crash */
 
   char err[256];
   cd_server *s = cd_server_start(&c, err, sizeof err);
@@ -109,6 +127,11 @@ int main(int argc, char **argv) {
   fflush(stdout);
   fprintf(stderr, "crane-server %s listening on %s:%d (%d workers, queue %d)\n", CD_VERSION, c.bind,
           cd_server_port(s), c.workers, c.queue);
+  if (c.data_dir)
+    fprintf(stderr, "crane-server: jobs and results kept in %s/cranedyn.db\n", c.data_dir);
+  else
+    fprintf(stderr, "crane-server: no --data: jobs and results are kept in memory only and "
+                    "lost on a restart\n");
   int sig = 0;
   sigwait(&sigs, &sig);
   fprintf(stderr, "crane-server: signal %d, finishing accepted jobs\n", sig);

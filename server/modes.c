@@ -119,14 +119,11 @@ static modes_cache *modes_or_wait(cd_req *rq, enum MHD_Result *ret) {
   return NULL;
 }
 
-/* Looks the simulation {id} up into rq->sim; 404 queued when absent. */
+/* Looks the simulation {id} up into rq->sim; 404 (410) queued when absent. */
 static int lookup(cd_req *rq, enum MHD_Result *ret) {
   if (rq->sim) return 1;
-  rq->sim = cd_store_get(rq->srv->store, rq->par[0]);
-  if (rq->sim) return 1;
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                         "no simulation with this id (it may have been evicted)", NULL, NULL);
-  return 0;
+  rq->sim = cd_http_find_sim(rq, rq->par[0], ret);
+  return rq->sim != NULL;
 }
 
 /* 422 of an equilibrium (or eigenproblem) that could not be solved. */
@@ -178,7 +175,7 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
   size_t len = 0;
   int rc = -3;
   cd_render_opts o = {size[0], size[1], NULL};
-  if (*r && cd_render_mode_shape_full(s->model, mc->nfree, mc->shapes, mc->coord, a->k, full) == 0)
+  if (*r && cd_sim_need_result(s, 0) == 0 && cd_render_mode_shape_full(s->model, mc->nfree, mc->shapes, mc->coord, a->k, full) == 0)
     rc = cd_render_mode_png(*r, s->model, s->res.q, full, mc->freq[a->k], a->k, &o, &png, &len);
   pthread_mutex_lock(&s->mu);
   cd_png *g = &mc->png[a->k];
@@ -217,7 +214,7 @@ enum MHD_Result cd_api_mode_image(cd_req *rq) {
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "no mode with this number (1 = the lowest)", NULL, NULL);
   k--;
-  if (s->res.n == 0)
+  if (s->samples == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "the run has no samples (the picture's pose is its first)", NULL, NULL);
   return cd_http_lazy_png(rq, s, &mc->png[k], "m", k, "mode", queue_picture);

@@ -52,7 +52,7 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
   int rc = -3;
   double t0 = now_s();
   if (!*r) *r = cd_render_new();
-  if (*r && k >= 0 && k < n) {
+  if (*r && k >= 0 && k < n && cd_sim_need_result(s, 0) == 0) {
     cd_render_opts o = {size[0], size[1], NULL};
     rc = cd_render_png(*r, s->model, &s->res, names[k], &o, &png, &len);
   }
@@ -97,6 +97,7 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   double t2 = now_s();
   s->csv = cd_result_csv(s->model, &s->res, &s->csv_len);
   s->status = st;
+  s->samples = s->res.n;
   s->engine_s = t1 - t0;
   s->json_s = t2 - t1;
   pthread_mutex_lock(&s->mu);
@@ -132,6 +133,7 @@ static void render_all(cd_pool *p, cd_sim *s, cd_renderer **r, const int size[2]
     double t0 = now_s();
     cd_job_render(s, r, k, size);
     if (p->metrics) cd_metrics_render(p->metrics, now_s() - t0);
+    cd_persist_png(p->opts.persist, s, k);
     cd_sim_notify(s);
   }
 }
@@ -153,7 +155,9 @@ static void *worker(void *arg) {
     if (j.fn) {
       j.fn(j.arg, &r, size);
     } else if (j.kind == CD_JOB_SIMULATE) {
+      cd_persist_started(p->opts.persist, j.sim);
       cd_job_simulate(j.sim, p->opts.max_wall);
+      cd_persist_ended(p->opts.persist, j.sim);
       if (p->metrics)
         cd_metrics_simulation(p->metrics, j.sim->state == CD_SIM_DONE, j.sim->engine_s,
                               j.sim->json_s);
@@ -162,6 +166,7 @@ static void *worker(void *arg) {
       double t0 = now_s();
       cd_job_render(j.sim, &r, j.image, size);
       if (p->metrics) cd_metrics_render(p->metrics, now_s() - t0);
+      cd_persist_png(p->opts.persist, j.sim, j.image);
       cd_sim_notify(j.sim);
     }
     cd_sim_unref(j.sim);

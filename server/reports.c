@@ -5,6 +5,7 @@
  * first waits (suspended) on that entry, then on a report entry whose job
  * renders the document with the worker's renderer. */
 #include "http_internal.h"
+#include "store_db.h"
 
 #include <cJSON.h>
 #include <stdio.h>
@@ -17,6 +18,7 @@ typedef struct {
   unsigned char *bytes;
   size_t len;
   cd_metrics *metrics;
+  cd_persist *persist; /* keeps the document with its target */
 } report;
 
 /* Frees a report (the report entry's ext). */
@@ -33,6 +35,7 @@ static int run_report(cd_renderer *r, cd_sim *t, int html, unsigned char **out, 
   double freq[CD_MAX_COORDS], shapes[CD_MAX_COORDS * CD_MAX_COORDS];
   cd_failure fail;
   memset(&fail, 0, sizeof fail);
+  if (cd_sim_need_result(t, 0) != 0) return -3;
   cd_data *d = cd_data_new(t->model);
   cd_report_modes md = {.status = d ? cd_modes(t->model, d, &nfree, freq, shapes, coord, &fail)
                                     : CD_ENOMEM};
@@ -72,6 +75,8 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   if (rc == 0 && out) {
     rp->bytes = out;
     rp->len = len;
+    cd_persist_put_blob(rp->persist, rp->target, rp->html ? "report.html" : "report.pdf", out,
+                        len);
     e->state = CD_SIM_DONE;
   } else {
     free(out);
@@ -92,15 +97,13 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
   cJSON *study_id = cJSON_GetObjectItemCaseSensitive(o, "study_id");
   const int one = cJSON_IsObject(o) && cJSON_GetArraySize(o) == 1;
   cd_sim *s = NULL;
-  if (one && (cJSON_IsString(sim_id) || cJSON_IsString(study_id))) {
-    s = cJSON_IsString(sim_id) ? cd_store_get(srv->store, sim_id->valuestring)
-                               : cd_store_get(srv->studies, study_id->valuestring);
+  if (one && cJSON_IsString(sim_id)) {
+    s = cd_http_find_sim(rq, sim_id->valuestring, ret);
+  } else if (one && cJSON_IsString(study_id)) {
+    s = cd_store_get(srv->studies, study_id->valuestring);
     if (!s)
       *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                             cJSON_IsString(sim_id)
-                                 ? "no simulation with this id (it may have been evicted)"
-                                 : "no study with this id (it may have been evicted)",
-                             NULL, NULL);
+                             "no study with this id (it may have been evicted)", NULL, NULL);
   } else if (one && cJSON_IsObject(study)) {
     char *text = cJSON_PrintUnformatted(study);
     if (!text)
@@ -128,9 +131,13 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
       cd_spec_free(&spec);
       *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error",
                              "cannot create the entry", NULL, NULL);
+    } else if (cd_http_commit(rq, s, CD_DB_SIM, rq->body ? rq->body : "", rq->len, ret) != 0) {
+      cd_sim_unref(s);
+      s = NULL;
     } else {
       cd_store_put(srv->store, s);
       if (cd_pool_submit(srv->pool, CD_JOB_SIMULATE, s, -1) != 0) {
+        cd_persist_drop(srv->persist, s);
         cd_store_remove(srv->store, s);
         cd_sim_unref(s);
         s = NULL;
@@ -148,7 +155,7 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
  * entry. 0 ok, else the answer is queued in *ret. */
 static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   cd_sim *t = rq->sim;
-  if (cd_study_is(t) ? t->state != CD_SIM_DONE : t->res.n == 0) {
+  if (cd_study_is(t) ? t->state != CD_SIM_DONE : t->samples == 0) {
     *ret = cd_http_problem(rq, 422, "nothing-to-report", "Nothing To Report",
                            cd_study_is(t) ? "the study did not finish"
                                           : "the run has no samples to report",
@@ -167,9 +174,19 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   rp->target = t; /* the request's reference goes to the report */
   rp->html = html;
   rp->metrics = rq->srv->metrics;
+  rp->persist = rq->srv->persist;
   e->ext = rp;
   e->ext_free = report_free;
   rq->sim = e;
+  /* made before (this process or an earlier one): the kept document */
+  rp->bytes = t->persist ? (unsigned char *)cd_persist_blob(rp->persist, t->id,
+                                                            html ? "report.html" : "report.pdf",
+                                                            &rp->len)
+                         : NULL;
+  if (rp->bytes) {
+    e->state = CD_SIM_DONE;
+    return 0;
+  }
   cd_sim_ref(e);
   if (cd_pool_call(rq->srv->pool, report_job, e) != 0) {
     cd_sim_unref(e);

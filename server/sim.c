@@ -34,6 +34,7 @@ cd_sim *cd_sim_new(cd_spec *spec, cd_model *model) {
   atomic_init(&s->refs, 1);
   atomic_init(&s->progress, 0.0);
   pthread_mutex_init(&s->mu, NULL);
+  pthread_mutex_init(&s->res_mu, NULL);
   s->state = CD_SIM_QUEUED;
   s->spec = *spec;
   memset(spec, 0, sizeof *spec);
@@ -55,7 +56,45 @@ void cd_sim_unref(cd_sim *s) {
   for (int i = 0; i < CD_SIM_MAX_IMAGES; i++) free(s->png[i].buf);
   if (s->ext_free) s->ext_free(s->ext);
   pthread_mutex_destroy(&s->mu);
+  pthread_mutex_destroy(&s->res_mu);
   free(s);
+}
+
+/* Runs the simulation again into s->res when it was loaded without it. */
+int cd_sim_need_result(cd_sim *s, double max_wall) {
+  pthread_mutex_lock(&s->res_mu);
+  int rc = 0;
+  if (s->res_missing) {
+    cd_data *d = s->model ? cd_data_new(s->model) : NULL;
+    cd_result r;
+    memset(&r, 0, sizeof r);
+    cd_run_opts o = {NULL, NULL, max_wall};
+    cd_status st = d ? cd_simulate(s->model, d, &r, &o) : CD_ENOMEM;
+    cd_data_free(d);
+    if (d && r.n == s->samples && (st == CD_OK || s->status != CD_OK)) {
+      r.failure = s->res.failure; /* as stored (the same run: the same failure) */
+      s->res = r;
+      s->res_missing = 0;
+    } else {
+      cd_result_free(&r);
+      rc = -1;
+    }
+  }
+  pthread_mutex_unlock(&s->res_mu);
+  return rc;
+}
+
+/* Bytes of the entry's results, pictures and series. */
+size_t cd_sim_bytes(cd_sim *s) {
+  pthread_mutex_lock(&s->mu);
+  size_t b = sizeof *s + s->json_len + s->csv_len;
+  for (int i = 0; i < CD_SIM_MAX_IMAGES; i++) b += s->png[i].len;
+  const cd_result *r = &s->res;
+  b += (size_t)r->n * (size_t)(1 + 2 * r->nfull + 3 * r->npoint + r->ndrive + 3 * r->nsde +
+                               CD_NENERGY) *
+       sizeof(double);
+  pthread_mutex_unlock(&s->mu);
+  return b;
 }
 
 /* Adds w to the waiters; the caller holds s->mu. */

@@ -1,4 +1,5 @@
-/* Bounded result store: hash by id, least recently used out. */
+/* Bounded result store: hash by id, least recently used out, bounded in
+ * entries and in bytes. With the durable store it is only a cache. */
 #include "cdserver.h"
 
 #include <stdint.h>
@@ -8,6 +9,7 @@
 struct cd_store {
   pthread_mutex_t mu;
   int capacity, count;
+  size_t max_bytes, bytes; /* bytes: of every entry, as of the last put or trim */
   size_t nbucket; /* power of two */
   cd_sim **bucket;
   cd_sim *head, *tail; /* most recently used first */
@@ -21,13 +23,15 @@ static size_t bucket_of(const cd_store *st, const char *id) {
   return (size_t)(h & (st->nbucket - 1));
 }
 
-/* Store for at most capacity finished entries. */
-cd_store *cd_store_new(int capacity) {
+/* Store for at most capacity entries and max_bytes bytes. */
+cd_store *cd_store_new(int capacity, size_t max_bytes) {
   cd_store *st = calloc(1, sizeof *st);
   if (!st) return NULL;
   st->capacity = capacity > 0 ? capacity : 1;
+  st->max_bytes = max_bytes;
   st->nbucket = 16;
-  while (st->nbucket < (size_t)st->capacity * 2) st->nbucket *= 2;
+  while (st->nbucket < (size_t)st->capacity * 2 && st->nbucket < ((size_t)1 << 16))
+    st->nbucket *= 2;
   st->bucket = calloc(st->nbucket, sizeof(cd_sim *)); /* the same size, clear to the linter */
   if (!st->bucket) {
     free(st);
@@ -89,10 +93,30 @@ static int finished(cd_sim *s) {
   return f;
 }
 
-/* Lists s and evicts the least recently used finished entries over capacity. */
+/* Evicts the least recently used finished entries while over a bound
+ * (lock held); at most max of them go to out. */
+static int evict_locked(cd_store *st, const cd_sim *keep, cd_sim **out, int max) {
+  int nev = 0;
+  if (st->max_bytes) {
+    st->bytes = 0;
+    for (cd_sim *v = st->head; v; v = v->lru_next) st->bytes += cd_sim_bytes(v);
+  }
+  for (cd_sim *v = st->tail;
+       v && nev < max && (st->count > st->capacity || (st->max_bytes && st->bytes > st->max_bytes));) {
+    cd_sim *prev = v->lru_prev;
+    if (v != keep && finished(v)) {
+      if (st->max_bytes) st->bytes -= cd_sim_bytes(v);
+      unlink_locked(st, v);
+      out[nev++] = v;
+    }
+    v = prev;
+  }
+  return nev;
+}
+
+/* Lists s and evicts the least recently used finished entries over the bounds. */
 void cd_store_put(cd_store *st, cd_sim *s) {
   cd_sim *evicted[8];
-  int nev = 0;
   cd_sim_ref(s);
   pthread_mutex_lock(&st->mu);
   push_front_locked(st, s);
@@ -100,16 +124,29 @@ void cd_store_put(cd_store *st, cd_sim *s) {
   s->hnext = st->bucket[b];
   st->bucket[b] = s;
   st->count++;
-  for (cd_sim *v = st->tail; v && st->count > st->capacity && nev < 8;) {
-    cd_sim *prev = v->lru_prev;
-    if (v != s && finished(v)) {
-      unlink_locked(st, v);
-      evicted[nev++] = v;
-    }
-    v = prev;
-  }
+  int nev = evict_locked(st, s, evicted, 8);
   pthread_mutex_unlock(&st->mu);
   for (int i = 0; i < nev; i++) cd_sim_unref(evicted[i]);
+}
+
+/* Evicts what is over the bounds now. */
+void cd_store_trim(cd_store *st) {
+  cd_sim *evicted[8];
+  int nev;
+  do {
+    pthread_mutex_lock(&st->mu);
+    nev = evict_locked(st, NULL, evicted, 8);
+    pthread_mutex_unlock(&st->mu);
+    for (int i = 0; i < nev; i++) cd_sim_unref(evicted[i]);
+  } while (nev == 8);
+}
+
+/* Bytes of the entries as last counted. */
+size_t cd_store_bytes(cd_store *st) {
+  pthread_mutex_lock(&st->mu);
+  size_t b = st->bytes;
+  pthread_mutex_unlock(&st->mu);
+  return b;
 }
 
 /* Looks id up, marks it recently used and returns it with a reference. */

@@ -30,7 +30,7 @@ static cd_sim *reference_sim(double t_end) {
 }
 
 TEST(pool_drain_runs_every_accepted_job) {
-  cd_pool_opts o = {0, 0, 0};
+  cd_pool_opts o = {0, 0, 0, NULL};
   cd_pool *p = cd_pool_new(2, 8, &o, NULL);
   CHECK(p && cd_pool_workers(p) == 2 && cd_pool_capacity(p) == 8);
   cd_sim *s[6];

@@ -25,7 +25,7 @@ static void count_job(void *arg, cd_renderer **r, const int size[2]) {
 }
 
 TEST(pool_call_runs_every_queued_job_and_refuses_when_full) {
-  cd_pool_opts o = {0, 64, 64};
+  cd_pool_opts o = {0, 64, 64, NULL};
   cd_pool *p = cd_pool_new(1, 3, &o, NULL);
   CHECK(p != NULL);
   if (!p) return;

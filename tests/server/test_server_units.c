@@ -178,7 +178,7 @@ static cd_sim *fake_sim(cd_sim_state st) {
 }
 
 TEST(store_evicts_least_recently_used_finished) {
-  cd_store *st = cd_store_new(3);
+  cd_store *st = cd_store_new(3, 0);
   cd_sim *s[5];
   for (int i = 0; i < 5; i++) s[i] = fake_sim(i == 1 ? CD_SIM_RUNNING : CD_SIM_DONE);
   for (int i = 0; i < 3; i++) cd_store_put(st, s[i]);

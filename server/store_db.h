@@ -1,0 +1,112 @@
+/* The durable store: one interface (a table of operations, as SQLite's
+ * VFS), one backend chosen at start (store_sqlite.c). The routes and the
+ * workers call the cd_db_* wrappers and never see SQL; what is kept:
+ *
+ *   jobs   one row a simulation, study or report build: its spec text,
+ *          spec hash, engine build, state, progress, attempts, timestamps,
+ *          error; every state change is one transaction, and a worker's
+ *          writes carry its attempt number (its lease), so a stale
+ *          worker's late write matches nothing;
+ *   blobs  named bytes of a job: "result" (JSON), "csv", "meta" (timings,
+ *          failure), "png:NAME", "chart:NAME", "report.pdf", ...;
+ *   gone   ids removed by retention, with when and why (410 Gone).
+ *
+ * The schema is versioned: numbered migrations run at start; a database of
+ * a newer version, a foreign file or a damaged one is refused with a
+ * message naming the file and what is wrong. */
+#ifndef CD_STORE_DB_H
+#define CD_STORE_DB_H
+
+#include <stddef.h>
+
+typedef struct cd_db cd_db;
+
+enum { CD_DB_SIM = 0, CD_DB_STUDY = 1 }; /* job kinds */
+enum { CD_DB_QUEUED, CD_DB_RUNNING, CD_DB_DONE, CD_DB_FAILED }; /* = cd_sim_state */
+
+/* Result codes of the operations. */
+enum {
+  CD_DB_OK = 0,
+  CD_DB_ABSENT = 1, /* no such id (never existed) */
+  CD_DB_GONE = 2,   /* removed by retention: when and why in the job */
+  CD_DB_STALE = 3,  /* the write's attempt is not the job's current one */
+  CD_DB_FULL = -2,  /* the disk (or its quota) is full */
+  CD_DB_ERROR = -1  /* anything else: message in cd_db_error */
+};
+
+typedef struct {
+  char id[33];
+  int kind;   /* CD_DB_SIM, CD_DB_STUDY */
+  char *spec; /* the spec (or study) text as posted, malloc'd by reads */
+  size_t spec_len;
+  char hash[65];  /* of the canonical spec; "" for a study */
+  char build[64]; /* engine build */
+  int state;      /* CD_DB_* */
+  double progress;
+  int attempts;
+  int render_all; /* every picture drawn at the end (?images=inline) */
+  double created, started, finished; /* Unix s, 0 = not yet */
+  char error[512];
+  /* when read as CD_DB_GONE */
+  double removed;
+  char removed_why[160];
+} cd_db_job;
+
+typedef struct {
+  const char *name;
+  const void *buf;
+  size_t len;
+} cd_db_blob;
+
+typedef struct cd_db_ops {
+  const char *name; /* "sqlite" */
+  void (*close)(cd_db *db);
+  /* Adds a queued job, committed before it returns. */
+  int (*job_add)(cd_db *db, const cd_db_job *j);
+  /* Drops a job that was never started (its 503 went out instead). */
+  int (*job_drop)(cd_db *db, const char *id);
+  /* queued -> running, attempts + 1; *attempt is the new lease. */
+  int (*job_start)(cd_db *db, const char *id, int *attempt);
+  /* Publishes the end (state DONE or FAILED, error, blobs) in one
+   * transaction, if attempt is still the job's. */
+  int (*job_end)(cd_db *db, const char *id, int attempt, int state, const char *error,
+                 const cd_db_blob *blobs, int nblob);
+  /* Fails a job for good (too many attempts). */
+  int (*job_fail)(cd_db *db, const char *id, const char *error);
+  /* The job (spec malloc'd into j->spec): CD_DB_OK, ABSENT or GONE. */
+  int (*job_get)(cd_db *db, const char *id, cd_db_job *j);
+  /* The newest finished job of this kind, spec hash and build (content
+   * addressing): CD_DB_OK with its id, or ABSENT. */
+  int (*job_find)(cd_db *db, int kind, const char *hash, const char *build, char id[33]);
+  /* Every unfinished job, oldest first (malloc'd array, specs malloc'd). */
+  int (*unfinished)(cd_db *db, cd_db_job **jobs, int *n);
+  int (*blob_put)(cd_db *db, const char *id, const cd_db_blob *b);
+  /* The blob (malloc'd, NUL terminated past len): OK or ABSENT. */
+  int (*blob_get)(cd_db *db, const char *id, const char *name, char **buf, size_t *len);
+  /* Removes finished jobs finished before `before` (Unix s; 0 = none),
+   * then the oldest finished ones while the bytes kept exceed keep_bytes
+   * (0 = no limit); never an unfinished job. Their ids go to *ids
+   * (malloc'd, 33 bytes each) for the caller's cache. */
+  int (*retain)(cd_db *db, double before, long long keep_bytes, char (**ids)[33], int *n);
+  /* Bytes of spec text and blobs kept, and jobs queued or running. */
+  int (*stats)(cd_db *db, long long *bytes, long *unfinished);
+  /* Is the database reachable? CD_DB_OK or an error. */
+  int (*ping)(cd_db *db);
+} cd_db_ops;
+
+struct cd_db {
+  const cd_db_ops *ops;
+  char where[256]; /* the file or URL, for messages */
+  char err[512];   /* the last error's message */
+};
+
+/* Opens DIR/cranedyn.db (creating DIR and the file, migrating the schema).
+ * NULL with a message in err. */
+cd_db *cd_db_open_sqlite(const char *dir, char *err, size_t errlen);
+
+/* The schema version this build writes (and the newest it reads). */
+enum { CD_DB_SCHEMA = 1 };
+
+void cd_db_job_free(cd_db_job *j); /* frees j->spec */
+
+#endif

@@ -1,0 +1,543 @@
+/* The durable store's glue: between the routes, the worker pool and the
+ * in-memory cache on one side and a cd_db backend on the other. It
+ * commits a job before its 201/202, records every start (the attempt is
+ * the lease the end is fenced on) and end with the result's bytes, keeps
+ * the pictures once drawn, loads what the cache no longer holds, takes the
+ * unfinished jobs up again at start (failing those that used up
+ * --max-attempts), and removes old results (--keep-days, --keep-bytes)
+ * so that their ids answer 410 Gone. */
+#include "http_internal.h"
+#include "store_db.h"
+
+#include <cJSON.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+struct cd_persist {
+  cd_db *db;
+  int max_attempts;
+  double keep_days;
+  long long keep_bytes;
+  cd_store *cache;
+  cd_pool *pool;
+  pthread_t janitor;
+  int running;       /* the janitor thread was started */
+  pthread_mutex_t mu; /* guards stopping and pending */
+  pthread_cond_t wake;
+  int stopping;
+  cd_sim **pending; /* taken up at start, waiting for room in the queue */
+  int npending;
+  atomic_long attempts, recovered, given_up, write_errors, stale, removed, hits;
+};
+
+/* The durable store of the flags (NULL with err[0] == 0 when there is none). */
+cd_persist *cd_persist_open(const cd_server_config *c, char *err, size_t errlen) {
+  err[0] = 0;
+  if (!c->data_dir) return NULL;
+  cd_db *db = cd_db_open_sqlite(c->data_dir, err, errlen);
+  if (!db) return NULL;
+  cd_persist *p = calloc(1, sizeof *p);
+  if (!p) {
+    db->ops->close(db);
+    snprintf(err, errlen, "out of memory");
+    return NULL;
+  }
+  p->db = db;
+  p->max_attempts = c->max_attempts > 0 ? c->max_attempts : 3;
+  p->keep_days = c->keep_days;
+  p->keep_bytes = c->keep_bytes;
+  pthread_mutex_init(&p->mu, NULL);
+  pthread_cond_init(&p->wake, NULL);
+  return p;
+}
+
+const char *cd_persist_backend(const cd_persist *p) { return p ? p->db->ops->name : "memory"; }
+
+/* Logs a failed write of the store (the job stays in memory; a restart runs
+ * it again: nothing accepted is lost). */
+static void write_failed(cd_persist *p, const char *what, const char *id, int rc) {
+  atomic_fetch_add(&p->write_errors, 1);
+  fprintf(stderr, "crane-server: store: %s of %s failed (%s): %s\n", what, id,
+          rc == CD_DB_FULL ? "disk full" : "error", p->db->err);
+}
+
+/* Commits s as a queued job with its text (the spec or study as posted). */
+int cd_persist_add(cd_persist *p, cd_sim *s, int kind, const char *text, size_t len) {
+  cd_db_job j;
+  memset(&j, 0, sizeof j);
+  memcpy(j.id, s->id, sizeof j.id);
+  j.kind = kind;
+  j.spec = (char *)text;
+  j.spec_len = len;
+  snprintf(j.hash, sizeof j.hash, "%s", kind == CD_DB_SIM ? s->spec.hash_hex : "");
+  snprintf(j.build, sizeof j.build, "%s", cd_engine_build());
+  j.render_all = s->render_all;
+  int rc = p->db->ops->job_add(p->db, &j);
+  if (rc == CD_DB_OK) s->persist = 1;
+  return rc;
+}
+
+/* Forgets a job that was refused after it was committed (queue full). */
+void cd_persist_drop(cd_persist *p, cd_sim *s) {
+  if (p && s->persist) p->db->ops->job_drop(p->db, s->id);
+  s->persist = 0;
+}
+
+void cd_persist_started(cd_persist *p, cd_sim *s) {
+  if (!p || !s->persist) return;
+  int a = 0, rc = p->db->ops->job_start(p->db, s->id, &a);
+  atomic_fetch_add(&p->attempts, 1);
+  if (rc == CD_DB_OK)
+    s->attempt = a;
+  else if (rc == CD_DB_STALE)
+    atomic_fetch_add(&p->stale, 1);
+  else
+    write_failed(p, "start", s->id, rc);
+}
+
+/* The meta blob: timings, sample count and the failure, as JSON. */
+static char *meta_json(cd_sim *s) {
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "status", cd_status_name(s->status));
+  cJSON_AddNumberToObject(o, "samples", s->samples);
+  cJSON_AddNumberToObject(o, "engine_s", s->engine_s);
+  cJSON_AddNumberToObject(o, "json_s", s->json_s);
+  cJSON_AddNumberToObject(o, "t", s->res.failure.t);
+  cJSON_AddNumberToObject(o, "coord", s->res.failure.coord);
+  cJSON_AddStringToObject(o, "message", s->res.failure.message);
+  char *t = cJSON_PrintUnformatted(o);
+  cJSON_Delete(o);
+  return t;
+}
+
+void cd_persist_ended(cd_persist *p, cd_sim *s) {
+  if (!p || !s->persist) return;
+  char *meta = meta_json(s);
+  cd_db_blob b[3] = {{"result", s->json, s->json_len},
+                     {"csv", s->csv, s->csv_len},
+                     {"meta", meta, meta ? strlen(meta) : 0}};
+  char error[512] = "";
+  const int done = s->state == CD_SIM_DONE;
+  if (!done)
+    snprintf(error, sizeof error, "%s at t = %g s: %s", cd_status_name(s->status),
+             s->res.failure.t, s->res.failure.message);
+  int rc = meta ? p->db->ops->job_end(p->db, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
+                                      done ? NULL : error, b, 3)
+                : CD_DB_ERROR;
+  free(meta);
+  if (rc == CD_DB_STALE)
+    atomic_fetch_add(&p->stale, 1);
+  else if (rc != CD_DB_OK)
+    write_failed(p, "end", s->id, rc);
+  cd_store_trim(p->cache);
+}
+
+void cd_persist_png(cd_persist *p, cd_sim *s, int k) {
+  if (!p || !s->persist) return;
+  int n = 0;
+  const char *const *names = cd_render_names(&n);
+  pthread_mutex_lock(&s->mu);
+  cd_png g = s->png[k]; /* the bytes stay until the entry is freed */
+  pthread_mutex_unlock(&s->mu);
+  if (!g.buf || k < 0 || k >= n) return;
+  char name[64];
+  snprintf(name, sizeof name, "png:%s", names[k]);
+  cd_db_blob b = {name, g.buf, g.len};
+  int rc = p->db->ops->blob_put(p->db, s->id, &b);
+  if (rc != CD_DB_OK) write_failed(p, "picture", s->id, rc);
+}
+
+/* A malloc'd blob of id, or NULL. */
+static char *blob(cd_persist *p, const char *id, const char *name, size_t *len) {
+  char *b = NULL;
+  *len = 0;
+  return p->db->ops->blob_get(p->db, id, name, &b, len) == CD_DB_OK ? b : NULL;
+}
+
+/* The cd_status of its name (cd_status_name's inverse). */
+static cd_status status_of(const char *name) {
+  for (int i = CD_OK; i <= CD_ECANCEL; i++)
+    if (!strcmp(cd_status_name((cd_status)i), name)) return (cd_status)i;
+  return CD_ECANCEL;
+}
+
+/* Fills an ended entry from its blobs: result, CSV, meta, pictures. */
+static void load_ended(cd_persist *p, cd_sim *s, const cd_db_job *j) {
+  s->json = blob(p, s->id, "result", &s->json_len);
+  s->csv = blob(p, s->id, "csv", &s->csv_len);
+  size_t ml = 0;
+  char *meta = blob(p, s->id, "meta", &ml);
+  cJSON *o = meta ? cJSON_Parse(meta) : NULL;
+  free(meta);
+  if (o) {
+    const cJSON *st = cJSON_GetObjectItemCaseSensitive(o, "status");
+    s->status = cJSON_IsString(st) ? status_of(st->valuestring) : CD_ECANCEL;
+    s->samples = (int)cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "samples"));
+    s->engine_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "engine_s"));
+    s->json_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "json_s"));
+    s->res.failure.t = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "t"));
+    s->res.failure.coord = (int)cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "coord"));
+    const cJSON *m = cJSON_GetObjectItemCaseSensitive(o, "message");
+    if (cJSON_IsString(m))
+      snprintf(s->res.failure.message, sizeof s->res.failure.message, "%s", m->valuestring);
+    cJSON_Delete(o);
+  } else {
+    /* ended without a result: failed for good (attempts used up) */
+    s->status = CD_ECANCEL;
+    snprintf(s->res.failure.message, sizeof s->res.failure.message, "%.*s",
+             (int)sizeof s->res.failure.message - 1, j->error);
+  }
+  s->res_missing = s->samples > 0;
+  int n = 0;
+  const char *const *names = cd_render_names(&n);
+  for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++) {
+    char name[64];
+    snprintf(name, sizeof name, "png:%s", names[k]);
+    s->png[k].buf = (unsigned char *)blob(p, s->id, name, &s->png[k].len);
+  }
+  if (s->state == CD_SIM_DONE && !s->json) s->state = CD_SIM_FAILED;
+}
+
+/* An entry for job j (a simulation), compiled from its spec text; ended
+ * ones with their stored bytes. NULL if the spec no longer compiles (the
+ * message in why). */
+static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t whylen) {
+  cd_spec spec;
+  cd_errors e;
+  cd_errors_init(&e);
+  cd_model *m = NULL;
+  cd_status st = cd_spec_parse(j->spec, j->spec_len, NULL, &spec, &e);
+  if (st == CD_OK && !(m = cd_model_new(&spec, &e))) cd_spec_free(&spec);
+  cd_sim *s = m ? cd_sim_new(&spec, m) : NULL;
+  if (!s) {
+    snprintf(why, whylen, "the spec no longer compiles with this build: %s: %s",
+             e.n ? e.e[0].path : "", e.n ? e.e[0].rule : cd_status_name(st));
+    if (m) {
+      cd_model_free(m);
+      cd_spec_free(&spec);
+    }
+    cd_errors_free(&e);
+    return NULL;
+  }
+  cd_errors_free(&e);
+  memcpy(s->id, j->id, sizeof s->id);
+  s->persist = 1;
+  s->render_all = j->render_all;
+  s->attempt = j->attempts;
+  s->state = j->state == CD_DB_DONE ? CD_SIM_DONE
+             : j->state == CD_DB_FAILED ? CD_SIM_FAILED
+                                        : CD_SIM_QUEUED;
+  atomic_store(&s->progress, j->state == CD_DB_DONE ? 1.0 : 0.0);
+  if (j->state == CD_DB_DONE || j->state == CD_DB_FAILED) load_ended(p, s, j);
+  return s;
+}
+
+/* The simulation id from the cache or the store (a new reference), or
+ * NULL with *status 404 (never existed) or 410 (removed: *gone says when
+ * and why), or 503 (the store cannot be read). */
+cd_sim *cd_persist_lookup(cd_persist *p, cd_store *cache, const char *id, int *status,
+                          cd_db_job *gone) {
+  *status = 404;
+  cd_sim *s = cd_store_get(cache, id);
+  if (s || !p || strlen(id) != CD_ID_HEX) return s;
+  cd_db_job j;
+  int rc = p->db->ops->job_get(p->db, id, &j);
+  if (rc == CD_DB_GONE) {
+    *status = 410;
+    *gone = j;
+    return NULL;
+  }
+  if (rc != CD_DB_OK) {
+    *status = rc == CD_DB_ABSENT ? 404 : 503;
+    return NULL;
+  }
+  char why[256];
+  s = j.kind == CD_DB_SIM ? load_sim(p, &j, why, sizeof why) : NULL;
+  cd_db_job_free(&j);
+  if (!s) return NULL;
+  atomic_fetch_add(&p->hits, 1);
+  cd_store_put(cache, s);
+  return s;
+}
+
+/* A finished simulation of the same spec and engine build (a new
+ * reference), or NULL. */
+cd_sim *cd_persist_same(cd_persist *p, cd_store *cache, const cd_spec *spec) {
+  char id[33];
+  if (!p || p->db->ops->job_find(p->db, CD_DB_SIM, spec->hash_hex, cd_engine_build(), id))
+    return NULL;
+  int status;
+  cd_db_job gone;
+  return cd_persist_lookup(p, cache, id, &status, &gone);
+}
+
+/* Queues s, or keeps it for the janitor when the queue is full. */
+static void feed(cd_persist *p, cd_sim *s) {
+  if (cd_pool_submit(p->pool, CD_JOB_SIMULATE, s, -1) == 0) {
+    cd_sim_unref(s);
+    return;
+  }
+  pthread_mutex_lock(&p->mu);
+  cd_sim **g = realloc(p->pending, (size_t)(p->npending + 1) * sizeof *g);
+  if (g) {
+    p->pending = g;
+    p->pending[p->npending++] = s;
+  }
+  pthread_mutex_unlock(&p->mu);
+  if (!g) cd_sim_unref(s); /* stays queued in the store: the next start takes it */
+}
+
+/* Takes up the unfinished jobs: those that used up their attempts fail
+ * with the reason, the others are queued again. */
+static int recover(cd_persist *p, char *err, size_t errlen) {
+  cd_db_job *jobs = NULL;
+  int n = 0;
+  if (p->db->ops->unfinished(p->db, &jobs, &n) != CD_DB_OK) {
+    snprintf(err, errlen, "reading the unfinished jobs: %s", p->db->err);
+    return -1;
+  }
+  int again = 0, failed = 0;
+  for (int i = 0; i < n; i++) {
+    cd_db_job *j = &jobs[i];
+    char why[600] = "";
+    if (j->state == CD_DB_RUNNING) atomic_fetch_add(&p->recovered, 1);
+    cd_sim *s = NULL;
+    if (j->attempts >= p->max_attempts)
+      snprintf(why, sizeof why,
+               "gave up after %d attempts (--max-attempts %d): each time the process running "
+               "it stopped before the run ended",
+               j->attempts, p->max_attempts);
+    else if (j->kind != CD_DB_SIM)
+      snprintf(why, sizeof why, "a study cannot be taken up again after a restart");
+    else
+      s = load_sim(p, j, why, sizeof why);
+    if (s) {
+      cd_store_put(p->cache, s);
+      feed(p, s);
+      again++;
+    } else {
+      p->db->ops->job_fail(p->db, j->id, why);
+      atomic_fetch_add(&p->given_up, 1);
+      failed++;
+    }
+    cd_db_job_free(j);
+  }
+  free(jobs);
+  if (n)
+    fprintf(stderr, "crane-server: store: %d unfinished jobs taken up again, %d failed for good\n",
+            again, failed);
+  return 0;
+}
+
+/* Removes what retention asks for and drops it from the cache. */
+static void retain(cd_persist *p) {
+  if (p->keep_days <= 0 && p->keep_bytes <= 0) return;
+  struct timespec now;
+  clock_gettime(CLOCK_REALTIME, &now);
+  double before = p->keep_days > 0 ? (double)now.tv_sec - p->keep_days * 86400.0 : 0;
+  char(*ids)[33] = NULL;
+  int n = 0;
+  if (p->db->ops->retain(p->db, before, p->keep_bytes, &ids, &n) != CD_DB_OK) return;
+  for (int i = 0; i < n; i++) {
+    cd_sim *s = cd_store_get(p->cache, ids[i]);
+    if (s) {
+      cd_store_remove(p->cache, s);
+      cd_sim_unref(s);
+    }
+  }
+  atomic_fetch_add(&p->removed, n);
+  free(ids);
+}
+
+/* The janitor: feeds the jobs taken up at start as the queue makes room,
+ * and applies retention every 2 s. */
+static void *janitor(void *arg) {
+  cd_persist *p = arg;
+  int tick = 0;
+  pthread_mutex_lock(&p->mu);
+  while (!p->stopping) {
+    struct timespec t;
+    clock_gettime(CLOCK_REALTIME, &t);
+    t.tv_nsec += 200 * 1000000L;
+    if (t.tv_nsec >= 1000000000L) {
+      t.tv_sec++;
+      t.tv_nsec -= 1000000000L;
+    }
+    pthread_cond_timedwait(&p->wake, &p->mu, &t);
+    while (p->npending > 0 && !p->stopping &&
+           cd_pool_submit(p->pool, CD_JOB_SIMULATE, p->pending[0], -1) == 0) {
+      cd_sim_unref(p->pending[0]);
+      memmove(p->pending, p->pending + 1, (size_t)--p->npending * sizeof *p->pending);
+    }
+    if (++tick % 10 == 0) {
+      pthread_mutex_unlock(&p->mu);
+      retain(p);
+      pthread_mutex_lock(&p->mu);
+    }
+  }
+  pthread_mutex_unlock(&p->mu);
+  return NULL;
+}
+
+/* Takes the unfinished jobs up again and starts the janitor. 0 ok. */
+int cd_persist_attach(cd_persist *p, cd_pool *pool, cd_store *cache, char *err, size_t errlen) {
+  p->pool = pool;
+  p->cache = cache;
+  retain(p);
+  if (recover(p, err, errlen) != 0) return -1;
+  if (pthread_create(&p->janitor, NULL, janitor, p) != 0) {
+    snprintf(err, errlen, "cannot start the store's janitor thread");
+    return -1;
+  }
+  p->running = 1;
+  return 0;
+}
+
+/* Stops the janitor. */
+void cd_persist_quiesce(cd_persist *p) {
+  if (!p) return;
+  pthread_mutex_lock(&p->mu);
+  p->stopping = 1;
+  pthread_cond_signal(&p->wake);
+  pthread_mutex_unlock(&p->mu);
+  if (p->running) pthread_join(p->janitor, NULL);
+  p->running = 0;
+}
+
+/* Stops the janitor and closes the store (the jobs still pending stay
+ * queued in it: the next start takes them up). */
+void cd_persist_close(cd_persist *p) {
+  if (!p) return;
+  cd_persist_quiesce(p);
+  for (int i = 0; i < p->npending; i++) cd_sim_unref(p->pending[i]);
+  free(p->pending);
+  p->db->ops->close(p->db);
+  pthread_cond_destroy(&p->wake);
+  pthread_mutex_destroy(&p->mu);
+  free(p);
+}
+
+/* A kept blob of an entry (malloc'd) or NULL. */
+char *cd_persist_blob(cd_persist *p, const char *id, const char *name, size_t *len) {
+  return p ? blob(p, id, name, len) : NULL;
+}
+
+/* Keeps a blob of an entry (when it is a durable job). */
+void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void *buf,
+                         size_t len) {
+  if (!p || !s->persist) return;
+  cd_db_blob b = {name, buf, len};
+  int rc = p->db->ops->blob_put(p->db, s->id, &b);
+  if (rc != CD_DB_OK) write_failed(p, name, s->id, rc);
+}
+
+/* The store's part of the health document. */
+void cd_persist_health(cd_persist *p, void *cjson_obj) {
+  cJSON *st = cjson_obj;
+  cJSON_AddStringToObject(st, "backend", cd_persist_backend(p));
+  if (!p) {
+    cJSON_AddBoolToObject(st, "durable", 0);
+    return;
+  }
+  cJSON_AddBoolToObject(st, "durable", 1);
+  cJSON_AddStringToObject(st, "where", p->db->where);
+  int ok = p->db->ops->ping(p->db) == CD_DB_OK;
+  cJSON_AddBoolToObject(st, "reachable", ok);
+  if (!ok) cJSON_AddStringToObject(st, "error", p->db->err);
+}
+
+/* The store's metrics in the Prometheus text format (malloc'd). */
+char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
+  long long bytes = 0;
+  long unfinished = 0;
+  if (p) p->db->ops->stats(p->db, &bytes, &unfinished);
+  char *t = NULL;
+  size_t n = 0;
+  FILE *f = open_memstream(&t, &n);
+  if (!f) return NULL;
+  fprintf(f,
+          "# HELP cranedyn_cache_bytes Bytes of results held in memory.\n"
+          "# TYPE cranedyn_cache_bytes gauge\ncranedyn_cache_bytes %zu\n",
+          cache_bytes);
+  if (p)
+    fprintf(f,
+            "# HELP cranedyn_store_bytes Bytes of spec texts and results in the durable store.\n"
+            "# TYPE cranedyn_store_bytes gauge\ncranedyn_store_bytes %lld\n"
+            "# HELP cranedyn_store_queue_depth Jobs queued or running in the durable store.\n"
+            "# TYPE cranedyn_store_queue_depth gauge\ncranedyn_store_queue_depth %ld\n"
+            "# HELP cranedyn_job_attempts_total Job starts (a retried job counts again).\n"
+            "# TYPE cranedyn_job_attempts_total counter\ncranedyn_job_attempts_total %ld\n"
+            "# HELP cranedyn_lease_expiries_total Jobs found running with their worker gone.\n"
+            "# TYPE cranedyn_lease_expiries_total counter\ncranedyn_lease_expiries_total %ld\n"
+            "# HELP cranedyn_jobs_given_up_total Jobs failed for good (attempts used up).\n"
+            "# TYPE cranedyn_jobs_given_up_total counter\ncranedyn_jobs_given_up_total %ld\n"
+            "# HELP cranedyn_store_write_errors_total Writes of the store that failed.\n"
+            "# TYPE cranedyn_store_write_errors_total counter\n"
+            "cranedyn_store_write_errors_total %ld\n"
+            "# HELP cranedyn_store_stale_writes_total Writes refused: a newer attempt owns "
+            "the job.\n"
+            "# TYPE cranedyn_store_stale_writes_total counter\n"
+            "cranedyn_store_stale_writes_total %ld\n"
+            "# HELP cranedyn_store_removed_total Finished jobs removed by retention.\n"
+            "# TYPE cranedyn_store_removed_total counter\ncranedyn_store_removed_total %ld\n"
+            "# HELP cranedyn_store_loads_total Entries loaded from the store into the cache.\n"
+            "# TYPE cranedyn_store_loads_total counter\ncranedyn_store_loads_total %ld\n",
+            bytes, unfinished, atomic_load(&p->attempts), atomic_load(&p->recovered),
+            atomic_load(&p->given_up), atomic_load(&p->write_errors), atomic_load(&p->stale),
+            atomic_load(&p->removed), atomic_load(&p->hits));
+  fclose(f);
+  *len = n;
+  return t;
+}
+
+/* ------------------------------------------------------------ the routes */
+
+/* The simulation {id} of a route (a new reference), or NULL with the 404,
+ * 410 or 503 queued in *ret. */
+cd_sim *cd_http_find_sim(cd_req *rq, const char *id, enum MHD_Result *ret) {
+  int status;
+  cd_db_job gone;
+  cd_sim *s = cd_persist_lookup(rq->srv->persist, rq->srv->store, id, &status, &gone);
+  if (s) return s;
+  if (status == 410) {
+    char d[400], when[64], extra[160];
+    time_t t = (time_t)gone.removed;
+    struct tm tm;
+    gmtime_r(&t, &tm);
+    strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    snprintf(d, sizeof d, "this simulation was removed at %s: %s", when, gone.removed_why);
+    snprintf(extra, sizeof extra, "{\"id\":\"%s\",\"removed_at\":\"%s\"}", gone.id, when);
+    *ret = cd_http_problem(rq, 410, "gone", "Gone", d, NULL, extra);
+  } else if (status == 503) {
+    *ret = cd_http_problem(rq, 503, "store-unavailable", "Service Unavailable",
+                           "the result store cannot be read; retry later", NULL, NULL);
+  } else {
+    *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
+                           rq->srv->persist ? "no simulation with this id"
+                                            : "no simulation with this id (it may have been "
+                                              "evicted: this server keeps results in memory only)",
+                           NULL, NULL);
+  }
+  return NULL;
+}
+
+/* Commits s before its 201/202; 0 ok, else the 507 (disk full) or 503 is
+ * queued in *ret. */
+int cd_http_commit(cd_req *rq, cd_sim *s, int kind, const char *text, size_t len,
+                   enum MHD_Result *ret) {
+  cd_persist *p = rq->srv->persist;
+  if (!p) return 0;
+  int rc = cd_persist_add(p, s, kind, text, len);
+  if (rc == CD_DB_OK) return 0;
+  write_failed(p, "accepting", s->id, rc);
+  *ret = rc == CD_DB_FULL
+             ? cd_http_problem(rq, 507, "insufficient-storage", "Insufficient Storage",
+                               "the result store is full: the job was not accepted; retry "
+                               "later",
+                               NULL, NULL)
+             : cd_http_problem(rq, 503, "store-unavailable", "Service Unavailable",
+                               "the result store cannot take the job; retry later", NULL, NULL);
+  return -1;
+}
