@@ -387,7 +387,7 @@ cd_server *cd_server_start(const cd_server_config *c, char *err, size_t errlen) 
     destroy(s);
     return NULL;
   }
-  if (s->persist && cd_persist_attach(s->persist, s->pool, s->store, err, errlen) != 0) {
+  if (s->persist && cd_persist_attach(s->persist, s->pool, s->store, s->studies, s->metrics, err, errlen) != 0) {
     destroy(s);
     return NULL;
   }

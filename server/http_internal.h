@@ -6,6 +6,7 @@
 #include <microhttpd.h>
 
 #include "cdserver.h"
+#include "store_db.h"
 
 struct cd_server {
   cd_server_config cfg;
@@ -92,7 +93,8 @@ int cd_study_parsing(const cd_sim *s);
 cd_sim *cd_study_after_parse(cd_req *rq, enum MHD_Result *ret);
 /* Starts a study run: an entry in the studies store and its first jobs on
  * the pool; takes st. NULL with the answer queued in *ret (503, 500). */
-cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret);
+cd_sim *cd_study_start(cd_req *rq, cd_study *st, const char *text, size_t len,
+                       enum MHD_Result *ret);
 /* Is s a study run? */
 int cd_study_is(const cd_sim *s);
 /* The study of a run and its items (variants, then twins; malloc'd). */
@@ -102,7 +104,8 @@ cd_study_item *cd_study_items(cd_sim *s, const cd_study **st);
 /* Opens the store the flags name; NULL with err[0] == 0 when none is. */
 cd_persist *cd_persist_open(const cd_server_config *c, char *err, size_t errlen);
 /* Takes the unfinished jobs up again, starts the janitor. 0 ok. */
-int cd_persist_attach(cd_persist *p, cd_pool *pool, cd_store *cache, char *err, size_t errlen);
+int cd_persist_attach(cd_persist *p, cd_pool *pool, cd_store *cache, cd_store *studies,
+                      cd_metrics *metrics, char *err, size_t errlen);
 void cd_persist_quiesce(cd_persist *p); /* stops the janitor */
 void cd_persist_close(cd_persist *p);
 const char *cd_persist_backend(const cd_persist *p); /* "sqlite", "memory" */
@@ -121,6 +124,18 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len);
 /* The simulation {id} (a new reference), from the cache or the store, or
  * NULL with the 404 / 410 Gone / 503 queued in *ret. */
 cd_sim *cd_http_find_sim(cd_req *rq, const char *id, enum MHD_Result *ret);
+cd_sim *cd_http_find_study(cd_req *rq, const char *id, enum MHD_Result *ret);
+/* Publishes the end of the durable job s with its blobs, fenced on its
+ * attempt. */
+void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,
+                    int nblob);
+/* A study entry for a stored job (ended ones with their comparison and
+ * charts, the runs made again when a route needs them); NULL with the
+ * reason in why. */
+cd_sim *cd_study_from_store(cd_persist *p, const cd_db_job *j, cd_pool *pool, cd_metrics *metrics,
+                            double max_wall, char *why, size_t whylen);
+/* Starts the runs of a study entry taken up from the store. 0 ok. */
+int cd_study_resume(cd_sim *s);
 /* Commits the job s (kind CD_DB_SIM or CD_DB_STUDY, with the text as
  * posted) before its answer; 0 ok, else the 507 or 503 queued in *ret. */
 int cd_http_commit(cd_req *rq, cd_sim *s, int kind, const char *text, size_t len,

@@ -20,8 +20,10 @@ struct cd_persist {
   int max_attempts;
   double keep_days;
   long long keep_bytes;
-  cd_store *cache;
+  cd_store *cache, *studies;
   cd_pool *pool;
+  cd_metrics *metrics;
+  double max_wall;
   pthread_t janitor;
   int running;       /* the janitor thread was started */
   pthread_mutex_t mu; /* guards stopping and pending */
@@ -48,6 +50,7 @@ cd_persist *cd_persist_open(const cd_server_config *c, char *err, size_t errlen)
   p->max_attempts = c->max_attempts > 0 ? c->max_attempts : 3;
   p->keep_days = c->keep_days;
   p->keep_bytes = c->keep_bytes;
+  p->max_wall = c->max_wall;
   pthread_mutex_init(&p->mu, NULL);
   pthread_cond_init(&p->wake, NULL);
   return p;
@@ -112,6 +115,18 @@ static char *meta_json(cd_sim *s) {
   return t;
 }
 
+/* Publishes the end of job s with its blobs (fenced on its attempt). */
+void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,
+                    int nblob) {
+  if (!p || !s->persist) return;
+  int rc = p->db->ops->job_end(p->db, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
+                               done ? NULL : error, b, nblob);
+  if (rc == CD_DB_STALE)
+    atomic_fetch_add(&p->stale, 1);
+  else if (rc != CD_DB_OK)
+    write_failed(p, "end", s->id, rc);
+}
+
 void cd_persist_ended(cd_persist *p, cd_sim *s) {
   if (!p || !s->persist) return;
   char *meta = meta_json(s);
@@ -123,14 +138,11 @@ void cd_persist_ended(cd_persist *p, cd_sim *s) {
   if (!done)
     snprintf(error, sizeof error, "%s at t = %g s: %s", cd_status_name(s->status),
              s->res.failure.t, s->res.failure.message);
-  int rc = meta ? p->db->ops->job_end(p->db, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
-                                      done ? NULL : error, b, 3)
-                : CD_DB_ERROR;
+  if (meta)
+    cd_persist_end(p, s, done, error, b, 3);
+  else
+    write_failed(p, "end (out of memory)", s->id, CD_DB_ERROR);
   free(meta);
-  if (rc == CD_DB_STALE)
-    atomic_fetch_add(&p->stale, 1);
-  else if (rc != CD_DB_OK)
-    write_failed(p, "end", s->id, rc);
   cd_store_trim(p->cache);
 }
 
@@ -234,11 +246,17 @@ static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t why
   return s;
 }
 
-/* The simulation id from the cache or the store (a new reference), or
- * NULL with *status 404 (never existed) or 410 (removed: *gone says when
- * and why), or 503 (the store cannot be read). */
-cd_sim *cd_persist_lookup(cd_persist *p, cd_store *cache, const char *id, int *status,
-                          cd_db_job *gone) {
+/* The entry of job j from the store. */
+static cd_sim *load(cd_persist *p, const cd_db_job *j, char *why, size_t whylen) {
+  if (j->kind == CD_DB_SIM) return load_sim(p, j, why, whylen);
+  return cd_study_from_store(p, j, p->pool, p->metrics, p->max_wall, why, whylen);
+}
+
+/* The entry id of this kind from its cache or the store (a new reference),
+ * or NULL with *status 404 (never existed) or 410 (removed: *gone says
+ * when and why), or 503 (the store cannot be read). */
+static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char *id, int *status,
+                           cd_db_job *gone) {
   *status = 404;
   cd_sim *s = cd_store_get(cache, id);
   if (s || !p || strlen(id) != CD_ID_HEX) return s;
@@ -254,12 +272,22 @@ cd_sim *cd_persist_lookup(cd_persist *p, cd_store *cache, const char *id, int *s
     return NULL;
   }
   char why[256];
-  s = j.kind == CD_DB_SIM ? load_sim(p, &j, why, sizeof why) : NULL;
+  s = j.kind == kind ? load(p, &j, why, sizeof why) : NULL;
   cd_db_job_free(&j);
   if (!s) return NULL;
   atomic_fetch_add(&p->hits, 1);
+  cd_sim *again = cd_store_get(cache, id); /* loaded meanwhile by another request */
+  if (again) {
+    cd_sim_unref(s);
+    return again;
+  }
   cd_store_put(cache, s);
   return s;
+}
+
+cd_sim *cd_persist_lookup(cd_persist *p, cd_store *cache, const char *id, int *status,
+                          cd_db_job *gone) {
+  return lookup_kind(p, CD_DB_SIM, cache, id, status, gone);
 }
 
 /* A finished simulation of the same spec and engine build (a new
@@ -309,15 +337,23 @@ static int recover(cd_persist *p, char *err, size_t errlen) {
                "gave up after %d attempts (--max-attempts %d): each time the process running "
                "it stopped before the run ended",
                j->attempts, p->max_attempts);
-    else if (j->kind != CD_DB_SIM)
-      snprintf(why, sizeof why, "a study cannot be taken up again after a restart");
     else
-      s = load_sim(p, j, why, sizeof why);
-    if (s) {
+      s = load(p, j, why, sizeof why);
+    if (s && j->kind == CD_DB_STUDY) {
+      cd_store_put(p->studies, s);
+      if (cd_study_resume(s) != 0) {
+        snprintf(why, sizeof why, "the job queue had no room for the study at start");
+        cd_sim_unref(s);
+        s = NULL;
+      } else {
+        again++;
+      }
+    } else if (s) {
       cd_store_put(p->cache, s);
       feed(p, s);
       again++;
-    } else {
+    }
+    if (!s) {
       p->db->ops->job_fail(p->db, j->id, why);
       atomic_fetch_add(&p->given_up, 1);
       failed++;
@@ -341,10 +377,13 @@ static void retain(cd_persist *p) {
   int n = 0;
   if (p->db->ops->retain(p->db, before, p->keep_bytes, &ids, &n) != CD_DB_OK) return;
   for (int i = 0; i < n; i++) {
-    cd_sim *s = cd_store_get(p->cache, ids[i]);
-    if (s) {
-      cd_store_remove(p->cache, s);
-      cd_sim_unref(s);
+    for (int c = 0; c < 2; c++) {
+      cd_store *st = c ? p->studies : p->cache;
+      cd_sim *s = cd_store_get(st, ids[i]);
+      if (s) {
+        cd_store_remove(st, s);
+        cd_sim_unref(s);
+      }
     }
   }
   atomic_fetch_add(&p->removed, n);
@@ -382,9 +421,12 @@ static void *janitor(void *arg) {
 }
 
 /* Takes the unfinished jobs up again and starts the janitor. 0 ok. */
-int cd_persist_attach(cd_persist *p, cd_pool *pool, cd_store *cache, char *err, size_t errlen) {
+int cd_persist_attach(cd_persist *p, cd_pool *pool, cd_store *cache, cd_store *studies,
+                      cd_metrics *metrics, char *err, size_t errlen) {
   p->pool = pool;
   p->cache = cache;
+  p->studies = studies;
+  p->metrics = metrics;
   retain(p);
   if (recover(p, err, errlen) != 0) return -1;
   if (pthread_create(&p->janitor, NULL, janitor, p) != 0) {
@@ -496,10 +538,12 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
 
 /* The simulation {id} of a route (a new reference), or NULL with the 404,
  * 410 or 503 queued in *ret. */
-cd_sim *cd_http_find_sim(cd_req *rq, const char *id, enum MHD_Result *ret) {
+static cd_sim *find(cd_req *rq, int kind, const char *id, enum MHD_Result *ret) {
   int status;
   cd_db_job gone;
-  cd_sim *s = cd_persist_lookup(rq->srv->persist, rq->srv->store, id, &status, &gone);
+  const char *what = kind == CD_DB_SIM ? "simulation" : "study";
+  cd_sim *s = lookup_kind(rq->srv->persist, kind, kind == CD_DB_SIM ? rq->srv->store : rq->srv->studies,
+                          id, &status, &gone);
   if (s) return s;
   if (status == 410) {
     char d[400], when[64], extra[160];
@@ -507,20 +551,29 @@ cd_sim *cd_http_find_sim(cd_req *rq, const char *id, enum MHD_Result *ret) {
     struct tm tm;
     gmtime_r(&t, &tm);
     strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    snprintf(d, sizeof d, "this simulation was removed at %s: %s", when, gone.removed_why);
+    snprintf(d, sizeof d, "this %s was removed at %s: %s", what, when, gone.removed_why);
     snprintf(extra, sizeof extra, "{\"id\":\"%s\",\"removed_at\":\"%s\"}", gone.id, when);
     *ret = cd_http_problem(rq, 410, "gone", "Gone", d, NULL, extra);
   } else if (status == 503) {
     *ret = cd_http_problem(rq, 503, "store-unavailable", "Service Unavailable",
                            "the result store cannot be read; retry later", NULL, NULL);
   } else {
-    *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                           rq->srv->persist ? "no simulation with this id"
-                                            : "no simulation with this id (it may have been "
-                                              "evicted: this server keeps results in memory only)",
-                           NULL, NULL);
+    char d[160];
+    snprintf(d, sizeof d, "no %s with this id%s", what,
+             rq->srv->persist ? ""
+                              : " (it may have been evicted: this server keeps results in "
+                                "memory only)");
+    *ret = cd_http_problem(rq, 404, "not-found", "Not Found", d, NULL, NULL);
   }
   return NULL;
+}
+
+cd_sim *cd_http_find_sim(cd_req *rq, const char *id, enum MHD_Result *ret) {
+  return find(rq, CD_DB_SIM, id, ret);
+}
+
+cd_sim *cd_http_find_study(cd_req *rq, const char *id, enum MHD_Result *ret) {
+  return find(rq, CD_DB_STUDY, id, ret);
 }
 
 /* Commits s before its 201/202; 0 ok, else the 507 (disk full) or 503 is

@@ -42,6 +42,10 @@ typedef struct {
   char *json; /* the comparison, once done */
   size_t json_len;
   cd_png png[NCHART]; /* (mu) */
+  cd_persist *persist;
+  int overlay_n;          /* runs the charts overlay (set when done) */
+  int runs_missing;       /* (runs_mu) loaded from the store without its runs */
+  pthread_mutex_t runs_mu;
 } study_run;
 
 /* Frees a study run (the entry's ext). */
@@ -56,7 +60,30 @@ static void study_free(void *p) {
   free(sr->runs);
   free(sr->json);
   cd_study_free(&sr->st);
+  pthread_mutex_destroy(&sr->runs_mu);
   free(sr);
+}
+
+static void run_one(study_run *sr, int i);
+
+/* The first runs that have samples, as the overlay charts take them. */
+static int overlay_runs(study_run *sr, int *idx) {
+  int k = 0;
+  for (int i = 0; i < sr->st.nvariant && k < MAX_OVERLAY; i++)
+    if (sr->runs[i].m && sr->runs[i].r.n > 0) idx[k++] = i;
+  return k;
+}
+
+/* Makes the runs of a study loaded from the store again (deterministic:
+ * the same results), in the calling worker, the first time a chart, a
+ * variant or a report needs them. */
+static void need_runs(study_run *sr) {
+  pthread_mutex_lock(&sr->runs_mu);
+  if (sr->runs_missing) {
+    for (int i = 0; i < sr->n; i++) run_one(sr, i);
+    sr->runs_missing = 0;
+  }
+  pthread_mutex_unlock(&sr->runs_mu);
 }
 
 /* Is s a study run? */
@@ -65,6 +92,7 @@ int cd_study_is(const cd_sim *s) { return s->ext_free == study_free; }
 /* The items of every run: variants first, then twins (malloc'd). */
 cd_study_item *cd_study_items(cd_sim *s, const cd_study **st) {
   study_run *sr = s->ext;
+  need_runs(sr);
   cd_study_item *it = calloc((size_t)sr->n, sizeof *it);
   if (!it) return NULL;
   for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].item;
@@ -113,6 +141,14 @@ static void finish(cd_sim *s, study_run *sr) {
     free(it);
   }
   sr->wall_s = cd_http_now() - sr->t0;
+  int idx[MAX_OVERLAY];
+  sr->overlay_n = overlay_runs(sr, idx);
+  char meta[128];
+  snprintf(meta, sizeof meta, "{\"wall_s\":%.17g,\"failed\":%d,\"overlay\":%d}", sr->wall_s,
+           atomic_load(&sr->failed), sr->overlay_n);
+  cd_db_blob b[2] = {{"result", sr->json, sr->json_len}, {"meta", meta, strlen(meta)}};
+  cd_persist_end(sr->persist, s, sr->json != NULL, "out of memory writing the comparison", b,
+                 sr->json ? 2 : 0);
   pthread_mutex_lock(&s->mu);
   s->state = sr->json ? CD_SIM_DONE : CD_SIM_FAILED;
   if (!sr->json)
@@ -134,6 +170,7 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
     int first = s->state == CD_SIM_QUEUED;
     if (first) s->state = CD_SIM_RUNNING;
     pthread_mutex_unlock(&s->mu);
+    if (first) cd_persist_started(sr->persist, s);
     if (first) cd_sim_notify(s);
     const double t0 = cd_http_now();
     run_one(sr, i);
@@ -149,15 +186,15 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
   cd_sim_unref(s);
 }
 
-/* Study entry in the store with its first jobs: one per worker (at most one
- * per run); 503 when the queue takes none. */
-cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
-  cd_server *srv = rq->srv;
+/* A study entry (queued) for st, which it takes; NULL when out of memory. */
+static cd_sim *study_new(cd_study *st, cd_pool *pool, cd_metrics *metrics, double max_wall,
+                         cd_persist *persist) {
   study_run *sr = calloc(1, sizeof *sr);
   cd_spec none;
   memset(&none, 0, sizeof none);
   cd_sim *s = sr ? cd_sim_new(&none, NULL) : NULL;
   if (sr) {
+    pthread_mutex_init(&sr->runs_mu, NULL);
     sr->st = *st;
     memset(st, 0, sizeof *st);
     sr->n = sr->st.nvariant + sr->st.ntwin;
@@ -169,28 +206,53 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
     else
       cd_study_free(st);
     cd_sim_unref(s);
-    *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
-                           NULL, NULL);
     return NULL;
   }
-  sr->pool = srv->pool;
-  sr->metrics = srv->metrics;
-  sr->max_wall = srv->cfg.max_wall;
+  sr->pool = pool;
+  sr->metrics = metrics;
+  sr->max_wall = max_wall;
+  sr->persist = persist;
   sr->t0 = cd_http_now();
   s->ext = sr;
   s->ext_free = study_free;
-  cd_store_put(srv->studies, s);
-  int lanes = cd_pool_workers(srv->pool), queued = 0;
+  return s;
+}
+
+/* Queues the first jobs of s: one per worker (at most one per run); the
+ * number queued. */
+static int start_lanes(cd_sim *s) {
+  study_run *sr = s->ext;
+  int lanes = cd_pool_workers(sr->pool), queued = 0;
   if (lanes > sr->n) lanes = sr->n;
   for (int k = 0; k < lanes; k++) {
     cd_sim_ref(s);
-    if (cd_pool_call(srv->pool, lane, s) != 0) {
+    if (cd_pool_call(sr->pool, lane, s) != 0) {
       cd_sim_unref(s);
       break;
     }
     queued++;
   }
-  if (queued == 0) {
+  return queued;
+}
+
+/* Study entry in the store, committed to the durable store with its text,
+ * with its first jobs; 503 when the queue takes none. */
+cd_sim *cd_study_start(cd_req *rq, cd_study *st, const char *text, size_t len,
+                       enum MHD_Result *ret) {
+  cd_server *srv = rq->srv;
+  cd_sim *s = study_new(st, srv->pool, srv->metrics, srv->cfg.max_wall, srv->persist);
+  if (!s) {
+    *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
+                           NULL, NULL);
+    return NULL;
+  }
+  if (cd_http_commit(rq, s, CD_DB_STUDY, text, len, ret) != 0) {
+    cd_sim_unref(s);
+    return NULL;
+  }
+  cd_store_put(srv->studies, s);
+  if (start_lanes(s) == 0) {
+    cd_persist_drop(srv->persist, s);
     cd_store_remove(srv->studies, s);
     cd_sim_unref(s);
     *ret = cd_http_problem(rq, 503, "busy", "Service Unavailable",
@@ -200,13 +262,63 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
   return s;
 }
 
-/* The first runs that have samples, as the overlay charts take them. */
-static int overlay_runs(study_run *sr, int *idx) {
-  int k = 0;
-  for (int i = 0; i < sr->st.nvariant && k < MAX_OVERLAY; i++)
-    if (sr->runs[i].m && sr->runs[i].r.n > 0) idx[k++] = i;
-  return k;
+/* A study entry of a stored job: its text parsed again; an ended one with
+ * its comparison and the charts drawn before, its runs made again only
+ * when needed. */
+cd_sim *cd_study_from_store(cd_persist *p, const cd_db_job *j, cd_pool *pool, cd_metrics *metrics,
+                            double max_wall, char *why, size_t whylen) {
+  cd_study st;
+  cd_errors err;
+  cd_errors_init(&err);
+  cd_status rc = cd_study_parse(j->spec, j->spec_len, NULL, &st, &err);
+  if (rc != CD_OK) {
+    snprintf(why, whylen, "the study no longer parses with this build: %s: %s",
+             err.n ? err.e[0].path : "", err.n ? err.e[0].rule : cd_status_name(rc));
+    cd_errors_free(&err);
+    return NULL;
+  }
+  cd_errors_free(&err);
+  cd_sim *s = study_new(&st, pool, metrics, max_wall, p);
+  if (!s) {
+    snprintf(why, whylen, "out of memory");
+    return NULL;
+  }
+  study_run *sr = s->ext;
+  memcpy(s->id, j->id, sizeof s->id);
+  s->persist = 1;
+  s->attempt = j->attempts;
+  if (j->state == CD_DB_DONE || j->state == CD_DB_FAILED) {
+    sr->json = cd_persist_blob(p, s->id, "result", &sr->json_len);
+    size_t ml = 0;
+    char *meta = cd_persist_blob(p, s->id, "meta", &ml);
+    cJSON *o = meta ? cJSON_Parse(meta) : NULL;
+    free(meta);
+    sr->wall_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "wall_s"));
+    double failed = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "failed"));
+    atomic_store(&sr->failed, failed == failed ? (int)failed : 0);
+    double ov = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "overlay"));
+    sr->overlay_n = ov == ov ? (int)ov : 0;
+    cJSON_Delete(o);
+    for (int k = 0; k < NCHART; k++) {
+      char name[32];
+      snprintf(name, sizeof name, "chart:%s", chart_names[k]);
+      sr->png[k].buf = (unsigned char *)cd_persist_blob(p, s->id, name, &sr->png[k].len);
+    }
+    s->state = sr->json ? CD_SIM_DONE : CD_SIM_FAILED;
+    if (!sr->json)
+      snprintf(s->res.failure.message, sizeof s->res.failure.message, "%.*s",
+               (int)sizeof s->res.failure.message - 1, j->error);
+    atomic_store(&sr->next, sr->n);
+    atomic_store(&sr->done, sr->n);
+    atomic_store(&s->progress, 1.0);
+    sr->runs_missing = 1;
+  }
+  return s;
 }
+
+/* Starts the runs of a study taken up from the store. */
+int cd_study_resume(cd_sim *s) { return start_lanes(s) > 0 ? 0 : -1; }
+
 
 static const char *const state_names[] = {"queued", "running", "done", "failed"};
 
@@ -241,8 +353,7 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
       snprintf(url, sizeof url, "%s/images/%s.png", base, chart_names[k]);
       cJSON_AddStringToObject(im, chart_names[k], url);
     }
-    int idx[MAX_OVERLAY];
-    const int nov = overlay_runs(sr, idx);
+    const int nov = sr->overlay_n;
     cJSON *ov = cJSON_AddObjectToObject(o, "overlay");
     cJSON_AddNumberToObject(ov, "runs", nov);
     cJSON_AddNumberToObject(ov, "of", sr->st.nvariant);
@@ -416,7 +527,7 @@ cd_sim *cd_study_after_parse(cd_req *rq, enum MHD_Result *ret) {
     return NULL;
   }
   ps->taken = 1;
-  cd_sim *s = cd_study_start(rq, &ps->st, ret);
+  cd_sim *s = cd_study_start(rq, &ps->st, ps->text, ps->len, ret);
   if (!s) return NULL;
   cd_sim_unref(e);
   rq->sim = s;
@@ -443,14 +554,11 @@ enum MHD_Result cd_api_studies(cd_req *rq) {
   return send_study(rq, rq->sim, 201);
 }
 
-/* Looks the study {id} up into rq->sim; 404 queued when absent. */
+/* Looks the study {id} up into rq->sim; 404 (410) queued when absent. */
 static int lookup(cd_req *rq, enum MHD_Result *ret) {
   if (rq->sim) return 1;
-  rq->sim = cd_store_get(rq->srv->studies, rq->par[0]);
-  if (rq->sim) return 1;
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                         "no study with this id (it may have been evicted)", NULL, NULL);
-  return 0;
+  rq->sim = cd_http_find_study(rq, rq->par[0], ret);
+  return rq->sim != NULL;
 }
 
 /* GET /api/v1/studies/{id} */
@@ -470,6 +578,7 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   part *p = arg;
   study_run *sr = p->s->ext;
   const double t0 = cd_http_now();
+  need_runs(sr);
   int idx[MAX_OVERLAY];
   const int n = overlay_runs(sr, idx);
   const cd_model *models[MAX_OVERLAY];
@@ -490,6 +599,9 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   if (rc == 0 && png) {
     sr->png[p->k].buf = png;
     sr->png[p->k].len = len;
+    char name[32];
+    snprintf(name, sizeof name, "chart:%s", chart_names[p->k]);
+    cd_persist_put_blob(sr->persist, p->s, name, png, len);
   } else {
     free(png);
     sr->png[p->k].failed = 1;
@@ -507,6 +619,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)r, (void)size;
   part *p = arg;
   study_run *sr = p->s->ext;
+  need_runs(sr);
   run *j = &sr->runs[p->k];
   const cd_variant *v = &sr->st.v[p->k];
   const double t0 = cd_http_now();
@@ -583,8 +696,7 @@ enum MHD_Result cd_api_study_image(cd_req *rq) {
   cd_sim *s = rq->sim;
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
   study_run *sr = s->ext;
-  int idx[MAX_OVERLAY];
-  if (s->state != CD_SIM_DONE || overlay_runs(sr, idx) == 0)
+  if (s->state != CD_SIM_DONE || sr->overlay_n == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "no run of this study has samples to draw", NULL, NULL);
   return cd_http_lazy_png(rq, s, &sr->png[k], "s", k, "chart", queue_chart);

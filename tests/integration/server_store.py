@@ -1,0 +1,276 @@
+"""The durable store (--data DIR, SQLite): what a server accepted survives
+kill -9. 20 asynchronous jobs accepted, kill -9 at once, a restart on the
+same folder: all 20 finish, each result equal to `cranesim run` of its
+spec; a result, its CSV and a picture, a study and a report made before
+the crash are served the same after it. Content addressing (a repeated
+spec is answered from the store unless ?fresh=1), retention (410 Gone with
+when and why, 404 for an id that never existed), --max-attempts, a
+truncated, foreign or newer database refused at start with a clear
+message, and a full disk: 507 to new jobs, none of the accepted lost."""
+import json
+import os
+import shutil
+import signal
+import sqlite3
+import subprocess
+import time
+
+from server_lib import CLI, OUT, ROOT, Checks, Server, short_spec
+
+T = Checks()
+ok = T.check
+SAN = os.environ.get("CD_SANITIZED") == "1"
+API = "/api/v1"
+
+
+def folder(name):
+    d = os.path.join(OUT, "store-%s-%d" % (name, os.getpid()))
+    shutil.rmtree(d, ignore_errors=True)
+    return d
+
+
+def wait_done(srv, ids, timeout=240):
+    """Polls every id until it has ended; {id: document}."""
+    docs, deadline = {}, time.time() + timeout
+    while time.time() < deadline and len(docs) < len(ids):
+        for i in ids:
+            if i in docs:
+                continue
+            st, _, body = srv.get(API + "/simulations/" + i)
+            if st == 200:
+                d = json.loads(body)
+                if d["status"] in ("done", "failed"):
+                    docs[i] = d
+        time.sleep(0.1)
+    return docs
+
+
+def physics(result):
+    """A result without its one measured field (summary.engine_ms: the wall
+    time of the run, different on every run)."""
+    r = json.loads(json.dumps(result))
+    r.get("summary", {}).pop("engine_ms", None)
+    return r
+
+
+def cli_result(spec):
+    """The result of `cranesim run` of spec (parsed JSON)."""
+    p = os.path.join(OUT, "store-spec-%d.json" % os.getpid())
+    o = p + ".out"
+    with open(p, "w") as f:
+        json.dump(spec, f)
+    subprocess.run([CLI, "run", p, "-o", o], check=True, cwd=ROOT, capture_output=True)
+    with open(o) as f:
+        r = json.load(f)
+    os.unlink(p)
+    os.unlink(o)
+    return r
+
+
+def start_fails(data, why):
+    """The server refuses to start on data: exit status 1 (not a signal) and
+    a message naming the file and the reason."""
+    p = subprocess.run([os.path.join(ROOT, os.environ.get("CD_SERVER_BIN", "build/crane-server")),
+                        "--port", "0", "--data", data], cwd=ROOT, capture_output=True, timeout=60)
+    err = p.stderr.decode()
+    ok(p.returncode == 1, "%s: exit status 1, not %d (%s)" % (why, p.returncode, err.strip()))
+    ok("cranedyn.db" in err, "%s: the message names the file: %r" % (why, err.strip()))
+    return err
+
+
+def crash_and_restart():
+    d = folder("crash")
+    srv = Server("--data", d, "--workers", "2")
+    # made before the crash: a finished run, its picture, CSV, a study, a report
+    first = short_spec(0.4)
+    st, _, body = srv.post_json(API + "/simulations", first)
+    ok(st == 201, "sync run 201 (%d)" % st)
+    done = json.loads(body)
+    sid = done["id"]
+    png = srv.get(API + "/simulations/%s/images/final.png" % sid)
+    ok(png[0] == 200 and png[2][:4] == b"\x89PNG", "a picture drawn before the crash")
+    csv = srv.get(API + "/simulations/%s/result.csv" % sid)
+    ok(csv[0] == 200 and len(csv[2]) > 100, "the CSV before the crash")
+    rep = srv.post_json(API + "/reports?format=html", {"simulation": sid})
+    ok(rep[0] == 200 and b"<html" in rep[2][:400].lower(), "a report before the crash (%d)" % rep[0])
+    st, _, body = srv.post_json(API + "/studies?wait=1", {"builtin": "rigid-vs-flexible"},
+                                timeout=300)
+    ok(st == 201, "a study before the crash (%d)" % st)
+    study = json.loads(body) if st == 201 else {}
+    chart = srv.get(API + "/studies/%s/images/z.png" % study.get("id", "x"))
+    ok(chart[0] == 200, "a study chart before the crash (%d)" % chart[0])
+    # 20 asynchronous jobs, then kill -9 at once
+    specs, ids = [], []
+    for k in range(20):
+        s = short_spec(0.25 + 0.01 * k)
+        st, _, body = srv.post_json(API + "/simulations?async=1", s)
+        if ok(st == 202, "async job %d accepted (%d)" % (k, st)):
+            ids.append(json.loads(body)["id"])
+            specs.append(s)
+    srv.proc.send_signal(signal.SIGKILL)
+    srv.stop()
+    srv = Server("--data", d, "--workers", "2")
+    docs = wait_done(srv, ids)
+    ok(len(docs) == 20, "all 20 accepted jobs ended after the restart (%d)" % len(docs))
+    same = 0
+    for i, s in zip(ids, specs):
+        if i in docs and docs[i]["status"] == "done" and physics(docs[i]["result"]) == physics(cli_result(s)):
+            same += 1
+    ok(same == 20, "each of the 20 equals cranesim run of its spec (%d of 20)" % same)
+    # what was made before the crash, served after it
+    st, _, body = srv.get(API + "/simulations/" + sid)
+    ok(st == 200 and json.loads(body)["result"] == done["result"], "the run before the crash")
+    p2 = srv.get(API + "/simulations/%s/images/final.png" % sid)
+    ok(p2[0] == 200 and p2[2] == png[2], "its picture, the same bytes")
+    c2 = srv.get(API + "/simulations/%s/result.csv" % sid)
+    ok(c2[0] == 200 and c2[2] == csv[2], "its CSV, the same bytes")
+    r2 = srv.post_json(API + "/reports?format=html", {"simulation": sid})
+    ok(r2[0] == 200 and r2[2] == rep[2], "its report, the same bytes")
+    p3 = srv.get(API + "/simulations/%s/images/trajectory.png" % sid)
+    ok(p3[0] == 200 and p3[2][:4] == b"\x89PNG", "a picture not drawn before: drawn after (%d)" % p3[0])
+    if study:
+        st, _, body = srv.get(API + "/studies/" + study["id"])
+        ok(st == 200 and json.loads(body).get("result") == study["result"],
+           "the study before the crash (%d)" % st)
+        ch2 = srv.get(API + "/studies/%s/images/z.png" % study["id"])
+        ok(ch2[0] == 200 and ch2[2] == chart[2], "its chart, the same bytes (%d)" % ch2[0])
+    m = srv.get("/metrics")[2].decode()
+    ok("cranedyn_store_bytes" in m and "cranedyn_job_attempts_total" in m, "store metrics listed")
+    h = json.loads(srv.get(API + "/health")[2])
+    ok(h["store"]["backend"] == "sqlite" and h["store"]["reachable"] is True,
+       "health names the backend, reachable: %r" % h["store"])
+    # content addressing: the same spec answered from the store, unless ?fresh=1
+    st, _, body = srv.post_json(API + "/simulations", first)
+    ok(st == 201 and json.loads(body)["id"] == sid, "a repeated spec answered from the store")
+    st, _, body = srv.post_json(API + "/simulations?fresh=1", first)
+    ok(st == 201 and json.loads(body)["id"] != sid and physics(json.loads(body)["result"]) == physics(done["result"]),
+       "?fresh=1 runs it again: a new id, the same result")
+    st, _, _ = srv.get(API + "/simulations/" + "0" * 32)
+    ok(st == 404, "an id that never existed: 404 (%d)" % st)
+    rc, log = srv.stop()
+    ok(rc == 0, "clean stop (%d)" % rc)
+    return d, ids[0]
+
+
+def max_attempts(d, some_id):
+    """A job left running by as many dead processes as --max-attempts
+    allows (the rows a crash leaves, written here) fails with a reason."""
+    db = sqlite3.connect(os.path.join(d, "cranedyn.db"))
+    db.execute("UPDATE jobs SET state = 1, attempts = 2 WHERE id = ?", (some_id,))
+    db.execute("DELETE FROM blobs WHERE job = ?", (some_id,))
+    db.commit()
+    db.close()
+    srv = Server("--data", d, "--max-attempts", "2")
+    st, _, body = srv.get(API + "/simulations/" + some_id)
+    doc = json.loads(body) if st == 200 else {}
+    ok(doc.get("status") == "failed" and "2 attempts" in doc.get("failure", {}).get("message", ""),
+       "a job whose attempts are used up fails with the reason: %r" % doc.get("failure"))
+    ok("cranedyn_jobs_given_up_total 1" in srv.get("/metrics")[2].decode(), "counted as given up")
+    srv.stop()
+
+
+def retention():
+    d = folder("keep")
+    srv = Server("--data", d, "--keep-bytes", "200000")
+    ids = []
+    for k in range(4):
+        st, _, body = srv.post_json(API + "/simulations", short_spec(0.3 + 0.05 * k))
+        ids.append(json.loads(body)["id"])
+    deadline, st = time.time() + 20, 200
+    while time.time() < deadline and st != 410:
+        st, _, body = srv.get(API + "/simulations/" + ids[0])
+        time.sleep(0.2)
+    doc = json.loads(body)
+    ok(st == 410 and "removed_at" in doc and "--keep-bytes" in doc.get("detail", ""),
+       "the oldest result removed by --keep-bytes answers 410 with when and why: %d %r" % (st, doc))
+    st, _, _ = srv.get(API + "/simulations/" + ids[-1])
+    ok(st == 200, "the newest is kept (%d)" % st)
+    srv.stop()
+
+
+def refused_files():
+    d = folder("foreign")
+    os.makedirs(d)
+    with open(os.path.join(d, "cranedyn.db"), "wb") as f:
+        f.write(b"these are not the bytes of a database\n" * 200)
+    start_fails(d, "a foreign file")
+    # a cranedyn database cut short
+    d = folder("trunc")
+    srv = Server("--data", d)
+    for k in range(3):
+        srv.post_json(API + "/simulations", short_spec(0.3 + 0.05 * k))
+    srv.stop()
+    p = os.path.join(d, "cranedyn.db")
+    size = os.path.getsize(p)
+    with open(p, "r+b") as f:
+        f.truncate(size // 2)
+    err = start_fails(d, "a truncated database")
+    ok("damaged" in err or "foreign" in err, "says it is damaged: %r" % err.strip())
+    # another application's SQLite database
+    d = folder("other")
+    os.makedirs(d)
+    db = sqlite3.connect(os.path.join(d, "cranedyn.db"))
+    db.execute("CREATE TABLE t(x)")
+    db.commit()
+    db.close()
+    err = start_fails(d, "another application's database")
+    ok("another application" in err, "says whose: %r" % err.strip())
+    # a newer schema
+    d = folder("newer")
+    Server("--data", d).stop()
+    db = sqlite3.connect(os.path.join(d, "cranedyn.db"))
+    db.execute("PRAGMA user_version = 99")
+    db.commit()
+    db.close()
+    err = start_fails(d, "a newer schema")
+    ok("newer" in err and "99" in err, "says it is newer: %r" % err.strip())
+
+
+def full_disk():
+    """A 4 MiB tmpfs (or, where mounting is not allowed, a file size limit):
+    new jobs get 507 once it is full; every accepted job still ends, and a
+    restart on the same folder (with room again) serves all of them."""
+    d = folder("full")
+    os.makedirs(d)
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", d],
+                             capture_output=True).returncode == 0
+    wrap = () if mounted else ("prlimit", "--fsize=4194304", "--")
+    try:
+        srv = Server("--data", d, "--workers", "2", wrap=wrap)
+        accepted, refused, other = [], 0, 0
+        for k in range(200):
+            st, _, body = srv.post_json(API + "/simulations?async=1", short_spec(0.2 + 0.002 * k))
+            if st == 202:
+                accepted.append(json.loads(body)["id"])
+            elif st in (507, 503):
+                refused += 1
+                if refused >= 5:
+                    break
+            else:
+                other += 1
+        ok(refused >= 5 and other == 0, "a full disk: 507/503 to new jobs (%d refused, %d other, %d "
+           "accepted, %s)" % (refused, other, len(accepted), "tmpfs" if mounted else "prlimit"))
+        docs = wait_done(srv, accepted)
+        ok(len(docs) == len(accepted) and all(x["status"] == "done" for x in docs.values()),
+           "every accepted job ends on the full disk (%d of %d)" % (len(docs), len(accepted)))
+        rc, _ = srv.stop()
+        ok(rc == 0, "clean stop on a full disk (%d)" % rc)
+        if mounted:
+            subprocess.run(["mount", "-o", "remount,size=64m", d], check=True)
+        srv = Server("--data", d, "--workers", "2")
+        docs = wait_done(srv, accepted)
+        ok(len(docs) == len(accepted) and all(x["status"] == "done" for x in docs.values()),
+           "none of the accepted lost after a restart with room (%d of %d)" % (len(docs),
+                                                                              len(accepted)))
+        srv.stop()
+    finally:
+        if mounted:
+            subprocess.run(["umount", d])
+
+
+d, some = crash_and_restart()
+max_attempts(d, some)
+retention()
+refused_files()
+full_disk()
+T.finish()
