@@ -172,8 +172,11 @@ asan:
 	$(Q)$(MAKE) --no-print-directory SANITIZE=address,undefined OPT=-O1 test-bins-san
 	$(Q)for t in $(subst build/,build/san/,$(TEST_BINS)); do $$t || exit 1; done
 
+# make run keeps its jobs and results in var/cranedyn.db (git-ignored), so
+# they survive a restart; RUN_DATA= (empty) runs in memory only.
+RUN_DATA ?= var
 run: deps all
-	$(Q)./$(SERVERBIN) --bind 127.0.0.1 --port 8080 --static static
+	$(Q)./$(SERVERBIN) --bind 127.0.0.1 --port 8080 --static static $(if $(RUN_DATA),--data $(RUN_DATA))
 
 bench: all $(BENCH_ENGINE) $(RENDER_BENCH)
 	$(Q)bash bench/run.sh
