@@ -26,7 +26,7 @@ endif
 
 PKG_ENGINE := libcjson
 PKG_RENDER := osmesa glu libpng cairo
-PKG_SERVER := libmicrohttpd sqlite3
+PKG_SERVER := libmicrohttpd sqlite3 libpq
 pc = $(shell pkg-config --cflags $(1) 2>/dev/null)
 pl = $(shell pkg-config --libs $(1) 2>/dev/null)
 

@@ -357,7 +357,7 @@ static enum MHD_Result simulations(cd_req *rq) {
       return ret;
     }
     cd_store_put(rq->srv->store, s);
-    if (cd_pool_submit(rq->srv->pool, CD_JOB_SIMULATE, s, -1) != 0) {
+    if (cd_persist_submit(rq->srv->persist, rq->srv->pool, s) != 0) {
       cd_persist_drop(rq->srv->persist, s);
       cd_store_remove(rq->srv->store, s);
       cd_sim_unref(s);

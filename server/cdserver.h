@@ -39,6 +39,8 @@ typedef struct {
   int max_attempts;       /* starts of one job before it fails for good */
   double keep_days;       /* finished jobs older than this removed (0 = kept) */
   long long keep_bytes;   /* oldest finished removed beyond this (0 = no bound) */
+  const char *database;   /* PostgreSQL URL of a shared store (a fleet), or NULL */
+  double lease_s;         /* a fleet's lease on a running job, s */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);
@@ -89,6 +91,8 @@ typedef struct cd_sim {
   int persist;             /* the entry is a job of the durable store */
   int attempt;             /* its lease: the attempt this process runs */
   int samples;             /* samples of the run, also when res is not loaded */
+  int remote;              /* (mu) a job of a shared queue not run here (yet) */
+  int claimed;             /* this process claimed it (the claim was its start) */
   int res_missing;         /* (res_mu) loaded from the store without its series */
   pthread_mutex_t res_mu;  /* guards reloading res */
 } cd_sim;
@@ -176,6 +180,9 @@ void cd_job_render(cd_sim *s, cd_renderer **renderer, int k, const int size[2]);
 void cd_persist_started(cd_persist *p, cd_sim *s);
 void cd_persist_ended(cd_persist *p, cd_sim *s);
 void cd_persist_png(cd_persist *p, cd_sim *s, int k);
+/* Queues the simulation job s: on the pool, or for a shared queue in the
+ * database (any instance's worker claims it). 0 ok, -1 queue full. */
+int cd_persist_submit(cd_persist *p, cd_pool *pool, cd_sim *s);
 
 /* --------------------------------------------------------------- metrics */
 enum {

@@ -37,6 +37,7 @@ void cd_server_config_defaults(cd_server_config *c) {
   c->max_variants = 1000;
   c->cache_bytes = (size_t)256 << 20;
   c->max_attempts = 3;
+  c->lease_s = 10;
 }
 
 /* Adds the CORS headers when the request's Origin is the allowed one. */

@@ -134,6 +134,8 @@ void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const
  * reason in why. */
 cd_sim *cd_study_from_store(cd_persist *p, const cd_db_job *j, cd_pool *pool, cd_metrics *metrics,
                             double max_wall, char *why, size_t whylen);
+/* Fills a study entry with what the store keeps of its ended job. */
+void cd_study_fill(cd_persist *p, cd_sim *s, const cd_db_job *j);
 /* Starts the runs of a study entry taken up from the store. 0 ok. */
 int cd_study_resume(cd_sim *s);
 /* Commits the job s (kind CD_DB_SIM or CD_DB_STUDY, with the text as

@@ -13,7 +13,8 @@ static void usage(FILE *f) {
   fputs("usage: crane-server [--bind ADDR] [--port N] [--workers N] [--queue N]\n"
         "                    [--max-body BYTES] [--max-steps N] [--max-wall S]\n"
         "                    [--store N] [--static DIR] [--cors ORIGIN] [--token TOKEN]\n"
-        "                    [--max-variants N] [--data DIR] [--cache-bytes N]\n"
+        "                    [--max-variants N] [--data DIR | --database URL] [--lease S]\n"
+        "                    [--cache-bytes N]\n"
         "                    [--max-attempts N] [--keep-days D] [--keep-bytes N]\n"
         "  --bind      address to listen on (default 127.0.0.1: loopback only)\n"
         "  --port      TCP port, 0 = ephemeral (default 8080); printed first on stdout\n"
@@ -25,6 +26,9 @@ static void usage(FILE *f) {
         "  --store     finished results kept in memory without --data (default 64)\n"
         "  --data DIR  keep every job and result in DIR/cranedyn.db (SQLite, WAL): they\n"
         "              survive a restart; without it results live in memory only\n"
+        "  --database URL    a fleet's shared store: postgresql://... (also the environment's\n"
+        "              CRANEDYN_DATABASE); any number of instances share its queue\n"
+        "  --lease S   a fleet's lease on a running job, renewed while it runs (default 10)\n"
         "  --cache-bytes N   bytes of results held in memory (default 268435456)\n"
         "  --max-attempts N  starts of a job cut short by a crash before it fails (default 3)\n"
         "  --keep-days D     remove finished jobs older than D days (default: keep)\n"
@@ -80,6 +84,10 @@ int main(int argc, char **argv) {
       c.max_variants = (int)num(a, v, 1, CD_MAX_VARIANTS);
     else if (!strcmp(a, "--data") && v)
       c.data_dir = v;
+    else if (!strcmp(a, "--database") && v)
+      c.database = v;
+    else if (!strcmp(a, "--lease"))
+      c.lease_s = num(a, v, 0.5, 3600);
     else if (!strcmp(a, "--cache-bytes"))
       c.cache_bytes = (size_t)num(a, v, 0, 1e15);
     else if (!strcmp(a, "--max-attempts"))
@@ -117,7 +125,14 @@ int main(int argc, char **argv) {
   signal(SIGPIPE, SIG_IGN);
   signal(SIGXFSZ, SIG_IGN); /* a file size limit is a full disk to the store, not a crash */
 
-  char err[256];
+  if (!c.database) c.database = getenv("CRANEDYN_DATABASE");
+  if (c.database && !*c.database) c.database = NULL;
+  if (c.data_dir && c.database) {
+    fprintf(stderr, "crane-server: --data and --database (or CRANEDYN_DATABASE) name two "
+                    "stores: choose one\n");
+    return 2;
+  }
+  char err[512];
   cd_server *s = cd_server_start(&c, err, sizeof err);
   if (!s) {
     fprintf(stderr, "crane-server: %s\n", err);
@@ -127,7 +142,9 @@ int main(int argc, char **argv) {
   fflush(stdout);
   fprintf(stderr, "crane-server %s listening on %s:%d (%d workers, queue %d)\n", CD_VERSION, c.bind,
           cd_server_port(s), c.workers, c.queue);
-  if (c.data_dir)
+  if (c.database)
+    fprintf(stderr, "crane-server: jobs and results kept in the shared PostgreSQL store\n");
+  else if (c.data_dir)
     fprintf(stderr, "crane-server: jobs and results kept in %s/cranedyn.db\n", c.data_dir);
   else
     fprintf(stderr, "crane-server: no --data: jobs and results are kept in memory only and "

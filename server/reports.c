@@ -136,7 +136,7 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
       s = NULL;
     } else {
       cd_store_put(srv->store, s);
-      if (cd_pool_submit(srv->pool, CD_JOB_SIMULATE, s, -1) != 0) {
+      if (cd_persist_submit(srv->persist, srv->pool, s) != 0) {
         cd_persist_drop(srv->persist, s);
         cd_store_remove(srv->store, s);
         cd_sim_unref(s);

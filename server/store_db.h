@@ -92,17 +92,32 @@ typedef struct cd_db_ops {
   int (*stats)(cd_db *db, long long *bytes, long *unfinished);
   /* Is the database reachable? CD_DB_OK or an error. */
   int (*ping)(cd_db *db);
+  /* A shared queue (NULL for a backend of one process, whose jobs run where
+   * they were accepted): takes the oldest queued simulation, or one whose
+   * lease ran out (*expired = 1), as this process's with a new attempt
+   * and a lease of lease_s; CD_DB_OK with the job, ABSENT when none. */
+  int (*claim)(cd_db *db, double lease_s, cd_db_job *j, int *expired);
+  /* Renews the leases of every job this process runs. */
+  int (*renew)(cd_db *db, double lease_s);
+  /* Waits up to timeout_s for news: a job queued (*work = 1), jobs ended
+   * (their ids, up to max, in ids: *nids), or wake_fd readable. */
+  int (*wait)(cd_db *db, double timeout_s, int wake_fd, int *work, char (*ids)[33], int max,
+              int *nids);
 } cd_db_ops;
 
 struct cd_db {
   const cd_db_ops *ops;
-  char where[256]; /* the file or URL, for messages */
+  char where[256]; /* the file or URL (without its password), for messages */
   char err[512];   /* the last error's message */
+  double lease_s;  /* a shared queue's lease on a job, s (renewed while it runs) */
 };
 
 /* Opens DIR/cranedyn.db (creating DIR and the file, migrating the schema).
  * NULL with a message in err. */
 cd_db *cd_db_open_sqlite(const char *dir, char *err, size_t errlen);
+/* Connects to a PostgreSQL URL (postgresql://...), migrating the schema
+ * (one instance at a time). NULL with a message in err. */
+cd_db *cd_db_open_pg(const char *url, char *err, size_t errlen);
 
 /* The schema version this build writes (and the newest it reads). */
 enum { CD_DB_SCHEMA = 1 };

@@ -10,10 +10,12 @@
 #include "store_db.h"
 
 #include <cJSON.h>
+#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 struct cd_persist {
   cd_db *db;
@@ -24,8 +26,11 @@ struct cd_persist {
   cd_pool *pool;
   cd_metrics *metrics;
   double max_wall;
-  pthread_t janitor;
+  pthread_t janitor, dispatcher;
   int running;       /* the janitor thread was started */
+  int dispatching;   /* the dispatcher thread was started (a shared queue) */
+  int shared;        /* the backend is a shared queue: jobs are claimed */
+  int wake_fd[2];    /* wakes the dispatcher: a worker is free */
   pthread_mutex_t mu; /* guards stopping and pending */
   pthread_cond_t wake;
   int stopping;
@@ -37,9 +42,11 @@ struct cd_persist {
 /* The durable store of the flags (NULL with err[0] == 0 when there is none). */
 cd_persist *cd_persist_open(const cd_server_config *c, char *err, size_t errlen) {
   err[0] = 0;
-  if (!c->data_dir) return NULL;
-  cd_db *db = cd_db_open_sqlite(c->data_dir, err, errlen);
+  if (!c->data_dir && !c->database) return NULL;
+  cd_db *db = c->database ? cd_db_open_pg(c->database, err, errlen)
+                          : cd_db_open_sqlite(c->data_dir, err, errlen);
   if (!db) return NULL;
+  db->lease_s = c->lease_s > 0 ? c->lease_s : 10;
   cd_persist *p = calloc(1, sizeof *p);
   if (!p) {
     db->ops->close(db);
@@ -51,6 +58,14 @@ cd_persist *cd_persist_open(const cd_server_config *c, char *err, size_t errlen)
   p->keep_days = c->keep_days;
   p->keep_bytes = c->keep_bytes;
   p->max_wall = c->max_wall;
+  p->shared = db->ops->claim != NULL;
+  p->wake_fd[0] = p->wake_fd[1] = -1;
+  if (p->shared && pipe2(p->wake_fd, O_NONBLOCK | O_CLOEXEC) != 0) {
+    db->ops->close(db);
+    free(p);
+    snprintf(err, errlen, "cannot make the dispatcher's pipe");
+    return NULL;
+  }
   pthread_mutex_init(&p->mu, NULL);
   pthread_cond_init(&p->wake, NULL);
   return p;
@@ -88,8 +103,23 @@ void cd_persist_drop(cd_persist *p, cd_sim *s) {
   s->persist = 0;
 }
 
+/* Wakes the dispatcher (a worker became free). */
+static void wake_dispatcher(cd_persist *p) {
+  if (p->shared && write(p->wake_fd[1], "w", 1) < 0) {
+    /* full pipe: it is awake already */
+  }
+}
+
+int cd_persist_submit(cd_persist *p, cd_pool *pool, cd_sim *s) {
+  if (!p || !p->shared || !s->persist) return cd_pool_submit(pool, CD_JOB_SIMULATE, s, -1);
+  pthread_mutex_lock(&s->mu);
+  s->remote = 1; /* in the shared queue: whichever instance has a free worker claims it */
+  pthread_mutex_unlock(&s->mu);
+  return 0;
+}
+
 void cd_persist_started(cd_persist *p, cd_sim *s) {
-  if (!p || !s->persist) return;
+  if (!p || !s->persist || s->claimed) return; /* a claim is the start */
   int a = 0, rc = p->db->ops->job_start(p->db, s->id, &a);
   atomic_fetch_add(&p->attempts, 1);
   if (rc == CD_DB_OK)
@@ -119,8 +149,16 @@ static char *meta_json(cd_sim *s) {
 void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,
                     int nblob) {
   if (!p || !s->persist) return;
-  int rc = p->db->ops->job_end(p->db, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
-                               done ? NULL : error, b, nblob);
+  /* the database may be restarting: try again for a minute (the lease
+   * keeps the job ours meanwhile only while the renewals get through) */
+  int rc;
+  for (int t = 0;; t++) {
+    rc = p->db->ops->job_end(p->db, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
+                             done ? NULL : error, b, nblob);
+    if (rc != CD_DB_ERROR || !p->shared || t >= 240) break;
+    usleep(250000);
+  }
+  wake_dispatcher(p);
   if (rc == CD_DB_STALE)
     atomic_fetch_add(&p->stale, 1);
   else if (rc != CD_DB_OK)
@@ -252,6 +290,43 @@ static cd_sim *load(cd_persist *p, const cd_db_job *j, char *why, size_t whylen)
   return cd_study_from_store(p, j, p->pool, p->metrics, p->max_wall, why, whylen);
 }
 
+/* Brings an entry of a shared queue that runs elsewhere up to date: its
+ * state, and once ended its bytes (filled in place, so that the requests
+ * waiting on it are woken with them). */
+static void refresh(cd_persist *p, cd_sim *s) {
+  pthread_mutex_lock(&s->mu);
+  int todo = s->remote && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED;
+  pthread_mutex_unlock(&s->mu);
+  if (!todo) return;
+  pthread_mutex_lock(&s->res_mu); /* one refresh at a time */
+  cd_db_job j;
+  int rc = p->db->ops->job_get(p->db, s->id, &j);
+  if (rc == CD_DB_OK) {
+    pthread_mutex_lock(&s->mu);
+    todo = s->remote && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED;
+    pthread_mutex_unlock(&s->mu);
+    const int ended = j.state == CD_DB_DONE || j.state == CD_DB_FAILED;
+    if (todo && ended && cd_study_is(s)) {
+      cd_study_fill(p, s, &j);
+    } else if (todo && ended) {
+      load_ended(p, s, &j);
+      atomic_store(&s->progress, j.state == CD_DB_DONE ? 1.0 : j.progress);
+      pthread_mutex_lock(&s->mu);
+      s->state = s->json && j.state == CD_DB_DONE ? CD_SIM_DONE : CD_SIM_FAILED;
+      pthread_mutex_unlock(&s->mu);
+    } else if (todo && j.state == CD_DB_RUNNING) {
+      pthread_mutex_lock(&s->mu);
+      s->state = CD_SIM_RUNNING;
+      pthread_mutex_unlock(&s->mu);
+    }
+    cd_db_job_free(&j);
+    pthread_mutex_unlock(&s->res_mu);
+    if (todo) cd_sim_notify(s);
+    return;
+  }
+  pthread_mutex_unlock(&s->res_mu);
+}
+
 /* The entry id of this kind from its cache or the store (a new reference),
  * or NULL with *status 404 (never existed) or 410 (removed: *gone says
  * when and why), or 503 (the store cannot be read). */
@@ -259,6 +334,7 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
                            cd_db_job *gone) {
   *status = 404;
   cd_sim *s = cd_store_get(cache, id);
+  if (s && p && p->shared) refresh(p, s);
   if (s || !p || strlen(id) != CD_ID_HEX) return s;
   cd_db_job j;
   int rc = p->db->ops->job_get(p->db, id, &j);
@@ -276,6 +352,7 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
   cd_db_job_free(&j);
   if (!s) return NULL;
   atomic_fetch_add(&p->hits, 1);
+  if (p->shared && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED) s->remote = 1;
   cd_sim *again = cd_store_get(cache, id); /* loaded meanwhile by another request */
   if (again) {
     cd_sim_unref(s);
@@ -420,6 +497,83 @@ static void *janitor(void *arg) {
   return NULL;
 }
 
+/* Claims jobs while this process has a free worker: the claimed entry
+ * (accepted here, so with its waiters, or loaded) goes to the pool. */
+static void claim_work(cd_persist *p) {
+  while (cd_pool_running(p->pool) + cd_pool_queued(p->pool) < cd_pool_workers(p->pool)) {
+    cd_db_job j;
+    int expired = 0;
+    if (p->db->ops->claim(p->db, p->db->lease_s, &j, &expired) != CD_DB_OK) return;
+    atomic_fetch_add(&p->attempts, 1);
+    if (expired) atomic_fetch_add(&p->recovered, 1);
+    cd_store *cache = j.kind == CD_DB_STUDY ? p->studies : p->cache;
+    char why[600] = "";
+    cd_sim *s = NULL;
+    if (j.attempts > p->max_attempts)
+      snprintf(why, sizeof why,
+               "gave up after %d attempts (--max-attempts %d): each time the instance running "
+               "it stopped before the run ended",
+               j.attempts - 1, p->max_attempts);
+    else if (!(s = cd_store_get(cache, j.id)) && (s = load(p, &j, why, sizeof why)))
+      cd_store_put(cache, s);
+    if (s) {
+      pthread_mutex_lock(&s->mu);
+      s->remote = 0;
+      s->claimed = 1;
+      s->attempt = j.attempts;
+      pthread_mutex_unlock(&s->mu);
+      int rc = j.kind == CD_DB_STUDY ? cd_study_resume(s)
+                                     : cd_pool_submit(p->pool, CD_JOB_SIMULATE, s, -1);
+      if (rc != 0) /* no room after all: its lease runs out, then it is claimed again */
+        fprintf(stderr, "crane-server: store: no room for the claimed job %s\n", j.id);
+      cd_sim_unref(s);
+    } else {
+      p->db->ops->job_fail(p->db, j.id, why);
+      atomic_fetch_add(&p->given_up, 1);
+      cd_sim *c = cd_store_get(cache, j.id);
+      if (c) {
+        refresh(p, c);
+        cd_sim_unref(c);
+      }
+    }
+    cd_db_job_free(&j);
+  }
+}
+
+/* The dispatcher of a shared queue: claims work while workers are free,
+ * renews this process's leases, and waits for the database's news (a job
+ * queued, jobs ended elsewhere: those entries are brought up to date). */
+static void *dispatcher(void *arg) {
+  cd_persist *p = arg;
+  const double lease = p->db->lease_s;
+  double last_renew = 0;
+  for (;;) {
+    pthread_mutex_lock(&p->mu);
+    int stop = p->stopping;
+    pthread_mutex_unlock(&p->mu);
+    if (stop) break;
+    claim_work(p);
+    double now = cd_http_now();
+    if (now - last_renew >= lease / 3) {
+      p->db->ops->renew(p->db, lease);
+      last_renew = now;
+    }
+    int work = 0, nids = 0;
+    char ids[64][33];
+    double wait = lease / 3 - (cd_http_now() - last_renew);
+    p->db->ops->wait(p->db, wait > 0.05 ? wait : 0.05, p->wake_fd[0], &work, ids, 64, &nids);
+    for (int i = 0; i < nids; i++)
+      for (int c = 0; c < 2; c++) {
+        cd_sim *s = cd_store_get(c ? p->studies : p->cache, ids[i]);
+        if (s) {
+          refresh(p, s);
+          cd_sim_unref(s);
+        }
+      }
+  }
+  return NULL;
+}
+
 /* Takes the unfinished jobs up again and starts the janitor. 0 ok. */
 int cd_persist_attach(cd_persist *p, cd_pool *pool, cd_store *cache, cd_store *studies,
                       cd_metrics *metrics, char *err, size_t errlen) {
@@ -434,6 +588,13 @@ int cd_persist_attach(cd_persist *p, cd_pool *pool, cd_store *cache, cd_store *s
     return -1;
   }
   p->running = 1;
+  if (p->shared) {
+    if (pthread_create(&p->dispatcher, NULL, dispatcher, p) != 0) {
+      snprintf(err, errlen, "cannot start the store's dispatcher thread");
+      return -1;
+    }
+    p->dispatching = 1;
+  }
   return 0;
 }
 
@@ -446,6 +607,9 @@ void cd_persist_quiesce(cd_persist *p) {
   pthread_mutex_unlock(&p->mu);
   if (p->running) pthread_join(p->janitor, NULL);
   p->running = 0;
+  wake_dispatcher(p);
+  if (p->dispatching) pthread_join(p->dispatcher, NULL);
+  p->dispatching = 0;
 }
 
 /* Stops the janitor and closes the store (the jobs still pending stay
@@ -456,6 +620,8 @@ void cd_persist_close(cd_persist *p) {
   for (int i = 0; i < p->npending; i++) cd_sim_unref(p->pending[i]);
   free(p->pending);
   p->db->ops->close(p->db);
+  for (int i = 0; i < 2; i++)
+    if (p->wake_fd[i] >= 0) close(p->wake_fd[i]);
   pthread_cond_destroy(&p->wake);
   pthread_mutex_destroy(&p->mu);
   free(p);

@@ -262,6 +262,40 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, const char *text, size_t len,
   return s;
 }
 
+/* Fills the study entry s with what the store keeps of its ended job j:
+ * the comparison, counts, charts; its runs are made again when needed. */
+void cd_study_fill(cd_persist *p, cd_sim *s, const cd_db_job *j) {
+  study_run *sr = s->ext;
+  sr->json = cd_persist_blob(p, s->id, "result", &sr->json_len);
+  size_t ml = 0;
+  char *meta = cd_persist_blob(p, s->id, "meta", &ml);
+  cJSON *o = meta ? cJSON_Parse(meta) : NULL;
+  free(meta);
+  sr->wall_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "wall_s"));
+  double failed = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "failed"));
+  atomic_store(&sr->failed, failed == failed ? (int)failed : 0);
+  double ov = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "overlay"));
+  sr->overlay_n = ov == ov ? (int)ov : 0;
+  cJSON_Delete(o);
+  for (int k = 0; k < NCHART; k++) {
+    char name[32];
+    snprintf(name, sizeof name, "chart:%s", chart_names[k]);
+    sr->png[k].buf = (unsigned char *)cd_persist_blob(p, s->id, name, &sr->png[k].len);
+  }
+  if (!sr->json)
+    snprintf(s->res.failure.message, sizeof s->res.failure.message, "%.*s",
+             (int)sizeof s->res.failure.message - 1, j->error);
+  atomic_store(&sr->next, sr->n);
+  atomic_store(&sr->done, sr->n);
+  atomic_store(&s->progress, 1.0);
+  pthread_mutex_lock(&sr->runs_mu);
+  sr->runs_missing = 1;
+  pthread_mutex_unlock(&sr->runs_mu);
+  pthread_mutex_lock(&s->mu);
+  s->state = sr->json ? CD_SIM_DONE : CD_SIM_FAILED;
+  pthread_mutex_unlock(&s->mu);
+}
+
 /* A study entry of a stored job: its text parsed again; an ended one with
  * its comparison and the charts drawn before, its runs made again only
  * when needed. */
@@ -283,36 +317,10 @@ cd_sim *cd_study_from_store(cd_persist *p, const cd_db_job *j, cd_pool *pool, cd
     snprintf(why, whylen, "out of memory");
     return NULL;
   }
-  study_run *sr = s->ext;
   memcpy(s->id, j->id, sizeof s->id);
   s->persist = 1;
   s->attempt = j->attempts;
-  if (j->state == CD_DB_DONE || j->state == CD_DB_FAILED) {
-    sr->json = cd_persist_blob(p, s->id, "result", &sr->json_len);
-    size_t ml = 0;
-    char *meta = cd_persist_blob(p, s->id, "meta", &ml);
-    cJSON *o = meta ? cJSON_Parse(meta) : NULL;
-    free(meta);
-    sr->wall_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "wall_s"));
-    double failed = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "failed"));
-    atomic_store(&sr->failed, failed == failed ? (int)failed : 0);
-    double ov = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "overlay"));
-    sr->overlay_n = ov == ov ? (int)ov : 0;
-    cJSON_Delete(o);
-    for (int k = 0; k < NCHART; k++) {
-      char name[32];
-      snprintf(name, sizeof name, "chart:%s", chart_names[k]);
-      sr->png[k].buf = (unsigned char *)cd_persist_blob(p, s->id, name, &sr->png[k].len);
-    }
-    s->state = sr->json ? CD_SIM_DONE : CD_SIM_FAILED;
-    if (!sr->json)
-      snprintf(s->res.failure.message, sizeof s->res.failure.message, "%.*s",
-               (int)sizeof s->res.failure.message - 1, j->error);
-    atomic_store(&sr->next, sr->n);
-    atomic_store(&sr->done, sr->n);
-    atomic_store(&s->progress, 1.0);
-    sr->runs_missing = 1;
-  }
+  if (j->state == CD_DB_DONE || j->state == CD_DB_FAILED) cd_study_fill(p, s, j);
   return s;
 }
 
