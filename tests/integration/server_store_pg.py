@@ -1,0 +1,171 @@
+"""A fleet on one PostgreSQL store (a throwaway cluster of our own, on a
+Unix socket in build/): three instances; 200 simulations posted
+round-robin while one instance is kill -9ed in the middle: every accepted
+id finishes, and a GET of each from each surviving instance gives the same
+bytes; the work is shared (each instance's /metrics counts the runs its own
+workers did, and they add up); the database restarted under load: the
+instances reconnect and nothing accepted is lost; a study posted to one
+instance is served the same by all; a database of a newer schema is
+refused."""
+import json
+import signal
+import threading
+import time
+
+from pg_lib import Cluster
+from server_lib import Checks, Server, short_spec
+
+T = Checks()
+ok = T.check
+API = "/api/v1"
+LEASE = "2"  # s: a dead instance's jobs are taken over within about this
+
+
+def metric(srv, name):
+    for line in srv.get("/metrics")[2].decode().splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    return 0.0
+
+
+def runs(srv):
+    t = srv.get("/metrics")[2].decode()
+    return sum(float(l.split()[1]) for l in t.splitlines()
+               if l.startswith("cranedyn_simulations_total{"))
+
+
+def wait_all(servers, ids, timeout=180):
+    """Every id ended, as seen from every server; {id: bytes per server}."""
+    left, seen, deadline = set(ids), {}, time.time() + timeout
+    while left and time.time() < deadline:
+        for i in list(left):
+            docs = [s.get(API + "/simulations/" + i)[2] for s in servers]
+            st = [json.loads(d).get("status") for d in docs]
+            if all(x in ("done", "failed") for x in st):
+                seen[i] = docs
+                left.discard(i)
+        if left:
+            time.sleep(0.2)
+    return seen
+
+
+def fleet(pg):
+    srv = [Server("--database", pg.url, "--workers", "1", "--lease", LEASE) for _ in range(3)]
+    ids, refused, lock = [], [], threading.Lock()
+
+    def post(k):
+        s = srv[k % 3]
+        if s.proc.poll() is not None:
+            return
+        try:
+            st, _, body = s.post_json(API + "/simulations?async=1", short_spec(0.1 + 0.001 * k))
+        except OSError:
+            return  # the killed one: not accepted
+        with lock:
+            if st == 202:
+                ids.append(json.loads(body)["id"])
+            else:
+                refused.append(st)
+
+    t_kill = 0
+    for k in range(200):
+        post(k)
+        if k == 100:
+            # kill -9 while it runs a job: long runs until it has one
+            deadline = time.time() + 20
+            while time.time() < deadline:
+                st, _, body = srv[2].post_json(API + "/simulations?async=1",
+                                               short_spec(20 + 0.01 * k))
+                if st == 202:
+                    ids.append(json.loads(body)["id"])
+                k += 1
+                if json.loads(srv[2].get(API + "/health")[2])["queue"]["running"] > 0:
+                    break
+            srv[2].proc.send_signal(signal.SIGKILL)
+            t_kill = time.time()
+            srv[2].stop()
+    alive = srv[:2]
+    ok(len(ids) >= 160 and not refused, "accepted %d (those posted to the killed instance after "
+       "its death were not), refused %r" % (len(ids), refused[:5]))
+    seen = wait_all(alive, ids)
+    ok(len(seen) == len(ids), "every accepted id ended (%d of %d)" % (len(seen), len(ids)))
+    done = sum(1 for d in seen.values() if json.loads(d[0])["status"] == "done")
+    ok(done == len(ids), "all of them done (%d)" % done)
+    same = sum(1 for d in seen.values() if d[0] == d[1])
+    ok(same == len(seen), "a GET of each from each surviving instance: the same bytes (%d of %d)"
+       % (same, len(seen)))
+    r = [runs(s) for s in alive]
+    ok(all(x > 10 for x in r), "both surviving instances ran a share: %r" % r)
+    ok(sum(r) <= len(ids) + 10 and sum(r) >= len(ids) - 110,
+       "their own counts add up to the jobs (%r for %d, the killed one ran the rest)" % (r, len(ids)))
+    exp = sum(metric(s, "cranedyn_lease_expiries_total") for s in alive)
+    ok(exp >= 1, "the killed instance's running job was taken over when its lease ran out (%g)" % exp)
+    return alive
+
+
+def db_restart(pg, srv):
+    ids, codes = [], []
+    stop = threading.Event()
+
+    def poster():
+        k = 0
+        while not stop.is_set():
+            s = srv[k % 2]
+            try:
+                st, _, body = s.post_json(API + "/simulations?async=1", short_spec(0.1 + 0.0003 * k))
+                codes.append(st)
+                if st == 202:
+                    ids.append(json.loads(body)["id"])
+            except OSError:
+                codes.append(0)
+            k += 1
+            time.sleep(0.01)
+
+    t = threading.Thread(target=poster)
+    t.start()
+    time.sleep(1.0)
+    pg.restart()
+    time.sleep(1.5)
+    stop.set()
+    t.join()
+    ok(len(ids) > 20, "jobs accepted around the restart: %d" % len(ids))
+    ok(all(c in (202, 503) for c in codes), "posts during the restart: 202 or 503 only (%r)"
+       % sorted(set(codes)))
+    seen = wait_all(srv, ids)
+    ok(len(seen) == len(ids) and all(d[0] == d[1] for d in seen.values()),
+       "after the database restart every accepted job ended, the same from both (%d of %d)"
+       % (len(seen), len(ids)))
+    h = [json.loads(s.get(API + "/health")[2])["store"] for s in srv]
+    ok(all(x["backend"] == "postgresql" and x["reachable"] for x in h), "both reconnected: %r" % h)
+
+
+def study(srv):
+    st, _, body = srv[0].post_json(API + "/studies?wait=1", {"builtin": "rigid-vs-flexible"},
+                                   timeout=300)
+    ok(st == 201, "a study on the fleet (%d)" % st)
+    if st != 201:
+        return
+    sid = json.loads(body)["id"]
+    a, b = (s.get(API + "/studies/" + sid)[2] for s in srv)
+    ok(a == b and json.loads(a)["status"] == "done", "the study, the same bytes from both")
+    c1 = srv[1].get(API + "/studies/%s/images/z.png" % sid)
+    c0 = srv[0].get(API + "/studies/%s/images/z.png" % sid)
+    ok(c1[0] == 200 and c0[0] == 200 and c1[2][:4] == b"\x89PNG", "its chart from both")
+
+
+with Cluster("fleet") as pg:
+    alive = fleet(pg)
+    db_restart(pg, alive)
+    study(alive)
+    for s in alive:
+        rc, _ = s.stop()
+        ok(rc == 0, "clean stop (%d)" % rc)
+    pg.psql("UPDATE cranedyn_schema SET version = 99")
+    p = Server.__new__(Server)
+    import subprocess, os
+    from server_lib import ROOT
+    r = subprocess.run([os.path.join(ROOT, os.environ.get("CD_SERVER_BIN", "build/crane-server")),
+                        "--port", "0", "--database", pg.url], capture_output=True, timeout=60)
+    err = r.stderr.decode()
+    ok(r.returncode == 1 and "newer" in err and "99" in err, "a newer schema refused: %r" % err)
+T.finish()
