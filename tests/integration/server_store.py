@@ -46,10 +46,13 @@ def wait_done(srv, ids, timeout=240):
 
 
 def physics(result):
-    """A result without its one measured field (summary.engine_ms: the wall
-    time of the run, different on every run)."""
+    """A result without its measured field (summary.engine_ms: the wall
+    time of the run, different on every run) and the name of the build
+    (meta.build: the ASan server and the CLI may be built at different
+    commits)."""
     r = json.loads(json.dumps(result))
     r.get("summary", {}).pop("engine_ms", None)
+    r.get("meta", {}).pop("build", None)
     return r
 
 
