@@ -99,9 +99,11 @@ $(B)/build-id: FORCE
 FORCE:
 
 CLI_SRC := $(sort $(wildcard cli/*.c))
-$(CLI): $(CLI_SRC:%.c=$(B)/%.o) $(if $(RENDER_SRC),$(LIB_RENDER)) $(LIB_ENGINE)
+# cranesim worker joins a fleet: the CLI links the server layer (its store
+# and pool) too
+$(CLI): $(CLI_SRC:%.c=$(B)/%.o) $(LIB_SERVER) $(if $(RENDER_SRC),$(LIB_RENDER)) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")
-	$(Q)$(CC) $(LDSAN) -o $@ $(filter %.o %.a,$^) $(if $(RENDER_SRC),$(LIBS_RENDER)) $(LIBS_ENGINE) -lpthread
+	$(Q)$(CC) $(LDSAN) -o $@ $(filter %.o %.a,$^) $(LIBS_SERVER) $(if $(RENDER_SRC),$(LIBS_RENDER)) $(LIBS_ENGINE) -lpthread
 
 $(SERVERBIN): $(B)/server/main.o $(LIB_SERVER) $(LIB_RENDER) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")

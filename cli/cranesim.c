@@ -29,6 +29,7 @@ static void usage(FILE *f) {
         "       cranesim report [SPEC.json | --study STUDY.json|NAME] -o report.pdf|.html "
         "[--format pdf|html] [-j threads]\n"
         "       cranesim example\n"
+        "       cranesim worker --database URL [--workers N] [--exit-when-idle]\n"
         "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
         "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
         f);
@@ -233,6 +234,7 @@ int main(int argc, char **argv) {
   if (!strcmp(argv[1], "modes")) return cmd_modes(argc - 2, argv + 2);
   if (!strcmp(argv[1], "study")) return cli_study(argc - 2, argv + 2);
   if (!strcmp(argv[1], "report")) return cli_report(argc - 2, argv + 2);
+  if (!strcmp(argv[1], "worker")) return cli_worker(argc - 2, argv + 2);
   if (!strcmp(argv[1], "example")) {
     fputs(cd_reference_spec_json(), stdout);
     return 0;

@@ -289,4 +289,11 @@ int cd_server_port(cd_server *s);
  * of jobs that were accepted, and in *finished those that ran to an end. */
 long cd_server_stop(cd_server *s, double grace_s, long *finished);
 
+/* A pure worker of a fleet (cranesim worker): claims jobs from the shared
+ * store c->database with c->workers threads until SIGINT/SIGTERM or, with
+ * exit_when_idle, until the queue is empty; *ran: the simulations it ran.
+ * 0 ok, -1 with the message in err. */
+int cd_worker_main(const cd_server_config *c, int exit_when_idle, long *ran, char *err,
+                   size_t errlen);
+
 #endif

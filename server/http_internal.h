@@ -118,6 +118,8 @@ char *cd_persist_blob(cd_persist *p, const char *id, const char *name, size_t *l
 /* Keeps a blob of an entry that is a durable job. */
 void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void *buf,
                          size_t len);
+/* Bytes kept and jobs queued or running in the store; 0 ok. */
+int cd_persist_stats(cd_persist *p, long long *bytes, long *unfinished);
 /* The health document's store part (a cJSON object) and the metrics text. */
 void cd_persist_health(cd_persist *p, void *cjson_obj);
 char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len);

@@ -641,6 +641,11 @@ void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void 
   if (rc != CD_DB_OK) write_failed(p, name, s->id, rc);
 }
 
+/* Bytes kept and jobs queued or running in the store; 0 ok. */
+int cd_persist_stats(cd_persist *p, long long *bytes, long *unfinished) {
+  return p->db->ops->stats(p->db, bytes, unfinished);
+}
+
 /* The store's part of the health document. */
 void cd_persist_health(cd_persist *p, void *cjson_obj) {
   cJSON *st = cjson_obj;

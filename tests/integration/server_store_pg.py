@@ -5,15 +5,18 @@ id finishes, and a GET of each from each surviving instance gives the same
 bytes; the work is shared (each instance's /metrics counts the runs its own
 workers did, and they add up); the database restarted under load: the
 instances reconnect and nothing accepted is lost; a study posted to one
-instance is served the same by all; a database of a newer schema is
-refused."""
+instance is served the same by all; a `cranesim worker` started during a
+backlog takes a share and stops when the queue is empty; a database of a
+newer schema is refused."""
 import json
+import os
 import signal
+import subprocess
 import threading
 import time
 
 from pg_lib import Cluster
-from server_lib import Checks, Server, short_spec
+from server_lib import CLI, ROOT, Checks, Server, short_spec
 
 T = Checks()
 ok = T.check
@@ -26,6 +29,13 @@ def metric(srv, name):
         if line.startswith(name + " "):
             return float(line.split()[1])
     return 0.0
+
+
+def long_spec(t_end):
+    """A run of t_end s with few samples: long to compute, small to store."""
+    s = short_spec(t_end)
+    s["simulation"]["output_dt"] = 0.1
+    return s
 
 
 def runs(srv):
@@ -75,7 +85,7 @@ def fleet(pg):
             deadline = time.time() + 20
             while time.time() < deadline:
                 st, _, body = srv[2].post_json(API + "/simulations?async=1",
-                                               short_spec(20 + 0.01 * k))
+                                               long_spec(30 + 0.01 * k))
                 if st == 202:
                     ids.append(json.loads(body)["id"])
                 k += 1
@@ -99,7 +109,9 @@ def fleet(pg):
     ok(sum(r) <= len(ids) + 10 and sum(r) >= len(ids) - 110,
        "their own counts add up to the jobs (%r for %d, the killed one ran the rest)" % (r, len(ids)))
     exp = sum(metric(s, "cranedyn_lease_expiries_total") for s in alive)
-    ok(exp >= 1, "the killed instance's running job was taken over when its lease ran out (%g)" % exp)
+    retried = int(pg.psql("SELECT count(*) FROM jobs WHERE attempts > 1"))
+    ok(exp >= 1 and retried >= 1, "the killed instance's running job was taken over when its "
+       "lease ran out (%g expiries counted, %d jobs with a second attempt)" % (exp, retried))
     return alive
 
 
@@ -153,17 +165,42 @@ def study(srv):
     ok(c1[0] == 200 and c0[0] == 200 and c1[2][:4] == b"\x89PNG", "its chart from both")
 
 
+def worker(pg, srv):
+    """cranesim worker joins during a backlog, takes a share, and stops
+    once the queue is empty."""
+    ids = []
+    before = sum(runs(s) for s in srv)
+    for k in range(60):
+        st, _, body = srv[k % 2].post_json(API + "/simulations?async=1", long_spec(10 + 0.01 * k))
+        if st == 202:
+            ids.append(json.loads(body)["id"])
+    w = subprocess.run([CLI, "worker", "--database", pg.url, "--workers", "1", "--lease", LEASE,
+                        "--exit-when-idle"], capture_output=True, timeout=300, cwd=ROOT)
+    ran = int(w.stdout.decode().strip() or "0") if w.returncode == 0 else -1
+    seen = wait_all(srv, ids)
+    ok(w.returncode == 0 and len(seen) == len(ids), "the worker stopped when the queue was empty "
+       "(%d, %d of %d ended): %s" % (w.returncode, len(seen), len(ids), w.stderr.decode()[-300:]))
+    after = sum(runs(s) for s in srv)
+    ok(ran > 0 and ran + (after - before) == len(ids),
+       "cranesim worker took a share: it ran %d, the instances %d, of %d" % (ran, after - before,
+                                                                           len(ids)))
+
+
 with Cluster("fleet") as pg:
+    t0 = time.time()
     alive = fleet(pg)
+    t1 = time.time()
     db_restart(pg, alive)
+    t2 = time.time()
+    worker(pg, alive)
+    t3 = time.time()
     study(alive)
+    print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s" % (
+        t1 - t0, t2 - t1, t3 - t2, time.time() - t3))
     for s in alive:
         rc, _ = s.stop()
         ok(rc == 0, "clean stop (%d)" % rc)
     pg.psql("UPDATE cranedyn_schema SET version = 99")
-    p = Server.__new__(Server)
-    import subprocess, os
-    from server_lib import ROOT
     r = subprocess.run([os.path.join(ROOT, os.environ.get("CD_SERVER_BIN", "build/crane-server")),
                         "--port", "0", "--database", pg.url], capture_output=True, timeout=60)
     err = r.stderr.decode()
