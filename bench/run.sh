@@ -22,3 +22,9 @@ if [ -x build/crane-server ] && command -v wrk >/dev/null; then
   echo "== service (wrk on loopback, POST /api/v1/simulations of the reference crane)"
   bash bench/server_bench.sh "${BENCH_SECONDS:-10}"
 fi
+if [ -x build/crane-server ]; then
+  # the durable store: latency each backend adds, a fleet's throughput,
+  # jobs lost on kill -9, takeover time (a throwaway PostgreSQL in build/)
+  echo "== durable store (SQLite, PostgreSQL with fsync on; bench/store_bench.py)"
+  python3 bench/store_bench.py "${BENCH_STORE_REQUESTS:-300}"
+fi

@@ -12,10 +12,13 @@ RUN make -j"$(nproc)" all CD_BUILD="docker"
 FROM debian:bookworm-slim
 COPY scripts/deps.txt scripts/install-deps.sh /opt/cranedyn/scripts/
 RUN bash /opt/cranedyn/scripts/install-deps.sh runtime && rm -rf /var/lib/apt/lists/* \
- && useradd --system --uid 10001 --home-dir /nonexistent --shell /usr/sbin/nologin cranedyn
+ && useradd --system --uid 10001 --home-dir /nonexistent --shell /usr/sbin/nologin cranedyn \
+ && mkdir -p /var/lib/cranedyn && chown cranedyn /var/lib/cranedyn
 COPY --from=build /src/build/crane-server /src/build/cranesim /usr/local/bin/
 COPY --from=build /src/static /usr/share/cranedyn/static
 USER cranedyn
+# jobs and results with --data /var/lib/cranedyn (docker/compose.yaml)
+VOLUME /var/lib/cranedyn
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=5s --start-period=10s --retries=3 \
   CMD curl -fsS http://127.0.0.1:8080/api/v1/health || exit 1

@@ -4,13 +4,16 @@
 #include "store_db.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 enum { APP_ID = 0x43444442 }; /* "CDDB": this file is cranedyn's */
 
@@ -18,6 +21,7 @@ typedef struct {
   cd_db base;
   sqlite3 *h;
   pthread_mutex_t mu;
+  int lock_fd; /* DIR/cranedyn.lock, locked while this process uses DIR */
 } lite;
 
 /* Numbered migrations: migrations[v] takes the schema from version v to
@@ -91,6 +95,7 @@ static int finish_tx(lite *l, int rc) {
 static void lite_close(cd_db *db) {
   lite *l = (lite *)db;
   sqlite3_close(l->h);
+  if (l->lock_fd >= 0) close(l->lock_fd); /* releases the lock */
   pthread_mutex_destroy(&l->mu);
   free(l);
 }
@@ -567,9 +572,33 @@ cd_db *cd_db_open_sqlite(const char *dir, char *err, size_t errlen) {
     snprintf(err, errlen, "out of memory");
     return NULL;
   }
+  l->lock_fd = -1;
   l->base.ops = &lite_ops;
   snprintf(l->base.where, sizeof l->base.where, "%s/cranedyn.db", dir);
   pthread_mutex_init(&l->mu, NULL);
+  /* one server a folder: its jobs are taken up at start as orphans */
+  char lock[300];
+  snprintf(lock, sizeof lock, "%s/cranedyn.lock", dir);
+  l->lock_fd = open(lock, O_RDWR | O_CREAT | O_CLOEXEC, 0640);
+  if (l->lock_fd < 0 || flock(l->lock_fd, LOCK_EX | LOCK_NB) != 0) {
+    int e = errno;
+    char pid[32] = "?";
+    ssize_t n = l->lock_fd >= 0 ? pread(l->lock_fd, pid, sizeof pid - 1, 0) : -1;
+    pid[n > 0 ? n : 1] = 0;
+    pid[strcspn(pid, "\n")] = 0;
+    if (e == EWOULDBLOCK)
+      snprintf(err, errlen, "%s is in use by another crane-server (pid %s): one server a data "
+               "folder", dir, pid);
+    else
+      snprintf(err, errlen, "cannot lock %s: %s", lock, strerror(e));
+    lite_close(&l->base);
+    return NULL;
+  }
+  char pid[32];
+  int pl = snprintf(pid, sizeof pid, "%ld\n", (long)getpid());
+  if (ftruncate(l->lock_fd, 0) != 0 || pwrite(l->lock_fd, pid, (size_t)pl, 0) != pl) {
+    /* the pid is only for the message above */
+  }
   int rc = sqlite3_open_v2(l->base.where, &l->h,
                            SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, NULL);
   if (rc != SQLITE_OK) {

@@ -77,7 +77,7 @@ def start_fails(data, why):
                         "--port", "0", "--data", data], cwd=ROOT, capture_output=True, timeout=60)
     err = p.stderr.decode()
     ok(p.returncode == 1, "%s: exit status 1, not %d (%s)" % (why, p.returncode, err.strip()))
-    ok("cranedyn.db" in err, "%s: the message names the file: %r" % (why, err.strip()))
+    ok("cranedyn.db" in err or data in err, "%s: the message names the file: %r" % (why, err.strip()))
     return err
 
 
@@ -218,6 +218,12 @@ def refused_files():
     db.close()
     err = start_fails(d, "another application's database")
     ok("another application" in err, "says whose: %r" % err.strip())
+    # one server a folder
+    d = folder("busy")
+    first = Server("--data", d)
+    err = start_fails(d, "a folder in use")
+    ok("in use by another crane-server (pid %d)" % first.proc.pid in err, "says by whom: %r" % err)
+    first.stop()
     # a newer schema
     d = folder("newer")
     Server("--data", d).stop()
