@@ -139,7 +139,7 @@ def takeover(pg):
         a = Server("--database", pg.url, "--workers", "1", "--lease", lease)
         spec = short_spec(200)
         spec["simulation"]["output_dt"] = 1.0
-        st, _, b = a.post_json(API + "/simulations?async=1", spec)
+        st, _, b = a.post_json(API + "/simulations?async=1&fresh=1", spec)
         jid = json.loads(b)["id"]
         while pg.psql("SELECT state FROM jobs WHERE id = '%s'" % jid) != "1":
             time.sleep(0.05)

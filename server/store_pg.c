@@ -44,6 +44,9 @@ static const char *const migrations[] = {
     "CREATE INDEX jobs_finished ON jobs(finished);"
     "CREATE TABLE blobs(job text NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,"
     " name text NOT NULL, data bytea NOT NULL, PRIMARY KEY(job, name));"
+    /* results are JSON and CSV of doubles: pglz gains little on them and
+     * costs more CPU than the run that made them */
+    "ALTER TABLE blobs ALTER COLUMN data SET STORAGE EXTERNAL;"
     "CREATE TABLE gone(id text PRIMARY KEY, removed double precision NOT NULL,"
     " reason text NOT NULL);",
 };

@@ -6,9 +6,16 @@ end (also when the test fails: use it as a context manager)."""
 import glob
 import os
 import shutil
+import signal
 import subprocess
+import sys
 
 from server_lib import ROOT
+
+
+# SIGTERM (a timeout, an impatient user) unwinds like an exception, so that
+# the cluster is stopped by Cluster.__exit__
+signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
 
 
 def pg_bin():
