@@ -26,11 +26,12 @@ def pct(xs, q):
     return xs[min(len(xs) - 1, int(q * len(xs)))] * 1e3
 
 
-def latency(srv, path, t_end):
+def latency(srv, path, t_end, salt):
     c = srv.conn(60)
     out = []
     for k in range(N):
-        body = json.dumps(short_spec(t_end + 1e-6 * k))  # each spec new: no answer from the store
+        # each spec new (salt: another one per run): no answer from the store
+        body = json.dumps(short_spec(t_end + 1e-7 * (salt + 2 * k)))
         t0 = time.perf_counter()
         c.request("POST", path, body=body, headers={"Content-Type": "application/json"})
         r = c.getresponse()
@@ -58,9 +59,9 @@ def latencies(pg):
     rows = {}
     for name, args in (("memory", ()), ("sqlite", ("--data", d)), ("postgresql", ("--database", pg.url))):
         srv = Server("--workers", "2", "--queue", "4096", *args)
-        a = latency(srv, API + "/simulations?async=1", 0.1)
+        a = latency(srv, API + "/simulations?async=1", 0.1, 0)
         time.sleep(1)
-        s = latency(srv, API + "/simulations", 0.1)
+        s = latency(srv, API + "/simulations", 0.1, 1)
         rows[name] = (a, s)
         srv.stop()
     base = rows["memory"]
@@ -136,18 +137,22 @@ def kill9(pg):
 def takeover(pg):
     print("== time from an instance's death to its job running elsewhere")
     for lease in ("2", "10"):
-        a = Server("--database", pg.url, "--workers", "1", "--lease", lease)
-        spec = short_spec(200)
+        a = Server("--database", pg.url, "--workers", "1", "--lease", lease, "--max-steps", "1e7")
+        spec = short_spec(1000)  # about 6 s of one core: still running when a dies
         spec["simulation"]["output_dt"] = 1.0
         st, _, b = a.post_json(API + "/simulations?async=1&fresh=1", spec)
         jid = json.loads(b)["id"]
         while pg.psql("SELECT state FROM jobs WHERE id = '%s'" % jid) != "1":
             time.sleep(0.05)
-        b_srv = Server("--database", pg.url, "--workers", "1", "--lease", lease)
+        b_srv = Server("--database", pg.url, "--workers", "1", "--lease", lease, "--max-steps", "1e7")
         a.proc.send_signal(signal.SIGKILL)
         t0 = time.time()
         a.stop()
+        deadline = t0 + 120
         while pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % jid) != "2":
+            if time.time() > deadline:
+                print("--lease %s s: not taken over in 120 s" % lease)
+                break
             time.sleep(0.05)
         print("--lease %-3s s: running elsewhere %.2f s after the kill" % (lease, time.time() - t0))
         b_srv.stop(timeout=120)

@@ -65,12 +65,12 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)size;
   cd_sim *e = arg;
   report *rp = e->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   if (!*r) *r = cd_render_new(); /* NULL: the report has charts only */
   unsigned char *out = NULL;
   size_t len = 0;
-  int rc = cd_study_is(rp->target) ? study_report(*r, rp->target, rp->html, &out, &len)
-                                   : run_report(*r, rp->target, rp->html, &out, &len);
+  int rc = rp->target->kind == CD_ENTRY_STUDY ? study_report(*r, rp->target, rp->html, &out, &len)
+                                              : run_report(*r, rp->target, rp->html, &out, &len);
   pthread_mutex_lock(&e->mu);
   if (rc == 0 && out) {
     rp->bytes = out;
@@ -83,7 +83,7 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
     e->state = CD_SIM_FAILED;
   }
   pthread_mutex_unlock(&e->mu);
-  cd_metrics_work(rp->metrics, CD_WORK_REPORT, cd_http_now() - t0);
+  cd_metrics_work(rp->metrics, CD_WORK_REPORT, cd_clock_s() - t0);
   cd_sim_notify(e);
   cd_sim_unref(e);
 }
@@ -155,10 +155,10 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
  * entry. 0 ok, else the answer is queued in *ret. */
 static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   cd_sim *t = rq->sim;
-  if (cd_study_is(t) ? t->state != CD_SIM_DONE : t->samples == 0) {
+  if (t->kind == CD_ENTRY_STUDY ? t->state != CD_SIM_DONE : t->samples == 0) {
     *ret = cd_http_problem(rq, 422, "nothing-to-report", "Nothing To Report",
-                           cd_study_is(t) ? "the study did not finish"
-                                          : "the run has no samples to report",
+                           t->kind == CD_ENTRY_STUDY ? "the study did not finish"
+                                                     : "the run has no samples to report",
                            NULL, NULL);
     return -1;
   }
@@ -175,6 +175,7 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   rp->html = html;
   rp->metrics = rq->srv->metrics;
   rp->persist = rq->srv->persist;
+  e->kind = CD_ENTRY_REPORT;
   e->ext = rp;
   e->ext_free = report_free;
   rq->sim = e;
@@ -206,8 +207,8 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
   const int html = fmt && !strcmp(fmt, "html");
   enum MHD_Result ret = MHD_NO;
   if (!rq->sim && !(rq->sim = target_of(rq, &ret))) return ret;
-  if (cd_study_parsing(rq->sim) && !cd_study_after_parse(rq, &ret)) return ret;
-  if (rq->sim->ext_free != report_free) {
+  if (rq->sim->kind == CD_ENTRY_STUDY_PARSE && !cd_study_after_parse(rq, &ret)) return ret;
+  if (rq->sim->kind != CD_ENTRY_REPORT) {
     if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
     if (start_report(rq, html, &ret) != 0) return ret;
   }
@@ -220,8 +221,8 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
   char disp[128];
   cd_sim *t = rp->target;
   snprintf(disp, sizeof disp, "%s; filename=\"cranedyn-%s-%.16s.%s\"",
-           html ? "inline" : "attachment", cd_study_is(t) ? "study" : "report",
-           cd_study_is(t) ? t->id : t->spec.hash_hex, html ? "html" : "pdf");
+           html ? "inline" : "attachment", t->kind == CD_ENTRY_STUDY ? "study" : "report",
+           t->kind == CD_ENTRY_STUDY ? t->id : t->spec.hash_hex, html ? "html" : "pdf");
   /* the report is one file: nothing outside it may load */
   static const char csp[] = "default-src 'none'; img-src data:; style-src 'unsafe-inline'; "
                             "base-uri 'none'; form-action 'none'; frame-ancestors 'none'";

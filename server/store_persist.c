@@ -159,6 +159,14 @@ void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const
     usleep(250000);
   }
   wake_dispatcher(p);
+  if (rc == CD_DB_STALE && p->cache) {
+    /* a newer attempt (elsewhere) owns the job: its bytes are the answer,
+     * so this process forgets its own and reads the store's next time */
+    cd_store *c = s->kind == CD_ENTRY_STUDY ? p->studies : p->cache;
+    cd_sim *e = cd_store_get(c, s->id);
+    if (e == s) cd_store_remove(c, s);
+    cd_sim_unref(e);
+  }
   if (rc == CD_DB_STALE)
     atomic_fetch_add(&p->stale, 1);
   else if (rc != CD_DB_OK)
@@ -306,7 +314,7 @@ static void refresh(cd_persist *p, cd_sim *s) {
     todo = s->remote && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED;
     pthread_mutex_unlock(&s->mu);
     const int ended = j.state == CD_DB_DONE || j.state == CD_DB_FAILED;
-    if (todo && ended && cd_study_is(s)) {
+    if (todo && ended && s->kind == CD_ENTRY_STUDY) {
       cd_study_fill(p, s, &j);
     } else if (todo && ended) {
       load_ended(p, s, &j);
@@ -553,14 +561,14 @@ static void *dispatcher(void *arg) {
     pthread_mutex_unlock(&p->mu);
     if (stop) break;
     claim_work(p);
-    double now = cd_http_now();
+    double now = cd_clock_s();
     if (now - last_renew >= lease / 3) {
       p->db->ops->renew(p->db, lease);
       last_renew = now;
     }
     int work = 0, nids = 0;
     char ids[64][33];
-    double wait = lease / 3 - (cd_http_now() - last_renew);
+    double wait = lease / 3 - (cd_clock_s() - last_renew);
     p->db->ops->wait(p->db, wait > 0.05 ? wait : 0.05, p->wake_fd[0], &work, ids, 64, &nids);
     for (int i = 0; i < nids; i++)
       for (int c = 0; c < 2; c++) {

@@ -40,7 +40,7 @@ int cd_worker_main(const cd_server_config *c, int exit_when_idle, long *ran, cha
     long unfinished = 0;
     int busy = cd_pool_running(pool) + cd_pool_queued(pool) > 0 ||
                cd_persist_stats(p, &bytes, &unfinished) != 0 || unfinished > 0;
-    double now = cd_http_now();
+    double now = cd_clock_s();
     if (busy)
       idle_since = -1;
     else if (idle_since < 0)

@@ -21,10 +21,7 @@ static const char *const chart_names[NCHART] = {"z", "drives", "supports", "base
 
 /* One run of the study. */
 typedef struct {
-  cd_model *m;
-  cd_result r;
-  cd_study_item item;
-  char message[400];
+  cd_study_run run;
   char *doc; /* the variants route's document, made on demand (mu) */
   size_t doc_len;
   int doc_pending; /* (mu) */
@@ -52,8 +49,7 @@ typedef struct {
 static void study_free(void *p) {
   study_run *sr = p;
   for (int i = 0; sr->runs && i < sr->n; i++) {
-    cd_result_free(&sr->runs[i].r);
-    cd_model_free(sr->runs[i].m);
+    cd_study_run_free(&sr->runs[i].run);
     free(sr->runs[i].doc);
   }
   for (int k = 0; k < NCHART; k++) free(sr->png[k].buf);
@@ -64,13 +60,11 @@ static void study_free(void *p) {
   free(sr);
 }
 
-static void run_one(study_run *sr, int i);
-
 /* The first runs that have samples, as the overlay charts take them. */
 static int overlay_runs(study_run *sr, int *idx) {
   int k = 0;
   for (int i = 0; i < sr->st.nvariant && k < MAX_OVERLAY; i++)
-    if (sr->runs[i].m && sr->runs[i].r.n > 0) idx[k++] = i;
+    if (sr->runs[i].run.m && sr->runs[i].run.r.n > 0) idx[k++] = i;
   return k;
 }
 
@@ -80,14 +74,12 @@ static int overlay_runs(study_run *sr, int *idx) {
 static void need_runs(study_run *sr) {
   pthread_mutex_lock(&sr->runs_mu);
   if (sr->runs_missing) {
-    for (int i = 0; i < sr->n; i++) run_one(sr, i);
+    cd_run_opts o = {NULL, NULL, sr->max_wall};
+    for (int i = 0; i < sr->n; i++) cd_study_run_item(&sr->st, i, &o, &sr->runs[i].run);
     sr->runs_missing = 0;
   }
   pthread_mutex_unlock(&sr->runs_mu);
 }
-
-/* Is s a study run? */
-int cd_study_is(const cd_sim *s) { return s->ext_free == study_free; }
 
 /* The items of every run: variants first, then twins (malloc'd). */
 cd_study_item *cd_study_items(cd_sim *s, const cd_study **st) {
@@ -95,52 +87,20 @@ cd_study_item *cd_study_items(cd_sim *s, const cd_study **st) {
   need_runs(sr);
   cd_study_item *it = calloc((size_t)sr->n, sizeof *it);
   if (!it) return NULL;
-  for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].item;
+  for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].run.item;
   *st = &sr->st;
   return it;
-}
-
-/* Compiles and runs run i (its spec text was validated by cd_study_parse). */
-static void run_one(study_run *sr, int i) {
-  run *j = &sr->runs[i];
-  const char *json =
-      i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
-  cd_spec s;
-  cd_errors err;
-  cd_errors_init(&err);
-  j->item.status = cd_spec_parse(json, strlen(json), NULL, &s, &err);
-  if (j->item.status == CD_OK) {
-    j->m = cd_model_new(&s, &err);
-    cd_spec_free(&s);
-    cd_data *d = j->m ? cd_data_new(j->m) : NULL;
-    if (d) {
-      cd_run_opts o = {NULL, NULL, sr->max_wall};
-      j->item.status = cd_simulate(j->m, d, &j->r, &o);
-      snprintf(j->message, sizeof j->message, "%s", j->r.failure.message);
-      j->item.r = &j->r;
-    } else {
-      j->item.status = j->m ? CD_ENOMEM : CD_ESPEC;
-      if (err.n > 0)
-        snprintf(j->message, sizeof j->message, "%s: %s", err.e[0].path, err.e[0].rule);
-    }
-    cd_data_free(d);
-  } else if (err.n > 0) {
-    snprintf(j->message, sizeof j->message, "%s: %s", err.e[0].path, err.e[0].rule);
-  }
-  j->item.m = j->m;
-  j->item.message = j->message;
-  cd_errors_free(&err);
 }
 
 /* Writes the comparison and publishes the end of the study. */
 static void finish(cd_sim *s, study_run *sr) {
   cd_study_item *it = calloc((size_t)sr->n, sizeof *it);
   if (it) {
-    for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].item;
+    for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].run.item;
     sr->json = cd_study_json(&sr->st, it, it + sr->st.nvariant, &sr->json_len);
     free(it);
   }
-  sr->wall_s = cd_http_now() - sr->t0;
+  sr->wall_s = cd_clock_s() - sr->t0;
   int idx[MAX_OVERLAY];
   sr->overlay_n = overlay_runs(sr, idx);
   char meta[128];
@@ -172,10 +132,11 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
     pthread_mutex_unlock(&s->mu);
     if (first) cd_persist_started(sr->persist, s);
     if (first) cd_sim_notify(s);
-    const double t0 = cd_http_now();
-    run_one(sr, i);
-    cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_http_now() - t0);
-    if (sr->runs[i].item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
+    const double t0 = cd_clock_s();
+    cd_run_opts o = {NULL, NULL, sr->max_wall};
+    cd_study_run_item(&sr->st, i, &o, &sr->runs[i].run);
+    cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_clock_s() - t0);
+    if (sr->runs[i].run.item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
     const int done = atomic_fetch_add(&sr->done, 1) + 1;
     atomic_store(&s->progress, (double)done / sr->n);
     if (done == sr->n) finish(s, sr);
@@ -212,7 +173,8 @@ static cd_sim *study_new(cd_study *st, cd_pool *pool, cd_metrics *metrics, doubl
   sr->metrics = metrics;
   sr->max_wall = max_wall;
   sr->persist = persist;
-  sr->t0 = cd_http_now();
+  sr->t0 = cd_clock_s();
+  s->kind = CD_ENTRY_STUDY;
   s->ext = sr;
   s->ext_free = study_free;
   return s;
@@ -327,9 +289,6 @@ cd_sim *cd_study_from_store(cd_persist *p, const cd_db_job *j, cd_pool *pool, cd
 /* Starts the runs of a study taken up from the store. */
 int cd_study_resume(cd_sim *s) { return start_lanes(s) > 0 ? 0 : -1; }
 
-
-static const char *const state_names[] = {"queued", "running", "done", "failed"};
-
 /* The status document of a study run, with the comparison once done. */
 static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
   study_run *sr = s->ext;
@@ -340,7 +299,7 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
   snprintf(base, sizeof base, API "/studies/%s", s->id);
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "id", s->id);
-  cJSON_AddStringToObject(o, "status", state_names[state]);
+  cJSON_AddStringToObject(o, "status", cd_sim_state_name(state));
   cJSON_AddStringToObject(o, "study", sr->st.name);
   const int done = atomic_load(&sr->done);
   cJSON_AddNumberToObject(o, "progress", sr->n ? (double)done / sr->n : 1.0);
@@ -453,9 +412,6 @@ static void parse_free(void *p) {
   free(ps);
 }
 
-/* Is s a study being parsed? */
-int cd_study_parsing(const cd_sim *s) { return s->ext_free == parse_free; }
-
 /* Job: parses the study text of entry e. */
 static void parse_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)r, (void)size;
@@ -491,6 +447,7 @@ cd_sim *cd_study_submit(cd_req *rq, const char *json, size_t len, enum MHD_Resul
   ps->lim.max_steps = rq->srv->cfg.max_steps;
   ps->status = CD_EJSON;
   cd_errors_init(&ps->errs);
+  e->kind = CD_ENTRY_STUDY_PARSE;
   e->ext = ps;
   e->ext_free = parse_free;
   cd_sim_ref(e);
@@ -551,28 +508,20 @@ enum MHD_Result cd_api_studies(cd_req *rq) {
     const char *json = study_text(rq, &len, &ret);
     if (!json || !(rq->sim = cd_study_submit(rq, json, len, &ret))) return ret;
   }
-  if (cd_study_parsing(rq->sim)) {
+  if (rq->sim->kind == CD_ENTRY_STUDY_PARSE) {
     cd_sim *s = cd_study_after_parse(rq, &ret);
     if (!s) return ret;
     snprintf(rq->location, sizeof rq->location, API "/studies/%s", s->id);
-    const char *w = cd_http_arg(rq, "wait");
-    if (!(w && (!strcmp(w, "1") || !strcmp(w, "true")))) return send_study(rq, s, 202);
+    if (!cd_http_flag(rq, "wait")) return send_study(rq, s, 202);
   }
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
   return send_study(rq, rq->sim, 201);
 }
 
-/* Looks the study {id} up into rq->sim; 404 (410) queued when absent. */
-static int lookup(cd_req *rq, enum MHD_Result *ret) {
-  if (rq->sim) return 1;
-  rq->sim = cd_http_find_study(rq, rq->par[0], ret);
-  return rq->sim != NULL;
-}
-
 /* GET /api/v1/studies/{id} */
 enum MHD_Result cd_api_study(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->studies, "study", &ret)) return ret;
   return send_study(rq, rq->sim, 200);
 }
 
@@ -585,7 +534,7 @@ typedef struct {
 static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   part *p = arg;
   study_run *sr = p->s->ext;
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   need_runs(sr);
   int idx[MAX_OVERLAY];
   const int n = overlay_runs(sr, idx);
@@ -593,8 +542,8 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   const cd_result *results[MAX_OVERLAY];
   const char *labels[MAX_OVERLAY];
   for (int i = 0; i < n; i++) {
-    models[i] = sr->runs[idx[i]].m;
-    results[i] = &sr->runs[idx[i]].r;
+    models[i] = sr->runs[idx[i]].run.m;
+    results[i] = &sr->runs[idx[i]].run.r;
     labels[i] = sr->st.v[idx[i]].label;
   }
   unsigned char *png = NULL;
@@ -616,7 +565,7 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   }
   sr->png[p->k].pending = 0;
   pthread_mutex_unlock(&p->s->mu);
-  cd_metrics_work(sr->metrics, CD_WORK_CHART, cd_http_now() - t0);
+  cd_metrics_work(sr->metrics, CD_WORK_CHART, cd_clock_s() - t0);
   cd_sim_notify(p->s);
   cd_sim_unref(p->s);
   free(p);
@@ -630,19 +579,19 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   need_runs(sr);
   run *j = &sr->runs[p->k];
   const cd_variant *v = &sr->st.v[p->k];
-  const double t0 = cd_http_now();
+  const double t0 = cd_clock_s();
   cJSON *o = cJSON_CreateObject();
   cJSON_AddNumberToObject(o, "index", p->k);
   cJSON_AddStringToObject(o, "label", v->label);
   cJSON_AddRawToObject(o, "changes", v->changes_json);
-  cJSON_AddStringToObject(o, "status", cd_status_name(j->item.status));
-  if (j->item.status != CD_OK) cJSON_AddStringToObject(o, "message", j->message);
+  cJSON_AddStringToObject(o, "status", cd_status_name(j->run.item.status));
+  if (j->run.item.status != CD_OK) cJSON_AddStringToObject(o, "message", j->run.message);
   cJSON_AddRawToObject(o, "spec", v->spec_json);
   char *head = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
   cd_json_opts jo = {0, 1};
   size_t rl = 0;
-  char *res = j->m && j->r.n > 0 ? cd_result_json(j->m, &j->r, &jo, &rl) : NULL;
+  char *res = j->run.m && j->run.r.n > 0 ? cd_result_json(j->run.m, &j->run.r, &jo, &rl) : NULL;
   char *doc = NULL;
   size_t total = 0;
   if (head) {
@@ -667,7 +616,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   j->doc_len = doc ? total : 0;
   j->doc_pending = 0;
   pthread_mutex_unlock(&p->s->mu);
-  cd_metrics_work(sr->metrics, CD_WORK_VARIANT_JSON, cd_http_now() - t0);
+  cd_metrics_work(sr->metrics, CD_WORK_VARIANT_JSON, cd_clock_s() - t0);
   cd_sim_notify(p->s);
   cd_sim_unref(p->s);
   free(p);
@@ -700,7 +649,7 @@ enum MHD_Result cd_api_study_image(cd_req *rq) {
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "no such chart (z, drives, supports, base)", NULL, NULL);
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->studies, "study", &ret)) return ret;
   cd_sim *s = rq->sim;
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
   study_run *sr = s->ext;
@@ -725,7 +674,7 @@ static int parse_index(const char *t, int n) {
  * and whole result (series included), as POST /simulations gives it. */
 enum MHD_Result cd_api_study_variant(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->studies, "study", &ret)) return ret;
   cd_sim *s = rq->sim;
   study_run *sr = s->ext;
   const int k = parse_index(rq->par[1], sr->st.nvariant);

@@ -85,7 +85,7 @@ def fleet(pg):
             deadline = time.time() + 20
             while time.time() < deadline:
                 st, _, body = srv[2].post_json(API + "/simulations?async=1",
-                                               long_spec(30 + 0.01 * k))
+                                               long_spec(150 + 0.01 * k))
                 if st == 202:
                     ids.append(json.loads(body)["id"])
                 k += 1
@@ -170,13 +170,18 @@ def worker(pg, srv):
     once the queue is empty."""
     ids = []
     before = sum(runs(s) for s in srv)
-    for k in range(60):
-        st, _, body = srv[k % 2].post_json(API + "/simulations?async=1", long_spec(10 + 0.01 * k))
+    w = None
+    for k in range(40):
+        st, _, body = srv[k % 2].post_json(API + "/simulations?async=1", long_spec(30 + 0.01 * k))
         if st == 202:
             ids.append(json.loads(body)["id"])
-    w = subprocess.run([CLI, "worker", "--database", pg.url, "--workers", "1", "--lease", LEASE,
-                        "--exit-when-idle"], capture_output=True, timeout=300, cwd=ROOT)
-    ran = int(w.stdout.decode().strip() or "0") if w.returncode == 0 else -1
+        if k == 10:  # a backlog is there: the worker joins
+            w = subprocess.Popen([CLI, "worker", "--database", pg.url, "--workers", "1", "--lease",
+                                  LEASE, "--exit-when-idle"], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, cwd=ROOT)
+    out, err = w.communicate(timeout=300)
+    w.stderr = err
+    ran = int(out.decode().strip() or "0") if w.returncode == 0 else -1
     seen = wait_all(srv, ids)
     ok(w.returncode == 0 and len(seen) == len(ids), "the worker stopped when the queue was empty "
        "(%d, %d of %d ended): %s" % (w.returncode, len(seen), len(ids), w.stderr.decode()[-300:]))
