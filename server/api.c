@@ -292,8 +292,8 @@ static enum MHD_Result simulations(cd_req *rq) {
     cd_errors_free(&errs);
     /* the same spec and engine build: the stored result, unless ?fresh=1 */
     const int fresh = cd_http_flag(rq, "fresh");
-    cd_sim *s = fresh || inline_images ? NULL
-                                       : cd_persist_same(rq->srv->persist, rq->srv->store, &spec);
+    cd_sim *s =
+        fresh || inline_images ? NULL : cd_persist_same(rq->srv->persist, rq->srv->store, &spec);
     if (s) {
       cd_model_free(m);
       cd_spec_free(&spec);

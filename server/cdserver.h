@@ -97,13 +97,13 @@ typedef struct cd_sim {
   void *ext;
   void (*ext_free)(void *ext);
   /* The durable store's side (store_persist.c). */
-  int persist;             /* the entry is a job of the durable store */
-  int attempt;             /* its lease: the attempt this process runs */
-  int samples;             /* samples of the run, also when res is not loaded */
-  int remote;              /* (mu) a job of a shared queue not run here (yet) */
-  int claimed;             /* this process claimed it (the claim was its start) */
-  int res_missing;         /* (res_mu) loaded from the store without its series */
-  pthread_mutex_t res_mu;  /* guards reloading res */
+  int persist;            /* the entry is a job of the durable store */
+  int attempt;            /* its lease: the attempt this process runs */
+  int samples;            /* samples of the run, also when res is not loaded */
+  int remote;             /* (mu) a job of a shared queue not run here (yet) */
+  int claimed;            /* this process claimed it (the claim was its start) */
+  int res_missing;        /* (res_mu) loaded from the store without its series */
+  pthread_mutex_t res_mu; /* guards reloading res */
 } cd_sim;
 
 /* New entry (kind CD_ENTRY_SIM) with a random id, state QUEUED, one

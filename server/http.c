@@ -298,7 +298,7 @@ static size_t unescape(void *cls, struct MHD_Connection *c, char *s) {
 static void destroy(cd_server *s) {
   if (s->daemon) MHD_stop_daemon(s->daemon);
   cd_persist_quiesce(s->persist); /* no more feeding of the pool */
-  cd_pool_free(s->pool);           /* the last jobs still write their ends */
+  cd_pool_free(s->pool);          /* the last jobs still write their ends */
   cd_persist_close(s->persist);
   cd_store_free(s->store);
   cd_store_free(s->studies);
@@ -358,7 +358,8 @@ cd_server *cd_server_start(const cd_server_config *c, char *err, size_t errlen) 
     destroy(s);
     return NULL;
   }
-  if (s->persist && cd_persist_attach(s->persist, s->pool, s->store, s->studies, s->metrics, err, errlen) != 0) {
+  if (s->persist &&
+      cd_persist_attach(s->persist, s->pool, s->store, s->studies, s->metrics, err, errlen) != 0) {
     destroy(s);
     return NULL;
   }

@@ -119,8 +119,7 @@ cd_sim *cd_persist_same(cd_persist *p, cd_store *cache, const cd_spec *spec);
 /* A kept blob of an entry (malloc'd, NUL terminated), or NULL. */
 char *cd_persist_blob(cd_persist *p, const char *id, const char *name, size_t *len);
 /* Keeps a blob of an entry that is a durable job. */
-void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void *buf,
-                         size_t len);
+void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void *buf, size_t len);
 /* Bytes kept and jobs queued or running in the store; 0 ok. */
 int cd_persist_stats(cd_persist *p, long long *bytes, long *unfinished);
 /* The health document's store part (a cJSON object) and the metrics text. */

@@ -168,7 +168,8 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
   size_t len = 0;
   int rc = -3;
   cd_render_opts o = {size[0], size[1], NULL};
-  if (*r && cd_sim_need_result(s, 0) == 0 && cd_render_mode_shape_full(s->model, mc->nfree, mc->shapes, mc->coord, a->k, full) == 0)
+  if (*r && cd_sim_need_result(s, 0) == 0 &&
+      cd_render_mode_shape_full(s->model, mc->nfree, mc->shapes, mc->coord, a->k, full) == 0)
     rc = cd_render_mode_png(*r, s->model, s->res.q, full, mc->freq[a->k], a->k, &o, &png, &len);
   pthread_mutex_lock(&s->mu);
   cd_png *g = &mc->png[a->k];

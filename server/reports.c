@@ -75,8 +75,7 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   if (rc == 0 && out) {
     rp->bytes = out;
     rp->len = len;
-    cd_persist_put_blob(rp->persist, rp->target, rp->html ? "report.html" : "report.pdf", out,
-                        len);
+    cd_persist_put_blob(rp->persist, rp->target, rp->html ? "report.html" : "report.pdf", out, len);
     e->state = CD_SIM_DONE;
   } else {
     free(out);
@@ -180,9 +179,8 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   e->ext_free = report_free;
   rq->sim = e;
   /* made before (this process or an earlier one): the kept document */
-  rp->bytes = t->persist ? (unsigned char *)cd_persist_blob(rp->persist, t->id,
-                                                            html ? "report.html" : "report.pdf",
-                                                            &rp->len)
+  rp->bytes = t->persist ? (unsigned char *)cd_persist_blob(
+                               rp->persist, t->id, html ? "report.html" : "report.pdf", &rp->len)
                          : NULL;
   if (rp->bytes) {
     e->state = CD_SIM_DONE;

@@ -95,8 +95,8 @@ size_t cd_sim_bytes(cd_sim *s) {
   size_t b = sizeof *s + s->json_len + s->csv_len;
   for (int i = 0; i < CD_SIM_MAX_IMAGES; i++) b += s->png[i].len;
   const cd_result *r = &s->res;
-  b += (size_t)r->n * (size_t)(1 + 2 * r->nfull + 3 * r->npoint + r->ndrive + 3 * r->nsde +
-                               CD_NENERGY) *
+  b += (size_t)r->n *
+       (size_t)(1 + 2 * r->nfull + 3 * r->npoint + r->ndrive + 3 * r->nsde + CD_NENERGY) *
        sizeof(double);
   pthread_mutex_unlock(&s->mu);
   return b;

@@ -10,7 +10,7 @@ struct cd_store {
   pthread_mutex_t mu;
   int capacity, count;
   size_t max_bytes, bytes; /* bytes: of every entry, as of the last put or trim */
-  size_t nbucket; /* power of two */
+  size_t nbucket;          /* power of two */
   cd_sim **bucket;
   cd_sim *head, *tail; /* most recently used first */
 };
@@ -102,7 +102,8 @@ static int evict_locked(cd_store *st, const cd_sim *keep, cd_sim **out, int max)
     for (cd_sim *v = st->head; v; v = v->lru_next) st->bytes += cd_sim_bytes(v);
   }
   for (cd_sim *v = st->tail;
-       v && nev < max && (st->count > st->capacity || (st->max_bytes && st->bytes > st->max_bytes));) {
+       v && nev < max &&
+       (st->count > st->capacity || (st->max_bytes && st->bytes > st->max_bytes));) {
     cd_sim *prev = v->lru_prev;
     if (v != keep && finished(v)) {
       if (st->max_bytes) st->bytes -= cd_sim_bytes(v);

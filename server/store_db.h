@@ -21,7 +21,7 @@
 
 typedef struct cd_db cd_db;
 
-enum { CD_DB_SIM = 0, CD_DB_STUDY = 1 }; /* job kinds */
+enum { CD_DB_SIM = 0, CD_DB_STUDY = 1 };                        /* job kinds */
 enum { CD_DB_QUEUED, CD_DB_RUNNING, CD_DB_DONE, CD_DB_FAILED }; /* = cd_sim_state */
 
 /* Result codes of the operations. */
@@ -44,7 +44,7 @@ typedef struct {
   int state;      /* CD_DB_* */
   double progress;
   int attempts;
-  int render_all; /* every picture drawn at the end (?images=inline) */
+  int render_all;                    /* every picture drawn at the end (?images=inline) */
   double created, started, finished; /* Unix s, 0 = not yet */
   char error[512];
   /* when read as CD_DB_GONE */

@@ -27,10 +27,10 @@ struct cd_persist {
   cd_metrics *metrics;
   double max_wall;
   pthread_t janitor, dispatcher;
-  int running;       /* the janitor thread was started */
-  int dispatching;   /* the dispatcher thread was started (a shared queue) */
-  int shared;        /* the backend is a shared queue: jobs are claimed */
-  int wake_fd[2];    /* wakes the dispatcher: a worker is free */
+  int running;        /* the janitor thread was started */
+  int dispatching;    /* the dispatcher thread was started (a shared queue) */
+  int shared;         /* the backend is a shared queue: jobs are claimed */
+  int wake_fd[2];     /* wakes the dispatcher: a worker is free */
   pthread_mutex_t mu; /* guards stopping and pending */
   pthread_cond_t wake;
   int stopping;
@@ -182,8 +182,8 @@ void cd_persist_ended(cd_persist *p, cd_sim *s) {
   char error[512] = "";
   const int done = s->state == CD_SIM_DONE;
   if (!done)
-    snprintf(error, sizeof error, "%s at t = %g s: %s", cd_status_name(s->status),
-             s->res.failure.t, s->res.failure.message);
+    snprintf(error, sizeof error, "%s at t = %g s: %s", cd_status_name(s->status), s->res.failure.t,
+             s->res.failure.message);
   if (meta)
     cd_persist_end(p, s, done, error, b, 3);
   else
@@ -284,7 +284,7 @@ static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t why
   s->persist = 1;
   s->render_all = j->render_all;
   s->attempt = j->attempts;
-  s->state = j->state == CD_DB_DONE ? CD_SIM_DONE
+  s->state = j->state == CD_DB_DONE     ? CD_SIM_DONE
              : j->state == CD_DB_FAILED ? CD_SIM_FAILED
                                         : CD_SIM_QUEUED;
   atomic_store(&s->progress, j->state == CD_DB_DONE ? 1.0 : 0.0);
@@ -641,8 +641,7 @@ char *cd_persist_blob(cd_persist *p, const char *id, const char *name, size_t *l
 }
 
 /* Keeps a blob of an entry (when it is a durable job). */
-void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void *buf,
-                         size_t len) {
+void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void *buf, size_t len) {
   if (!p || !s->persist) return;
   cd_db_blob b = {name, buf, len};
   int rc = p->db->ops->blob_put(p->db, s->id, &b);
@@ -721,8 +720,9 @@ static cd_sim *find(cd_req *rq, int kind, const char *id, enum MHD_Result *ret) 
   int status;
   cd_db_job gone;
   const char *what = kind == CD_DB_SIM ? "simulation" : "study";
-  cd_sim *s = lookup_kind(rq->srv->persist, kind, kind == CD_DB_SIM ? rq->srv->store : rq->srv->studies,
-                          id, &status, &gone);
+  cd_sim *s =
+      lookup_kind(rq->srv->persist, kind, kind == CD_DB_SIM ? rq->srv->store : rq->srv->studies, id,
+                  &status, &gone);
   if (s) return s;
   if (status == 410) {
     char d[400], when[64], extra[160];

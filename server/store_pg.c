@@ -304,11 +304,12 @@ static int pg_blob_put(cd_db *db, const char *id, const cd_db_blob *b) {
   ptext(&p, b->name);
   pbytes(&p, b->buf, b->len);
   pint(&p, (long long)b->len);
-  return run((pg *)db,
-             "WITH b AS (INSERT INTO blobs(job, name, data) VALUES($1, $2, $3) ON CONFLICT (job, name)"
-             " DO UPDATE SET data = excluded.data RETURNING job)"
-             " UPDATE jobs SET bytes = bytes + $4 WHERE id IN (SELECT job FROM b)",
-             &p);
+  return run(
+      (pg *)db,
+      "WITH b AS (INSERT INTO blobs(job, name, data) VALUES($1, $2, $3) ON CONFLICT (job, name)"
+      " DO UPDATE SET data = excluded.data RETURNING job)"
+      " UPDATE jobs SET bytes = bytes + $4 WHERE id IN (SELECT job FROM b)",
+      &p);
 }
 
 static int pg_blob_get(cd_db *db, const char *id, const char *name, char **buf, size_t *len) {
@@ -470,7 +471,8 @@ static int pg_wait(cd_db *db, double timeout_s, int wake_fd, int *work, char (*i
   FD_ZERO(&fds);
   FD_SET(sock, &fds);
   if (wake_fd >= 0) FD_SET(wake_fd, &fds);
-  struct timeval tv = {(time_t)timeout_s, (suseconds_t)((timeout_s - (double)(time_t)timeout_s) * 1e6)};
+  struct timeval tv = {(time_t)timeout_s,
+                       (suseconds_t)((timeout_s - (double)(time_t)timeout_s) * 1e6)};
   PGnotify *nt = NULL;
   int ready = *work ? 0 : select((sock > wake_fd ? sock : wake_fd) + 1, &fds, NULL, NULL, &tv);
   if (ready > 0 && wake_fd >= 0 && FD_ISSET(wake_fd, &fds)) {
@@ -494,9 +496,9 @@ static int pg_wait(cd_db *db, double timeout_s, int wake_fd, int *work, char (*i
 }
 
 static const cd_db_ops pg_ops = {
-    "postgresql", pg_close,    pg_job_add, pg_job_drop,   pg_job_start,  pg_job_end,
-    pg_job_fail,  pg_job_get,  pg_job_find, pg_unfinished, pg_blob_put,  pg_blob_get,
-    pg_retain,    pg_stats,    pg_ping,    pg_claim,      pg_renew,      pg_wait,
+    "postgresql", pg_close,   pg_job_add,  pg_job_drop,   pg_job_start, pg_job_end,
+    pg_job_fail,  pg_job_get, pg_job_find, pg_unfinished, pg_blob_put,  pg_blob_get,
+    pg_retain,    pg_stats,   pg_ping,     pg_claim,      pg_renew,     pg_wait,
 };
 
 /* The URL without its password, for messages. */

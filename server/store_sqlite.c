@@ -174,10 +174,9 @@ static int lite_job_end(cd_db *db, const char *id, int attempt, int state, const
   pthread_mutex_lock(&l->mu);
   int rc = exec(l, "BEGIN IMMEDIATE");
   if (rc == CD_DB_OK) {
-    sqlite3_stmt *st =
-        prep(l, "UPDATE jobs SET state = ?, error = ?, finished = ?,"
-                " progress = CASE WHEN ? = 2 THEN 1 ELSE progress END"
-                " WHERE id = ? AND attempts = ? AND state = 1");
+    sqlite3_stmt *st = prep(l, "UPDATE jobs SET state = ?, error = ?, finished = ?,"
+                               " progress = CASE WHEN ? = 2 THEN 1 ELSE progress END"
+                               " WHERE id = ? AND attempts = ? AND state = 1");
     if (st) {
       sqlite3_bind_int(st, 1, state);
       if (error)
@@ -370,8 +369,8 @@ static int lite_blob_get(cd_db *db, const char *id, const char *name, char **buf
 
 /* Appends the ids the query selects (id, bytes) to *ids; with keep_bytes,
  * only until the bytes kept are within it. */
-static int collect(lite *l, const char *select, double arg, long long keep_bytes,
-                   char (**ids)[33], int *n, int *cap) {
+static int collect(lite *l, const char *select, double arg, long long keep_bytes, char (**ids)[33],
+                   int *n, int *cap) {
   sqlite3_stmt *st = prep(l, select);
   if (!st) return CD_DB_ERROR;
   sqlite3_bind_double(st, 1, arg);
@@ -431,12 +430,12 @@ static int lite_retain(cd_db *db, double before, long long keep_bytes, char (**i
     rc = collect(l, "SELECT id, bytes FROM jobs WHERE state IN (2, 3) AND finished < ?", before, 0,
                  ids, n, &cap);
   if (rc == CD_DB_OK)
-    rc = bury(l, *ids, 0, *n,
-              "finished longer ago than this server keeps results (--keep-days)");
+    rc = bury(l, *ids, 0, *n, "finished longer ago than this server keeps results (--keep-days)");
   const int by_age = *n;
   if (rc == CD_DB_OK && keep_bytes > 0)
-    rc = collect(l, "SELECT id, bytes FROM jobs WHERE state IN (2, 3) AND finished >= ?"
-                    " ORDER BY finished, id",
+    rc = collect(l,
+                 "SELECT id, bytes FROM jobs WHERE state IN (2, 3) AND finished >= ?"
+                 " ORDER BY finished, id",
                  0, keep_bytes, ids, n, &cap);
   if (rc == CD_DB_OK)
     rc = bury(l, *ids, by_age, *n,
@@ -480,10 +479,10 @@ static int lite_ping(cd_db *db) {
 }
 
 static const cd_db_ops lite_ops = {
-    "sqlite",       lite_close,    lite_job_add,  lite_job_drop, lite_job_start,
-    lite_job_end,   lite_job_fail, lite_job_get,  lite_job_find, lite_unfinished,
-    lite_blob_put,  lite_blob_get, lite_retain,   lite_stats,    lite_ping,
-    NULL,           NULL,          NULL,
+    "sqlite",      lite_close,    lite_job_add, lite_job_drop, lite_job_start,
+    lite_job_end,  lite_job_fail, lite_job_get, lite_job_find, lite_unfinished,
+    lite_blob_put, lite_blob_get, lite_retain,  lite_stats,    lite_ping,
+    NULL,          NULL,          NULL,
 };
 
 /* One integer PRAGMA; -1 when the file cannot be read as a database. */
@@ -527,8 +526,10 @@ static int check_and_migrate(lite *l, char *err, size_t errlen) {
   sqlite3_stmt *st = NULL;
   char msg[256] = "";
   if (sqlite3_prepare_v2(l->h, "PRAGMA quick_check", -1, &st, NULL) == SQLITE_OK) {
-    if (sqlite3_step(st) == SQLITE_ROW) copy_col(st, 0, msg, sizeof msg);
-    else snprintf(msg, sizeof msg, "%s", sqlite3_errmsg(l->h));
+    if (sqlite3_step(st) == SQLITE_ROW)
+      copy_col(st, 0, msg, sizeof msg);
+    else
+      snprintf(msg, sizeof msg, "%s", sqlite3_errmsg(l->h));
   } else {
     snprintf(msg, sizeof msg, "%s", sqlite3_errmsg(l->h));
   }
@@ -587,8 +588,10 @@ cd_db *cd_db_open_sqlite(const char *dir, char *err, size_t errlen) {
     pid[n > 0 ? n : 1] = 0;
     pid[strcspn(pid, "\n")] = 0;
     if (e == EWOULDBLOCK)
-      snprintf(err, errlen, "%s is in use by another crane-server (pid %s): one server a data "
-               "folder", dir, pid);
+      snprintf(err, errlen,
+               "%s is in use by another crane-server (pid %s): one server a data "
+               "folder",
+               dir, pid);
     else
       snprintf(err, errlen, "cannot lock %s: %s", lock, strerror(e));
     lite_close(&l->base);

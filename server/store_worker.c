@@ -23,7 +23,8 @@ int cd_worker_main(const cd_server_config *c, int exit_when_idle, long *ran, cha
     return -1;
   }
   cd_metrics *m = cd_metrics_new();
-  cd_store *cache = cd_store_new(1 << 30, c->cache_bytes), *studies = cd_store_new(8, c->cache_bytes);
+  cd_store *cache = cd_store_new(1 << 30, c->cache_bytes),
+           *studies = cd_store_new(8, c->cache_bytes);
   cd_pool_opts po = {c->max_wall, 960, 720, p};
   cd_pool *pool = m && cache && studies ? cd_pool_new(c->workers, c->queue, &po, m) : NULL;
   int rc = -1;

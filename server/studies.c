@@ -40,8 +40,8 @@ typedef struct {
   size_t json_len;
   cd_png png[NCHART]; /* (mu) */
   cd_persist *persist;
-  int overlay_n;          /* runs the charts overlay (set when done) */
-  int runs_missing;       /* (runs_mu) loaded from the store without its runs */
+  int overlay_n;    /* runs the charts overlay (set when done) */
+  int runs_missing; /* (runs_mu) loaded from the store without its runs */
   pthread_mutex_t runs_mu;
 } study_run;
 
