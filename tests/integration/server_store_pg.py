@@ -81,16 +81,22 @@ def fleet(pg):
     for k in range(200):
         post(k)
         if k == 100:
-            # kill -9 while it runs a job: long runs until it has one
-            deadline = time.time() + 20
+            # kill -9 while it runs one of the long jobs (its lease in the
+            # database names its pid): long jobs until it has one
+            deadline, long_ids = time.time() + 30, []
             while time.time() < deadline:
                 st, _, body = srv[2].post_json(API + "/simulations?async=1",
                                                long_spec(150 + 0.01 * k))
                 if st == 202:
                     ids.append(json.loads(body)["id"])
+                    long_ids.append(ids[-1])
                 k += 1
-                if json.loads(srv[2].get(API + "/health")[2])["queue"]["running"] > 0:
+                held = pg.psql("SELECT count(*) FROM jobs WHERE state = 1 AND owner LIKE '%%:%d:%%'"
+                               " AND id IN (%s)" % (srv[2].proc.pid,
+                                                    ",".join("'%s'" % i for i in long_ids)))
+                if held != "0":
                     break
+                time.sleep(0.1)
             srv[2].proc.send_signal(signal.SIGKILL)
             t_kill = time.time()
             srv[2].stop()
