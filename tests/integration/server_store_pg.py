@@ -157,6 +157,44 @@ def db_restart(pg, srv):
     ok(all(x["backend"] == "postgresql" and x["reachable"] for x in h), "both reconnected: %r" % h)
 
 
+def stale_worker(pg, srv):
+    """A paused instance (SIGSTOP) loses its lease; another takes the job
+    over (a new attempt); resumed, its late end is fenced: it changes
+    nothing, and it then answers with the winner's bytes like the other."""
+    # the other two busy with a long run each, so that the new one runs it
+    blockers = [json.loads(srv[i].post_json(API + "/simulations?async=1&fresh=1",
+                                            long_spec(250 + i))[2])["id"] for i in range(2)]
+    deadline = time.time() + 30
+    while time.time() < deadline and pg.psql("SELECT count(*) FROM jobs WHERE state = 1 AND id IN"
+                                             " ('%s', '%s')" % tuple(blockers)) != "2":
+        time.sleep(0.05)
+    a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
+    st, _, body = a.post_json(API + "/simulations?async=1&fresh=1", long_spec(150))
+    jid = json.loads(body)["id"]
+    deadline = time.time() + 30
+    while time.time() < deadline and pg.psql(
+            "SELECT owner LIKE '%%:%d:%%' FROM jobs WHERE id = '%s'" % (a.proc.pid, jid)) != "t":
+        time.sleep(0.05)
+    a.proc.send_signal(signal.SIGSTOP)
+    deadline = time.time() + 60
+    while time.time() < deadline and pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % jid) != "2":
+        time.sleep(0.1)
+    a.proc.send_signal(signal.SIGCONT)
+    seen = wait_all([srv[0], srv[1], a], [jid] + blockers)
+    docs = seen.get(jid, [b"", b"", b""])
+    ok(pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % jid) == "2",
+       "the paused instance's job was taken over (attempt 2)")
+    deadline = time.time() + 30
+    while time.time() < deadline and metric(a, "cranedyn_store_stale_writes_total") < 1:
+        time.sleep(0.1)
+    ok(metric(a, "cranedyn_store_stale_writes_total") >= 1, "its late end was fenced (a stale write)")
+    again = a.get(API + "/simulations/" + jid)[2]
+    ok(docs[0] == docs[1] and again == docs[0],
+       "after it every instance answers the winner's bytes, the resumed one too")
+    rc, _ = a.stop()
+    ok(rc == 0, "the resumed instance stops cleanly (%d)" % rc)
+
+
 def study(srv):
     st, _, body = srv[0].post_json(API + "/studies?wait=1", {"builtin": "rigid-vs-flexible"},
                                    timeout=300)
@@ -204,6 +242,7 @@ with Cluster("fleet") as pg:
     db_restart(pg, alive)
     t2 = time.time()
     worker(pg, alive)
+    stale_worker(pg, alive)
     t3 = time.time()
     study(alive)
     print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s" % (
