@@ -4,6 +4,26 @@
 #include <stddef.h>
 
 void cli_usage(void);
+/* The options of every subcommand (cranesim --help lists them). */
+typedef struct {
+  const char *out;    /* -o, --output (NULL: standard output) */
+  const char *csv;    /* --csv */
+  const char *study;  /* --study */
+  const char *format; /* --format */
+  int pretty;         /* --pretty */
+  int threads;        /* -j, --jobs (default: one per core) */
+  const char *database; /* --database (worker) */
+  double lease;         /* --lease (worker; 0: the default) */
+  int exit_idle;        /* --exit-when-idle (worker) */
+  char **arg;         /* the positional arguments */
+  int narg;
+} cli_opts;
+/* Parses a subcommand's arguments as main hands them on (argv[0] its first
+ * argument, argv[-1] its name) with getopt_long: --name=VALUE and --name
+ * VALUE alike. allowed names the options it takes by their letters (o csv
+ * -> 'c', pretty 'p', j, study 's', format 'f'), between minarg and maxarg
+ * positional ones. 0 ok, else the usage is printed and 1 returned. */
+int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg, cli_opts *o);
 int cli_write_all(const char *path, const char *buf, size_t len);
 int cli_study(int argc, char **argv);
 int cli_report(int argc, char **argv);

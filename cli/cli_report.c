@@ -104,22 +104,11 @@ static int study_report(const char *path, const char *out, int html, int threads
 
 /* cranesim report: arguments, then the run or the study. */
 int cli_report(int argc, char **argv) {
-  const char *spec = NULL, *study = NULL, *out = NULL, *format = NULL;
-  int threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
-  for (int i = 0; i < argc; i++) {
-    if (!strcmp(argv[i], "-o") && i + 1 < argc)
-      out = argv[++i];
-    else if (!strcmp(argv[i], "--study") && i + 1 < argc)
-      study = argv[++i];
-    else if (!strcmp(argv[i], "--format") && i + 1 < argc)
-      format = argv[++i];
-    else if (!strcmp(argv[i], "-j") && i + 1 < argc)
-      threads = atoi(argv[++i]);
-    else if ((argv[i][0] != '-' || !argv[i][1]) && !spec)
-      spec = argv[i];
-    else
-      return cli_usage(), EXIT_USAGE;
-  }
+  cli_opts op;
+  if (cli_parse(argc, argv, "osfj", 0, 1, &op)) return EXIT_USAGE;
+  const char *spec = op.narg ? op.arg[0] : NULL, *study = op.study, *out = op.out,
+             *format = op.format;
+  const int threads = op.threads;
   if (!out || (spec && study) ||
       (format && strcmp(format, "pdf") != 0 && strcmp(format, "html") != 0)) {
     cli_usage();

@@ -1,45 +1,32 @@
-/* cranesim worker --database URL [--workers N] [--exit-when-idle]: joins a
- * fleet's shared PostgreSQL store as a pure worker (no HTTP), so that a
- * batch cluster can add cores to the running jobs and stop when the queue
- * is empty. */
+/* cranesim worker --database URL [-j threads] [--lease S] [--exit-when-idle]:
+ * joins a fleet's shared PostgreSQL store as a pure worker (no HTTP), so
+ * that a batch cluster can add cores to the running jobs and stop when the
+ * queue is empty. In cranesim-full: it links the server layer. */
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "cdserver.h"
 #include "cli.h"
 
 int cli_worker(int argc, char **argv) {
+  cli_opts o;
+  if (cli_parse(argc, argv, "jdlx", 0, 0, &o) != 0) return 1;
   cd_server_config c;
   cd_server_config_defaults(&c);
-  c.database = getenv("CRANEDYN_DATABASE");
-  int idle = 0;
-  for (int i = 0; i < argc; i++) {
-    if (!strcmp(argv[i], "--database") && i + 1 < argc) {
-      c.database = argv[++i];
-    } else if (!strcmp(argv[i], "--workers") && i + 1 < argc) {
-      c.workers = atoi(argv[++i]);
-      if (c.workers < 1 || c.workers > 256) {
-        fprintf(stderr, "cranesim worker: --workers needs a number in [1, 256]\n");
-        return 1;
-      }
-    } else if (!strcmp(argv[i], "--lease") && i + 1 < argc) {
-      c.lease_s = atof(argv[++i]);
-    } else if (!strcmp(argv[i], "--exit-when-idle")) {
-      idle = 1;
-    } else {
-      fprintf(stderr, "usage: cranesim worker --database URL [--workers N] [--lease S] "
-                      "[--exit-when-idle]\n");
-      return 1;
-    }
+  c.database = o.database ? o.database : getenv("CRANEDYN_DATABASE");
+  if (o.threads < 1 || o.threads > 256) {
+    fprintf(stderr, "cranesim worker: -j needs a number in [1, 256]\n");
+    return 1;
   }
+  c.workers = o.threads;
+  if (o.lease > 0) c.lease_s = o.lease;
   if (!c.database || !*c.database) {
     fprintf(stderr, "cranesim worker: --database URL (or CRANEDYN_DATABASE) is needed\n");
     return 1;
   }
   char err[512] = "";
   long ran = 0;
-  if (cd_worker_main(&c, idle, &ran, err, sizeof err) != 0) {
+  if (cd_worker_main(&c, o.exit_idle, &ran, err, sizeof err) != 0) {
     fprintf(stderr, "cranesim worker: %s\n", err);
     return 1;
   }

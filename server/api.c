@@ -384,12 +384,7 @@ static enum MHD_Result csv(cd_req *rq) {
 static enum MHD_Result openapi(cd_req *rq) {
   size_t len = 0;
   const char *doc = cd_openapi_json(&len);
-  struct MHD_Response *r =
-      MHD_create_response_from_buffer(len, (void *)doc, MHD_RESPMEM_PERSISTENT);
-  if (!r) return MHD_NO;
-  MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
-  MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-  return cd_http_send(rq, 200, r);
+  return cd_http_static_doc(rq, doc, len, "application/json");
 }
 
 /* GET /metrics */
@@ -500,6 +495,7 @@ enum MHD_Result cd_api_dispatch(cd_req *rq) {
   case CD_ROUTE_MODES: return cd_api_modes(rq);
   case CD_ROUTE_MODE_IMAGE: return cd_api_mode_image(rq);
   case CD_ROUTE_REPORTS: return cd_api_reports(rq);
+  case CD_ROUTE_SCHEMA: return cd_api_schema(rq);
   default: return cd_http_problem(rq, 404, "not-found", "Not Found", "no such route", NULL, NULL);
   }
 }

@@ -38,7 +38,7 @@ typedef struct {
   size_t cache_bytes;     /* bytes of results kept in memory (0 = no bound) */
   int max_attempts;       /* starts of one job before it fails for good */
   double keep_days;       /* finished jobs older than this removed (0 = kept) */
-  long long keep_bytes;   /* oldest finished removed beyond this (0 = no bound) */
+  size_t keep_bytes;      /* oldest finished removed beyond this (0 = no bound) */
   const char *database;   /* PostgreSQL URL of a shared store (a fleet), or NULL */
   double lease_s;         /* a fleet's lease on a running job, s */
 } cd_server_config;
@@ -216,6 +216,7 @@ enum {
   CD_ROUTE_MODES,
   CD_ROUTE_MODE_IMAGE,
   CD_ROUTE_REPORTS,
+  CD_ROUTE_SCHEMA,
   CD_ROUTE_NONE,
   CD_NROUTE
 };
@@ -259,6 +260,11 @@ char *cd_example_json(const char *name, size_t *len);
 
 /* The OpenAPI 3 document (static storage, NUL terminated). */
 const char *cd_openapi_json(size_t *len);
+/* The JSON Schemas of schemas/ by name ("spec", "result", "study",
+ * "study-result", "modes", "problem"; static storage), NULL if unknown. */
+const char *cd_schema_json(const char *name, size_t *len);
+int cd_schema_count(void);
+const char *cd_schema_name(int i);
 
 /* Static files: path of the file for the URL path under root (malloc'd),
  * or NULL with *status 404 (absent, outside the root, not a regular file)

@@ -82,7 +82,7 @@ static void write_failed(cd_persist *p, const char *what, const char *id, int rc
 }
 
 /* Commits s as a queued job with its text (the spec or study as posted). */
-int cd_persist_add(cd_persist *p, cd_sim *s, int kind, const char *text, size_t len) {
+static int cd_persist_add(cd_persist *p, cd_sim *s, int kind, const char *text, size_t len) {
   cd_db_job j;
   memset(&j, 0, sizeof j);
   memcpy(j.id, s->id, sizeof j.id);
@@ -370,7 +370,7 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
   return s;
 }
 
-cd_sim *cd_persist_lookup(cd_persist *p, cd_store *cache, const char *id, int *status,
+static cd_sim *cd_persist_lookup(cd_persist *p, cd_store *cache, const char *id, int *status,
                           cd_db_job *gone) {
   return lookup_kind(p, CD_DB_SIM, cache, id, status, gone);
 }

@@ -220,7 +220,7 @@ def worker(pg, srv):
         if st == 202:
             ids.append(json.loads(body)["id"])
         if k == 10:  # a backlog is there: the worker joins
-            w = subprocess.Popen([CLI, "worker", "--database", pg.url, "--workers", "1", "--lease",
+            w = subprocess.Popen([CLI, "worker", "--database", pg.url, "-j", "1", "--lease",
                                   LEASE, "--exit-when-idle"], stdout=subprocess.PIPE,
                                  stderr=subprocess.PIPE, cwd=ROOT)
     out, err = w.communicate(timeout=300)
