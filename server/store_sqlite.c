@@ -78,6 +78,12 @@ static int run(lite *l, sqlite3_stmt *st) {
   return out;
 }
 
+/* Steps to the first row: CD_DB_OK (a row), ABSENT (none) or the error. */
+static int step_row(lite *l, sqlite3_stmt *st) {
+  int s = sqlite3_step(st);
+  return s == SQLITE_ROW ? CD_DB_OK : s == SQLITE_DONE ? CD_DB_ABSENT : fail(l, s);
+}
+
 static void text(sqlite3_stmt *st, int i, const char *s) {
   sqlite3_bind_text(st, i, s, -1, SQLITE_TRANSIENT);
 }
@@ -283,13 +289,8 @@ static int lite_job_find(cd_db *db, int kind, const char *hash, const char *buil
     sqlite3_bind_int(st, 1, kind);
     text(st, 2, hash);
     text(st, 3, build);
-    int s = sqlite3_step(st);
-    if (s == SQLITE_ROW) {
-      copy_col(st, 0, id, 33);
-      rc = CD_DB_OK;
-    } else {
-      rc = s == SQLITE_DONE ? CD_DB_ABSENT : fail(l, s);
-    }
+    rc = step_row(l, st);
+    if (rc == CD_DB_OK) copy_col(st, 0, id, 33);
     sqlite3_finalize(st);
   }
   pthread_mutex_unlock(&l->mu);
@@ -347,8 +348,8 @@ static int lite_blob_get(cd_db *db, const char *id, const char *name, char **buf
   if (st) {
     text(st, 1, id);
     text(st, 2, name);
-    int s = sqlite3_step(st);
-    if (s == SQLITE_ROW) {
+    rc = step_row(l, st);
+    if (rc == CD_DB_OK) {
       size_t n = (size_t)sqlite3_column_bytes(st, 0);
       const void *p = sqlite3_column_blob(st, 0);
       *buf = malloc(n + 1);
@@ -356,10 +357,9 @@ static int lite_blob_get(cd_db *db, const char *id, const char *name, char **buf
         if (n) memcpy(*buf, p, n);
         (*buf)[n] = 0;
         *len = n;
-        rc = CD_DB_OK;
+      } else {
+        rc = CD_DB_ERROR;
       }
-    } else {
-      rc = s == SQLITE_DONE ? CD_DB_ABSENT : fail(l, s);
     }
     sqlite3_finalize(st);
   }
