@@ -121,7 +121,7 @@ $(SRCLIST): FORCE
 # The engine's time-step loop is compiled with -O3 (measured ~10 % faster,
 # bitwise the same results: no fast-math, no -march); only with the default
 # OPT, so that OPT=-O0 or the sanitizer build keep their level.
-ENGINE_HOT := kinematics dynamics supports newmark sample simulate stability
+ENGINE_HOT := kinematics dynamics recursive supports evaluate newmark sample simulate stability
 ifeq ($(OPT)$(SANITIZE),-O2)
 $(ENGINE_HOT:%=$(B)/engine/%.o): CFLAGS_ALL += -O3
 endif
@@ -155,8 +155,8 @@ FORCE:
 # Two programs: cranesim links the engine alone (run, validate, modes,
 # study, example start without loading OSMesa, LLVM and cairo), and hands
 # the commands that draw to cranesim-full beside it, which also links the
-# renderer: the same cranesim.c with CD_CLI_FULL, and the cli/ sources that
-# include the renderer's header.
+# renderer (and the service's layer): the same cranesim.c with CD_CLI_FULL,
+# and the cli/ sources that include the renderer's or the service's header.
 CLI_SRC := $(sort $(wildcard cli/*.c))
 CLI_DRAW_SRC := $(sort $(shell grep -l -e '"cdrender.h"' -e '"cdserver.h"' $(CLI_SRC) 2>/dev/null))
 CLI_ENGINE_SRC := $(filter-out $(CLI_DRAW_SRC),$(CLI_SRC))

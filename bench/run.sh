@@ -11,12 +11,28 @@ if [ -x build/bench/engine_bench ]; then
   args=(--runs "${BENCH_RUNS:-21}")
   [ -d build/bench/baseline ] && args+=(--check build/bench/baseline)
   build/bench/engine_bench "${args[@]}"
+  # instructions per step (callgrind, cd_simulate inclusive / steps): the
+  # figure of issue 14, independent of the machine's load; and the 64-link
+  # chain of the tests (cost per step linear in the links)
+  if command -v valgrind >/dev/null; then
+    echo "== engine instructions per step (callgrind; $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores)"
+    for v in reference rigid small; do bash bench/callgrind.sh "$v"; done
+    echo -n "chain-64   " && bash bench/callgrind.sh reference tests/engine/chain-64.json | cut -c12-
+  fi
 fi
 if [ -x build/bench/render_bench ]; then
   echo "== render (reference crane, default sizes, both cores)"
   build/bench/render_bench 7
   echo "== render on one core (taskset -c 0, LP_NUM_THREADS=0)"
   LP_NUM_THREADS=0 taskset -c 0 build/bench/render_bench 7
+fi
+if [ -x build/cranesim ] && command -v hyperfine >/dev/null; then
+  # cranesim links the engine alone; cranesim-full also the renderer
+  # (OSMesa, LLVM, cairo), whose loading is the difference
+  echo "== CLI start-up (cranesim validate of the reference crane)"
+  hyperfine -N --warmup 3 --runs "${BENCH_RUNS:-21}" \
+    "build/cranesim validate data/paper-crane.json" \
+    "build/cranesim-full validate data/paper-crane.json" 2>&1 | grep -E 'Benchmark|Time|Range'
 fi
 if [ -x build/crane-server ] && command -v wrk >/dev/null; then
   echo "== service (wrk on loopback, POST /api/v1/simulations of the reference crane)"

@@ -89,6 +89,9 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
       point_position(s, ld->point, (const double(*)[3])m->com, r);
       add_pseudo_inertia(m->H[p], ld->mass, r, ld->inertia);
     }
+    const double *H = m->H[p], trJ = H[0] + H[5] + H[10];
+    for (int r = 0; r < 3; r++)
+      for (int c = 0; c < 3; c++) m->Io[p][3 * r + c] = (r == c ? trJ : 0) - H[4 * r + c];
     if (p == 0) continue;
     /* alpha a whole multiple of 90 degrees (within rounding of the degree
      * conversion): cos and sin exactly 0 or +-1, RotX a signed permutation */
@@ -162,7 +165,11 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
         for (int i = 0; i < 3; i++) el->p[i] = s->sde[k].at[i] + e->point[i];
         el->r0 = s->base_q0[a];
         for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
+        if (el->unilateral) m->uni_el[m->nuni++] = m->nel - 1;
       }
+    for (int k = 0; k < s->nsde; k++)
+      for (int i = 0; i < 3; i++)
+        m->sde_z[k][i] = s->sde[k].at[i] + (s->sde[k].e[2].present ? s->sde[k].e[2].point[i] : 0);
   }
 
   m->npoint = s->npoint;
