@@ -41,6 +41,13 @@ typedef struct {
   double max_result_bytes; /* estimated bytes of one result (series, JSON, CSV) */
   double max_study_bytes;  /* series bytes of all the runs of one study */
   double max_study_wall;   /* s of wall time of one whole study, 0 = no limit */
+  const char *data_dir;   /* durable store DIR/cranedyn.db; NULL = memory only */
+  size_t cache_bytes;     /* bytes of results kept in memory (0 = no bound) */
+  int max_attempts;       /* starts of one job before it fails for good */
+  double keep_days;       /* finished jobs older than this removed (0 = kept) */
+  size_t keep_bytes;      /* oldest finished removed beyond this (0 = no bound) */
+  const char *database;   /* PostgreSQL URL of a shared store (a fleet), or NULL */
+  double lease_s;         /* a fleet's lease on a running job, s */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);
@@ -97,6 +104,14 @@ typedef struct cd_sim {
    * ext_free. (mu) */
   void *ext;
   void (*ext_free)(void *ext);
+  /* The durable store's side (store_persist.c). */
+  int persist;            /* the entry is a job of the durable store */
+  int attempt;            /* its lease: the attempt this process runs */
+  int samples;            /* samples of the run, also when res is not loaded */
+  int remote;             /* (mu) a job of a shared queue not run here (yet) */
+  int claimed;            /* this process claimed it (the claim was its start) */
+  int res_missing;        /* (res_mu) loaded from the store without its series */
+  pthread_mutex_t res_mu; /* guards reloading res */
 } cd_sim;
 
 /* New entry (kind CD_ENTRY_SIM) with a random id, state QUEUED, one
@@ -113,6 +128,13 @@ void cd_sim_wait_locked(cd_sim *s, cd_waiter *w);
 void cd_sim_unwait_locked(cd_sim *s, cd_waiter *w);
 /* Wakes every waiter (takes s->mu). */
 void cd_sim_notify(cd_sim *s);
+/* Makes sure s->res holds the run's series: an entry loaded from the
+ * durable store has only its JSON, CSV and pictures, and is run again
+ * (deterministic: the same series) the first time a picture or report
+ * needs it. 0 ok. */
+int cd_sim_need_result(cd_sim *s, double max_wall);
+/* Bytes an entry holds in memory (results, pictures, series). */
+size_t cd_sim_bytes(cd_sim *s);
 /* Random 128-bit id as 32 lower-case hex digits; 0 ok. */
 int cd_random_id(char out[CD_ID_HEX + 1]);
 
@@ -126,7 +148,9 @@ double cd_result_estimate(const cd_spec *s);
 /* ----------------------------------------------------------------- store */
 typedef struct cd_store cd_store;
 
-cd_store *cd_store_new(int capacity);
+/* At most capacity entries and max_bytes bytes (cd_sim_bytes; 0 = no
+ * bound) of finished ones; queued and running entries are never evicted. */
+cd_store *cd_store_new(int capacity, size_t max_bytes);
 void cd_store_free(cd_store *st);
 /* Lists s (takes a reference); evicts finished entries beyond capacity. */
 void cd_store_put(cd_store *st, cd_sim *s);
@@ -135,15 +159,22 @@ cd_sim *cd_store_get(cd_store *st, const char *id);
 /* Unlists s if present (drops the store's reference). */
 void cd_store_remove(cd_store *st, cd_sim *s);
 int cd_store_count(cd_store *st);
+/* Bytes the finished entries hold (as of the last put or trim). */
+size_t cd_store_bytes(cd_store *st);
+/* Evicts finished entries beyond the bounds (entries grow as they end). */
+void cd_store_trim(cd_store *st);
 
 /* ------------------------------------------------------------------ pool */
 typedef struct cd_pool cd_pool;
 
 typedef enum { CD_JOB_SIMULATE, CD_JOB_RENDER } cd_job_kind;
 
+typedef struct cd_persist cd_persist;
+
 typedef struct {
   double max_wall; /* s per run, 0 = none */
   int render_width, render_height;
+  cd_persist *persist; /* the durable store, NULL = memory only */
 } cd_pool_opts;
 
 cd_pool *cd_pool_new(int workers, int queue, const cd_pool_opts *o, cd_metrics *metrics);
@@ -169,6 +200,16 @@ int cd_pool_call(cd_pool *p, cd_job_fn fn, void *arg);
 void cd_job_simulate(cd_sim *s, double max_wall);
 /* Renders image k of s into s->png[k] (the worker's body). */
 void cd_job_render(cd_sim *s, cd_renderer **renderer, int k, const int size[2]);
+
+/* -------------------------------------------------- durable store (glue) */
+/* What the workers tell the durable store (store_persist.c); each does
+ * nothing for an entry that is not a durable job. */
+void cd_persist_started(cd_persist *p, cd_sim *s);
+void cd_persist_ended(cd_persist *p, cd_sim *s);
+void cd_persist_png(cd_persist *p, cd_sim *s, int k);
+/* Queues the simulation job s: on the pool, or for a shared queue in the
+ * database (any instance's worker claims it). 0 ok, -1 queue full. */
+int cd_persist_submit(cd_persist *p, cd_pool *pool, cd_sim *s);
 
 /* --------------------------------------------------------------- metrics */
 enum {
@@ -294,5 +335,12 @@ int cd_server_port(cd_server *s);
  * response sent (up to grace_s), then everything freed. Returns the number
  * of jobs that were accepted, and in *finished those that ran to an end. */
 long cd_server_stop(cd_server *s, double grace_s, long *finished);
+
+/* A pure worker of a fleet (cranesim worker): claims jobs from the shared
+ * store c->database with c->workers threads until SIGINT/SIGTERM or, with
+ * exit_when_idle, until the queue is empty; *ran: the simulations it ran.
+ * 0 ok, -1 with the message in err. */
+int cd_worker_main(const cd_server_config *c, int exit_when_idle, long *ran, char *err,
+                   size_t errlen);
 
 #endif

@@ -32,7 +32,8 @@ static int flags(cd_server_config *c, flag *f) {
       {"max-steps", "N", F_DBL, &c->max_steps, 1, 1e12, "integration steps per run; beyond: 422"},
       {"max-wall", "S", F_DBL, &c->max_wall, 0.001, 1e6,
        "seconds of wall time per job (run, result, pictures, report); beyond: 422"},
-      {"store", "N", F_INT, &c->store, 1, 1e6, "finished results kept, least recently used out"},
+      {"store", "N", F_INT, &c->store, 1, 1e6,
+       "finished results kept in memory without --data, least recently used out"},
       {"max-variants", "N", F_INT, &c->max_variants, 1, CD_MAX_VARIANTS,
        "variants of one study; beyond: 422"},
       {"static", "DIR", F_STR, &c->static_dir, 0, 0, "directory of the page"},
@@ -57,6 +58,20 @@ static int flags(cd_server_config *c, flag *f) {
        "series of all the runs of one study; runs beyond it are not run"},
       {"max-study-wall", "S", F_DBL, &c->max_study_wall, 0, 1e7,
        "seconds of one whole study, 0 = no limit; the runs left are not run"},
+      {"data", "DIR", F_STR, &c->data_dir, 0, 0,
+       "keep every job and result in DIR/cranedyn.db (SQLite): they survive a restart "
+       "(default: memory only)"},
+      {"database", "URL", F_STR, &c->database, 0, 0,
+       "a fleet's shared store, postgresql://... (also CRANEDYN_DATABASE)"},
+      {"lease", "S", F_DBL, &c->lease_s, 0.5, 3600,
+       "a fleet's lease on a running job, renewed while it runs"},
+      {"cache-bytes", "N", F_SIZE, &c->cache_bytes, 0, 1e15, "bytes of results held in memory"},
+      {"max-attempts", "N", F_INT, &c->max_attempts, 1, 1000,
+       "starts of a job cut short by a crash before it fails for good"},
+      {"keep-days", "D", F_DBL, &c->keep_days, 0, 1e5,
+       "remove finished jobs older than D days (0 = keep)"},
+      {"keep-bytes", "N", F_SIZE, &c->keep_bytes, 0, 1e15,
+       "remove the oldest finished jobs beyond N bytes (0 = no bound)"},
   };
   const int n = (int)(sizeof all / sizeof all[0]);
   if (f) memcpy(f, all, sizeof all);
@@ -157,8 +172,16 @@ int main(int argc, char **argv) {
   sigaddset(&sigs, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &sigs, NULL);
   signal(SIGPIPE, SIG_IGN);
+  signal(SIGXFSZ, SIG_IGN); /* a file size limit is a full disk to the store, not a crash */
 
-  char err[256];
+  if (!c.database) c.database = getenv("CRANEDYN_DATABASE");
+  if (c.database && !*c.database) c.database = NULL;
+  if (c.data_dir && c.database) {
+    fprintf(stderr, "crane-server: --data and --database (or CRANEDYN_DATABASE) name two "
+                    "stores: choose one\n");
+    return 2;
+  }
+  char err[512];
   cd_server *s = cd_server_start(&c, err, sizeof err);
   if (!s) {
     fprintf(stderr, "crane-server: %s\n", err);
@@ -168,6 +191,13 @@ int main(int argc, char **argv) {
   fflush(stdout);
   fprintf(stderr, "crane-server %s listening on %s:%d (%d workers, queue %d)\n", CD_VERSION, c.bind,
           cd_server_port(s), c.workers, c.queue);
+  if (c.database)
+    fprintf(stderr, "crane-server: jobs and results kept in the shared PostgreSQL store\n");
+  else if (c.data_dir)
+    fprintf(stderr, "crane-server: jobs and results kept in %s/cranedyn.db\n", c.data_dir);
+  else
+    fprintf(stderr, "crane-server: no --data: jobs and results are kept in memory only and "
+                    "lost on a restart\n");
   int sig = 0;
   sigwait(&sigs, &sig);
   fprintf(stderr, "crane-server: signal %d, finishing accepted jobs\n", sig);

@@ -1,0 +1,258 @@
+"""A fleet on one PostgreSQL store (a throwaway cluster of our own, on a
+Unix socket in build/): three instances; 200 simulations posted
+round-robin while one instance is kill -9ed in the middle: every accepted
+id finishes, and a GET of each from each surviving instance gives the same
+bytes; the work is shared (each instance's /metrics counts the runs its own
+workers did, and they add up); the database restarted under load: the
+instances reconnect and nothing accepted is lost; a study posted to one
+instance is served the same by all; a `cranesim worker` started during a
+backlog takes a share and stops when the queue is empty; a database of a
+newer schema is refused."""
+import json
+import os
+import signal
+import subprocess
+import threading
+import time
+
+from pg_lib import Cluster
+from server_lib import CLI, ROOT, Checks, Server, short_spec
+
+T = Checks()
+ok = T.check
+API = "/api/v1"
+LEASE = "2"  # s: a dead instance's jobs are taken over within about this
+
+
+def metric(srv, name):
+    for line in srv.get("/metrics")[2].decode().splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    return 0.0
+
+
+def long_spec(t_end):
+    """A run of t_end s with few samples: long to compute, small to store."""
+    s = short_spec(t_end)
+    s["simulation"]["output_dt"] = 0.1
+    return s
+
+
+def runs(srv):
+    t = srv.get("/metrics")[2].decode()
+    return sum(float(l.split()[1]) for l in t.splitlines()
+               if l.startswith("cranedyn_simulations_total{"))
+
+
+def wait_all(servers, ids, timeout=180):
+    """Every id ended, as seen from every server; {id: bytes per server}."""
+    left, seen, deadline = set(ids), {}, time.time() + timeout
+    while left and time.time() < deadline:
+        for i in list(left):
+            docs = [s.get(API + "/simulations/" + i)[2] for s in servers]
+            st = [json.loads(d).get("status") for d in docs]
+            if all(x in ("done", "failed") for x in st):
+                seen[i] = docs
+                left.discard(i)
+        if left:
+            time.sleep(0.2)
+    return seen
+
+
+def fleet(pg):
+    srv = [Server("--database", pg.url, "--workers", "1", "--lease", LEASE) for _ in range(3)]
+    ids, refused, lock = [], [], threading.Lock()
+
+    def post(k):
+        s = srv[k % 3]
+        if s.proc.poll() is not None:
+            return
+        try:
+            st, _, body = s.post_json(API + "/simulations?async=1", short_spec(0.1 + 0.001 * k))
+        except OSError:
+            return  # the killed one: not accepted
+        with lock:
+            if st == 202:
+                ids.append(json.loads(body)["id"])
+            else:
+                refused.append(st)
+
+    t_kill = 0
+    for k in range(200):
+        post(k)
+        if k == 100:
+            # kill -9 while it runs one of the long jobs (its lease in the
+            # database names its pid): long jobs until it has one
+            deadline, long_ids = time.time() + 30, []
+            while time.time() < deadline:
+                st, _, body = srv[2].post_json(API + "/simulations?async=1",
+                                               long_spec(150 + 0.01 * k))
+                if st == 202:
+                    ids.append(json.loads(body)["id"])
+                    long_ids.append(ids[-1])
+                k += 1
+                held = pg.psql("SELECT count(*) FROM jobs WHERE state = 1 AND owner LIKE '%%:%d:%%'"
+                               " AND id IN (%s)" % (srv[2].proc.pid,
+                                                    ",".join("'%s'" % i for i in long_ids)))
+                if held != "0":
+                    break
+                time.sleep(0.1)
+            srv[2].proc.send_signal(signal.SIGKILL)
+            t_kill = time.time()
+            srv[2].stop()
+    alive = srv[:2]
+    ok(len(ids) >= 160 and not refused, "accepted %d (those posted to the killed instance after "
+       "its death were not), refused %r" % (len(ids), refused[:5]))
+    seen = wait_all(alive, ids)
+    ok(len(seen) == len(ids), "every accepted id ended (%d of %d)" % (len(seen), len(ids)))
+    done = sum(1 for d in seen.values() if json.loads(d[0])["status"] == "done")
+    ok(done == len(ids), "all of them done (%d)" % done)
+    same = sum(1 for d in seen.values() if d[0] == d[1])
+    ok(same == len(seen), "a GET of each from each surviving instance: the same bytes (%d of %d)"
+       % (same, len(seen)))
+    r = [runs(s) for s in alive]
+    ok(all(x > 10 for x in r), "both surviving instances ran a share: %r" % r)
+    ok(sum(r) <= len(ids) + 10 and sum(r) >= len(ids) - 110,
+       "their own counts add up to the jobs (%r for %d, the killed one ran the rest)" % (r, len(ids)))
+    exp = sum(metric(s, "cranedyn_lease_expiries_total") for s in alive)
+    retried = int(pg.psql("SELECT count(*) FROM jobs WHERE attempts > 1"))
+    ok(exp >= 1 and retried >= 1, "the killed instance's running job was taken over when its "
+       "lease ran out (%g expiries counted, %d jobs with a second attempt)" % (exp, retried))
+    return alive
+
+
+def db_restart(pg, srv):
+    ids, codes = [], []
+    stop = threading.Event()
+
+    def poster():
+        k = 0
+        while not stop.is_set():
+            s = srv[k % 2]
+            try:
+                st, _, body = s.post_json(API + "/simulations?async=1", short_spec(0.1 + 0.0003 * k))
+                codes.append(st)
+                if st == 202:
+                    ids.append(json.loads(body)["id"])
+            except OSError:
+                codes.append(0)
+            k += 1
+            time.sleep(0.01)
+
+    t = threading.Thread(target=poster)
+    t.start()
+    time.sleep(1.0)
+    pg.restart()
+    time.sleep(1.5)
+    stop.set()
+    t.join()
+    ok(len(ids) > 20, "jobs accepted around the restart: %d" % len(ids))
+    ok(all(c in (202, 503) for c in codes), "posts during the restart: 202 or 503 only (%r)"
+       % sorted(set(codes)))
+    seen = wait_all(srv, ids)
+    ok(len(seen) == len(ids) and all(d[0] == d[1] for d in seen.values()),
+       "after the database restart every accepted job ended, the same from both (%d of %d)"
+       % (len(seen), len(ids)))
+    h = [json.loads(s.get(API + "/health")[2])["store"] for s in srv]
+    ok(all(x["backend"] == "postgresql" and x["reachable"] for x in h), "both reconnected: %r" % h)
+
+
+def stale_worker(pg, srv):
+    """A paused instance (SIGSTOP) loses its lease; another takes the job
+    over (a new attempt); resumed, its late end is fenced: it changes
+    nothing, and it then answers with the winner's bytes like the other."""
+    # the other two busy with a long run each, so that the new one runs it
+    blockers = [json.loads(srv[i].post_json(API + "/simulations?async=1&fresh=1",
+                                            long_spec(250 + i))[2])["id"] for i in range(2)]
+    deadline = time.time() + 30
+    while time.time() < deadline and pg.psql("SELECT count(*) FROM jobs WHERE state = 1 AND id IN"
+                                             " ('%s', '%s')" % tuple(blockers)) != "2":
+        time.sleep(0.05)
+    a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
+    st, _, body = a.post_json(API + "/simulations?async=1&fresh=1", long_spec(150))
+    jid = json.loads(body)["id"]
+    deadline = time.time() + 30
+    while time.time() < deadline and pg.psql(
+            "SELECT owner LIKE '%%:%d:%%' FROM jobs WHERE id = '%s'" % (a.proc.pid, jid)) != "t":
+        time.sleep(0.05)
+    a.proc.send_signal(signal.SIGSTOP)
+    deadline = time.time() + 60
+    while time.time() < deadline and pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % jid) != "2":
+        time.sleep(0.1)
+    a.proc.send_signal(signal.SIGCONT)
+    seen = wait_all([srv[0], srv[1], a], [jid] + blockers)
+    docs = seen.get(jid, [b"", b"", b""])
+    ok(pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % jid) == "2",
+       "the paused instance's job was taken over (attempt 2)")
+    deadline = time.time() + 30
+    while time.time() < deadline and metric(a, "cranedyn_store_stale_writes_total") < 1:
+        time.sleep(0.1)
+    ok(metric(a, "cranedyn_store_stale_writes_total") >= 1, "its late end was fenced (a stale write)")
+    again = a.get(API + "/simulations/" + jid)[2]
+    ok(docs[0] == docs[1] and again == docs[0],
+       "after it every instance answers the winner's bytes, the resumed one too")
+    rc, _ = a.stop()
+    ok(rc == 0, "the resumed instance stops cleanly (%d)" % rc)
+
+
+def study(srv):
+    st, _, body = srv[0].post_json(API + "/studies?wait=1", {"builtin": "rigid-vs-flexible"},
+                                   timeout=300)
+    ok(st == 201, "a study on the fleet (%d)" % st)
+    if st != 201:
+        return
+    sid = json.loads(body)["id"]
+    a, b = (s.get(API + "/studies/" + sid)[2] for s in srv)
+    ok(a == b and json.loads(a)["status"] == "done", "the study, the same bytes from both")
+    c1 = srv[1].get(API + "/studies/%s/images/z.png" % sid)
+    c0 = srv[0].get(API + "/studies/%s/images/z.png" % sid)
+    ok(c1[0] == 200 and c0[0] == 200 and c1[2][:4] == b"\x89PNG", "its chart from both")
+
+
+def worker(pg, srv):
+    """cranesim worker joins during a backlog, takes a share, and stops
+    once the queue is empty."""
+    ids = []
+    before = sum(runs(s) for s in srv)
+    w = None
+    for k in range(40):
+        st, _, body = srv[k % 2].post_json(API + "/simulations?async=1", long_spec(30 + 0.01 * k))
+        if st == 202:
+            ids.append(json.loads(body)["id"])
+        if k == 10:  # a backlog is there: the worker joins
+            w = subprocess.Popen([CLI, "worker", "--database", pg.url, "-j", "1", "--lease",
+                                  LEASE, "--exit-when-idle"], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, cwd=ROOT)
+    out, err = w.communicate(timeout=300)
+    w.stderr = err
+    ran = int(out.decode().strip() or "0") if w.returncode == 0 else -1
+    seen = wait_all(srv, ids)
+    ok(w.returncode == 0 and len(seen) == len(ids), "the worker stopped when the queue was empty "
+       "(%d, %d of %d ended): %s" % (w.returncode, len(seen), len(ids), w.stderr.decode()[-300:]))
+    after = sum(runs(s) for s in srv)
+    ok(ran > 0 and ran + (after - before) == len(ids),
+       "cranesim worker took a share: it ran %d, the instances %d, of %d" % (ran, after - before,
+                                                                           len(ids)))
+
+
+with Cluster("fleet") as pg:
+    t0 = time.time()
+    alive = fleet(pg)
+    t1 = time.time()
+    db_restart(pg, alive)
+    t2 = time.time()
+    worker(pg, alive)
+    stale_worker(pg, alive)
+    t3 = time.time()
+    study(alive)
+    print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s" % (
+        t1 - t0, t2 - t1, t3 - t2, time.time() - t3))
+    for s in alive:
+        rc, _ = s.stop()
+        ok(rc == 0, "clean stop (%d)" % rc)
+    pg.psql("UPDATE cranedyn_schema SET version = 99")
+    r = subprocess.run([os.path.join(ROOT, os.environ.get("CD_SERVER_BIN", "build/crane-server")),
+                        "--port", "0", "--database", pg.url], capture_output=True, timeout=60)
+    err = r.stderr.decode()
+    ok(r.returncode == 1 and "newer" in err and "99" in err, "a newer schema refused: %r" % err)
+T.finish()
