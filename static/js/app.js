@@ -6,6 +6,7 @@ import { getPath, setPath, diffPaths } from './paths.js';
 import * as form from './form.js';
 import { renderSummary, renderCompare, compareCsv, driveUnit } from './summary.js';
 import { lineChart, svgBlob } from './chart.js';
+import { deviation, rigidTwin } from './compare.js';
 
 const $ = (id) => document.getElementById(id);
 const IMAGE_TITLES = {
@@ -290,13 +291,14 @@ async function follow(r, cur, loud) {
 }
 
 // Starts a run of the current spec and polls it to its end.
-async function run() {
+async function run(twinOf = null) {
   const btn = $('run');
   btn.disabled = true;
-  const specText = JSON.stringify(state.spec);
+  const spec = twinOf ? rigidTwin(twinOf.spec) : state.spec;
+  const specText = JSON.stringify(spec);
   const r = {
-    n: state.runs.length + 1, spec: JSON.parse(specText), example: state.exampleName,
-    diff: describeDiff(state.exampleSpec, state.spec), status: 'starting', progress: 0,
+    n: state.runs.length + 1, spec: JSON.parse(specText), example: twinOf ? twinOf.example : state.exampleName,
+    diff: twinOf ? `rigid twin of ${twinOf.label}` : describeDiff(state.exampleSpec, spec), status: 'starting', progress: 0,
   };
   r.label = `Run ${r.n}`;
   status(`${r.label}: submitting…`, 0);
@@ -316,6 +318,7 @@ async function run() {
     saveRuns();
     dropOldResults();
     showRun(state.runs.length - 1);
+    return r;
   } catch (e) {
     if (e.problem && e.problem.errors) {
       showErrors(e.problem.errors);
@@ -327,6 +330,22 @@ async function run() {
   } finally {
     btn.disabled = false;
   }
+  return null;
+}
+
+// Runs the rigid-support twin of run i and compares the two: the deviation
+// of the first tracked point from the twin (the paper's Figure 5).
+async function runTwin(i) {
+  const base = state.runs[i];
+  await ensureResult(base);
+  const twin = await run(base);
+  if (!twin || twin.status !== 'done') return;
+  for (const c of $('run-rows').querySelectorAll('input[type=checkbox]')) {
+    c.checked = c.dataset.run === String(i) || c.dataset.run === String(state.runs.indexOf(twin));
+  }
+  const p = Object.keys(base.result.points || {})[0];
+  renderComparison(p ? JSON.stringify(['deviation', p]) : undefined);
+  $('tab-compare').click();
 }
 
 // Frees the results of the oldest runs beyond KEEP_RESULTS that are
@@ -504,6 +523,12 @@ function renderRuns() {
     b.setAttribute('aria-label', `Show ${r.label}`);
     b.disabled = !r.result && !r.dropped;
     td5.append(b);
+    if (r.status === 'done' && r.spec.base && r.spec.base.support !== 'rigid') {
+      const tw = document.createElement('button');
+      tw.type = 'button'; tw.textContent = 'Rigid twin'; tw.dataset.twin = String(i);
+      tw.setAttribute('aria-label', `Rigid twin of ${r.label}: run it with rigid supports and compare`);
+      td5.append(' ', tw);
+    }
     tr.append(td5);
     body.append(tr);
   });
@@ -527,8 +552,52 @@ function seriesOptions(r) {
   return out;
 }
 
+// Comparison curves of several runs: [{group, key, label, unit}].
+function compareOptions(runs) {
+  const first = runs[0], out = [];
+  const ps = Object.keys(first.result.points || {});
+  for (const p of ps) out.push({ group: `Deviation from ${first.label} (Figure 5 of the paper)`, key: ['deviation', p], label: `deviation of ${p}`, unit: 'm' });
+  const ds = Object.keys(first.result.drives || {});
+  const units = [...new Set(ds.map((n) => driveUnit(first.spec, n)))];
+  if (ds.length) out.push({ group: 'Every series of a kind, runs overlaid', key: ['all', 'drives'], label: 'all driving forces and moments', unit: units.join(' and ') });
+  for (const d of ['z', 'x', 'y']) {
+    if (runs.some((r) => Object.values(r.result.sdes || {}).some((e) => e[d]))) {
+      out.push({ group: 'Every series of a kind, runs overlaid', key: ['all', 'sdes', d], label: `all support forces ${d}`, unit: 'N' });
+    }
+  }
+  return out.concat(seriesOptions(first));
+}
+
+// The chart series of option key for runs (colour by quantity, dash by run
+// where a chart holds several quantities).
+function seriesOf(runs, key) {
+  if (key[0] === 'deviation') {
+    return runs.slice(1).map((r, k) => {
+      const d = deviation(runs[0].result, r.result, key[1]);
+      return { label: `${r.label} − ${runs[0].label}: ${r.diff}${d ? '' : ' (no such point)'}`, short: r.label, t: d ? d.t : [], y: d ? d.y : [], color: k + 1 };
+    });
+  }
+  if (key[0] === 'all') {
+    const out = [];
+    runs.forEach((r, k) => {
+      const src = key[1] === 'drives' ? r.result.drives || {} : r.result.sdes || {};
+      Object.keys(src).forEach((n, c) => {
+        const y = key[1] === 'drives' ? src[n] : src[n][key[2]];
+        if (Array.isArray(y)) out.push({ label: `${n}, ${r.label}`, short: `${n} ${r.label}`, t: r.result.t, y, color: c, dash: k });
+      });
+    });
+    return out;
+  }
+  return runs.map((r) => {
+    let y = r.result;
+    for (const k of key) y = y ? y[k] : undefined;
+    const has = Array.isArray(y);
+    return { label: `${r.label}: ${r.diff}${has ? '' : ' (no such series in this run)'}`, short: r.label, t: r.result.t, y: has ? y : [] };
+  });
+}
+
 // Draws the comparison of the ticked runs.
-function renderComparison() {
+function renderComparison(want) {
   const runs = compared();
   const sel = $('series');
   const box = $('compare');
@@ -537,8 +606,8 @@ function renderComparison() {
     return;
   }
   box.hidden = false;
-  const opts = seriesOptions(runs[0]);
-  const keep = sel.value;
+  const opts = compareOptions(runs);
+  const keep = want || sel.value;
   if (sel.dataset.shape !== JSON.stringify(opts.map((o) => o.key))) {
     sel.replaceChildren();
     let group = null, og = null;
@@ -549,18 +618,17 @@ function renderComparison() {
       og.append(op);
     }
     sel.dataset.shape = JSON.stringify(opts.map((o) => o.key));
-    if (keep && opts.some((o) => JSON.stringify(o.key) === keep)) sel.value = keep;
-  }
+    const plain = opts.find((o) => o.key[0] !== 'deviation' && o.key[0] !== 'all');
+    sel.value = keep && opts.some((o) => JSON.stringify(o.key) === keep) ? keep : JSON.stringify(plain.key);
+  } else if (want && opts.some((o) => JSON.stringify(o.key) === want)) sel.value = want;
   const key = JSON.parse(sel.value);
   const o = opts.find((x) => JSON.stringify(x.key) === sel.value);
-  const series = runs.map((r) => {
-    let y = r.result;
-    for (const k of key) y = y ? y[k] : undefined;
-    const has = Array.isArray(y);
-    return { label: `${r.label}: ${r.diff}${has ? '' : ' (no such series in this run)'}`, t: r.result.t, y: has ? y : [] };
-  });
-  const svg = lineChart($('chart'), series, { yLabel: `${o.label} in ${o.unit}`, title: `${o.label} of ${runs.map((r) => r.label).join(', ')}` });
-  $('chart-caption').textContent = `${o.label} (${o.unit}) over time, ${runs.length} runs overlaid.`;
+  const series = seriesOf(runs, key);
+  const svg = lineChart($('chart'), series, { yLabel: `${o.label} in ${o.unit}`, unit: o.unit.includes(' and ') ? '' : o.unit,
+    title: `${o.label} of ${runs.map((r) => r.label).join(', ')}` });
+  $('chart-caption').textContent = key[0] === 'deviation'
+    ? `Distance of ${key[1]} from its position in ${runs[0].label} at the same time (m); the largest value is what the paper's tables 3 and 4 give.`
+    : `${o.label} (${o.unit}) over time, ${runs.length} runs overlaid.`;
   renderCompare($('compare-table'), runs);
   for (const u of state.compareUrls) URL.revokeObjectURL(u);
   const names = runs.map((r) => r.n).join('-');
@@ -611,7 +679,7 @@ async function init() {
   $('spec-form').addEventListener('input', onField);
   $('spec-form').addEventListener('submit', (e) => e.preventDefault());
   $('raw-json').addEventListener('input', onRaw);
-  $('run').addEventListener('click', run);
+  $('run').addEventListener('click', () => run());
   document.addEventListener('keydown', (e) => {
     if (e.key === 'Enter' && (e.ctrlKey || e.metaKey) && !$('run').disabled) { e.preventDefault(); run(); }
   });
@@ -622,12 +690,13 @@ async function init() {
     renderComparison();
   });
   $('run-rows').addEventListener('click', async (e) => {
+    if (e.target.dataset.twin) { await runTwin(Number(e.target.dataset.twin)); return; }
     if (!e.target.dataset.show) return;
     const i = Number(e.target.dataset.show);
     await ensureResult(state.runs[i]);
     showRun(i);
   });
-  $('series').addEventListener('change', renderComparison);
+  $('series').addEventListener('change', () => renderComparison());
   $('compare').hidden = true;
   api.health().then((h) => { $('server-info').textContent = `service ${h.version}, ${h.workers} workers`; }).catch(() => {
     $('server-info').textContent = 'service unreachable';

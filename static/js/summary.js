@@ -3,6 +3,7 @@
 // path in the summary) and data-value (the full-precision number).
 import { getPath } from './paths.js';
 import { fmt, fmtT } from './format.js';
+import { magnitudeChange } from './compare.js';
 
 // Creates an element with text.
 function el(tag, attrs = {}, text) {
@@ -141,8 +142,8 @@ function metrics(runs) {
 export function renderCompare(box, runs) {
   box.replaceChildren();
   const heads = ['Quantity', 'Unit'];
-  runs.forEach((r, i) => { heads.push(r.label); if (i) heads.push(`Δ vs ${runs[0].label}`); });
-  const t = table('Side by side (as the paper\'s tables 3 and 4): Δ is relative to the first run', heads, 'compare-table');
+  runs.forEach((r, i) => { heads.push(r.label); if (i) heads.push(`Δ|·| vs ${runs[0].label}`); });
+  const t = table('Side by side (as the paper\'s tables 3 and 4): Δ|·| is the change of the magnitude relative to the first run (+ when it grew)', heads, 'compare-table');
   for (const [label, unit, key] of metrics(runs)) {
     const cells = [el('td', { class: 'unit' }, unit)];
     const v0 = getPath(runs[0].result.summary, key);
@@ -151,9 +152,10 @@ export function renderCompare(box, runs) {
       c.dataset.run = r.label;
       cells.push(c);
       if (i) {
-        const v = getPath(r.result.summary, key);
-        const ok = typeof v === 'number' && typeof v0 === 'number' && v0 !== 0;
-        cells.push(el('td', { class: 'num delta' }, ok ? `${v >= v0 ? '+' : '\u2212'}${Math.abs((v - v0) / Math.abs(v0) * 100).toFixed(1)} %` : '–'));
+        const d = magnitudeChange(v0, getPath(r.result.summary, key));
+        const c = el('td', { class: 'num delta' }, d === null ? '–' : `${d >= 0 ? '+' : '\u2212'}${Math.abs(d * 100).toFixed(1)} %`);
+        if (d !== null) c.dataset.value = String(d);
+        cells.push(c);
       }
     });
     row(t, label, ...cells);

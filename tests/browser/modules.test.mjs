@@ -3,6 +3,8 @@
 import { parsePath, getPath, setPath, diffPaths } from '../../static/js/paths.js';
 import { fmt, unfmt, decimalsFor } from '../../static/js/format.js';
 import { ticks } from '../../static/js/chart.js';
+import { interp, deviation, magnitudeChange, rigidTwin } from '../../static/js/compare.js';
+import { nearestIndex } from '../../static/js/cursor.js';
 
 let passed = 0, failed = 0;
 // Records one named check.
@@ -44,6 +46,24 @@ for (const [lo, hi] of [[0, 12], [-53451, -51409], [-0.004, 0.0043], [5, 5], [0,
   check(`ticks ${lo}..${hi} nice`, [1, 2, 2.5, 5, 10].some((f) => Math.abs(m - f) < 1e-9), `step ${t.step}`);
   check(`ticks ${lo}..${hi} count`, t.values.length >= 2 && t.values.length <= 13, `${t.values.length}`);
 }
+
+// the Δ of a magnitude: a peak from -7351 to -7695 N m grew by 4.7 %
+check('magnitudeChange grows', Math.abs(magnitudeChange(-7351, -7695) - 344 / 7351) < 1e-15, String(magnitudeChange(-7351, -7695)));
+check('magnitudeChange shrinks', magnitudeChange(100, -50) === -0.5);
+check('magnitudeChange of 0', magnitudeChange(0, 3) === null);
+check('nearestIndex', [0, 0.01, 0.02, 0.03].map((_, i, a) => nearestIndex(a, a[i] + 0.004)).join() === '0,1,2,3');
+check('nearestIndex rounds up past half', nearestIndex([0, 1, 2], 1.6) === 2 && nearestIndex([0, 1, 2], -5) === 0 && nearestIndex([0, 1, 2], 9) === 2);
+check('interp', interp([0, 1, 3], [0, 10, 30], 2) === 20 && Number.isNaN(interp([0, 1], [0, 1], 1.5)));
+// a point moved by (3, 4, 0) m in b: 5 m at every time, on a's times and on
+// interpolated other times alike
+const pa = { t: [0, 1, 2], points: { P: { x: [0, 1, 2], y: [0, 0, 0], z: [1, 1, 1] } } };
+const pb = { t: [0, 1, 2], points: { P: { x: [3, 4, 5], y: [4, 4, 4], z: [1, 1, 1] } } };
+const pc = { t: [0, 0.5, 2], points: { P: { x: [3, 3.5, 5], y: [4, 4, 4], z: [1, 1, 1] } } };
+check('deviation', deviation(pa, pb, 'P').y.join() === '5,5,5');
+check('deviation interpolated', deviation(pa, pc, 'P').y.every((v) => Math.abs(v - 5) < 1e-12), deviation(pa, pc, 'P').y.join());
+check('deviation of a missing point', deviation(pa, pb, 'Q') === null);
+const tw = rigidTwin({ base: { support: 'flexible', sdes: [{}], mass: 1 } });
+check('rigidTwin', tw.base.support === 'rigid' && tw.base.sdes === undefined && tw.base.mass === 1);
 
 console.log(`${passed} passed, ${failed} failed`);
 process.exit(failed ? 1 : 0);

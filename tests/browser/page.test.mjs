@@ -2,146 +2,19 @@
 // playwright-core against the real crane-server on a loopback port, under a
 // stricter Content-Security-Policy than the server's (no inline styles).
 // Screenshots of each state go to build/test-out/browser/.
-import { spawn } from 'node:child_process';
-import { mkdtempSync, rmSync, readFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
-import { join, dirname } from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { createInterface } from 'node:readline';
-import { chromium } from 'playwright-core';
-import { createRequire } from 'node:module';
+import { readFileSync } from 'node:fs';
+import { join } from 'node:path';
+import { open, test, check, apiJson, shown, decimals, OUT } from './harness.mjs';
 
-const AXE = readFileSync(createRequire(import.meta.url).resolve('axe-core/axe.min.js'), 'utf8');
-
-const ROOT = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
-const OUT = join(ROOT, 'build', 'test-out', 'browser');
-const STRICT_CSP = "default-src 'self'; img-src 'self' data: blob:; style-src 'self'; script-src 'self'; " +
-  "connect-src 'self'; object-src 'none'; base-uri 'none'; frame-ancestors 'none'; form-action 'self'";
-
-// Starts build/crane-server on port 0; resolves with {proc, base}.
-function startServer() {
-  return new Promise((resolve, reject) => {
-    const proc = spawn(join(ROOT, 'build', 'crane-server'), ['--port', '0', '--static', join(ROOT, 'static')],
-      { cwd: ROOT, stdio: ['ignore', 'pipe', 'inherit'] });
-    const timer = setTimeout(() => reject(new Error('server did not print its port in 10 s')), 10000);
-    proc.on('exit', (c) => reject(new Error(`server exited with ${c}`)));
-    createInterface({ input: proc.stdout }).once('line', (line) => {
-      clearTimeout(timer);
-      const port = Number((line.match(/(\d+)\s*$/) || [])[1]);
-      if (!port) reject(new Error(`no port in "${line}"`));
-      else resolve({ proc, base: `http://127.0.0.1:${port}` });
-    });
-  });
-}
-
-// Asserts cond, with a message.
-function check(cond, msg) {
-  if (!cond) throw new Error(msg);
-}
-
-// JSON of a request to the service (from the test, not the page).
-async function apiJson(base, path, body) {
-  const r = await fetch(base + path, body === undefined ? {} : { method: 'POST', headers: { 'Content-Type': 'application/json' }, body });
-  const j = await r.json();
-  return { status: r.status, json: j };
-}
-
-// Number shown by the page's formatter (thin-space groups, U+2212 minus).
-function shown(text) {
-  return Number(text.replace(/\u2212/g, '-').replace(/[\u2009\s]/g, ''));
-}
-
-// Decimals of a shown number.
-function decimals(text) {
-  const m = text.match(/\.(\d+)/);
-  return m ? m[1].length : 0;
-}
-
-const results = [];
-// Runs one named test and records its outcome.
-async function test(name, fn) {
-  const t0 = Date.now();
-  try {
-    await fn();
-    results.push([name, true]);
-    console.log(`ok   ${name} (${Date.now() - t0} ms)`);
-  } catch (e) {
-    results.push([name, false]);
-    console.log(`FAIL ${name}\n    ${String(e && e.stack || e).split('\n').slice(0, 4).join('\n    ')}`);
-  }
-}
-
-const { proc, base } = await startServer();
-const profile = mkdtempSync(join(tmpdir(), 'cranedyn-chromium-'));
-let ctx;
-try {
-  ctx = await chromium.launchPersistentContext(profile, {
-    executablePath: '/usr/bin/chromium',
-    headless: true,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-    viewport: { width: 1440, height: 1700 },
-    acceptDownloads: true,
-  });
-} catch (e) {
-  console.log(`FAIL launch chromium: ${e.message}`);
-  proc.kill('SIGTERM');
-  console.log('0 passed, 1 failed');
-  process.exit(1);
-}
-const consoleErrors = [];
-const page = ctx.pages()[0] || await ctx.newPage();
-page.on('console', (m) => { if (m.type() === 'error' || m.type() === 'warning') consoleErrors.push(`${m.type()}: ${m.text()}`); });
-page.on('pageerror', (e) => consoleErrors.push(`pageerror: ${e.message}`));
-let serverCsp = '';
-await page.route(`${base}/`, async (route) => {
-  const resp = await route.fetch();
-  serverCsp = resp.headers()['content-security-policy'] || '';
-  await route.fulfill({ response: resp, headers: { ...resp.headers(), 'content-security-policy': STRICT_CSP } });
-});
-// Saves a screenshot of the whole page, scrolled to the top.
-const shot = async (name) => {
-  await page.evaluate(() => window.scrollTo(0, 0));
-  await page.screenshot({ path: join(OUT, `${name}.png`), fullPage: true });
-};
-const rawSpec = async () => JSON.parse(await page.inputValue('#raw-json'));
-// Types into a field found by id (ids hold dots and brackets).
-const fillId = (id, v) => page.locator(`[id="${id}"]`).fill(v);
-const textId = (id) => page.locator(`[id="${id}"]`).textContent();
-// Loads an example through the page's own controls and waits for the form.
-async function loadExample(name) {
-  await page.selectOption('#example', name);
-  await page.click('#example-load');
-  await page.waitForFunction((n) => document.getElementById('run-status').textContent === 'Ready.' && n, name);
-  await page.waitForFunction(() => document.getElementById('validity').textContent === 'Spec valid');
-}
-// Presses Run by keyboard and waits until the run ends; returns the status text.
-async function runByKeyboard(prevRuns) {
-  await page.focus('#run');
-  await page.keyboard.press('Enter');
-  await page.waitForFunction((n) => {
-    const rows = document.querySelectorAll('#run-rows tr');
-    return rows.length === n + 1 && /(done|failed)/.test(rows[n].children[3].textContent) && !document.getElementById('run').disabled;
-  }, prevRuns, { timeout: 120000 });
-  return page.textContent('#run-status');
-}
+const h = await open();
+const { page, base, consoleErrors, shot, rawSpec, fillId, textId, loadExample, runByKeyboard, axeViolations } = h;
 
 const ref = (await apiJson(base, '/api/v1/examples/reference')).json;
-
-// WCAG 2 A/AA violations that axe-core finds in the page as it is. axe is
-// evaluated through the DevTools protocol, so the page's CSP stays as it is.
-async function axeViolations() {
-  if (!await page.evaluate(() => typeof window.axe !== 'undefined')) await page.evaluate(AXE);
-  return page.evaluate(async () => {
-    const r = await window.axe.run(document, { runOnly: { type: 'tag', values: ['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa'] } });
-    return r.violations.map((x) => `${x.id} (${x.nodes.length}): ${x.nodes.slice(0, 3).map((n) => n.target.join(' ')).join(', ')}`);
-  });
-}
 
 await test('page loads without console errors under a CSP without inline styles', async () => {
   await page.goto(base + '/');
   await page.waitForSelector('body[data-ready="1"]', { timeout: 15000 });
-  check(serverCsp.includes("script-src 'self'"), `server CSP: ${serverCsp}`);
+  check(h.serverCsp.includes("script-src 'self'"), `server CSP: ${h.serverCsp}`);
   const names = await page.$$eval('#example option', (o) => o.map((x) => x.value));
   const api = (await apiJson(base, '/api/v1/examples')).json.examples.map((e) => e.name);
   check(JSON.stringify(names) === JSON.stringify(api), `examples ${names} vs API ${api}`);
@@ -459,11 +332,4 @@ await test('no console errors or CSP violations in the whole session', async () 
   check(consoleErrors.length === 0, consoleErrors.join(' | '));
 });
 
-await ctx.close();
-rmSync(profile, { recursive: true, force: true });
-proc.removeAllListeners('exit');
-proc.kill('SIGTERM');
-await new Promise((ok) => { proc.once('exit', ok); setTimeout(ok, 5000); });
-const passed = results.filter((r) => r[1]).length;
-console.log(`${passed} passed, ${results.length - passed} failed`);
-process.exit(results.length === passed ? 0 : 1);
+await h.finish();

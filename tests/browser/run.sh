@@ -16,7 +16,7 @@ fi
 mkdir -p build/test-out/browser
 # the DOM-free modules in node, then the page in Chromium; one total
 total_p=0; total_f=0; rc=0
-for t in modules page; do
+for t in modules page views; do
   out=$(node "$here/$t.test.mjs" "$@" 2>&1) || rc=1
   echo "$out" | grep -vE '^[0-9]+ passed, [0-9]+ failed$'
   last=$(echo "$out" | grep -E '^[0-9]+ passed, [0-9]+ failed$' | tail -1)

@@ -1,0 +1,134 @@
+// Browser tests of the page's views that answer questions: interactive
+// charts (hover readout, zoom, the shared time cursor), the comparison of
+// runs as the paper does it (deviation from the rigid twin), studies,
+// modes, reports and the 3D view. The real server, Debian's Chromium.
+import { readFileSync } from 'node:fs';
+import { open, test, check, apiJson } from './harness.mjs';
+
+const h = await open();
+const { page, base, consoleErrors, runByKeyboard, axeViolations } = h;
+const bad = [];
+page.on('response', (r) => { if (r.status() >= 400) bad.push(`${r.status()} ${r.url()}`); });
+
+const ref = (await apiJson(base, '/api/v1/examples/reference')).json;
+const refRun = (await apiJson(base, '/api/v1/simulations', JSON.stringify(ref))).json.result;
+
+// Client coordinates of viewBox point (x, y in the 820-wide chart) of the chart in box.
+async function at(box, x, y = 200) {
+  const r = await page.locator(`${box} svg.linechart`).boundingBox();
+  return [r.x + (x / 820) * r.width, r.y + (y / Number(await page.getAttribute(`${box} svg.linechart`, 'height'))) * r.height];
+}
+
+// The readout of the chart in box: [{t, value}] per series.
+const readout = (box) => page.$$eval(`${box} .readout-v`, (s) => s.map((x) => ({ t: x.dataset.t, value: x.dataset.value })));
+
+await test('the page loads with its icon and no failed request', async () => {
+  await page.goto(base + '/');
+  await page.waitForSelector('body[data-ready="1"]', { timeout: 15000 });
+  const r = await page.request.get(`${base}/favicon.ico`);
+  check(r.status() === 200 && r.headers()['content-type'] === 'image/x-icon', `favicon ${r.status()} ${r.headers()['content-type']}`);
+  const b = await r.body();
+  check(b.readUInt16LE(2) === 1 && b.readUInt16LE(4) >= 1, 'an ICO file');
+  check(await page.getAttribute('link[rel=icon]', 'href') === 'favicon.ico', 'the page names its icon');
+});
+
+await test('the rigid twin is one click away; the deviation curve peaks at the study\'s table value', async () => {
+  await runByKeyboard(0);
+  await page.click('#tab-compare');
+  await page.click('button[data-twin="0"]');
+  await page.waitForFunction(() => /deviation/.test(document.getElementById('chart-caption').textContent) ||
+    /Distance of/.test(document.getElementById('chart-caption').textContent), null, { timeout: 60000 });
+  check(await page.getAttribute('#tab-compare', 'aria-selected') === 'true', 'the comparison is shown');
+  const sel = JSON.parse(await page.inputValue('#series'));
+  check(sel[0] === 'deviation' && sel[1] === 'Pk1', `series ${sel}`);
+  const ys = await page.evaluate(() => document.getElementById('chart').chart.series.map((s) => s.y));
+  check(ys.length === 1 && ys[0].length === refRun.t.length, `one curve of ${refRun.t.length} samples`);
+  const st = (await apiJson(base, '/api/v1/studies?builtin=rigid-vs-flexible&wait=1', '{}')).json.result;
+  const flex = st.variants.find((v) => v.label.includes('flexible'));
+  // the same differences of the same doubles, squared and summed in the
+  // same order: equal to the last bit; 1e-12 m leaves room for a compiler
+  // that contracts the sum into fused multiply-adds
+  const page0 = Math.max(...ys[0]);
+  check(Math.abs(page0 - flex.deviation_from_rigid.Pk1) < 1e-12, `page ${page0} vs study ${flex.deviation_from_rigid.Pk1}`);
+});
+
+await test('hovering a chart shows the time and each run\'s value, equal to the API\'s at that time', async () => {
+  await page.selectOption('#series', JSON.stringify(['drives', 'boom']));
+  await page.waitForFunction(() => /boom/.test(document.getElementById('chart-caption').textContent));
+  const [x, y] = await at('#chart', 300);
+  await page.mouse.move(x, y);
+  const t = Number(await page.getAttribute('#chart .readout-t', 'data-t'));
+  const i = refRun.t.indexOf(t);
+  check(i > 0, `hover time ${t} is a sample`);
+  const vals = await readout('#chart');
+  check(vals.length === 2, `${vals.length} values`);
+  check(vals[0].value === String(refRun.drives.boom[i]), `hover ${vals[0].value} vs API ${refRun.drives.boom[i]} at t = ${t}`);
+  const shownText = await page.textContent('#chart .readout-v');
+  check(/N m/.test(shownText), `unit in ${shownText}`);
+});
+
+await test('dragging zooms on a time range, double-click shows it all', async () => {
+  const n0 = await page.$eval('#chart polyline.series', (p) => p.getAttribute('points').split(' ').length);
+  const [x0, y] = await at('#chart', 200);
+  const [x1] = await at('#chart', 400);
+  await page.mouse.move(x0, y);
+  await page.mouse.down();
+  await page.mouse.move(x1, y, { steps: 5 });
+  await page.mouse.up();
+  const range = (await page.getAttribute('#chart .chart-wrap', 'data-range')).split(',').map(Number);
+  check(range.length === 2 && range[1] > range[0] && range[1] - range[0] < 0.4 * refRun.t[refRun.t.length - 1], `range ${range}`);
+  const n1 = await page.$eval('#chart polyline.series', (p) => p.getAttribute('points').split(' ').length);
+  const inside = refRun.t.filter((t) => t >= range[0] && t <= range[1]).length;
+  check(n1 >= inside && n1 <= inside + 2, `zoomed curve has ${n1} points for ${inside} samples in range`);
+  await page.mouse.dblclick(x0, y);
+  const n2 = await page.$eval('#chart polyline.series', (p) => p.getAttribute('points').split(' ').length);
+  check(n2 === n0 && !(await page.getAttribute('#chart .chart-wrap', 'data-range')), `reset: ${n2} of ${n0}`);
+});
+
+await test('a click sets the time cursor; arrow keys move it one sample', async () => {
+  const [x, y] = await at('#chart', 500);
+  await page.mouse.click(x, y);
+  const t = Number(await page.getAttribute('#chart svg.linechart', 'data-cursor'));
+  const i = refRun.t.indexOf(t);
+  check(i > 0, `cursor at a sample (${t})`);
+  await page.focus('#chart .chart-wrap');
+  await page.keyboard.press('ArrowRight');
+  const t2 = Number(await page.getAttribute('#chart svg.linechart', 'data-cursor'));
+  check(t2 === refRun.t[i + 1], `ArrowRight: ${t2} vs ${refRun.t[i + 1]}`);
+  await page.mouse.move(0, 0);
+  const head = await page.textContent('#chart .readout-t');
+  check(head.startsWith('cursor t = '), `readout follows the cursor: ${head}`);
+});
+
+await test('the Δ column compares magnitudes', async () => {
+  const cells = await page.$$eval('#compare-table tbody tr', (rows) => rows.map((r) => {
+    const v = r.querySelectorAll('td[data-key]');
+    const d = r.querySelector('td.delta');
+    return [Number(v[0] && v[0].dataset.value), Number(v[1] && v[1].dataset.value), d && d.dataset.value, d && d.textContent];
+  }));
+  let n = 0;
+  for (const [v0, v1, d, text] of cells) {
+    if (d === undefined || d === null) continue;
+    const want = (Math.abs(v1) - Math.abs(v0)) / Math.abs(v0);
+    check(Number(d) === want, `Δ ${d} vs ${want}`);
+    check(text.startsWith(want >= 0 ? '+' : '\u2212'), `sign of ${text} for ${v0} -> ${v1}`);
+    n++;
+  }
+  check(n >= 4, `${n} Δ cells`);
+});
+
+await test('no WCAG 2 A/AA violations (axe-core) in the new views', async () => {
+  const found = [];
+  for (const tab of ['#tab-compare']) {
+    await page.click(tab);
+    for (const x of await axeViolations()) found.push(`${tab} ${x}`);
+  }
+  check(found.length === 0, found.join('\n    '));
+});
+
+await test('no console errors, CSP violations or failed requests in the whole session', async () => {
+  check(consoleErrors.length === 0, consoleErrors.join(' | '));
+  check(bad.length === 0, bad.join(' | '));
+});
+
+await h.finish();
