@@ -558,6 +558,7 @@ enum MHD_Result cd_api_dispatch(cd_req *rq) {
   case CD_ROUTE_STUDY: return cd_api_study(rq);
   case CD_ROUTE_STUDY_IMAGE: return cd_api_study_image(rq);
   case CD_ROUTE_STUDY_VARIANT: return cd_api_study_variant(rq);
+  case CD_ROUTE_STUDY_CSV: return cd_api_study_csv(rq);
   case CD_ROUTE_MODES: return cd_api_modes(rq);
   case CD_ROUTE_MODE_IMAGE: return cd_api_mode_image(rq);
   case CD_ROUTE_REPORTS: return cd_api_reports(rq);

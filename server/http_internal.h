@@ -59,6 +59,7 @@ enum MHD_Result cd_api_studies(cd_req *rq);
 enum MHD_Result cd_api_study(cd_req *rq);
 enum MHD_Result cd_api_study_image(cd_req *rq);
 enum MHD_Result cd_api_study_variant(cd_req *rq);
+enum MHD_Result cd_api_study_csv(cd_req *rq);
 enum MHD_Result cd_api_modes(cd_req *rq);
 enum MHD_Result cd_api_mode_image(cd_req *rq);
 enum MHD_Result cd_api_reports(cd_req *rq);

@@ -19,6 +19,7 @@ static const cd_route routes[] = {
     {"/api/v1/studies/{id}", CD_M_GET | CD_M_HEAD, CD_ROUTE_STUDY, 1, 0},
     {"/api/v1/studies/{id}/images/{name}.png", CD_M_GET | CD_M_HEAD, CD_ROUTE_STUDY_IMAGE, 1, 0},
     {"/api/v1/studies/{id}/variants/{k}", CD_M_GET | CD_M_HEAD, CD_ROUTE_STUDY_VARIANT, 1, 0},
+    {"/api/v1/studies/{id}/result.csv", CD_M_GET | CD_M_HEAD, CD_ROUTE_STUDY_CSV, 1, 0},
     {"/api/v1/reports", CD_M_POST, CD_ROUTE_REPORTS, 1, 0},
     {"/api/v1/openapi.json", CD_M_GET | CD_M_HEAD, CD_ROUTE_OPENAPI, 1, 0},
     {"/metrics", CD_M_GET | CD_M_HEAD, CD_ROUTE_METRICS, 1, 0},

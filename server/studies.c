@@ -41,6 +41,8 @@ typedef struct {
   double t0, wall_s;
   char *json; /* the comparison, once done */
   size_t json_len;
+  char *csv; /* the result.csv route's table, made on first request (mu) */
+  size_t csv_len;
   cd_png png[NCHART]; /* (mu) */
 } study_run;
 
@@ -55,6 +57,7 @@ static void study_free(void *p) {
   for (int k = 0; k < NCHART; k++) free(sr->png[k].buf);
   free(sr->runs);
   free(sr->json);
+  free(sr->csv);
   cd_study_free(&sr->st);
   free(sr);
 }
@@ -233,6 +236,8 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
   cJSON_AddStringToObject(links, "self", base);
   snprintf(url, sizeof url, "%s/variants/{k}", base);
   cJSON_AddStringToObject(links, "variant", url);
+  snprintf(url, sizeof url, "%s/result.csv", base);
+  cJSON_AddStringToObject(links, "csv", url);
   cJSON_AddStringToObject(links, "report", API "/reports");
   if (state == CD_SIM_DONE) {
     cJSON_AddNumberToObject(o, "wall_s", sr->wall_s);
@@ -644,4 +649,214 @@ enum MHD_Result cd_api_study_variant(cd_req *rq) {
     if (gave_up)
       return cd_http_problem(rq, 500, "out-of-memory", "Out of memory", NULL, NULL, NULL);
   }
+}
+
+/* ------------------------------------------------ the study as a table */
+
+/* Unit of a summary figure by its dotted name; joints maps driven link
+ * names to their joint ("prismatic": N, else N m). */
+static const char *figure_unit(const char *key, const cJSON *joints) {
+  const char *last = strrchr(key, '.');
+  last = last ? last + 1 : key;
+  if (!strcmp(last, "t") || !strncmp(last, "t_", 2)) return "s";
+  if (!strncmp(key, "drives", 6)) {
+    char name[128];
+    const char *a = strchr(key, '.');
+    size_t n = a ? strcspn(a + 1, ".") : 0;
+    snprintf(name, sizeof name, "%.*s", (int)n, a ? a + 1 : "");
+    const cJSON *j = cJSON_GetObjectItemCaseSensitive(joints, name);
+    return cJSON_IsString(j) && !strcmp(j->valuestring, "prismatic") ? "N" : "N m";
+  }
+  if (!strncmp(key, "sdes", 4)) return "N";
+  if (!strcmp(key, "max_tilt")) return "deg";
+  if (!strncmp(key, "point_excursion.", 16) || !strncmp(key, "deviation_from_rigid.", 21))
+    return "m";
+  if (!strncmp(key, "energy_", 7)) return "J";
+  if (!strcmp(key, "engine_ms")) return "ms";
+  return "1";
+}
+
+/* A growing list of column names (dotted), in order of first appearance. */
+typedef struct {
+  char **name;
+  int n, cap;
+} columns;
+
+/* Index of name in c, added when new; -1 when out of memory. */
+static int column(columns *c, const char *name) {
+  for (int i = c->n - 1; i >= 0; i--)
+    if (!strcmp(c->name[i], name)) return i;
+  if (c->n == c->cap) {
+    int cap = c->cap ? 2 * c->cap : 64;
+    char **nn = realloc(c->name, (size_t)cap * sizeof *nn);
+    if (!nn) return -1;
+    c->name = nn;
+    c->cap = cap;
+  }
+  if (!(c->name[c->n] = strdup(name))) return -1;
+  return c->n++;
+}
+
+/* Adds the number and boolean leaves of o under prefix to the columns
+ * (arrays, such as the tipping events, are left out). */
+static int collect(columns *c, const cJSON *o, const char *prefix) {
+  for (const cJSON *e = o ? o->child : NULL; e; e = e->next) {
+    char key[256];
+    snprintf(key, sizeof key, "%s%s%s", prefix, *prefix ? "." : "", e->string);
+    if (cJSON_IsObject(e)) {
+      if (collect(c, e, key) != 0) return -1;
+    } else if ((cJSON_IsNumber(e) || cJSON_IsBool(e)) && column(c, key) < 0) {
+      return -1;
+    }
+  }
+  return 0;
+}
+
+/* The value at dotted key of o, or NULL. */
+static const cJSON *at_key(const cJSON *o, const char *key) {
+  char part[256];
+  while (o && *key) {
+    size_t n = strcspn(key, ".");
+    snprintf(part, sizeof part, "%.*s", (int)n, key);
+    o = cJSON_GetObjectItemCaseSensitive(o, part);
+    key += n + (key[n] == '.');
+  }
+  return o;
+}
+
+/* Writes text as one CSV field (quoted when it holds a comma, quote or
+ * line break). */
+static void csv_field(FILE *f, const char *text) {
+  if (!strpbrk(text, ",\"\r\n")) {
+    fputs(text, f);
+    return;
+  }
+  fputc('"', f);
+  for (const char *p = text; *p; p++) {
+    if (*p == '"') fputc('"', f);
+    fputc(*p, f);
+  }
+  fputc('"', f);
+}
+
+/* Writes a JSON scalar as a CSV field (numbers in full precision). */
+static void csv_value(FILE *f, const cJSON *v) {
+  if (cJSON_IsNumber(v)) {
+    /* the shortest of 15 to 17 digits that reads back to the same double */
+    char t[32];
+    for (int p = 15; p <= 17; p++) {
+      snprintf(t, sizeof t, "%.*g", p, v->valuedouble);
+      if (strtod(t, NULL) == v->valuedouble) break;
+    }
+    fputs(t, f);
+  } else if (cJSON_IsBool(v))
+    fputs(cJSON_IsTrue(v) ? "1" : "0", f);
+  else if (cJSON_IsString(v))
+    csv_field(f, v->valuestring);
+  else if (v && !cJSON_IsNull(v)) {
+    char *t = cJSON_PrintUnformatted(v);
+    if (t) csv_field(f, t);
+    cJSON_free(t);
+  }
+}
+
+/* The study's table: one row per variant with its index, label, status,
+ * the value of every varied parameter and every summary figure (with the
+ * deviation from the rigid twin), units in the header. NULL when out of
+ * memory. */
+static char *study_csv(const study_run *sr, size_t *len) {
+  cJSON *doc = cJSON_ParseWithLength(sr->json, sr->json_len);
+  const cJSON *vars = cJSON_GetObjectItemCaseSensitive(doc, "variants");
+  cJSON *spec = sr->st.nvariant ? cJSON_Parse(sr->st.v[0].spec_json) : NULL;
+  cJSON *joints = cJSON_CreateObject();
+  const cJSON *link;
+  cJSON_ArrayForEach(link, cJSON_GetObjectItemCaseSensitive(spec, "links")) {
+    const cJSON *n = cJSON_GetObjectItemCaseSensitive(link, "name");
+    const cJSON *j = cJSON_GetObjectItemCaseSensitive(link, "joint");
+    if (cJSON_IsString(n) && cJSON_IsString(j))
+      cJSON_AddStringToObject(joints, n->valuestring, j->valuestring);
+  }
+  columns par = {0}, fig = {0};
+  int oom = !doc || !joints;
+  const cJSON *v;
+  cJSON_ArrayForEach(v, vars) {
+    const cJSON *ch = cJSON_GetObjectItemCaseSensitive(v, "changes");
+    for (const cJSON *e = ch ? ch->child : NULL; e && !oom; e = e->next)
+      oom = column(&par, e->string) < 0;
+    const cJSON *sm = at_key(v, "result.summary");
+    oom = oom || collect(&fig, sm, "") != 0 ||
+          collect(&fig, cJSON_GetObjectItemCaseSensitive(v, "deviation_from_rigid"),
+                  "deviation_from_rigid") != 0;
+  }
+  char *out = NULL;
+  size_t n = 0;
+  FILE *f = oom ? NULL : open_memstream(&out, &n);
+  if (f) {
+    fputs("variant,label,status", f);
+    for (int i = 0; i < par.n; i++) {
+      fputc(',', f);
+      csv_field(f, par.name[i]);
+    }
+    for (int i = 0; i < fig.n; i++) {
+      char head[300];
+      snprintf(head, sizeof head, "%s (%s)", fig.name[i], figure_unit(fig.name[i], joints));
+      fputc(',', f);
+      csv_field(f, head);
+    }
+    fputc('\n', f);
+    int k = 0;
+    cJSON_ArrayForEach(v, vars) {
+      fprintf(f, "%d,", k++);
+      csv_value(f, cJSON_GetObjectItemCaseSensitive(v, "label"));
+      fputc(',', f);
+      csv_value(f, cJSON_GetObjectItemCaseSensitive(v, "status"));
+      const cJSON *ch = cJSON_GetObjectItemCaseSensitive(v, "changes");
+      for (int i = 0; i < par.n; i++) {
+        fputc(',', f);
+        csv_value(f, cJSON_GetObjectItemCaseSensitive(ch, par.name[i]));
+      }
+      const cJSON *sm = at_key(v, "result.summary");
+      for (int i = 0; i < fig.n; i++) {
+        fputc(',', f);
+        csv_value(f, !strncmp(fig.name[i], "deviation_from_rigid.", 21) ? at_key(v, fig.name[i])
+                                                                        : at_key(sm, fig.name[i]));
+      }
+      fputc('\n', f);
+    }
+    if (fclose(f) != 0) {
+      free(out);
+      out = NULL;
+    }
+  }
+  for (int i = 0; i < par.n; i++) free(par.name[i]);
+  for (int i = 0; i < fig.n; i++) free(fig.name[i]);
+  free(par.name);
+  free(fig.name);
+  cJSON_Delete(joints);
+  cJSON_Delete(spec);
+  cJSON_Delete(doc);
+  *len = out ? n : 0;
+  return out;
+}
+
+/* GET /api/v1/studies/{id}/result.csv: the study as a table (made on the
+ * first request, then kept with the study). */
+enum MHD_Result cd_api_study_csv(cd_req *rq) {
+  enum MHD_Result ret;
+  if (!lookup(rq, &ret)) return ret;
+  cd_sim *s = rq->sim;
+  if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
+  study_run *sr = s->ext;
+  if (s->state != CD_SIM_DONE || !sr->json)
+    return cd_http_problem(rq, 404, "not-found", "Not Found", "the study has no result", NULL,
+                           NULL);
+  pthread_mutex_lock(&s->mu);
+  if (!sr->csv) sr->csv = study_csv(sr, &sr->csv_len);
+  const char *csv = sr->csv;
+  const size_t len = sr->csv_len;
+  pthread_mutex_unlock(&s->mu);
+  if (!csv) return cd_http_problem(rq, 500, "out-of-memory", "Out of memory", NULL, NULL, NULL);
+  return cd_http_send_kept(
+      rq, 200, s, csv, len, "text/csv; charset=utf-8",
+      (const char *const[]){"Content-Disposition", "attachment; filename=\"study.csv\"", NULL});
 }

@@ -2,6 +2,8 @@
 whose 6 variants equal 6 single runs of the same specs, progress rising to
 1, invalid studies with their paths, --max-variants, built-ins, overlay
 charts, modes equal to `cranesim modes`, PDF and HTML reports."""
+import csv
+import io
 import json
 import os
 import re
@@ -84,6 +86,50 @@ def grid_equals_single_runs(srv):
     st, _, _ = srv.get("%s/images/initial.png" % h["location"])
     ok(st == 404, "unknown chart is 404")
     return h["location"].rsplit("/", 1)[1]
+
+
+def flat(o, prefix=""):
+    """The number and boolean leaves of a summary by dotted name."""
+    out = {}
+    for k, v in o.items():
+        key = prefix + ("." if prefix else "") + k
+        if isinstance(v, dict):
+            out.update(flat(v, key))
+        elif isinstance(v, (int, float)):
+            out[key] = float(v)
+    return out
+
+
+def study_csv(srv, study_id):
+    """result.csv: one row per variant with its parameters and every summary
+    figure (units in the header), equal to the comparison's numbers."""
+    loc = "/api/v1/studies/%s" % study_id
+    st, _, b = srv.get(loc)
+    doc = json.loads(b)
+    ok(doc["links"].get("csv") == loc + "/result.csv", "the study links its CSV (%s)" % doc["links"].get("csv"))
+    st, h, b = srv.get(loc + "/result.csv")
+    ok(st == 200 and h.get("content-type", "").startswith("text/csv"), "CSV served (%s %s)" % (st, h.get("content-type")))
+    rows = list(csv.reader(io.StringIO(b.decode())))
+    head = rows[0]
+    variants = doc["result"]["variants"]
+    ok(len(rows) == 1 + len(variants) == 7, "a header and one row per variant (%d)" % len(rows))
+    ok(head[:5] == ["variant", "label", "status", "base.sdes[*].z.c", "loads[0].point"], "parameter columns %s" % head[:5])
+    units = {re.sub(r" \(.*\)$", "", x): re.search(r"\((.*)\)$", x).group(1) for x in head[5:]}
+    ok(units.get("drives.boom.peak") == "N m" and units.get("drives.telescope.peak") == "N"
+       and units.get("sdes.E1.z.min") == "N" and units.get("max_tilt") == "deg"
+       and units.get("drives.boom.t") == "s" and units.get("deviation_from_rigid.P1") == "m"
+       and units.get("point_excursion.P1") == "m", "units in the header")
+    for k, v in enumerate(variants):
+        row = dict(zip(head, rows[k + 1]))
+        ok(row["label"] == v["label"] and row["status"] == v["status"], "row %d label and status" % k)
+        ok(float(row["base.sdes[*].z.c"]) == v["changes"]["base.sdes[*].z.c"] and row["loads[0].point"] == v["changes"]["loads[0].point"],
+           "row %d parameters" % k)
+        want = flat(v["result"]["summary"])
+        want.update(flat(v["deviation_from_rigid"], "deviation_from_rigid"))
+        got = {re.sub(r" \(.*\)$", "", c): float(x) for c, x in row.items() if c not in head[:5] and x != ""}
+        ok(got == want, "row %d: every summary figure, to the last bit (%d of %d)" % (k, len(got), len(want)))
+    st, _, _ = srv.get("/api/v1/studies/%s/result.csv" % ("0" * 32))
+    ok(st == 404, "CSV of an unknown study is 404 (%s)" % st)
 
 
 def invalid_studies(srv):
@@ -232,6 +278,7 @@ def main():
         queue_full(srv_one)
         invalid_studies(srv)
         study_id = grid_equals_single_runs(srv_big)
+        study_csv(srv_big, study_id)
         builtin_study(srv_big)
         sid, _ = modes(srv_big, tmp)
         reports(srv_big, tmp, sid, study_id)
