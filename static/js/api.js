@@ -42,3 +42,36 @@ export const runState = (id) => request('GET', `${BASE}/simulations/${encodeURIC
 export function href(url) {
   return url && url.startsWith('/') ? url.slice(1) : url;
 }
+
+// POST /api/v1/studies: 202 with {id, status, progress, links}; the body is
+// a study or {"builtin": NAME}
+export const startStudy = (study) => request('POST', `${BASE}/studies`, study);
+// GET /api/v1/studies/{id}: progress, and the comparison once done
+export const studyState = (id) => request('GET', `${BASE}/studies/${encodeURIComponent(id)}`);
+// GET /api/v1/studies/{id}/variants/{k}: a variant's spec and whole result
+export const studyVariant = (id, k) => request('GET', `${BASE}/studies/${encodeURIComponent(id)}/variants/${k}`);
+// GET /api/v1/simulations/{id}/modes: natural frequencies and shapes
+export const modes = (id) => request('GET', `${BASE}/simulations/${encodeURIComponent(id)}/modes`);
+
+// POST /api/v1/reports?format=pdf|html: the report as a Blob. body is
+// {"simulation": id}, {"study_id": id} or {"study": <study>}.
+export async function report(body, format) {
+  const r = await fetch(`${BASE}/reports?format=${format}`, {
+    method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body),
+  });
+  if (!r.ok) {
+    let problem = null;
+    try { problem = await r.json(); } catch (e) { problem = null; }
+    throw new ApiError(r.status, problem);
+  }
+  return r.blob();
+}
+
+// Whether the service has a route (its path template, e.g.
+// "/api/v1/simulations/{id}/scene.glb"), from its OpenAPI document: asked
+// before using routes that older services lack, so that no request fails.
+let routes = null;
+export async function hasRoute(path) {
+  if (!routes) routes = request('GET', `${BASE}/openapi.json`).then((d) => new Set(Object.keys(d.paths || {}))).catch(() => new Set());
+  return (await routes).has(path);
+}

@@ -4,9 +4,13 @@
 import * as api from './api.js';
 import { getPath, setPath, diffPaths } from './paths.js';
 import * as form from './form.js';
-import { renderSummary, renderCompare, compareCsv, driveUnit } from './summary.js';
+import { renderSummary, renderCompare, compareCsv } from './summary.js';
 import { lineChart, svgBlob } from './chart.js';
-import { deviation, rigidTwin } from './compare.js';
+import { rigidTwin } from './compare.js';
+import { compareOptions, seriesOf } from './series.js';
+import { setupStudy } from './study.js';
+import { renderModes } from './modes.js';
+import { reportButtons, comparisonStudy } from './report.js';
 
 const $ = (id) => document.getElementById(id);
 const IMAGE_TITLES = {
@@ -490,6 +494,7 @@ function renderDownloads(r) {
   if (r.links && r.links.csv) add('Time series (CSV)', api.href(r.links.csv), `${base}.csv`);
   for (const [name, url] of Object.entries(r.images || {})) add(`${name}.png`, api.href(url), `${base}-${name}.png`);
   box.append(h, ul);
+  if (r.id && r.status === 'done') box.append(reportButtons(r.label, () => ({ simulation: r.id }), `${base}-report`, (t) => status(t)));
 }
 
 // The table of the runs of this tab.
@@ -540,62 +545,6 @@ function compared() {
   return [...$('run-rows').querySelectorAll('input[type=checkbox]:checked')].map((c) => state.runs[Number(c.dataset.run)]).filter((r) => r && r.result);
 }
 
-// Series a result offers: [{key: [...path], label, unit}].
-function seriesOptions(r) {
-  const res = r.result, out = [];
-  for (const n of Object.keys(res.drives || {})) out.push({ group: 'Driving forces and moments', key: ['drives', n], label: `P of ${n}`, unit: driveUnit(r.spec, n) });
-  for (const e of Object.keys(res.sdes || {})) for (const d of Object.keys(res.sdes[e])) out.push({ group: 'Support forces', key: ['sdes', e, d], label: `${e} ${d}`, unit: 'N' });
-  for (const p of Object.keys(res.points || {})) for (const d of ['x', 'y', 'z']) out.push({ group: 'Points', key: ['points', p, d], label: `${p} ${d}`, unit: 'm' });
-  const prism = new Set((r.spec.links || []).filter((l) => l && l.joint === 'prismatic').map((l) => l.name));
-  for (const q of Object.keys(res.q || {})) out.push({ group: 'Coordinates', key: ['q', q], label: `q ${q}`, unit: ['x', 'y', 'z'].includes(q) || prism.has(q) ? 'm' : 'deg' });
-  for (const k of Object.keys(res.energy || {})) out.push({ group: 'Energy', key: ['energy', k], label: `energy ${k}`, unit: 'J' });
-  return out;
-}
-
-// Comparison curves of several runs: [{group, key, label, unit}].
-function compareOptions(runs) {
-  const first = runs[0], out = [];
-  const ps = Object.keys(first.result.points || {});
-  for (const p of ps) out.push({ group: `Deviation from ${first.label} (Figure 5 of the paper)`, key: ['deviation', p], label: `deviation of ${p}`, unit: 'm' });
-  const ds = Object.keys(first.result.drives || {});
-  const units = [...new Set(ds.map((n) => driveUnit(first.spec, n)))];
-  if (ds.length) out.push({ group: 'Every series of a kind, runs overlaid', key: ['all', 'drives'], label: 'all driving forces and moments', unit: units.join(' and ') });
-  for (const d of ['z', 'x', 'y']) {
-    if (runs.some((r) => Object.values(r.result.sdes || {}).some((e) => e[d]))) {
-      out.push({ group: 'Every series of a kind, runs overlaid', key: ['all', 'sdes', d], label: `all support forces ${d}`, unit: 'N' });
-    }
-  }
-  return out.concat(seriesOptions(first));
-}
-
-// The chart series of option key for runs (colour by quantity, dash by run
-// where a chart holds several quantities).
-function seriesOf(runs, key) {
-  if (key[0] === 'deviation') {
-    return runs.slice(1).map((r, k) => {
-      const d = deviation(runs[0].result, r.result, key[1]);
-      return { label: `${r.label} − ${runs[0].label}: ${r.diff}${d ? '' : ' (no such point)'}`, short: r.label, t: d ? d.t : [], y: d ? d.y : [], color: k + 1 };
-    });
-  }
-  if (key[0] === 'all') {
-    const out = [];
-    runs.forEach((r, k) => {
-      const src = key[1] === 'drives' ? r.result.drives || {} : r.result.sdes || {};
-      Object.keys(src).forEach((n, c) => {
-        const y = key[1] === 'drives' ? src[n] : src[n][key[2]];
-        if (Array.isArray(y)) out.push({ label: `${n}, ${r.label}`, short: `${n} ${r.label}`, t: r.result.t, y, color: c, dash: k });
-      });
-    });
-    return out;
-  }
-  return runs.map((r) => {
-    let y = r.result;
-    for (const k of key) y = y ? y[k] : undefined;
-    const has = Array.isArray(y);
-    return { label: `${r.label}: ${r.diff}${has ? '' : ' (no such series in this run)'}`, short: r.label, t: r.result.t, y: has ? y : [] };
-  });
-}
-
 // Draws the comparison of the ticked runs.
 function renderComparison(want) {
   const runs = compared();
@@ -644,8 +593,20 @@ function renderComparison(want) {
     a.download = file;
     a.textContent = text;
     return a;
-  }));
+  }), reportButtons(`the comparison of ${runs.map((r) => r.label).join(', ')}`, () => ({ study: comparisonStudy(runs) }),
+    `compare-runs-${names}-report`, (t) => status(t)));
 }
+
+// A result tab was opened: the views that are made on demand.
+function onTab(id) {
+  const r = state.runs[state.shown];
+  if (id === 'tab-modes') renderModes(r, playMode);
+  if (id === 'tab-view3d') show3d(r);
+}
+
+// Stage 3 (the 3D view) replaces these.
+function playMode() {}
+function show3d() {}
 
 // Tabs: click and arrow keys (WAI-ARIA tabs pattern).
 function setupTabs() {
@@ -657,6 +618,7 @@ function setupTabs() {
       x.tabIndex = on ? 0 : -1;
       $(x.getAttribute('aria-controls')).hidden = !on;
     }
+    onTab(t.id);
   };
   for (const t of tabs) {
     t.addEventListener('click', () => select(t));
@@ -698,6 +660,7 @@ async function init() {
   });
   $('series').addEventListener('change', () => renderComparison());
   $('compare').hidden = true;
+  setupStudy(() => state.spec);
   api.health().then((h) => { $('server-info').textContent = `service ${h.version}, ${h.workers} workers`; }).catch(() => {
     $('server-info').textContent = 'service unreachable';
   });

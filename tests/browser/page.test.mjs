@@ -44,7 +44,10 @@ await test('form and raw JSON stay in sync both ways', async () => {
   check(await page.inputValue('[id="f-loads[0].point"]') === 'P1', 'JSON -> load point select');
   // a raw edit that changes the form's shape (a drive's profile) rebuilds
   // the fields but leaves the typed text as typed
-  const typed = JSON.stringify({ ...s, links: s.links.map((l, i) => (i === 2 ? { ...l, drive: { ...l.drive, profile: 'cycloidal' } } : l)) });
+  // (a cycloidal profile has no ramp: the typed spec is valid, so that the
+  // "Spec valid" awaited below is this spec's answer, not one left over
+  // from before the edit)
+  const typed = JSON.stringify({ ...s, links: s.links.map((l, i) => (i === 2 ? { ...l, drive: { ...l.drive, profile: 'cycloidal', ramp: undefined } } : l)) });
   await page.fill('#raw-json', typed);
   await page.waitForFunction(() => document.getElementById('f-links[2].drive.ramp') === null);
   check(await page.inputValue('#raw-json') === typed, 'raw text rewritten while typing');

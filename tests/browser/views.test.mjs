@@ -117,9 +117,66 @@ await test('the Δ column compares magnitudes', async () => {
   check(n >= 4, `${n} Δ cells`);
 });
 
+await test('a report of the run and of the comparison downloads (PDF and HTML)', async () => {
+  const save = async (sel) => {
+    const [d] = await Promise.all([page.waitForEvent('download', { timeout: 60000 }), page.click(sel)]);
+    return { name: d.suggestedFilename(), bytes: readFileSync(await d.path()) };
+  };
+  const cmp = await save('#compare-downloads button[data-report="pdf"]');
+  check(cmp.bytes.subarray(0, 5).toString() === '%PDF-' && /report\.pdf$/.test(cmp.name), `comparison report ${cmp.name}`);
+  await page.click('#tab-summary');
+  const run = await save('#downloads button[data-report="html"]');
+  const html = run.bytes.toString();
+  const shownId = (await page.evaluate(() => JSON.parse(sessionStorage.getItem('cranedyn.runs')))).at(-1).id;
+  const hash = (await apiJson(base, `/api/v1/simulations/${shownId}`)).json.spec_hash;
+  check(/^<!doctype html>/i.test(html) && html.includes(hash), `run report ${run.name}: the run's spec hash ${hash}`);
+});
+
+await test('a study of 6 variants is built and run from the page, its table equal to the API\'s, its CSV downloads', async () => {
+  await page.click('#tab-study');
+  check(await page.inputValue('#study-kind') === 'custom', 'custom study by default');
+  check(/^6 variants/.test(await page.textContent('#study-count')), `count: ${await page.textContent('#study-count')}`);
+  await page.fill('#sp-values-0', '5e6, 1e6, 5e5');
+  await page.fill('#sp-values-1', 'P1, P2');
+  await page.click('#study-run');
+  await page.waitForFunction(() => /^Study done/.test(document.getElementById('study-status').textContent) &&
+    !/Fetching/.test(document.getElementById('study-status').textContent), null, { timeout: 120000 });
+  const href = await page.getAttribute('#study-downloads a[download="study.csv"]', 'href');
+  const id = href.match(/studies\/([0-9a-f]{32})\//)[1];
+  const api = (await apiJson(base, `/api/v1/studies/${id}`)).json;
+  check(api.nvariant === 6 && api.result.variants.length === 6, `API: ${api.nvariant} variants`);
+  check(JSON.stringify(api.result.variants.map((v) => v.changes)) === JSON.stringify([5e6, 1e6, 5e5].flatMap((c) => ['P1', 'P2'].map((p) => ({ 'base.sdes[*].z.c': c, 'loads[0].point': p })))),
+    'the variants the page built');
+  const cells = await page.$$eval('.study-table tbody tr', (rows) => rows.map((r) => [...r.querySelectorAll('td[data-key]')].map((c) => [c.dataset.key, c.dataset.value])));
+  check(cells.length === 6, `${cells.length} rows`);
+  cells.forEach((row, k) => {
+    for (const [key, value] of row) {
+      let v = api.result.variants[k];
+      for (const p of key.split('.')) v = v === undefined ? v : v[p];
+      check(value === (v === undefined ? undefined : String(v)), `variant ${k} ${key}: page ${value}, API ${v}`);
+    }
+  });
+  check(await page.locator('#study-chart polyline.series').count() === 6, 'six curves overlaid');
+  const [d] = await Promise.all([page.waitForEvent('download'), page.click('#study-downloads a[download="study.csv"]')]);
+  const rows = readFileSync(await d.path(), 'utf8').trim().split('\n');
+  check(rows.length === 7 && rows[0].includes('drives.boom.peak (N m)') && rows[0].includes('deviation_from_rigid.max (m)'), `CSV ${rows.length} rows: ${rows[0].slice(0, 80)}`);
+  await h.shot('20-study');
+});
+
+await test('the modes tab lists the frequencies the API gives', async () => {
+  await page.click('#tab-summary');
+  await page.click('#tab-modes');
+  await page.waitForSelector('.modes-table tbody tr');
+  const sid = (await page.evaluate(() => JSON.parse(sessionStorage.getItem('cranedyn.runs')))).at(-1).id;
+  const api = (await apiJson(base, `/api/v1/simulations/${sid}/modes`)).json;
+  const f = await page.$$eval('.modes-table td[data-key]', (c) => c.map((x) => x.dataset.value));
+  check(f.length === api.frequencies_hz.length && f.every((v, i) => v === String(api.frequencies_hz[i])), `frequencies ${f} vs ${api.frequencies_hz}`);
+  await page.waitForFunction(() => { const i = document.querySelector('.mode-fig img'); return i && i.complete && i.naturalWidth > 0; });
+});
+
 await test('no WCAG 2 A/AA violations (axe-core) in the new views', async () => {
   const found = [];
-  for (const tab of ['#tab-compare']) {
+  for (const tab of ['#tab-compare', '#tab-study', '#tab-modes']) {
     await page.click(tab);
     for (const x of await axeViolations()) found.push(`${tab} ${x}`);
   }
