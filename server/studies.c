@@ -674,21 +674,21 @@ static const cJSON *at_key(const cJSON *o, const char *key) {
 
 /* Writes text as one CSV field (quoted when it holds a comma, quote or
  * line break). */
-static void csv_field(FILE *f, const char *text) {
+static void csv_field(cd_buf *f, const char *text) {
   if (!strpbrk(text, ",\"\r\n")) {
-    fputs(text, f);
+    cd_buf_puts(f, text);
     return;
   }
-  fputc('"', f);
+  cd_buf_putc(f, '"');
   for (const char *p = text; *p; p++) {
-    if (*p == '"') fputc('"', f);
-    fputc(*p, f);
+    if (*p == '"') cd_buf_putc(f, '"');
+    cd_buf_putc(f, *p);
   }
-  fputc('"', f);
+  cd_buf_putc(f, '"');
 }
 
 /* Writes a JSON scalar as a CSV field (numbers in full precision). */
-static void csv_value(FILE *f, const cJSON *v) {
+static void csv_value(cd_buf *f, const cJSON *v) {
   if (cJSON_IsNumber(v)) {
     /* the shortest of 15 to 17 digits that reads back to the same double */
     char t[32];
@@ -696,9 +696,9 @@ static void csv_value(FILE *f, const cJSON *v) {
       snprintf(t, sizeof t, "%.*g", p, v->valuedouble);
       if (strtod(t, NULL) == v->valuedouble) break;
     }
-    fputs(t, f);
+    cd_buf_puts(f, t);
   } else if (cJSON_IsBool(v))
-    fputs(cJSON_IsTrue(v) ? "1" : "0", f);
+    cd_buf_puts(f, cJSON_IsTrue(v) ? "1" : "0");
   else if (cJSON_IsString(v))
     csv_field(f, v->valuestring);
   else if (v && !cJSON_IsNull(v)) {
@@ -736,45 +736,42 @@ static char *study_csv(const study_run *sr, size_t *len) {
           collect(&fig, cJSON_GetObjectItemCaseSensitive(v, "deviation_from_rigid"),
                   "deviation_from_rigid") != 0;
   }
+  cd_buf buf = {0}, *f = &buf;
   char *out = NULL;
   size_t n = 0;
-  FILE *f = oom ? NULL : open_memstream(&out, &n);
-  if (f) {
-    fputs("variant,label,status", f);
+  if (!oom) {
+    cd_buf_puts(f, "variant,label,status");
     for (int i = 0; i < par.n; i++) {
-      fputc(',', f);
+      cd_buf_putc(f, ',');
       csv_field(f, par.name[i]);
     }
     for (int i = 0; i < fig.n; i++) {
       char head[300];
       snprintf(head, sizeof head, "%s (%s)", fig.name[i], figure_unit(fig.name[i], joints));
-      fputc(',', f);
+      cd_buf_putc(f, ',');
       csv_field(f, head);
     }
-    fputc('\n', f);
+    cd_buf_putc(f, '\n');
     int k = 0;
     cJSON_ArrayForEach(v, vars) {
-      fprintf(f, "%d,", k++);
+      cd_buf_printf(f, "%d,", k++);
       csv_value(f, cJSON_GetObjectItemCaseSensitive(v, "label"));
-      fputc(',', f);
+      cd_buf_putc(f, ',');
       csv_value(f, cJSON_GetObjectItemCaseSensitive(v, "status"));
       const cJSON *ch = cJSON_GetObjectItemCaseSensitive(v, "changes");
       for (int i = 0; i < par.n; i++) {
-        fputc(',', f);
+        cd_buf_putc(f, ',');
         csv_value(f, cJSON_GetObjectItemCaseSensitive(ch, par.name[i]));
       }
       const cJSON *sm = at_key(v, "result.summary");
       for (int i = 0; i < fig.n; i++) {
-        fputc(',', f);
+        cd_buf_putc(f, ',');
         csv_value(f, !strncmp(fig.name[i], "deviation_from_rigid.", 21) ? at_key(v, fig.name[i])
                                                                         : at_key(sm, fig.name[i]));
       }
-      fputc('\n', f);
+      cd_buf_putc(f, '\n');
     }
-    if (fclose(f) != 0) {
-      free(out);
-      out = NULL;
-    }
+    out = cd_buf_take(f, &n);
   }
   for (int i = 0; i < par.n; i++) free(par.name[i]);
   for (int i = 0; i < fig.n; i++) free(fig.name[i]);
@@ -791,7 +788,7 @@ static char *study_csv(const study_run *sr, size_t *len) {
  * first request, then kept with the study). */
 enum MHD_Result cd_api_study_csv(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->studies, "study", &ret)) return ret;
   cd_sim *s = rq->sim;
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
   study_run *sr = s->ext;
