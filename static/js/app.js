@@ -4,13 +4,14 @@
 import * as api from './api.js';
 import { getPath, setPath, diffPaths } from './paths.js';
 import * as form from './form.js';
-import { renderSummary, renderCompare, compareCsv } from './summary.js';
+import { renderSummary, renderCompare, compareCsv, driveUnit } from './summary.js';
 import { lineChart, svgBlob } from './chart.js';
 import { rigidTwin } from './compare.js';
 import { compareOptions, seriesOf } from './series.js';
 import { setupStudy } from './study.js';
 import { renderModes } from './modes.js';
 import { reportButtons, comparisonStudy } from './report.js';
+import { view3d, modeView } from './view3d.js';
 
 const $ = (id) => document.getElementById(id);
 const IMAGE_TITLES = {
@@ -427,6 +428,8 @@ function showRun(i) {
   renderImages(r);
   renderDownloads(r);
   renderRuns();
+  if (!$('panel-view3d').hidden) show3d(r);
+  if (!$('panel-modes').hidden) renderModes(r, playMode);
 }
 
 // The pictures of run r with their download links.
@@ -604,9 +607,28 @@ function onTab(id) {
   if (id === 'tab-view3d') show3d(r);
 }
 
-// Stage 3 (the 3D view) replaces these.
-function playMode() {}
-function show3d() {}
+// Animates mode k of run r in box (the modes tab).
+function playMode(r, mode, k, box) {
+  if (state.modeView) state.modeView.stop();
+  state.modeView = modeView(box, r, mode, k);
+}
+
+// The 3D view of run r, with its drive forces charted below (the chart's
+// cursor and the view's time slider are one).
+async function show3d(r) {
+  const box = $('view3d');
+  if (!r || !r.result || !r.result.t) { box.replaceChildren(Object.assign(document.createElement('p'), { className: 'muted', textContent: 'No run yet.' })); return; }
+  if (box.dataset.run === String(r.n) && box.isConnected && box.querySelector('canvas, video')) return;
+  box.dataset.run = String(r.n);
+  if (state.view3d) state.view3d.stop();
+  state.view3d = await view3d(box, r);
+  const fig = document.createElement('div');
+  fig.id = 'view3d-chart';
+  fig.className = 'chart';
+  box.append(fig);
+  const units = [...new Set(Object.keys(r.result.drives || {}).map((n) => driveUnit(r.spec, n)))].join(' and ');
+  lineChart(fig, seriesOf([{ ...r, diff: '' }], ['all', 'drives']), { yLabel: `P in ${units}`, title: `Driving forces and moments of ${r.label}` });
+}
 
 // Tabs: click and arrow keys (WAI-ARIA tabs pattern).
 function setupTabs() {

@@ -94,7 +94,11 @@ export async function open(args = []) {
   }
   const consoleErrors = [];
   const page = ctx.pages()[0] || await ctx.newPage();
-  page.on('console', (m) => { if (m.type() === 'error' || m.type() === 'warning') consoleErrors.push(`${m.type()}: ${m.text()}`); });
+  // (Chromium's software GL reports its own stalls when a test reads the
+  // canvas back: a message of the browser, not of the page)
+  page.on('console', (m) => {
+    if ((m.type() === 'error' || m.type() === 'warning') && !/GL Driver Message/.test(m.text())) consoleErrors.push(`${m.type()}: ${m.text()}`);
+  });
   page.on('pageerror', (e) => consoleErrors.push(`pageerror: ${e.message}`));
   const h = { proc, base, ctx, page, consoleErrors, serverCsp: '' };
   await page.route(`${base}/`, async (route) => {
