@@ -141,13 +141,17 @@ export async function open(args = []) {
       return r.violations.map((x) => `${x.id} (${x.nodes.length}): ${x.nodes.slice(0, 3).map((n) => n.target.join(' ')).join(', ')}`);
     });
   };
-  // Closes the browser and the server, prints the tally and exits.
-  h.finish = async () => {
+  // Closes the browser and the server.
+  h.close = async () => {
     await ctx.close();
     rmSync(profile, { recursive: true, force: true });
     proc.removeAllListeners('exit');
     proc.kill('SIGTERM');
     await new Promise((ok) => { proc.once('exit', ok); setTimeout(ok, 5000); });
+  };
+  // Closes them, prints the tally and exits.
+  h.finish = async () => {
+    await h.close();
     const passed = results.filter((r) => r[1]).length;
     console.log(`${passed} passed, ${results.length - passed} failed`);
     process.exit(results.length === passed ? 0 : 1);

@@ -5,7 +5,8 @@
 import { readFileSync } from 'node:fs';
 import { open, test, check, apiJson } from './harness.mjs';
 
-const h = await open();
+// WebGL in software (SwiftShader), as on a machine without a GPU
+const h = await open(['--use-angle=swiftshader', '--enable-unsafe-swiftshader']);
 const { page, base, consoleErrors, runByKeyboard, axeViolations } = h;
 const bad = [];
 page.on('response', (r) => { if (r.status() >= 400) bad.push(`${r.status()} ${r.url()}`); });
@@ -174,9 +175,83 @@ await test('the modes tab lists the frequencies the API gives', async () => {
   await page.waitForFunction(() => { const i = document.querySelector('.mode-fig img'); return i && i.complete && i.naturalWidth > 0; });
 });
 
+// Share of the canvas's pixels that differ from its background colour, and
+// the number of distinct colours (coarsely binned).
+const canvasInk = (sel) => page.$eval(sel, (c) => new Promise((ok) => {
+  const img = new Image();
+  img.onload = () => {
+    const k = document.createElement('canvas');
+    k.width = img.width; k.height = img.height;
+    const g = k.getContext('2d');
+    g.drawImage(img, 0, 0);
+    const d = g.getImageData(0, 0, k.width, k.height).data;
+    let ink = 0;
+    const bins = new Set();
+    for (let i = 0; i < d.length; i += 4) {
+      if (Math.abs(d[i] - 0xf4) + Math.abs(d[i + 1] - 0xf5) + Math.abs(d[i + 2] - 0xf7) > 24) ink++;
+      bins.add(`${d[i] >> 5},${d[i + 1] >> 5},${d[i + 2] >> 5}`);
+    }
+    ok({ ink: ink / (d.length / 4), colours: bins.size, url: c.toDataURL() });
+  };
+  img.src = c.toDataURL();
+}));
+
+await test('the 3D view draws the crane (a non-blank WebGL canvas)', async () => {
+  await page.click('#tab-compare');
+  await page.click('button[data-show="0"]');
+  await page.click('#tab-view3d');
+  await page.waitForSelector('#view3d canvas.view3d-canvas');
+  await page.waitForFunction(() => document.getElementById('view3d').dataset.points);
+  const c = await canvasInk('#view3d canvas');
+  // the crane, its base and the grid cover a few per cent of the picture
+  // at least, in several colours
+  check(c.ink > 0.02 && c.colours >= 6, `ink ${c.ink}, ${c.colours} colours`);
+  await h.shot('30-view3d');
+});
+
+await test('the time slider moves the crane (to the engine\'s positions) and every chart\'s cursor; a chart moves the slider', async () => {
+  const before = await canvasInk('#view3d canvas');
+  const i = 700;
+  await page.locator('#v3-time').evaluate((e, v) => { e.value = String(v); e.dispatchEvent(new Event('input', { bubbles: true })); }, i);
+  check(Number(await page.getAttribute('#view3d', 'data-t')) === refRun.t[i], `view time ${await page.getAttribute('#view3d', 'data-t')} vs ${refRun.t[i]}`);
+  const pts = JSON.parse(await page.getAttribute('#view3d', 'data-points'));
+  // the page's kinematics of the result's coordinates against the engine's
+  // tracked points: the same chain in doubles, apart by rounding (1e-9 m)
+  for (const p of ['Pk1', 'P1', 'P2']) {
+    const e = ['x', 'y', 'z'].map((c) => refRun.points[p][c][i]);
+    check(pts[p].every((v, k) => Math.abs(v - e[k]) < 1e-9), `${p} shown at ${pts[p]}, engine ${e}`);
+  }
+  for (const box of ['#view3d-chart', '#chart']) {
+    check(Number(await page.getAttribute(`${box} svg.linechart`, 'data-cursor')) === refRun.t[i], `${box} cursor at ${await page.getAttribute(`${box} svg.linechart`, 'data-cursor')}`);
+  }
+  const after = await canvasInk('#view3d canvas');
+  check(after.url !== before.url, 'the picture changed');
+  const [x, y] = await at('#view3d-chart', 300);
+  await page.mouse.click(x, y);
+  const t = Number(await page.getAttribute('#view3d-chart svg.linechart', 'data-cursor'));
+  check(Number(await page.inputValue('#v3-time')) === refRun.t.indexOf(t) && t !== refRun.t[i], `slider ${await page.inputValue('#v3-time')} for chart time ${t}`);
+  await page.click('#v3-play');
+  const t0 = Number(await page.getAttribute('#view3d', 'data-t'));
+  await page.waitForFunction((a) => Number(document.getElementById('view3d').dataset.t) !== a, t0, { timeout: 5000 });
+  await page.click('#v3-play');
+  await page.click('button[data-view="top"]');
+});
+
+await test('a mode plays (its shape animated about the equilibrium)', async () => {
+  await page.click('#tab-modes');
+  await page.waitForSelector('.mode-live canvas');
+  await page.click('.modes-table button[data-mode="2"]');
+  await page.waitForFunction(() => document.querySelector('.mode-live').dataset.phase);
+  const a = await page.getAttribute('.mode-live', 'data-points');
+  await page.waitForTimeout(300);
+  const b = await page.getAttribute('.mode-live', 'data-points');
+  check(a !== b, 'the mode moves');
+  check(await page.getAttribute('.modes-table button[data-mode="2"]', 'aria-pressed') === 'true', 'mode 2 chosen');
+});
+
 await test('no WCAG 2 A/AA violations (axe-core) in the new views', async () => {
   const found = [];
-  for (const tab of ['#tab-compare', '#tab-study', '#tab-modes']) {
+  for (const tab of ['#tab-compare', '#tab-study', '#tab-modes', '#tab-view3d']) {
     await page.click(tab);
     for (const x of await axeViolations()) found.push(`${tab} ${x}`);
   }
@@ -188,4 +263,28 @@ await test('no console errors, CSP violations or failed requests in the whole se
   check(bad.length === 0, bad.join(' | '));
 });
 
-await h.finish();
+await h.close();
+
+// The same page where WebGL is off: the service's video of the run.
+const nogl = await open(['--disable-webgl', '--disable-3d-apis']);
+await test('without WebGL the page falls back to the service\'s video, and it plays', async () => {
+  const p = nogl.page;
+  await p.goto(nogl.base + '/');
+  await p.waitForSelector('body[data-ready="1"]', { timeout: 15000 });
+  await nogl.runByKeyboard(0);
+  await p.click('#tab-view3d');
+  const paths = Object.keys((await apiJson(nogl.base, '/api/v1/openapi.json')).json.paths);
+  if (!paths.includes('/api/v1/simulations/{id}/animation.mp4')) {
+    // WAITING: the video route (h-video's animation.mp4) is not in this
+    // service yet; the page says so instead of showing a blank view
+    await p.waitForSelector('#view3d .error-text');
+    check(/no WebGL/.test(await p.textContent('#view3d')), 'says why');
+    console.log('     (waiting: no /animation.mp4 route in this service yet; the video part of this test runs once it is there)');
+    return;
+  }
+  await p.waitForSelector('#v3-video');
+  await p.$eval('#v3-video', (v) => v.play());
+  await p.waitForFunction(() => document.getElementById('v3-video').currentTime > 0.2, null, { timeout: 20000 });
+  check(nogl.consoleErrors.length === 0, nogl.consoleErrors.join(' | '));
+});
+await nogl.finish();
