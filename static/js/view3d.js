@@ -11,7 +11,7 @@ import * as THREE from '../vendor/three/three.module.js';
 import { OrbitControls } from '../vendor/three/addons/controls/OrbitControls.js';
 import { GLTFLoader } from '../vendor/three/addons/loaders/GLTFLoader.js';
 import { frames, coordsAt, apply, frameOf, initialBase, BASE_Q } from './kinematics.js';
-import { onCursor, setCursor, nearestIndex } from './cursor.js';
+import { onCursor, setCursor, cursorTime, nearestIndex } from './cursor.js';
 import { fmtT } from './format.js';
 import * as api from './api.js';
 
@@ -192,9 +192,32 @@ export async function view3d(box, r) {
     glb = await loadGlb(st, sceneUrl).catch(() => null);
   }
   if (glb) {
-    note.textContent = 'The service\'s glTF scene of this run (scene.glb), played by its animation.';
-    setPose = (i) => { glb.mixer.setTime(res.t[i]); return {}; };
+    box.dataset.source = 'glb';
+    note.textContent = 'The service\'s glTF scene of this run (scene.glb), played by its animation; exaggeration asks the service for the scene again.';
+    setPose = (i) => {
+      glb.mixer.setTime(res.t[i]);
+      glb.root.updateMatrixWorld(true);
+      const out = {};
+      for (const p of spec.points || []) {
+        const n = glb.root.getObjectByName(THREE.PropertyBinding.sanitizeNodeName(`point ${p.name}`));
+        if (n) out[p.name] = n.getWorldPosition(new THREE.Vector3()).toArray();
+      }
+      return out;
+    };
+    let timer = 0;
+    ex.addEventListener('input', () => {
+      clearTimeout(timer);
+      timer = setTimeout(async () => {
+        const k = Number(ex.value) || 1;
+        const next = await loadGlb(st, `${sceneUrl}${k === 1 ? '' : `?exaggerate=${k}`}`).catch(() => null);
+        if (!next) return;
+        st.scene.remove(glb.root);
+        glb = next;
+        show(idx, true);
+      }, 400);
+    });
   } else {
+    box.dataset.source = 'result';
     const crane = craneScene(spec);
     st.scene.add(crane.group);
     const q0 = initialBase(spec);
@@ -224,7 +247,7 @@ export async function view3d(box, r) {
     if (src !== me) show(nearestIndex(res.t, t), true);
   });
   slider.addEventListener('input', () => show(Number(slider.value)));
-  ex.addEventListener('input', () => show(idx, true));
+  if (!glb) ex.addEventListener('input', () => show(idx, true));
   for (const b of views.querySelectorAll('button')) b.addEventListener('click', () => st.view(b.dataset.view));
   const tick = (now) => {
     if (!playing || !box.isConnected) return;
@@ -242,17 +265,22 @@ export async function view3d(box, r) {
     if (playing) { simT = res.t[idx]; last = performance.now(); requestAnimationFrame(tick); }
   });
   st.view('iso');
-  show(0, true);
+  // opened at the shared cursor's time, where one is set
+  const t = cursorTime();
+  show(t === null ? 0 : nearestIndex(res.t, t), true);
   return { stop: () => { playing = false; } };
 }
 
 // Loads a glb into the stage; {mixer} playing its first animation.
 async function loadGlb(st, url) {
   const gltf = await new GLTFLoader().loadAsync(url);
+  // the file turns {O}'s z-up into glTF's y-up at its root node; this
+  // stage is z-up already
+  for (const n of gltf.scene.children) if (/z.up/.test(n.name)) n.quaternion.identity();
   st.scene.add(gltf.scene);
   const mixer = new THREE.AnimationMixer(gltf.scene);
   if (gltf.animations[0]) mixer.clipAction(gltf.animations[0]).play();
-  return { mixer };
+  return { mixer, root: gltf.scene };
 }
 
 // Without WebGL: the service's video of the run, where it has one.

@@ -21,7 +21,8 @@ const STRICT_CSP = "default-src 'self'; img-src 'self' data: blob:; style-src 's
 // Starts build/crane-server on port 0; resolves with {proc, base}.
 function startServer() {
   return new Promise((resolve, reject) => {
-    const proc = spawn(join(ROOT, 'build', 'crane-server'), ['--port', '0', '--static', join(ROOT, 'static')],
+    // CRANE_SERVER: another build of the service to test the page against
+    const proc = spawn(process.env.CRANE_SERVER || join(ROOT, 'build', 'crane-server'), ['--port', '0', '--static', join(ROOT, 'static')],
       { cwd: ROOT, stdio: ['ignore', 'pipe', 'inherit'] });
     const timer = setTimeout(() => reject(new Error('server did not print its port in 10 s')), 10000);
     proc.on('exit', (c) => reject(new Error(`server exited with ${c}`)));

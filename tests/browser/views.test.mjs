@@ -216,10 +216,13 @@ await test('the time slider moves the crane (to the engine\'s positions) and eve
   check(Number(await page.getAttribute('#view3d', 'data-t')) === refRun.t[i], `view time ${await page.getAttribute('#view3d', 'data-t')} vs ${refRun.t[i]}`);
   const pts = JSON.parse(await page.getAttribute('#view3d', 'data-points'));
   // the page's kinematics of the result's coordinates against the engine's
-  // tracked points: the same chain in doubles, apart by rounding (1e-9 m)
+  // tracked points: the same chain in doubles, apart by rounding (1e-9 m);
+  // or the service's glTF scene, whose float32 translations of 8 m hold
+  // about 5e-7 m (1e-6 m)
+  const glb = await page.getAttribute('#view3d', 'data-source') === 'glb';
   for (const p of ['Pk1', 'P1', 'P2']) {
     const e = ['x', 'y', 'z'].map((c) => refRun.points[p][c][i]);
-    check(pts[p].every((v, k) => Math.abs(v - e[k]) < 1e-9), `${p} shown at ${pts[p]}, engine ${e}`);
+    check(pts[p] && pts[p].every((v, k) => Math.abs(v - e[k]) < (glb ? 1e-6 : 1e-9)), `${p} shown at ${pts[p]}, engine ${e} (${glb ? 'glb' : 'result'})`);
   }
   for (const box of ['#view3d-chart', '#chart']) {
     check(Number(await page.getAttribute(`${box} svg.linechart`, 'data-cursor')) === refRun.t[i], `${box} cursor at ${await page.getAttribute(`${box} svg.linechart`, 'data-cursor')}`);
