@@ -603,7 +603,11 @@ function renderComparison(want) {
 // A result tab was opened: the views that are made on demand.
 function onTab(id) {
   const r = state.runs[state.shown];
-  if (id === 'tab-modes') renderModes(r, playMode);
+  // an animated mode draws every frame: only while its tab is open
+  if (state.modeView) { state.modeView.stop(); state.modeView = null; }
+  const pressed = document.querySelector('.modes-table button[aria-pressed=true]');
+  if (id === 'tab-modes' && pressed && r && $('modes').dataset.run === r.id) pressed.click();
+  else if (id === 'tab-modes') renderModes(r, playMode);
   if (id === 'tab-view3d') show3d(r);
 }
 
