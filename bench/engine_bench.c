@@ -148,7 +148,7 @@ static int check_variant(const cd_result *r, const char *path, const char *name)
 }
 
 int main(int argc, char **argv) {
-  const char *spec_path = "data/paper-crane.json", *dump = NULL, *check = NULL;
+  const char *spec_path = "data/paper-crane.json", *dump = NULL, *check = NULL, *only = NULL;
   int runs = 15;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--spec") && i + 1 < argc)
@@ -159,8 +159,11 @@ int main(int argc, char **argv) {
       dump = argv[++i];
     else if (!strcmp(argv[i], "--check") && i + 1 < argc)
       check = argv[++i];
+    else if (!strcmp(argv[i], "--only") && i + 1 < argc)
+      only = argv[++i];
     else {
-      fprintf(stderr, "usage: engine_bench [--spec FILE] [--runs N] [--dump DIR] [--check DIR]\n");
+      fprintf(stderr, "usage: engine_bench [--spec FILE] [--runs N] [--only VARIANT] [--dump DIR] "
+                      "[--check DIR]\n");
       return 2;
     }
   }
@@ -175,6 +178,7 @@ int main(int argc, char **argv) {
   printf("%-10s %10s %8s %8s %8s %8s %6s\n", "variant", "engine_ms", "min_ms", "cpu_ms", "us/step",
          "iter", "steps");
   for (int v = 0; v < NVARIANT; v++) {
+    if (only && strcmp(only, variant_name[v]) != 0) continue;
     cd_model *m = variant_model(json, len, v);
     if (!m) {
       bad = 1;
@@ -201,20 +205,20 @@ int main(int argc, char **argv) {
     printf("%-10s %10.2f %8.2f %8.2f %8.3f %8.3f %6ld\n", variant_name[v], med, ms[0],
            cpu[runs / 2], 1e3 * med / (r.summary.steps ? r.summary.steps : 1), r.summary.iter_mean,
            r.summary.steps);
-    if (v == 0) {
+    if (v == 0 && !only) {
       /* the result writer: a result holds tens of thousands of numbers */
       double wms[9];
-      size_t len = 0;
+      size_t wlen = 0;
       for (int k = 0; k < 9; k++) {
         const double c0 = cpu_ms();
         cd_json_opts jo = {.indent = 0, .with_series = 1};
-        char *text = cd_result_json(m, &r, &jo, &len);
+        char *text = cd_result_json(m, &r, &jo, &wlen);
         wms[k] = cpu_ms() - c0;
         free(text);
       }
       qsort(wms, 9, sizeof *wms, cmp_double);
       printf("%-10s %10.2f %8.2f ms cpu to write the result JSON (%zu bytes)\n", "json", wms[4],
-             wms[0], len);
+             wms[0], wlen);
     }
     char path[4096];
     if (dump) {

@@ -6,13 +6,16 @@ import json
 import os
 import re
 import shutil
+import subprocess
 import time
 import traceback
 
-from server_lib import OUT, Checks, Server, reference_spec, short_spec
+import openapi_check
+from server_lib import BIN, OUT, Checks, Server, reference_spec, short_spec
 
 T = Checks()
 ok = T.check
+OPENAPI = openapi_check.install(T)  # every answer below is checked against its schema
 IMAGES = ["initial", "final", "configurations", "trajectory", "z", "drives", "supports", "base", "profiles"]
 
 
@@ -293,6 +296,13 @@ def openapi(srv):
     st, h, b = srv.get("/api/v1/openapi.json")
     doc = json.loads(b)
     ok(st == 200 and doc["openapi"].startswith("3."), "openapi document")
+    for name in doc["paths"]["/api/v1/schemas/{name}.json"]["get"]["parameters"][0]["schema"]["enum"]:
+        st, h, b = srv.get("/api/v1/schemas/%s.json" % name)
+        with open(os.path.join(os.path.dirname(__file__), "..", "..", "schemas", name + ".json"), "rb") as f:
+            ok(st == 200 and b == f.read() and h.get("content-type") == "application/schema+json",
+               "schema %s served as in schemas/" % name)
+    st, h, b = srv.get("/api/v1/schemas/nope.json")
+    ok(st == 404 and problem(b).get("status") == 404, "unknown schema 404")
     st, h, b = srv.post_json("/api/v1/simulations", short_spec(0.05))
     sid = json.loads(b)["id"]
     st, h, b = srv.post_json("/api/v1/studies?wait=1",
@@ -309,7 +319,8 @@ def openapi(srv):
                 if par == "k" and "variants" in path:
                     v = "0"
                 if par == "name":
-                    v = "initial" if "/simulations/" in path else "z" if "/studies/" in path else "reference"
+                    v = ("initial" if "/simulations/" in path else "z" if "/studies/" in path
+                         else "spec" if "/schemas/" in path else "reference")
                 url = url.replace("{%s}" % par, v)
             if method == "post":
                 st, _, _ = srv.post_json(url, short_spec(0.05))
@@ -407,10 +418,31 @@ def limits():
         ok(rc == 0 and "jobs accepted 2, finished 2" in log, "queued jobs finish on SIGTERM: %s" % log[-200:])
 
 
-for fn in (main_server, cors_and_token, limits):
+def options():
+    """getopt_long: --name=VALUE as --name VALUE; --help gives every default."""
+    srv = Server("--port=0", "--workers=1", "--queue", "3")
+    try:
+        st, _, body = srv.get("/api/v1/health")
+        h = json.loads(body)
+        ok(st == 200 and h["workers"] == 1 and h["queue"]["capacity"] == 3,
+           "--port=0 --workers=1 --queue 3 are taken: %s" % h)
+    finally:
+        srv.stop()
+    p = subprocess.run([BIN, "--help"], capture_output=True,
+                       text=True, timeout=30)
+    opts = [l for l in p.stdout.splitlines() if l.strip().startswith("--") and "--help" not in l]
+    ok(p.returncode == 0 and len(opts) >= 14 and all("(default " in l for l in opts),
+       "--help lists every option with its default: %s" % p.stdout)
+    p = subprocess.run([BIN, "--port=70000"],
+                       capture_output=True, text=True, timeout=30)
+    ok(p.returncode == 2 and "--port needs a number" in p.stderr, "a bad value: exit 2 naming it")
+
+
+for fn in (main_server, cors_and_token, limits, options):
     try:
         fn()
     except Exception:
         traceback.print_exc()
         T.check(False, "%s raised" % fn.__name__)
+OPENAPI.summary()
 T.finish()
