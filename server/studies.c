@@ -662,11 +662,11 @@ static int collect(columns *c, const cJSON *o, const char *prefix) {
 
 /* The value at dotted key of o, or NULL. */
 static const cJSON *at_key(const cJSON *o, const char *key) {
-  char part[256];
+  char seg[256];
   while (o && *key) {
     size_t n = strcspn(key, ".");
-    snprintf(part, sizeof part, "%.*s", (int)n, key);
-    o = cJSON_GetObjectItemCaseSensitive(o, part);
+    snprintf(seg, sizeof seg, "%.*s", (int)n, key);
+    o = cJSON_GetObjectItemCaseSensitive(o, seg);
     key += n + (key[n] == '.');
   }
   return o;
