@@ -4,6 +4,7 @@
 // modes, reports and the 3D view. The real server, Debian's Chromium.
 import { readFileSync } from 'node:fs';
 import { open, test, check, apiJson } from './harness.mjs';
+import { frames, coordsAt, apply, frameOf, initialBase, BASE_Q } from '../../static/js/kinematics.js';
 
 // WebGL in software (SwiftShader), as on a machine without a GPU
 const h = await open(['--use-angle=swiftshader', '--enable-unsafe-swiftshader']);
@@ -233,6 +234,23 @@ await test('the time slider moves the crane (to the engine\'s positions) and eve
   await page.mouse.click(x, y);
   const t = Number(await page.getAttribute('#view3d-chart svg.linechart', 'data-cursor'));
   check(Number(await page.inputValue('#v3-time')) === refRun.t.indexOf(t) && t !== refRun.t[i], `slider ${await page.inputValue('#v3-time')} for chart time ${t}`);
+  // exaggeration: the base's translation and rotation from its initial
+  // pose drawn k times (result mode: the page's kinematics of the scaled
+  // coordinates; the glb's exaggeration is the service's, tested there)
+  if (!glb) {
+    const j = refRun.t.indexOf(t);
+    await page.fill('#v3-exag', '20');
+    const big = JSON.parse(await page.getAttribute('#view3d', 'data-points'));
+    const q = coordsAt(ref, refRun, j), q0 = initialBase(ref);
+    for (const c of BASE_Q) q[c] = q0[c] + 20 * (q[c] - q0[c]);
+    const p1 = ref.points.find((p) => p.name === 'P1');
+    const want = apply(frameOf(frames(ref, q), p1.link), p1.at);
+    const real = ['x', 'y', 'z'].map((c) => refRun.points.P1[c][j]);
+    check(big.P1.every((v, k) => Math.abs(v - want[k]) < 1e-9), `P1 at x20: ${big.P1} vs ${want}`);
+    // the reference crane sags by some cm on its supports: x20 moves the grab by decimetres
+    check(Math.hypot(...big.P1.map((v, k) => v - real[k])) > 0.1, `x20 moves P1 by ${Math.hypot(...big.P1.map((v, k) => v - real[k]))} m`);
+    await page.fill('#v3-exag', '1');
+  }
   await page.click('#v3-play');
   const t0 = Number(await page.getAttribute('#view3d', 'data-t'));
   await page.waitForFunction((a) => Number(document.getElementById('view3d').dataset.t) !== a, t0, { timeout: 5000 });
