@@ -18,7 +18,7 @@
 static enum MHD_Result health(cd_req *rq) {
   cd_server *s = rq->srv;
   cJSON *o = cJSON_CreateObject();
-  cJSON_AddStringToObject(o, "status", "ok");
+  cJSON_AddStringToObject(o, "status", cd_metrics_degraded(s->metrics) ? "degraded" : "ok");
   cJSON_AddStringToObject(o, "version", CD_VERSION);
   cJSON_AddNumberToObject(o, "workers", cd_pool_workers(s->pool));
   cJSON *q = cJSON_AddObjectToObject(o, "queue");
@@ -255,6 +255,8 @@ static enum MHD_Result failed_run(cd_req *rq, cd_sim *s) {
   }
   snprintf(extra, sizeof extra, "{\"id\":\"%s\",\"failure_status\":\"%s\",\"t\":%.17g}", s->id,
            cd_status_name(s->status), f->t);
+  if (s->status == CD_ENOMEM) /* the server's trouble: 503, retry later */
+    return cd_http_problem(rq, 503, "out-of-memory", "Out of memory", d, NULL, extra);
   return cd_http_problem(rq, 422, slug, title, d, NULL, extra);
 }
 
@@ -268,6 +270,18 @@ static int images_or_wait(cd_req *rq, cd_sim *s) {
   if (!all) cd_http_wait(rq, s);
   pthread_mutex_unlock(&s->mu);
   return all;
+}
+
+/* Has s ended, with every picture drawn when they are asked inline? */
+static int complete(cd_sim *s, int inline_images) {
+  int n = 0, all = 1;
+  cd_render_names(&n);
+  pthread_mutex_lock(&s->mu);
+  int ended = s->state == CD_SIM_DONE || s->state == CD_SIM_FAILED;
+  for (int k = 0; inline_images && k < n && k < CD_SIM_MAX_IMAGES; k++)
+    all &= s->png[k].buf != NULL;
+  pthread_mutex_unlock(&s->mu);
+  return ended && all;
 }
 
 /* POST /api/v1/simulations[?async=1][&images=inline]. */
@@ -287,6 +301,12 @@ static enum MHD_Result simulations(cd_req *rq) {
       return ret;
     }
     cd_errors_free(&errs);
+    enum MHD_Result refused;
+    if (cd_result_refused(rq, &spec, &refused)) {
+      cd_model_free(m);
+      cd_spec_free(&spec);
+      return refused;
+    }
     cd_sim *s = cd_sim_new(&spec, m);
     if (!s) {
       cd_model_free(m);
@@ -305,10 +325,17 @@ static enum MHD_Result simulations(cd_req *rq) {
     rq->sim = s;
     snprintf(rq->location, sizeof rq->location, API "/simulations/%s", s->id);
     if (async) return send_sim(rq, s, 202, 0);
+    cd_http_deadline(rq, rq->srv->cfg.max_wall);
   }
+  if (cd_http_past_deadline(rq) && !complete(rq->sim, inline_images))
+    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
   if (rq->sim->state == CD_SIM_FAILED) return failed_run(rq, rq->sim);
   if (inline_images && !images_or_wait(rq, rq->sim)) return MHD_YES;
+  /* pictures left undrawn because the job reached its --max-wall */
+  const double end = atomic_load(&rq->sim->deadline);
+  if (inline_images && !complete(rq->sim, 1) && end > 0 && cd_clock_s() >= end)
+    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
   return send_sim(rq, rq->sim, 201, inline_images);
 }
 

@@ -66,8 +66,13 @@ static void report_job(void *arg, cd_renderer **r, const int size[2]) {
   if (!*r) *r = cd_render_new(); /* NULL: the report has charts only */
   unsigned char *out = NULL;
   size_t len = 0;
-  int rc = rp->target->kind == CD_ENTRY_STUDY ? study_report(*r, rp->target, rp->html, &out, &len)
-                                              : run_report(*r, rp->target, rp->html, &out, &len);
+  /* a report whose request is past its --max-wall is not drawn (a drawing
+   * once begun runs to its end: the renderer has no cancel hook) */
+  const double end = atomic_load(&e->deadline);
+  int late = end > 0 && t0 >= end;
+  int rc = late                                 ? -3
+           : rp->target->kind == CD_ENTRY_STUDY ? study_report(*r, rp->target, rp->html, &out, &len)
+                                                : run_report(*r, rp->target, rp->html, &out, &len);
   pthread_mutex_lock(&e->mu);
   if (rc == 0 && out) {
     rp->bytes = out;
@@ -117,7 +122,10 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
     cd_status st = cd_spec_parse(rq->body ? rq->body : "", rq->len, &lim, &spec, &errs);
     cd_model *m = st == CD_OK ? cd_model_new(&spec, &errs) : NULL;
     if (st == CD_OK && !m) cd_spec_free(&spec);
-    if (!m) {
+    if (m && cd_result_refused(rq, &spec, ret)) {
+      cd_model_free(m);
+      cd_spec_free(&spec);
+    } else if (!m) {
       *ret = cd_http_parse_problem(rq,
                                    st == CD_EJSON               ? 400
                                    : (st == CD_ESPEC || errs.n) ? 422
@@ -170,6 +178,7 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   e->kind = CD_ENTRY_REPORT;
   e->ext = rp;
   e->ext_free = report_free;
+  atomic_store(&e->deadline, rq->deadline); /* the job skips the drawing past it */
   rq->sim = e;
   cd_sim_ref(e);
   if (cd_pool_call(rq->srv->pool, report_job, e) != 0) {
@@ -181,6 +190,14 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   return 0;
 }
 
+/* Has entry e's job published a result? */
+static int entry_done(cd_sim *e) {
+  pthread_mutex_lock(&e->mu);
+  int done = e->state == CD_SIM_DONE;
+  pthread_mutex_unlock(&e->mu);
+  return done;
+}
+
 /* POST /api/v1/reports[?format=pdf|html] */
 enum MHD_Result cd_api_reports(cd_req *rq) {
   const char *fmt = cd_http_arg(rq, "format");
@@ -189,11 +206,19 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
                            NULL);
   const int html = fmt && !strcmp(fmt, "html");
   enum MHD_Result ret = MHD_NO;
-  if (!rq->sim && !(rq->sim = target_of(rq, &ret))) return ret;
+  if (!rq->sim) {
+    if (!(rq->sim = target_of(rq, &ret))) return ret;
+    /* --max-wall covers the whole request: the run (if it is one), the
+     * pictures and the document */
+    if (rq->sim->kind == CD_ENTRY_SIM) cd_http_deadline(rq, rq->srv->cfg.max_wall);
+  }
+  if (cd_http_past_deadline(rq) && !(rq->sim->kind == CD_ENTRY_REPORT && entry_done(rq->sim)))
+    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the report");
   if (rq->sim->kind == CD_ENTRY_STUDY_PARSE && !cd_study_after_parse(rq, &ret)) return ret;
   if (rq->sim->kind != CD_ENTRY_REPORT) {
     if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
     if (start_report(rq, html, &ret) != 0) return ret;
+    cd_http_watch(rq);
   }
   cd_sim *e = rq->sim;
   if (!cd_http_ended_or_wait(rq, e)) return MHD_YES;

@@ -30,6 +30,14 @@ int cd_http_lookup(cd_req *rq, cd_store *store, const char *what, enum MHD_Resul
   return 0;
 }
 
+/* Has s ended (done or failed)? */
+int cd_http_ended(cd_sim *s) {
+  pthread_mutex_lock(&s->mu);
+  int ended = s->state == CD_SIM_DONE || s->state == CD_SIM_FAILED;
+  pthread_mutex_unlock(&s->mu);
+  return ended;
+}
+
 /* Ended, or rq suspended on s under its lock (no lost wake-up). */
 int cd_http_ended_or_wait(cd_req *rq, cd_sim *s) {
   pthread_mutex_lock(&s->mu);

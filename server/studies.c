@@ -22,10 +22,23 @@ static const char *const chart_names[NCHART] = {"z", "drives", "supports", "base
 /* One run of the study. */
 typedef struct {
   cd_study_run run;
-  char *doc; /* the variants route's document, made on demand (mu) */
-  size_t doc_len;
-  int doc_pending; /* (mu) */
+  struct vdoc *doc; /* the variants route's document, made on demand (mu) */
+  int doc_pending;  /* (mu) */
 } run;
+
+/* A variant's document, shared by the study's cache and the responses
+ * sending it: the cache is bounded in bytes and may drop a document while
+ * a response still sends it. */
+typedef struct vdoc {
+  atomic_int refs;
+  size_t len;
+  char text[];
+} vdoc;
+
+static void vdoc_unref(void *p) {
+  vdoc *d = p;
+  if (d && atomic_fetch_sub(&d->refs, 1) == 1) free(d);
+}
 
 typedef struct {
   cd_study st;
@@ -35,6 +48,11 @@ typedef struct {
   cd_pool *pool;
   cd_metrics *metrics;
   double max_wall;
+  double max_result, max_study; /* bytes: --max-result-bytes, --max-study-bytes */
+  double max_study_wall;        /* s of the whole study, 0 = none */
+  atomic_llong series_bytes;    /* held by the runs so far */
+  atomic_int cut;               /* why the rest was not run: CUT_* */
+  size_t doc_bytes;             /* of the cached variant documents (mu) */
   double t0, wall_s;
   char *json; /* the comparison, once done */
   size_t json_len;
@@ -48,7 +66,7 @@ static void study_free(void *p) {
   study_run *sr = p;
   for (int i = 0; sr->runs && i < sr->n; i++) {
     cd_study_run_free(&sr->runs[i].run);
-    free(sr->runs[i].doc);
+    vdoc_unref(sr->runs[i].doc);
   }
   for (int k = 0; k < NCHART; k++) free(sr->png[k].buf);
   free(sr->runs);
@@ -85,6 +103,93 @@ static void finish(cd_sim *s, study_run *sr) {
   pthread_mutex_unlock(&s->mu);
 }
 
+/* Is run i's result over --max-result-bytes, or would it take the study
+ * over --max-study-bytes? Then it fails with the limit, unrun. */
+static int over_limits(study_run *sr, int i, cd_study_run *out) {
+  const char *json =
+      i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
+  cd_spec s;
+  cd_errors err;
+  cd_errors_init(&err);
+  int parsed = cd_spec_parse(json, strlen(json), NULL, &s, &err) == CD_OK;
+  cd_errors_free(&err);
+  if (!parsed) return 0; /* cd_study_run_item reports it */
+  double one = cd_result_estimate(&s), series = cd_result_series_bytes(&s);
+  cd_spec_free(&s);
+  memset(out, 0, sizeof *out);
+  out->item.message = out->message;
+  out->item.status = CD_ELIMIT;
+  if (sr->max_result > 0 && one > sr->max_result) {
+    snprintf(out->message, sizeof out->message,
+             "not run: its result would take about %.0f bytes, over this server's limit "
+             "--max-result-bytes %.0f",
+             one, sr->max_result);
+    return 1;
+  }
+  if (sr->max_study > 0) {
+    long long add = (long long)series;
+    long long was = atomic_fetch_add(&sr->series_bytes, add);
+    if ((double)was + series > sr->max_study) {
+      atomic_fetch_sub(&sr->series_bytes, add);
+      snprintf(out->message, sizeof out->message,
+               "not run: its series (about %.0f bytes) would take the study's over this "
+               "server's limit --max-study-bytes %.0f",
+               series, sr->max_study);
+      return 1;
+    }
+  }
+  out->item.status = CD_OK;
+  return 0;
+}
+
+enum { CUT_NONE, CUT_WALL, CUT_STOP };
+
+/* Should the study stop before its next run: over --max-study-wall, or the
+ * server stopping (SIGTERM)? The runs done are kept; the rest are marked. */
+static int cut_now(study_run *sr) {
+  int why = atomic_load(&sr->cut);
+  if (why) return why;
+  if (sr->max_study_wall > 0 && cd_clock_s() - sr->t0 >= sr->max_study_wall)
+    why = CUT_WALL;
+  else if (cd_pool_closing(sr->pool))
+    why = CUT_STOP;
+  if (why) atomic_store(&sr->cut, why);
+  return why;
+}
+
+/* Marks run i as not run because the study was cut. */
+static void mark_cut(study_run *sr, cd_study_run *out, int why) {
+  memset(out, 0, sizeof *out);
+  out->item.message = out->message;
+  out->item.status = why == CUT_WALL ? CD_ELIMIT : CD_ECANCEL;
+  if (why == CUT_WALL)
+    snprintf(out->message, sizeof out->message,
+             "not run: the study went over this server's limit --max-study-wall %g s",
+             sr->max_study_wall);
+  else
+    snprintf(out->message, sizeof out->message, "not run: the server was stopping (SIGTERM)");
+}
+
+/* Runs run i: cut, over a byte limit, or given --max-wall and no more than
+ * the study has left. */
+static void run_one(study_run *sr, int i) {
+  cd_study_run *out = &sr->runs[i].run;
+  const int why = cut_now(sr);
+  if (why) {
+    mark_cut(sr, out, why);
+    return;
+  }
+  if (over_limits(sr, i, out)) return;
+  double wall = sr->max_wall;
+  if (sr->max_study_wall > 0) {
+    double left = sr->max_study_wall - (cd_clock_s() - sr->t0);
+    if (left < 0.001) left = 0.001;
+    if (!(wall > 0) || left < wall) wall = left;
+  }
+  cd_run_opts o = {NULL, NULL, wall};
+  cd_study_run_item(&sr->st, i, &o, out);
+}
+
 /* Job: runs the next runs of the study; arg is the entry (one reference,
  * handed on to the job it queues). */
 static void lane(void *arg, cd_renderer **r, const int size[2]) {
@@ -100,8 +205,7 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
     pthread_mutex_unlock(&s->mu);
     if (first) cd_sim_notify(s);
     const double t0 = cd_clock_s();
-    cd_run_opts o = {NULL, NULL, sr->max_wall};
-    cd_study_run_item(&sr->st, i, &o, &sr->runs[i].run);
+    run_one(sr, i);
     cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_clock_s() - t0);
     if (sr->runs[i].run.item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
     const int done = atomic_fetch_add(&sr->done, 1) + 1;
@@ -141,6 +245,9 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
   sr->pool = srv->pool;
   sr->metrics = srv->metrics;
   sr->max_wall = srv->cfg.max_wall;
+  sr->max_result = srv->cfg.max_result_bytes;
+  sr->max_study = srv->cfg.max_study_bytes;
+  sr->max_study_wall = srv->cfg.max_study_wall;
   sr->t0 = cd_clock_s();
   s->kind = CD_ENTRY_STUDY;
   s->ext = sr;
@@ -221,6 +328,16 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
     }
   }
   if (state == CD_SIM_FAILED) cJSON_AddStringToObject(o, "failure", s->res.failure.message);
+  const int cut = atomic_load(&sr->cut);
+  if (state == CD_SIM_DONE && cut) {
+    char why[160];
+    if (cut == CUT_WALL)
+      snprintf(why, sizeof why, "stopped by this server's limit --max-study-wall %g s",
+               sr->max_study_wall);
+    else
+      snprintf(why, sizeof why, "stopped at a variant boundary: the server was stopping");
+    cJSON_AddStringToObject(o, "stopped", why);
+  }
   char *head = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
   if (!head) return cd_http_owned(rq, 500, "application/json", NULL, 0);
@@ -401,8 +518,14 @@ enum MHD_Result cd_api_studies(cd_req *rq) {
     if (!s) return ret;
     snprintf(rq->location, sizeof rq->location, API "/studies/%s", s->id);
     if (!cd_http_flag(rq, "wait")) return send_study(rq, s, 202);
+    cd_http_deadline(rq, rq->srv->cfg.max_study_wall);
   }
+  if (cd_http_past_deadline(rq) && !cd_http_ended(rq->sim))
+    return cd_http_over_wall(rq, "--max-study-wall", rq->srv->cfg.max_study_wall, "the study");
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
+  study_run *sr = rq->sim->ext;
+  if (atomic_load(&sr->cut) == CUT_WALL)
+    return cd_http_over_wall(rq, "--max-study-wall", rq->srv->cfg.max_study_wall, "the study");
   return send_study(rq, rq->sim, 201);
 }
 
@@ -475,7 +598,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   cd_json_opts jo = {0, 1};
   size_t rl = 0;
   char *res = j->run.m && j->run.r.n > 0 ? cd_result_json(j->run.m, &j->run.r, &jo, &rl) : NULL;
-  char *doc = NULL;
+  vdoc *doc = NULL;
   size_t total = 0;
   if (head) {
     static const char key[] = ",\"result\":";
@@ -483,21 +606,32 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
     const char *body = res ? res : "null";
     const size_t bl = res ? rl : 4;
     total = hl - 1 + (sizeof key - 1) + bl + 1;
-    doc = malloc(total + 1);
+    doc = malloc(sizeof *doc + total + 1);
     if (doc) {
-      memcpy(doc, head, hl - 1);
-      memcpy(doc + hl - 1, key, sizeof key - 1);
-      memcpy(doc + hl - 1 + sizeof key - 1, body, bl);
-      doc[total - 1] = '}';
-      doc[total] = 0;
+      atomic_init(&doc->refs, 1);
+      doc->len = total;
+      memcpy(doc->text, head, hl - 1);
+      memcpy(doc->text + hl - 1, key, sizeof key - 1);
+      memcpy(doc->text + hl - 1 + sizeof key - 1, body, bl);
+      doc->text[total - 1] = '}';
+      doc->text[total] = 0;
     }
   }
   free(head);
   free(res);
   pthread_mutex_lock(&p->s->mu);
   j->doc = doc;
-  j->doc_len = doc ? total : 0;
   j->doc_pending = 0;
+  /* the cache keeps this one and as many others as fit in
+   * --max-result-bytes: reading every variant in turn holds one or a few */
+  sr->doc_bytes += doc ? doc->len : 0;
+  for (int i = 0; i < sr->st.nvariant && sr->doc_bytes > sr->max_result; i++) {
+    run *other = &sr->runs[i];
+    if (i == p->k || !other->doc) continue;
+    sr->doc_bytes -= other->doc->len;
+    vdoc_unref(other->doc);
+    other->doc = NULL;
+  }
   pthread_mutex_unlock(&p->s->mu);
   cd_metrics_work(sr->metrics, CD_WORK_VARIANT_JSON, cd_clock_s() - t0);
   cd_sim_notify(p->s);
@@ -570,10 +704,18 @@ enum MHD_Result cd_api_study_variant(cd_req *rq) {
   for (;;) {
     pthread_mutex_lock(&s->mu);
     if (j->doc) {
+      vdoc *d = j->doc;
+      atomic_fetch_add(&d->refs, 1);
       pthread_mutex_unlock(&s->mu);
-      return cd_http_send_kept(
-          rq, 200, s, j->doc, j->doc_len, "application/json",
-          (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL, "no-store", NULL});
+      struct MHD_Response *r =
+          MHD_create_response_from_buffer_with_free_callback_cls(d->len, d->text, vdoc_unref, d);
+      if (!r) {
+        vdoc_unref(d);
+        return MHD_NO;
+      }
+      MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
+      MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+      return cd_http_send(rq, 200, r);
     }
     if (j->doc_pending) {
       cd_http_wait(rq, s);
