@@ -6,6 +6,12 @@ import { getPath, setPath, diffPaths } from './paths.js';
 import * as form from './form.js';
 import { renderSummary, renderCompare, compareCsv, driveUnit } from './summary.js';
 import { lineChart, svgBlob } from './chart.js';
+import { rigidTwin } from './compare.js';
+import { compareOptions, seriesOf } from './series.js';
+import { setupStudy } from './study.js';
+import { renderModes } from './modes.js';
+import { reportButtons, comparisonStudy } from './report.js';
+import { view3d, modeView } from './view3d.js';
 
 const $ = (id) => document.getElementById(id);
 const IMAGE_TITLES = {
@@ -290,13 +296,14 @@ async function follow(r, cur, loud) {
 }
 
 // Starts a run of the current spec and polls it to its end.
-async function run() {
+async function run(twinOf = null) {
   const btn = $('run');
   btn.disabled = true;
-  const specText = JSON.stringify(state.spec);
+  const spec = twinOf ? rigidTwin(twinOf.spec) : state.spec;
+  const specText = JSON.stringify(spec);
   const r = {
-    n: state.runs.length + 1, spec: JSON.parse(specText), example: state.exampleName,
-    diff: describeDiff(state.exampleSpec, state.spec), status: 'starting', progress: 0,
+    n: state.runs.length + 1, spec: JSON.parse(specText), example: twinOf ? twinOf.example : state.exampleName,
+    diff: twinOf ? `rigid twin of ${twinOf.label}` : describeDiff(state.exampleSpec, spec), status: 'starting', progress: 0,
   };
   r.label = `Run ${r.n}`;
   status(`${r.label}: submitting…`, 0);
@@ -316,6 +323,7 @@ async function run() {
     saveRuns();
     dropOldResults();
     showRun(state.runs.length - 1);
+    return r;
   } catch (e) {
     if (e.problem && e.problem.errors) {
       showErrors(e.problem.errors);
@@ -327,6 +335,22 @@ async function run() {
   } finally {
     btn.disabled = false;
   }
+  return null;
+}
+
+// Runs the rigid-support twin of run i and compares the two: the deviation
+// of the first tracked point from the twin (the paper's Figure 5).
+async function runTwin(i) {
+  const base = state.runs[i];
+  await ensureResult(base);
+  const twin = await run(base);
+  if (!twin || twin.status !== 'done') return;
+  for (const c of $('run-rows').querySelectorAll('input[type=checkbox]')) {
+    c.checked = c.dataset.run === String(i) || c.dataset.run === String(state.runs.indexOf(twin));
+  }
+  const p = Object.keys(base.result.points || {})[0];
+  renderComparison(p ? JSON.stringify(['deviation', p]) : undefined);
+  $('tab-compare').click();
 }
 
 // Frees the results of the oldest runs beyond KEEP_RESULTS that are
@@ -404,6 +428,8 @@ function showRun(i) {
   renderImages(r);
   renderDownloads(r);
   renderRuns();
+  if (!$('panel-view3d').hidden) show3d(r);
+  if (!$('panel-modes').hidden) renderModes(r, playMode);
 }
 
 // The pictures of run r with their download links.
@@ -471,6 +497,7 @@ function renderDownloads(r) {
   if (r.links && r.links.csv) add('Time series (CSV)', api.href(r.links.csv), `${base}.csv`);
   for (const [name, url] of Object.entries(r.images || {})) add(`${name}.png`, api.href(url), `${base}-${name}.png`);
   box.append(h, ul);
+  if (r.id && r.status === 'done') box.append(reportButtons(r.label, () => ({ simulation: r.id }), `${base}-report`, (t) => status(t)));
 }
 
 // The table of the runs of this tab.
@@ -504,6 +531,12 @@ function renderRuns() {
     b.setAttribute('aria-label', `Show ${r.label}`);
     b.disabled = !r.result && !r.dropped;
     td5.append(b);
+    if (r.status === 'done' && r.spec.base && r.spec.base.support !== 'rigid') {
+      const tw = document.createElement('button');
+      tw.type = 'button'; tw.textContent = 'Rigid twin'; tw.dataset.twin = String(i);
+      tw.setAttribute('aria-label', `Rigid twin of ${r.label}: run it with rigid supports and compare`);
+      td5.append(' ', tw);
+    }
     tr.append(td5);
     body.append(tr);
   });
@@ -515,20 +548,8 @@ function compared() {
   return [...$('run-rows').querySelectorAll('input[type=checkbox]:checked')].map((c) => state.runs[Number(c.dataset.run)]).filter((r) => r && r.result);
 }
 
-// Series a result offers: [{key: [...path], label, unit}].
-function seriesOptions(r) {
-  const res = r.result, out = [];
-  for (const n of Object.keys(res.drives || {})) out.push({ group: 'Driving forces and moments', key: ['drives', n], label: `P of ${n}`, unit: driveUnit(r.spec, n) });
-  for (const e of Object.keys(res.sdes || {})) for (const d of Object.keys(res.sdes[e])) out.push({ group: 'Support forces', key: ['sdes', e, d], label: `${e} ${d}`, unit: 'N' });
-  for (const p of Object.keys(res.points || {})) for (const d of ['x', 'y', 'z']) out.push({ group: 'Points', key: ['points', p, d], label: `${p} ${d}`, unit: 'm' });
-  const prism = new Set((r.spec.links || []).filter((l) => l && l.joint === 'prismatic').map((l) => l.name));
-  for (const q of Object.keys(res.q || {})) out.push({ group: 'Coordinates', key: ['q', q], label: `q ${q}`, unit: ['x', 'y', 'z'].includes(q) || prism.has(q) ? 'm' : 'deg' });
-  for (const k of Object.keys(res.energy || {})) out.push({ group: 'Energy', key: ['energy', k], label: `energy ${k}`, unit: 'J' });
-  return out;
-}
-
 // Draws the comparison of the ticked runs.
-function renderComparison() {
+function renderComparison(want) {
   const runs = compared();
   const sel = $('series');
   const box = $('compare');
@@ -537,8 +558,8 @@ function renderComparison() {
     return;
   }
   box.hidden = false;
-  const opts = seriesOptions(runs[0]);
-  const keep = sel.value;
+  const opts = compareOptions(runs);
+  const keep = want || sel.value;
   if (sel.dataset.shape !== JSON.stringify(opts.map((o) => o.key))) {
     sel.replaceChildren();
     let group = null, og = null;
@@ -549,18 +570,17 @@ function renderComparison() {
       og.append(op);
     }
     sel.dataset.shape = JSON.stringify(opts.map((o) => o.key));
-    if (keep && opts.some((o) => JSON.stringify(o.key) === keep)) sel.value = keep;
-  }
+    const plain = opts.find((o) => o.key[0] !== 'deviation' && o.key[0] !== 'all');
+    sel.value = keep && opts.some((o) => JSON.stringify(o.key) === keep) ? keep : JSON.stringify(plain.key);
+  } else if (want && opts.some((o) => JSON.stringify(o.key) === want)) sel.value = want;
   const key = JSON.parse(sel.value);
   const o = opts.find((x) => JSON.stringify(x.key) === sel.value);
-  const series = runs.map((r) => {
-    let y = r.result;
-    for (const k of key) y = y ? y[k] : undefined;
-    const has = Array.isArray(y);
-    return { label: `${r.label}: ${r.diff}${has ? '' : ' (no such series in this run)'}`, t: r.result.t, y: has ? y : [] };
-  });
-  const svg = lineChart($('chart'), series, { yLabel: `${o.label} in ${o.unit}`, title: `${o.label} of ${runs.map((r) => r.label).join(', ')}` });
-  $('chart-caption').textContent = `${o.label} (${o.unit}) over time, ${runs.length} runs overlaid.`;
+  const series = seriesOf(runs, key);
+  const svg = lineChart($('chart'), series, { yLabel: `${o.label} in ${o.unit}`, unit: o.unit.includes(' and ') ? '' : o.unit,
+    title: `${o.label} of ${runs.map((r) => r.label).join(', ')}` });
+  $('chart-caption').textContent = key[0] === 'deviation'
+    ? `Distance of ${key[1]} from its position in ${runs[0].label} at the same time (m); the largest value is what the paper's tables 3 and 4 give.`
+    : `${o.label} (${o.unit}) over time, ${runs.length} runs overlaid.`;
   renderCompare($('compare-table'), runs);
   for (const u of state.compareUrls) URL.revokeObjectURL(u);
   const names = runs.map((r) => r.n).join('-');
@@ -576,7 +596,42 @@ function renderComparison() {
     a.download = file;
     a.textContent = text;
     return a;
-  }));
+  }), reportButtons(`the comparison of ${runs.map((r) => r.label).join(', ')}`, () => ({ study: comparisonStudy(runs) }),
+    `compare-runs-${names}-report`, (t) => status(t)));
+}
+
+// A result tab was opened: the views that are made on demand.
+function onTab(id) {
+  const r = state.runs[state.shown];
+  // an animated mode draws every frame: only while its tab is open
+  if (state.modeView) { state.modeView.stop(); state.modeView = null; }
+  const pressed = document.querySelector('.modes-table button[aria-pressed=true]');
+  if (id === 'tab-modes' && pressed && r && $('modes').dataset.run === r.id) pressed.click();
+  else if (id === 'tab-modes') renderModes(r, playMode);
+  if (id === 'tab-view3d') show3d(r);
+}
+
+// Animates mode k of run r in box (the modes tab).
+function playMode(r, mode, k, box) {
+  if (state.modeView) state.modeView.stop();
+  state.modeView = modeView(box, r, mode, k);
+}
+
+// The 3D view of run r, with its drive forces charted below (the chart's
+// cursor and the view's time slider are one).
+async function show3d(r) {
+  const box = $('view3d');
+  if (!r || !r.result || !r.result.t) { box.replaceChildren(Object.assign(document.createElement('p'), { className: 'muted', textContent: 'No run yet.' })); return; }
+  if (box.dataset.run === String(r.n) && box.isConnected && box.querySelector('canvas, video')) return;
+  box.dataset.run = String(r.n);
+  if (state.view3d) state.view3d.stop();
+  state.view3d = await view3d(box, r);
+  const fig = document.createElement('div');
+  fig.id = 'view3d-chart';
+  fig.className = 'chart';
+  box.append(fig);
+  const units = [...new Set(Object.keys(r.result.drives || {}).map((n) => driveUnit(r.spec, n)))].join(' and ');
+  lineChart(fig, seriesOf([{ ...r, diff: '' }], ['all', 'drives']), { yLabel: `P in ${units}`, title: `Driving forces and moments of ${r.label}` });
 }
 
 // Tabs: click and arrow keys (WAI-ARIA tabs pattern).
@@ -589,6 +644,7 @@ function setupTabs() {
       x.tabIndex = on ? 0 : -1;
       $(x.getAttribute('aria-controls')).hidden = !on;
     }
+    onTab(t.id);
   };
   for (const t of tabs) {
     t.addEventListener('click', () => select(t));
@@ -611,7 +667,7 @@ async function init() {
   $('spec-form').addEventListener('input', onField);
   $('spec-form').addEventListener('submit', (e) => e.preventDefault());
   $('raw-json').addEventListener('input', onRaw);
-  $('run').addEventListener('click', run);
+  $('run').addEventListener('click', () => run());
   document.addEventListener('keydown', (e) => {
     if (e.key === 'Enter' && (e.ctrlKey || e.metaKey) && !$('run').disabled) { e.preventDefault(); run(); }
   });
@@ -622,13 +678,15 @@ async function init() {
     renderComparison();
   });
   $('run-rows').addEventListener('click', async (e) => {
+    if (e.target.dataset.twin) { await runTwin(Number(e.target.dataset.twin)); return; }
     if (!e.target.dataset.show) return;
     const i = Number(e.target.dataset.show);
     await ensureResult(state.runs[i]);
     showRun(i);
   });
-  $('series').addEventListener('change', renderComparison);
+  $('series').addEventListener('change', () => renderComparison());
   $('compare').hidden = true;
+  setupStudy(() => state.spec);
   api.health().then((h) => { $('server-info').textContent = `service ${h.version}, ${h.workers} workers`; }).catch(() => {
     $('server-info').textContent = 'service unreachable';
   });
