@@ -40,7 +40,7 @@ static int png_table(const cd_model *m, const cd_result *res) {
   cd_gl *g = cd_gl_new();
   cd_scene sc;
   cd_scene_init(&sc);
-  cd_run_view v = {cd_model_spec(m), res, frames, m};
+  cd_run_view v = {cd_model_spec(m), res, frames, m, NULL, 0};
   const unsigned char *rgba;
   if (!r || !g || cd_scene_build_run(&sc, &v, "configurations", 1280, 960, "iso") ||
       cd_gl_draw(g, &sc, &rgba))

@@ -8,6 +8,7 @@ char *cli_read_all(const char *path, size_t *len);
 int cli_write_all(const char *path, const char *buf, size_t len);
 int cli_study(int argc, char **argv);
 int cli_report(int argc, char **argv);
+int cli_animate(int argc, char **argv);
 
 #include "cranedyn.h"
 /* Parses spec text from path (NULL = built-in) into *s, printing the

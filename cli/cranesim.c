@@ -4,6 +4,7 @@
  *   cranesim modes [SPEC.json]
  *   cranesim study STUDY.json [-o out.json] [-j threads]
  *   cranesim report [SPEC.json | --study STUDY.json] -o report.pdf [--format html]
+ *   cranesim animate [SPEC.json] -o run.mp4|.webm [--fps N --size WxH --view V ...]
  *   cranesim example
  * Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed. */
 #include <errno.h>
@@ -21,17 +22,21 @@ static void usage(FILE *f);
 void cli_usage(void) { usage(stderr); }
 
 static void usage(FILE *f) {
-  fputs("usage: cranesim run [SPEC.json] [-o result.json] [--csv result.csv] [--pretty]\n"
-        "       cranesim validate SPEC.json\n"
-        "       cranesim modes [SPEC.json]\n"
-        "       cranesim study STUDY.json|rigid-vs-flexible|stiffness-by-fixing-point [-o "
-        "out.json] [-j threads]\n"
-        "       cranesim report [SPEC.json | --study STUDY.json|NAME] -o report.pdf|.html "
-        "[--format pdf|html] [-j threads]\n"
-        "       cranesim example\n"
-        "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
-        "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
-        f);
+  fputs(
+      "usage: cranesim run [SPEC.json] [-o result.json] [--csv result.csv] [--pretty]\n"
+      "       cranesim validate SPEC.json\n"
+      "       cranesim modes [SPEC.json]\n"
+      "       cranesim study STUDY.json|rigid-vs-flexible|stiffness-by-fixing-point [-o "
+      "out.json] [-j threads]\n"
+      "       cranesim report [SPEC.json | --study STUDY.json|NAME] -o report.pdf|.html "
+      "[--format pdf|html] [-j threads]\n"
+      "       cranesim animate [SPEC.json] -o run.mp4|run.webm [--fps N] [--size WxH] [--view V]\n"
+      "         [--speed X] [--exaggerate K] [--forces] [--trail] [--mode K] (see cranesim "
+      "animate -h)\n"
+      "       cranesim example\n"
+      "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
+      "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
+      f);
 }
 
 /* Reads a file (or stdin for "-") into a NUL-terminated buffer. */
@@ -233,6 +238,7 @@ int main(int argc, char **argv) {
   if (!strcmp(argv[1], "modes")) return cmd_modes(argc - 2, argv + 2);
   if (!strcmp(argv[1], "study")) return cli_study(argc - 2, argv + 2);
   if (!strcmp(argv[1], "report")) return cli_report(argc - 2, argv + 2);
+  if (!strcmp(argv[1], "animate")) return cli_animate(argc - 2, argv + 2);
   if (!strcmp(argv[1], "example")) {
     fputs(cd_reference_spec_json(), stdout);
     return 0;

@@ -89,6 +89,56 @@ int cd_render_mode_png(cd_renderer *r, const cd_model *m, const double *qfull_eq
                        const double *shape_full, double freq_hz, int k, const cd_render_opts *opts,
                        unsigned char **png, size_t *len);
 
+/* ------------------------------------------------------------ videos */
+/* Options of a video; zero values are the defaults. */
+typedef struct {
+  int width, height;         /* px, even, 64..1920 x 64..1080; 0 = 960 x 720 */
+  int fps;                   /* frames per second of playback, 1..60; 0 = 25 */
+  const char *view;          /* "iso" (default), "side", "front", "top" */
+  int camera;                /* 1: azimuth and elevation below instead of view */
+  double azimuth, elevation; /* deg: eye from +x towards +y; above the ground */
+  double distance;           /* m > 0: the view shows what a 40 degree camera at
+                                that distance sees; 0 = fit the motion */
+  double speed;              /* playback rate (2 = twice as fast), 0.05..20; 0 = 1 */
+  double exaggerate;         /* factor on the base's translation and rotation
+                                (so on the support deflections), 0..1000; 0 = 1 */
+  int forces;                /* support force arrows, scaled to the static load */
+  int trail;                 /* paths of the tracked points up to the frame's time */
+  int webm;                  /* 0: H.264 in MP4, 1: VP9 in WebM */
+  /* called after each frame; a nonzero return stops the video (-4) */
+  int (*progress)(void *ctx, int done, int total);
+  void *ctx;
+} cd_video_opts;
+
+enum { CD_RENDER_ESTOP = -4, CD_VIDEO_MAX_W = 1920, CD_VIDEO_MAX_H = 1080 };
+
+/* Sets one option from text, as the service's query and cranesim's flags
+ * give them: fps, size (WxH), view (iso|side|front|top or AZ,EL[,DIST]),
+ * azimuth, elevation, distance, speed, exaggerate, forces (0/1), trail
+ * (0/1), format (mp4|webm). 0 ok; -1 unknown key; -2 bad value, with the
+ * rule in err. */
+int cd_video_opt(cd_video_opts *o, const char *key, const char *value, char *err, size_t errlen);
+/* Frames of the video of a run (one per 1/fps of playback, both ends
+ * included: the first at the first sample, the last at the last), or -1
+ * when the options are out of range. */
+int cd_video_frame_count(const cd_result *res, const cd_video_opts *o);
+/* Frames of a mode clip: one period of the swing in 2 s of playback. */
+int cd_video_mode_frame_count(const cd_video_opts *o);
+
+/* Video of a run (malloc'd bytes): each frame is the crane at the frame's
+ * time (poses interpolated between samples), with the run's name, spec
+ * hash, view, exaggeration and the clock written in it; the camera is the
+ * one of the run's 3D pictures at that size. 0 ok, -1 unknown view, -2 bad
+ * size or option, -3 failure, -4 stopped by progress. */
+int cd_render_video(cd_renderer *r, const cd_model *m, const cd_result *res, const cd_video_opts *o,
+                    unsigned char **out, size_t *len);
+/* Looping clip of mode k: the crane swinging through one period of the
+ * mode's shape (scaled as in cd_render_mode_png) around the equilibrium,
+ * drawn ghosted. Codes as cd_render_video. */
+int cd_render_mode_video(cd_renderer *r, const cd_model *m, const double *qfull_eq,
+                         const double *shape_full, double freq_hz, int k, const cd_video_opts *o,
+                         unsigned char **out, size_t *len);
+
 /* ----------------------------------------------------------- reports */
 /* Natural frequencies of a run as cd_modes gave them (status CD_OK), or
  * its failure (status and message, written in the report). */

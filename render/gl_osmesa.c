@@ -29,7 +29,7 @@ struct cd_gl {
   int w, h;
   GLuint fbo, rb_color, rb_depth;
   int samples;
-  mesh cube, cyl, sph;
+  mesh cube, cyl, sph, cone;
   float *scratch; /* spring tubes and grid lines */
   size_t scratch_cap;
 };
@@ -82,6 +82,25 @@ static int make_cyl(mesh *m) {
     vtx(m, 0, 0, 1, 0, 0, 1);
     vtx(m, 0, 0, 1, c0, s0, 1);
     vtx(m, 0, 0, 1, c1, s1, 1);
+    vtx(m, 0, 0, -1, 0, 0, 0);
+    vtx(m, 0, 0, -1, c1, s1, 0);
+    vtx(m, 0, 0, -1, c0, s0, 0);
+  }
+  return 0;
+}
+
+/* Unit cone: base radius 1 at z = 0 (capped), tip at z = 1. */
+static int make_cone(mesh *m) {
+  m->v = malloc(sizeof(float) * 6 * CYL_SEG * 6);
+  if (!m->v) return -1;
+  m->n = 0;
+  const double k = 1 / sqrt(2.0); /* the side's normal: 45 degrees up */
+  for (int i = 0; i < CYL_SEG; i++) {
+    double a0 = 2 * M_PI * i / CYL_SEG, a1 = 2 * M_PI * (i + 1) / CYL_SEG;
+    double c0 = cos(a0), s0 = sin(a0), c1 = cos(a1), s1 = sin(a1);
+    vtx(m, k * c0, k * s0, k, c0, s0, 0);
+    vtx(m, k * c1, k * s1, k, c1, s1, 0);
+    vtx(m, k * cos(0.5 * (a0 + a1)), k * sin(0.5 * (a0 + a1)), k, 0, 0, 1);
     vtx(m, 0, 0, -1, 0, 0, 0);
     vtx(m, 0, 0, -1, c1, s1, 0);
     vtx(m, 0, 0, -1, c0, s0, 0);
@@ -279,7 +298,8 @@ cd_gl *cd_gl_new(void) {
   if (!g) return NULL;
   g->ctx = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL); /* depth lives in the FBO */
   g->samples = AA_SAMPLES;
-  if (!g->ctx || make_cube(&g->cube) || make_cyl(&g->cyl) || make_sphere(&g->sph)) {
+  if (!g->ctx || make_cube(&g->cube) || make_cyl(&g->cyl) || make_sphere(&g->sph) ||
+      make_cone(&g->cone)) {
     cd_gl_free(g);
     return NULL;
   }
@@ -299,6 +319,7 @@ void cd_gl_free(cd_gl *g) {
   free(g->cube.v);
   free(g->cyl.v);
   free(g->sph.v);
+  free(g->cone.v);
   free(g->scratch);
   free(g);
 }
@@ -375,6 +396,10 @@ static void draw_shape(cd_gl *g, const cd_shape *h) {
   case CD_SH_CYLINDER:
     glScaled(h->size[0], h->size[0], h->size[1]);
     draw_mesh(g->cyl.v, g->cyl.n);
+    break;
+  case CD_SH_CONE:
+    glScaled(h->size[0], h->size[0], h->size[1]);
+    draw_mesh(g->cone.v, g->cone.n);
     break;
   case CD_SH_SPHERE:
     glScaled(h->size[0], h->size[0], h->size[0]);

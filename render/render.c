@@ -9,12 +9,6 @@
 
 #include "render_int.h"
 
-struct cd_renderer {
-  cd_gl *gl;
-  cd_scene scene;       /* storage reused from picture to picture */
-  cairo_surface_t *pic; /* the last 3D picture with its texts, reused */
-};
-
 static const char *const NAMES[] = {"initial", "final",    "configurations", "trajectory", "z",
                                     "drives",  "supports", "base",           "profiles",   NULL};
 enum { NNAMES = 9 };
@@ -91,12 +85,17 @@ static int result_ok(const cd_model *m, const cd_result *res) {
          (res->ndrive == 0 || res->P) && (res->nsde == 0 || res->sde);
 }
 
-/* Draws a scene, writes its texts and encodes it. */
-static int scene_png(cd_renderer *r, const cd_scene *s, unsigned char **png, size_t *len) {
+/* Draws a scene and writes its texts into r->pic. */
+int cd_render_scene_pic(cd_renderer *r, const cd_scene *s) {
   const unsigned char *rgba;
   if (cd_gl_draw(r->gl, s, &rgba)) return CD_RENDER_EFAIL;
   r->pic = cd_overlay_scene(s, rgba, r->pic);
-  if (!r->pic) return CD_RENDER_EFAIL;
+  return r->pic ? 0 : CD_RENDER_EFAIL;
+}
+
+/* Draws a scene, writes its texts and encodes it. */
+static int scene_png(cd_renderer *r, const cd_scene *s, unsigned char **png, size_t *len) {
+  if (cd_render_scene_pic(r, s)) return CD_RENDER_EFAIL;
   int rc = cd_png_encode_bgrx(cairo_image_surface_get_data(r->pic), s->cam.width, s->cam.height,
                               cairo_image_surface_get_stride(r->pic), CD_PNG_LEVEL, CD_PNG_FILTERS,
                               png, len);
@@ -168,7 +167,7 @@ int cd_render_png(cd_renderer *r, const cd_model *m, const cd_result *res, const
   if (!m || !result_ok(m, res)) return CD_RENDER_EFAIL;
   if (!is3d) return chart_out(&m, &res, NULL, 1, name, w, h, 0, png, len);
   if (!r) return CD_RENDER_EFAIL;
-  cd_run_view v = {cd_model_spec(m), res, model_frames, m};
+  cd_run_view v = {cd_model_spec(m), res, model_frames, m, NULL, 0};
   int rc = cd_scene_build_run(&r->scene, &v, name, w, h, opts ? opts->view : NULL);
   if (rc) return rc == -1 ? CD_RENDER_EUNKNOWN : CD_RENDER_EFAIL;
   return scene_png(r, &r->scene, png, len);
@@ -228,6 +227,18 @@ int cd_render_mode_shape_full(const cd_model *m, int nfree, const double *shapes
   return 0;
 }
 
+/* The views the scene builders take of a model and a run. */
+void cd_render_run_view(const cd_model *m, const cd_result *res, cd_run_view *v) {
+  *v = (cd_run_view){cd_model_spec(m), res, model_frames, m, model_point, 0};
+}
+void cd_render_mode_view(const cd_model *m, cd_mode_view *v) {
+  *v = (cd_mode_view){cd_model_spec(m), cd_model_nfull(m), model_frames,
+                      model_point,      full_coord_name,   m};
+}
+
+/* Does the result fit the model? (for the video calls) */
+int cd_render_result_ok(const cd_model *m, const cd_result *res) { return m && result_ok(m, res); }
+
 /* Picture of mode k as PNG bytes; see cdrender.h. */
 int cd_render_mode_png(cd_renderer *r, const cd_model *m, const double *qfull_eq,
                        const double *shape_full, double freq_hz, int k, const cd_render_opts *opts,
@@ -238,8 +249,8 @@ int cd_render_mode_png(cd_renderer *r, const cd_model *m, const double *qfull_eq
   if (!view_ok(opts)) return CD_RENDER_EUNKNOWN;
   if (size_of(opts, 1, &w, &h)) return CD_RENDER_ESIZE;
   if (!r || !m || !qfull_eq || !shape_full) return CD_RENDER_EFAIL;
-  cd_mode_view v = {cd_model_spec(m), cd_model_nfull(m), model_frames,
-                    model_point,      full_coord_name,   m};
+  cd_mode_view v;
+  cd_render_mode_view(m, &v);
   int rc = cd_scene_build_mode(&r->scene, &v, qfull_eq, shape_full, freq_hz, k, w, h,
                                opts ? opts->view : NULL, NULL);
   if (rc) return rc == -1 ? CD_RENDER_EUNKNOWN : CD_RENDER_EFAIL;

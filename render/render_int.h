@@ -34,7 +34,8 @@ typedef enum {
                      size[1], turns size[2]; wire radius 'width' (m) */
   CD_SH_POLYLINE, /* pts[first .. first+count-1], 'width' in px; drawn by
                      the overlay over the picture, not by GL */
-  CD_SH_GROUND    /* plane at M origin, half extents size[0..1], grid step size[2] */
+  CD_SH_GROUND,   /* plane at M origin, half extents size[0..1], grid step size[2] */
+  CD_SH_CONE      /* base at M origin, tip along M's z: radius size[0], length size[1] */
 } cd_shape_kind_t;
 
 /* What a shape belongs to (tests classify pixels by it). */
@@ -45,7 +46,8 @@ enum {
   CD_PART_LOAD = 3,
   CD_PART_PATH = 4,
   CD_PART_JOINT = 5,
-  CD_PART_LINK = 16 /* + link index p */
+  CD_PART_FORCE = 6, /* support force arrows of the videos */
+  CD_PART_LINK = 16  /* + link index p */
 };
 
 typedef struct {
@@ -110,6 +112,9 @@ void cd_scene_add_ground(cd_scene *s, const double lo[3], const double hi[3], do
 double cd_scene_ground_z(const cd_spec *spec, const double *B0);
 /* 0 ok, -1 unknown view name. */
 int cd_view_dirs(const char *view, double f[3], double u[3]);
+/* The same for an eye at azimuth az and elevation el (degrees); -1 when
+ * not finite or |el| > 90. */
+int cd_view_dirs_angles(double az, double el, double f[3], double u[3]);
 /* Camera of a view framing the box lo..hi on a width x height picture. */
 void cd_camera_fit(cd_camera *c, const double f[3], const double u[3], const double lo[3],
                    const double hi[3], int width, int height);
@@ -137,7 +142,68 @@ typedef struct {
   const cd_result *res;
   void (*frames)(const void *ctx, const double *qfull, double (*B)[12]);
   const void *ctx;
+  /* optional: point k at a full pose (cd_model_point), needed for poses
+   * between samples and for exaggeration */
+  void (*point)(const void *ctx, const double *qfull, int k, double r[3]);
+  double exaggerate; /* factor on the base's displacement; 0 or 1 = none */
 } cd_run_view;
+/* Full pose q with the base's displacement from spec->base_q0 scaled by k. */
+void cd_run_exaggerate(const cd_spec *sp, double k, const double *q, int nfull, double *qe);
+/* Pose of the crane at full pose q (exaggerated as v says): frames into B;
+ * points from sample_pts, or computed into pts (with v->point) when
+ * exaggerated or sample_pts is NULL. 1 if all finite. */
+int cd_run_pose(const cd_run_view *v, const double *q, const double *sample_pts, double (*B)[12],
+                double *pts, const double *B0, float alpha, cd_pose *p);
+/* Frames at the base's initial (unloaded) pose (the pads' place). */
+void cd_run_base0(const cd_run_view *v, double (*B0)[12]);
+/* Camera framing the whole motion of a run (exaggerated as v says) on a
+ * w x h picture seen along f with up u, and its ground shape; s is
+ * scratch (left empty). 0 ok, -1 bad result, -3 nothing finite or no
+ * memory. Every 3D picture of a run (and every video frame) shares it. */
+int cd_scene_run_camera(cd_scene *s, const cd_run_view *v, int w, int h, const double f[3],
+                        const double u[3], cd_camera *cam, cd_shape *ground);
+/* Appends a copy of shape h. */
+void cd_scene_push_copy(cd_scene *s, const cd_shape *h);
+/* Solid cylinder from a to b of radius r; cone from its base at a to its
+ * tip at b, base radius r. */
+void cd_scene_add_cylinder(cd_scene *s, int part, const double rgb[3], const double a[3],
+                           const double b[3], double r);
+void cd_scene_add_cone(cd_scene *s, int part, const double rgb[3], const double a[3],
+                       const double b[3], double r);
+
+/* ---------------------------------------------------------- video frames */
+/* How a video sees a run (scene_anim.c). */
+typedef struct {
+  int width, height;
+  double f[3], u[3];     /* view direction and up */
+  const char *view_name; /* written in the frame */
+  double distance;       /* m of a 40 degree camera: the view's height; 0 = fit */
+  double speed;          /* playback rate (written in the frame when not 1) */
+  int forces, trail;
+} cd_anim_view;
+
+typedef struct {
+  cd_run_view v; /* with point and exaggerate */
+  cd_anim_view o;
+  cd_camera cam;
+  cd_shape ground;
+  double B0[CD_MAX_LINKS][12];
+  double *trail;      /* (n x npoint x 3) exaggerated points of the samples */
+  double static_load; /* N, mean support force at the first sample */
+  double arrow_scale; /* m per N; 0 = no arrows */
+  double t0, t1;
+  int hint; /* sample of the last frame */
+} cd_anim;
+
+/* Camera, paths and arrow scale of a video of v (v->point required);
+ * scratch is any scene (left empty). 0 ok, -1 bad input, -3 no memory or
+ * nothing finite. cd_anim_free releases it (also after a failure). */
+int cd_anim_init(cd_anim *a, cd_scene *scratch, const cd_run_view *v, const cd_anim_view *o);
+void cd_anim_free(cd_anim *a);
+/* Scene of the frame at time t (frames in increasing t are cheapest):
+ * the crane, paths up to t, arrows, ground, texts (name, spec hash, view,
+ * exaggeration, arrow scale, clock). 0 ok, -3 non-finite pose or no memory. */
+int cd_anim_frame(cd_anim *a, cd_scene *s, double t);
 /* Scene of 3D picture `name` ("initial", "final", "configurations",
  * "trajectory") on a w x h picture seen from `view`. The camera frames the
  * whole motion, so every picture of a run shares it. 0 ok, -1 unknown
@@ -160,6 +226,14 @@ typedef struct {
  * view, -3 non-finite input, zero shape or no memory. */
 int cd_scene_build_mode(cd_scene *s, const cd_mode_view *v, const double *qeq, const double *shape,
                         double freq_hz, int k, int w, int h, const char *view, double *scale_out);
+/* The same seen along f with up u (view_name written in the subtitle),
+ * the shape at `phase` of its scaled amplitude (1 = the picture); clip:
+ * the camera frames both ends of the swing (-1 and +1), so that every
+ * frame of a clip shares it. */
+int cd_scene_build_mode_phase(cd_scene *s, const cd_mode_view *v, const double *qeq,
+                              const double *shape, double freq_hz, int k, int w, int h,
+                              const double f[3], const double u[3], const char *view_name,
+                              double phase, int clip, double *scale_out);
 /* Widens the camera's depth range to hold the box lo..hi. */
 void cd_camera_cover_depth(cd_camera *c, const double lo[3], const double hi[3]);
 
@@ -252,6 +326,39 @@ int cd_chart_vector(const cd_figure *f, int width, int height, int pdf, unsigned
 int cd_figure_build(cd_figure *f, const char *name, const cd_spec *const *specs,
                     const cd_result *const *res, const char *const *labels, int nruns,
                     double **scratch);
+
+/* ----------------------------------------------------------- renderer */
+struct cd_renderer {
+  cd_gl *gl;
+  cd_scene scene; /* storage reused from picture to picture */
+  void *pic;      /* cairo_surface_t: the last 3D picture with its texts, reused */
+};
+
+/* Views of a model and run for the scene builders (render.c). */
+void cd_render_run_view(const cd_model *m, const cd_result *res, cd_run_view *v);
+void cd_render_mode_view(const cd_model *m, cd_mode_view *v);
+/* 1 if res is a result of m with the sizes the pictures index by. */
+int cd_render_result_ok(const cd_model *m, const cd_result *res);
+/* Draws a scene with r's GL context and writes its texts into r->pic
+ * (the cairo RGB24 picture, reused). 0 ok. */
+int cd_render_scene_pic(cd_renderer *r, const cd_scene *s);
+
+/* -------------------------------------------------------------- video */
+/* An encoder writing a container to a private temporary file (video.c,
+ * the only file using libav). */
+typedef struct cd_video cd_video;
+/* H.264 in MP4 (+faststart) or, webm = 1, VP9 in WebM; w and h even;
+ * threads of the encoder. NULL on failure. */
+cd_video *cd_video_open(int webm, int w, int h, int fps, int threads);
+/* Encodes one frame of cairo RGB24 bytes (B, G, R, X) with its stride. 0 ok. */
+int cd_video_frame(cd_video *v, const unsigned char *bgrx, int stride);
+/* Flushes the encoder, writes the index and returns the file's bytes
+ * (malloc'd); frees v. 0 ok. */
+int cd_video_finish(cd_video *v, unsigned char **out, size_t *len);
+/* Frees v without output. */
+void cd_video_abort(cd_video *v);
+/* libx264 preset (measured in render/README.md, `render_bench --video`). */
+#define CD_VIDEO_X264_PRESET "veryfast"
 
 /* ---------------------------------------------------------------- png */
 /* Encodes a cairo RGB24 picture (B,G,R,X bytes, stride) as RGB PNG with a

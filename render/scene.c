@@ -165,18 +165,37 @@ static void add_box(cd_scene *s, int part, const double rgb[3], float alpha, con
   }
 }
 
-/* Cylinder from a to b with radius r (nothing if a == b). */
-static void add_cyl(cd_scene *s, int part, const double rgb[3], float alpha, const double a[3],
-                    const double b[3], double r, const double hint[3]) {
+/* Cylinder (or cone) from a to b with radius r (nothing if a == b). */
+static void add_axial(cd_scene *s, int kind, int part, const double rgb[3], float alpha,
+                      const double a[3], const double b[3], double r, const double hint[3]) {
   double z[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
   double L = norm3(z);
   if (L < 1e-9) return;
   for (int i = 0; i < 3; i++) z[i] /= L;
-  cd_shape *h = push(s, CD_SH_CYLINDER, part, rgb, alpha);
+  cd_shape *h = push(s, kind, part, rgb, alpha);
   if (!h) return;
   frame_z(h->M, a, z, hint);
   h->size[0] = r;
   h->size[1] = L;
+}
+
+/* Cylinder from a to b with radius r (nothing if a == b). */
+static void add_cyl(cd_scene *s, int part, const double rgb[3], float alpha, const double a[3],
+                    const double b[3], double r, const double hint[3]) {
+  add_axial(s, CD_SH_CYLINDER, part, rgb, alpha, a, b, r, hint);
+}
+
+/* Solid cylinder from a to b (radius r) and cone with its base at a and
+ * tip at b (base radius r), for the force arrows. */
+void cd_scene_add_cylinder(cd_scene *s, int part, const double rgb[3], const double a[3],
+                           const double b[3], double r) {
+  static const double xh[3] = {1, 0, 0};
+  add_axial(s, CD_SH_CYLINDER, part, rgb, 1.0f, a, b, r, xh);
+}
+void cd_scene_add_cone(cd_scene *s, int part, const double rgb[3], const double a[3],
+                       const double b[3], double r) {
+  static const double xh[3] = {1, 0, 0};
+  add_axial(s, CD_SH_CONE, part, rgb, 1.0f, a, b, r, xh);
 }
 
 static void add_sphere(cd_scene *s, int part, const double rgb[3], float alpha, const double c[3],
@@ -535,6 +554,7 @@ static void corners(const cd_scene *s, void (*emit)(void *, const double *), voi
     switch (h->kind) {
     case CD_SH_BOX: e[0] = h->size[0] / 2, e[1] = h->size[1] / 2, e[2] = h->size[2] / 2; break;
     case CD_SH_CYLINDER:
+    case CD_SH_CONE:
     case CD_SH_SPRING:
       e[0] = e[1] = h->size[0], e[2] = h->size[1] / 2, c[2] = h->size[1] / 2;
       break;
@@ -607,14 +627,23 @@ int cd_view_dirs(const char *view, double f[3], double u[3]) {
     az = -90, el = 90;
   else
     return -1;
+  return cd_view_dirs_angles(az, el, f, u);
+}
+
+/* View direction and up vector of an eye at azimuth az (deg, from +x
+ * towards +y) and elevation el (deg, -90..90) seen from the centre. */
+int cd_view_dirs_angles(double az, double el, double f[3], double u[3]) {
+  if (!isfinite(az) || !isfinite(el) || el < -90 || el > 90) return -1;
   double a = az * M_PI / 180, e = el * M_PI / 180;
   /* eye direction from the centre; forward is its opposite */
   double d[3] = {cos(e) * cos(a), cos(e) * sin(a), sin(e)};
-  if (el == 90) d[0] = d[1] = 0, d[2] = 1;
+  int pole = fabs(el) == 90;
+  if (pole) d[0] = d[1] = 0, d[2] = el > 0 ? 1 : -1;
   for (int i = 0; i < 3; i++) f[i] = -d[i];
-  if (el == 90) {
-    u[0] = 0, u[1] = 1, u[2] = 0;
-  } else { /* up: world z made orthogonal to f */
+  if (pole) { /* looking straight down (or up): screen up points away from the azimuth */
+    u[0] = -cos(a), u[1] = -sin(a), u[2] = 0;
+    if (fabs(az + 90) < 1e-12) u[0] = 0, u[1] = 1; /* "top": exactly +y up */
+  } else {                                         /* up: world z made orthogonal to f */
     double z[3] = {0, 0, 1}, k = dot3(z, f);
     for (int i = 0; i < 3; i++) u[i] = z[i] - k * f[i];
     double n = norm3(u);

@@ -63,6 +63,15 @@ int cd_scene_build_mode(cd_scene *s, const cd_mode_view *v, const double *qeq, c
                         double freq_hz, int k, int w, int h, const char *view, double *scale_out) {
   double f[3], u[3];
   if (cd_view_dirs(view, f, u)) return -1;
+  return cd_scene_build_mode_phase(s, v, qeq, shape, freq_hz, k, w, h, f, u, view ? view : "iso",
+                                   1.0, 0, scale_out);
+}
+
+/* Scene of mode k at a phase of its oscillation; see render_int.h. */
+int cd_scene_build_mode_phase(cd_scene *s, const cd_mode_view *v, const double *qeq,
+                              const double *shape, double freq_hz, int k, int w, int h,
+                              const double f[3], const double u[3], const char *view_name,
+                              double phase, int clip, double *scale_out) {
   const cd_spec *sp = v->spec;
   const int nfull = v->nfull;
   if (sp->nlink < 1 || nfull != 6 + sp->nlink - 1) return -3;
@@ -96,19 +105,39 @@ int cd_scene_build_mode(cd_scene *s, const cd_mode_view *v, const double *qeq, c
   double scale = move > 0 ? probe * AMPLITUDE_SHARE * size / move : 0.1 / big;
   for (int i = 0; i < nfull; i++)
     if (is_angle(sp, i) && fabs(scale * shape[i]) > MAX_ANGLE) scale = MAX_ANGLE / fabs(shape[i]);
-  for (int i = 0; i < nfull; i++) qd[i] = qeq[i] + scale * shape[i];
   if (scale_out) *scale_out = scale;
 
-  /* both poses framed, the equilibrium ghosted under the deformed crane */
+  /* both poses framed (a clip: both ends of the swing), the equilibrium
+   * ghosted under the deformed crane */
   cd_scene_clear(s);
   cd_cloud cl = {NULL, 0, 0, 0};
-  int ok = pose_of(v, qd, B, pts, B0[0], 1.0f, &p);
+  int ok = 1;
+  if (clip) {
+    for (int i = 0; i < nfull; i++) qd[i] = qeq[i] - scale * shape[i];
+    ok &= pose_of(v, qd, B, pts, B0[0], 1.0f, &p);
+    cd_scene_add_crane(s, &p);
+    cd_scene_bounds(s, lo, hi);
+    cd_scene_cloud(s, &cl);
+    for (int i = 0; i < nfull; i++) qd[i] = qeq[i] + scale * shape[i];
+    ok &= pose_of(v, qd, B, pts, B0[0], 1.0f, &p);
+    cd_scene_add_crane(s, &p);
+    ok &= pose_of(v, qeq, B, pts, B0[0], 1.0f, &p);
+    cd_scene_add_crane(s, &p);
+    cd_scene_bounds(s, lo, hi);
+    cd_scene_cloud(s, &cl);
+    cd_scene_clear(s);
+  }
+  for (int i = 0; i < nfull; i++) qd[i] = qeq[i] + phase * scale * shape[i];
+  ok &= pose_of(v, qd, B, pts, B0[0], 1.0f, &p);
   cd_scene_add_crane(s, &p);
   ok &= pose_of(v, qeq, B, pts, B0[0], 0.30f, &p);
   cd_scene_add_crane(s, &p);
-  if (!ok) return -3;
+  if (!ok) {
+    free(cl.p);
+    return -3;
+  }
   cd_scene_bounds(s, lo, hi);
-  cd_scene_cloud(s, &cl);
+  if (!clip) cd_scene_cloud(s, &cl);
   double gz = cd_scene_ground_z(sp, B0[0]);
   if (!isfinite(gz)) {
     free(cl.p);
@@ -127,8 +156,8 @@ int cd_scene_build_mode(cd_scene *s, const cd_mode_view *v, const double *qeq, c
 
   snprintf(s->title, sizeof s->title, "Mode %d: %.4f Hz", k + 1, freq_hz);
   snprintf(s->subtitle, sizeof s->subtitle,
-           "%.100s  |  solid: shape x %.3g, ghosted: equilibrium  |  view %s", sp->name, scale,
-           view ? view : "iso");
+           "%.100s  |  solid: shape x %.3g, ghosted: equilibrium  |  view %.20s", sp->name,
+           clip ? phase * scale : scale, view_name);
   snprintf(s->corner, sizeof s->corner, "largest entry: %.40s", v->coord_name(v->ctx, dom));
   return s->oom ? -3 : 0;
 }

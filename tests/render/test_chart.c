@@ -145,7 +145,7 @@ TEST(chart_colours_match_the_3d_paths) {
   free(scratch);
   cd_scene s;
   cd_scene_init(&s);
-  cd_run_view v = {sp, res, fx_frames, sp};
+  cd_run_view v = {sp, res, fx_frames, sp, NULL, 0};
   CHECK(cd_scene_build_run(&s, &v, "trajectory", 640, 480, "iso") == 0);
   int k = 0;
   for (int i = 0; i < s.nsh; i++) {

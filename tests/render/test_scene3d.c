@@ -29,7 +29,7 @@ typedef struct {
 static int take_at(const fx_run *run, const char *name, const char *view, int W, int H, shot *s) {
   memset(s, 0, sizeof *s);
   cd_scene_init(&s->scene);
-  cd_run_view v = {cd_model_spec(run->m), &run->res, eng_frames, run->m};
+  cd_run_view v = {cd_model_spec(run->m), &run->res, eng_frames, run->m, NULL, 0};
   if (cd_scene_build_run(&s->scene, &v, name, W, H, view)) return -1;
   cd_gl *g = cd_gl_new();
   if (!g) return -1;
@@ -270,7 +270,7 @@ TEST(scene_camera_fits_every_view) {
   for (int v = 0; v < 4; v++) {
     cd_scene s;
     cd_scene_init(&s);
-    cd_run_view rv = {cd_model_spec(run->m), res, eng_frames, run->m};
+    cd_run_view rv = {cd_model_spec(run->m), res, eng_frames, run->m, NULL, 0};
     CHECK(cd_scene_build_run(&s, &rv, "trajectory", 1280, 960, views[v]) == 0);
     /* every tracked point at every sample lands inside the picture, clear
      * of the title band (top 8%) */
@@ -286,7 +286,7 @@ TEST(scene_camera_fits_every_view) {
   }
   cd_scene s;
   cd_scene_init(&s);
-  cd_run_view rv = {cd_model_spec(run->m), res, fx_frames, cd_model_spec(run->m)};
+  cd_run_view rv = {cd_model_spec(run->m), res, fx_frames, cd_model_spec(run->m), NULL, 0};
   CHECK(cd_scene_build_run(&s, &rv, "initial", 640, 480, "oblique") == -1);
   CHECK(cd_scene_build_run(&s, &rv, "nothing", 640, 480, "iso") == -1);
   cd_scene_free(&s);
@@ -307,7 +307,7 @@ TEST(scene_visual_hints_and_supports) {
   CHECK(cd_spec_copy(&sp, cd_model_spec(run->m)) == 0);
   cd_scene s;
   cd_scene_init(&s);
-  cd_run_view v = {&sp, &run->res, fx_frames, &sp};
+  cd_run_view v = {&sp, &run->res, fx_frames, &sp, NULL, 0};
   /* the reference crane: four springs, one box for the boom */
   CHECK(cd_scene_build_run(&s, &v, "initial", 640, 480, "iso") == 0);
   CHECK(count(&s, CD_PART_SUPPORT, CD_SH_SPRING) == 4);
@@ -358,7 +358,7 @@ TEST(scene_visual_hints_and_supports) {
   cd_spec_free(&sp);
   /* rigid supports: legs, no springs */
   const cd_spec *rs = cd_model_spec(rigid->m);
-  cd_run_view w = {rs, &rigid->res, fx_frames, rs};
+  cd_run_view w = {rs, &rigid->res, fx_frames, rs, NULL, 0};
   CHECK(cd_scene_build_run(&s, &w, "final", 640, 480, "side") == 0);
   CHECK(count(&s, CD_PART_SUPPORT, CD_SH_SPRING) == 0);
   CHECK(count(&s, CD_PART_SUPPORT, CD_SH_CYLINDER) == 8); /* a pad and a leg each */
