@@ -1,6 +1,7 @@
 /* Render benchmark: per-picture milliseconds for the reference crane.
  * Usage: render_bench [reps] [width height]
  *        render_bench --png   (zlib level x filter table for the choice)
+ *        render_bench --video | --video-webm   (the reference run's video)
  * Prints the renderer's set-up (GL context + shader warm-up), the first
  * picture of a fresh renderer, then min and median over reps of each of the
  * nine pictures (PNG included) and of the whole set, and the PNG sizes. */
@@ -92,6 +93,73 @@ static int png_table(const cd_model *m, const cd_result *res) {
   return 0;
 }
 
+/* Process CPU seconds. */
+static double cpu_s(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + t.tv_nsec / 1e9;
+}
+
+/* The video of the reference run (12 s, 25 fps, 960 x 720, the service's
+ * defaults): frames per second of drawing alone (scene, GL, texts), of
+ * encoding alone (the encoder's calls and its flush, frames drawn in
+ * between and not counted), and of the whole cd_render_video; wall and
+ * process CPU seconds of each. webm: VP9 instead of H.264. */
+static int video_bench(const cd_model *m, const cd_result *res, int webm) {
+  cd_renderer *r = cd_render_new();
+  if (!r) return 1;
+  cd_video_opts o = {.webm = webm};
+  const int nf = cd_video_frame_count(res, &o);
+  cd_run_view v;
+  cd_render_run_view(m, res, &v);
+  v.exaggerate = 1;
+  double f[3], u[3];
+  cd_view_dirs("iso", f, u);
+  cd_anim_view av = {960, 720, {f[0], f[1], f[2]}, {u[0], u[1], u[2]}, "iso", 0, 1, 0, 0};
+  cd_anim a;
+  if (cd_anim_init(&a, &r->scene, &v, &av)) return 1;
+  double draw_w = 0, draw_c = 0, enc_w = 0, enc_c = 0;
+  cd_video *enc = cd_video_open(webm, 960, 720, 25, 2);
+  if (!enc) return 1;
+  for (int pass = 0; pass < 2; pass++) /* 0: drawing alone, 1: drawing and encoding */
+    for (int j = 0; j < nf; j++) {
+      double t = j == nf - 1 ? a.t1 : a.t0 + j / 25.0;
+      double w0 = now_ms(), c0 = cpu_s();
+      if (cd_anim_frame(&a, &r->scene, t) || cd_render_scene_pic(r, &r->scene)) return 1;
+      if (pass == 0) {
+        draw_w += now_ms() - w0, draw_c += cpu_s() - c0;
+        continue;
+      }
+      cairo_surface_t *pic = r->pic;
+      w0 = now_ms(), c0 = cpu_s();
+      if (cd_video_frame(enc, cairo_image_surface_get_data(pic),
+                         cairo_image_surface_get_stride(pic)))
+        return 1;
+      enc_w += now_ms() - w0, enc_c += cpu_s() - c0;
+    }
+  unsigned char *out;
+  size_t len;
+  double w0 = now_ms(), c0 = cpu_s();
+  if (cd_video_finish(enc, &out, &len)) return 1;
+  enc_w += now_ms() - w0, enc_c += cpu_s() - c0;
+  free(out);
+  cd_anim_free(&a);
+  w0 = now_ms(), c0 = cpu_s();
+  if (cd_render_video(r, m, res, &o, &out, &len)) return 1;
+  double all_w = now_ms() - w0, all_c = cpu_s() - c0;
+  printf("video %s, %d frames of 960x720 (reference run, 12 s at 25 fps)\n",
+         webm ? "VP9 WebM (realtime, cpu-used 8)" : "H.264 MP4 (" CD_VIDEO_X264_PRESET ")", nf);
+  printf("  drawing alone      %6.1f fps  (%5.2f s wall, %5.2f s CPU)\n", nf / (draw_w / 1e3),
+         draw_w / 1e3, draw_c);
+  printf("  encoding alone     %6.1f fps  (%5.2f s wall, %5.2f s CPU)\n", nf / (enc_w / 1e3),
+         enc_w / 1e3, enc_c);
+  printf("  whole video        %6.1f fps  (%5.2f s wall, %5.2f s CPU, %zu bytes)\n",
+         nf / (all_w / 1e3), all_w / 1e3, all_c, len);
+  free(out);
+  cd_render_free(r);
+  return 0;
+}
+
 /* Simulates the reference crane, then times its pictures. */
 int main(int argc, char **argv) {
   int png_mode = argc > 1 && !strcmp(argv[1], "--png");
@@ -117,6 +185,8 @@ int main(int argc, char **argv) {
     return 1;
   }
   if (png_mode) return png_table(m, &res);
+  if (argc > 1 && !strncmp(argv[1], "--video", 7))
+    return video_bench(m, &res, !strcmp(argv[1], "--video-webm"));
   double t0 = now_ms();
   cd_renderer *r = cd_render_new();
   double t_new = now_ms() - t0;

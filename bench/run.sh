@@ -15,6 +15,9 @@ fi
 if [ -x build/bench/render_bench ]; then
   echo "== render (reference crane, default sizes, both cores)"
   build/bench/render_bench 7
+  echo "== video (reference run, 960x720, 25 fps: drawing, encoding, whole)"
+  build/bench/render_bench --video
+  build/bench/render_bench --video-webm
   echo "== render on one core (taskset -c 0, LP_NUM_THREADS=0)"
   LP_NUM_THREADS=0 taskset -c 0 build/bench/render_bench 7
 fi

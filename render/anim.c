@@ -222,9 +222,10 @@ int cd_render_mode_video(cd_renderer *r, const cd_model *m, const double *qfull_
   int rc = 0;
   for (int j = 0; j < nf && !rc; j++) { /* one period; the last frame leads into the first */
     double phase = sin(2 * M_PI * j / nf);
-    if (cd_scene_build_mode_phase(&r->scene, &v, qfull_eq, shape_full, freq_hz, k, o.width,
-                                  o.height, f, u, vname, phase, 1, NULL) ||
-        cd_render_scene_pic(r, &r->scene) || encode_pic(r, enc))
+    rc = cd_scene_build_mode_phase(&r->scene, &v, qfull_eq, shape_full, freq_hz, k, o.width,
+                                   o.height, f, u, vname, phase, 1, NULL);
+    r->scene.fast = 1;
+    if (rc || cd_render_scene_pic(r, &r->scene) || encode_pic(r, enc))
       rc = CD_RENDER_EFAIL;
     else if (o.progress && o.progress(o.ctx, j + 1, nf))
       rc = CD_RENDER_ESTOP;

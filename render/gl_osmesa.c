@@ -27,7 +27,7 @@ struct cd_gl {
   OSMesaContext ctx;
   unsigned char *buf; /* colour buffer OSMesa renders into (row 0 = top) */
   int w, h;
-  GLuint fbo, rb_color, rb_depth;
+  GLuint fbo[2], rb_color[2], rb_depth[2]; /* multisampled, plain */
   int samples;
   mesh cube, cyl, sph, cone;
   float *scratch; /* spring tubes and grid lines */
@@ -197,23 +197,43 @@ static int spring_mesh(cd_gl *g, double R, double L, double turns, double wire) 
 }
 
 /* ----------------------------------------------------------- context */
-/* Destroys the multisampled framebuffer if any. */
-static void drop_fbo(cd_gl *g) {
-  if (g->fbo) {
-    glDeleteFramebuffers(1, &g->fbo);
-    glDeleteRenderbuffers(1, &g->rb_color);
-    glDeleteRenderbuffers(1, &g->rb_depth);
+/* Destroys framebuffer k (0 multisampled, 1 plain) if made. */
+static void drop_fbo(cd_gl *g, int k) {
+  if (g->fbo[k]) {
+    glDeleteFramebuffers(1, &g->fbo[k]);
+    glDeleteRenderbuffers(1, &g->rb_color[k]);
+    glDeleteRenderbuffers(1, &g->rb_depth[k]);
   }
-  g->fbo = g->rb_color = g->rb_depth = 0;
+  g->fbo[k] = g->rb_color[k] = g->rb_depth[k] = 0;
+}
+
+/* Makes framebuffer k of one tile with `samples` samples. 0 ok. */
+static int make_fbo(cd_gl *g, int k, int samples) {
+  glGenFramebuffers(1, &g->fbo[k]);
+  glGenRenderbuffers(1, &g->rb_color[k]);
+  glGenRenderbuffers(1, &g->rb_depth[k]);
+  glBindRenderbuffer(GL_RENDERBUFFER, g->rb_color[k]);
+  glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, TILE_W, TILE_H);
+  glBindRenderbuffer(GL_RENDERBUFFER, g->rb_depth[k]);
+  glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, TILE_W, TILE_H);
+  glBindFramebuffer(GL_FRAMEBUFFER, g->fbo[k]);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, g->rb_color[k]);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, g->rb_depth[k]);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE) return 0;
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  drop_fbo(g, k);
+  return -1;
 }
 
 /* Binds the context to this thread on a w x h buffer, and makes the
- * multisampled framebuffer where all drawing happens (with its own depth
- * buffer; OSMesa's buffer only receives the resolved picture). That
- * framebuffer has the fixed size of one tile: making a new size costs
- * 100-250 ms in llvmpipe (against 20-30 ms a frame), and a 4096 x 4096
- * one would hold 540 MB; larger pictures are drawn tile by tile. 0 ok. */
-static int bind(cd_gl *g, int w, int h) {
+ * framebuffer where all drawing happens (with its own depth buffer;
+ * OSMesa's buffer only receives the resolved picture): multisampled, or
+ * plain for the frames of videos (fast = 1: 4x MSAA doubles a frame's
+ * cost, render/README.md). Each has the fixed size of one tile: making a
+ * new size costs 100-250 ms in llvmpipe (against 20-30 ms a frame), and a
+ * 4096 x 4096 one would hold 540 MB; larger pictures are drawn tile by
+ * tile. 0 ok. */
+static int bind(cd_gl *g, int w, int h, int fast) {
   if ((size_t)w * h > (size_t)g->w * g->h || !g->buf) {
     unsigned char *b = realloc(g->buf, (size_t)w * h * 4);
     if (!b) return -1;
@@ -223,27 +243,15 @@ static int bind(cd_gl *g, int w, int h) {
   }
   if (!OSMesaMakeCurrent(g->ctx, g->buf, GL_UNSIGNED_BYTE, w, h)) return -1;
   OSMesaPixelStore(OSMESA_Y_UP, 0);
-  if (!g->fbo) {
-    glGenFramebuffers(1, &g->fbo);
-    glGenRenderbuffers(1, &g->rb_color);
-    glGenRenderbuffers(1, &g->rb_depth);
-    glBindRenderbuffer(GL_RENDERBUFFER, g->rb_color);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, g->samples, GL_RGBA8, TILE_W, TILE_H);
-    glBindRenderbuffer(GL_RENDERBUFFER, g->rb_depth);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, g->samples, GL_DEPTH_COMPONENT24, TILE_W,
-                                     TILE_H);
-    glBindFramebuffer(GL_FRAMEBUFFER, g->fbo);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, g->rb_color);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, g->rb_depth);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      glBindFramebuffer(GL_FRAMEBUFFER, 0);
-      drop_fbo(g);
-      if (g->samples == 0) return -1;
+  int k = fast ? 1 : 0;
+  if (!g->fbo[k]) {
+    if (make_fbo(g, k, fast ? 0 : g->samples)) {
+      if (fast || g->samples == 0) return -1;
       g->samples = 0; /* try once more without anti-aliasing rather than fail */
-      return bind(g, w, h);
+      if (make_fbo(g, 0, 0)) return -1;
     }
   }
-  glBindFramebuffer(GL_FRAMEBUFFER, g->fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, g->fbo[k]);
   return 0;
 }
 
@@ -311,7 +319,10 @@ cd_gl *cd_gl_new(void) {
 void cd_gl_free(cd_gl *g) {
   if (!g) return;
   if (g->ctx) {
-    if (g->buf && OSMesaMakeCurrent(g->ctx, g->buf, GL_UNSIGNED_BYTE, g->w, g->h)) drop_fbo(g);
+    if (g->buf && OSMesaMakeCurrent(g->ctx, g->buf, GL_UNSIGNED_BYTE, g->w, g->h)) {
+      drop_fbo(g, 0);
+      drop_fbo(g, 1);
+    }
     OSMesaMakeCurrent(NULL, NULL, 0, 0, 0); /* unbind before destroying */
     OSMesaDestroyContext(g->ctx);
   }
@@ -478,7 +489,8 @@ static void set_lights(void) {
  * scene into the framebuffer's corner: opaque shapes, then ghosts blended
  * over them. */
 static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int th) {
-  glBindFramebuffer(GL_FRAMEBUFFER, g->fbo);
+  const GLuint fbo = g->fbo[s->fast ? 1 : 0];
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glViewport(0, 0, tw, th);
   glClearColor(1, 1, 1, 1);
   glClearDepth(1.0);
@@ -493,7 +505,7 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
   glDisable(GL_BLEND);
   glDepthMask(GL_TRUE);
   glShadeModel(GL_SMOOTH);
-  if (g->samples > 1)
+  if (g->samples > 1 && !s->fast)
     glEnable(GL_MULTISAMPLE);
   else
     glDisable(GL_MULTISAMPLE);
@@ -517,7 +529,7 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
   glDisableClientState(GL_NORMAL_ARRAY);
   glDisableClientState(GL_VERTEX_ARRAY);
   /* resolve the samples into the tile's place in OSMesa's buffer */
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, g->fbo);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBlitFramebuffer(0, 0, tw, th, x0, y0, x0 + tw, y0 + th, GL_COLOR_BUFFER_BIT, GL_NEAREST);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -526,7 +538,7 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
 /* Draws the scene tile by tile (one tile up to 1280 x 960). */
 int cd_gl_draw(cd_gl *g, const cd_scene *s, const unsigned char **rgba) {
   int w = s->cam.width, h = s->cam.height;
-  if (bind(g, w, h)) return -1;
+  if (bind(g, w, h, s->fast)) return -1;
   for (int y0 = 0; y0 < h; y0 += TILE_H)
     for (int x0 = 0; x0 < w; x0 += TILE_W)
       draw_tile(g, s, x0, y0, w - x0 < TILE_W ? w - x0 : TILE_W, h - y0 < TILE_H ? h - y0 : TILE_H);

@@ -85,6 +85,7 @@ typedef struct {
   cd_camera cam;
   char title[160], subtitle[200], corner[64];
   int legend; /* draw a legend of the labelled paths */
+  int fast;   /* drawn without anti-aliasing (the frames of videos) */
   int oom;    /* an allocation failed */
 } cd_scene;
 

@@ -155,6 +155,7 @@ int cd_anim_frame(cd_anim *a, cd_scene *s, double t) {
   }
   cd_scene_push_copy(s, &a->ground);
   s->cam = a->cam;
+  s->fast = 1;
   if (lo[0] <= hi[0]) cd_camera_cover_depth(&s->cam, lo, hi); /* arrows beyond the motion */
   snprintf(s->title, sizeof s->title, "%.150s", sp->name);
   char ex[48] = "", fo[64] = "";
