@@ -195,6 +195,8 @@ static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_im
   char url[160];
   snprintf(url, sizeof url, "%s/result.csv", base);
   cJSON_AddStringToObject(links, "csv", url);
+  snprintf(url, sizeof url, "%s/animation.mp4", base);
+  cJSON_AddStringToObject(links, "animation", url);
   if (ended) {
     int n = 0;
     const char *const *names = cd_render_names(&n);
@@ -214,6 +216,7 @@ static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_im
         cJSON_AddStringToObject(im, names[k], url);
       }
     }
+    cd_media_status(s, o);
     cJSON *t = cJSON_AddObjectToObject(o, "timing");
     cJSON_AddNumberToObject(t, "engine_s", s->engine_s);
     cJSON_AddNumberToObject(t, "json_s", s->json_s);
@@ -561,6 +564,8 @@ enum MHD_Result cd_api_dispatch(cd_req *rq) {
   case CD_ROUTE_MODES: return cd_api_modes(rq);
   case CD_ROUTE_MODE_IMAGE: return cd_api_mode_image(rq);
   case CD_ROUTE_REPORTS: return cd_api_reports(rq);
+  case CD_ROUTE_ANIMATION: return cd_api_animation(rq);
+  case CD_ROUTE_MODE_VIDEO: return cd_api_mode_video(rq);
   default: return cd_http_problem(rq, 404, "not-found", "Not Found", "no such route", NULL, NULL);
   }
 }

@@ -80,6 +80,9 @@ typedef struct cd_sim {
    * ext_free, which also tells the kinds apart. (mu) */
   void *ext;
   void (*ext_free)(void *ext);
+  /* The videos drawn of a run (media.c), freed with the entry. (mu) */
+  void *media;
+  void (*media_free)(void *media);
 } cd_sim;
 
 /* New entry with a random id, state QUEUED, one reference; takes over spec
@@ -163,6 +166,8 @@ enum {
   CD_ROUTE_MODES,
   CD_ROUTE_MODE_IMAGE,
   CD_ROUTE_REPORTS,
+  CD_ROUTE_ANIMATION,
+  CD_ROUTE_MODE_VIDEO,
   CD_ROUTE_NONE,
   CD_NROUTE
 };
@@ -175,6 +180,7 @@ enum {
   CD_WORK_MODES,
   CD_WORK_MODE_PICTURE,
   CD_WORK_REPORT,
+  CD_WORK_VIDEO,
   CD_NWORK
 };
 

@@ -62,6 +62,20 @@ enum MHD_Result cd_api_study_variant(cd_req *rq);
 enum MHD_Result cd_api_modes(cd_req *rq);
 enum MHD_Result cd_api_mode_image(cd_req *rq);
 enum MHD_Result cd_api_reports(cd_req *rq);
+enum MHD_Result cd_api_animation(cd_req *rq);  /* media.c */
+enum MHD_Result cd_api_mode_video(cd_req *rq); /* media.c */
+/* Adds "videos" (url, state, frames done, frames of each) to the status
+ * document (a cJSON object) of s. */
+void cd_media_status(cd_sim *s, void *cjson);
+/* The modes of rq->sim (modes.c): 1 computed, with their count; else 0
+ * with rq suspended or an answer (503, 422) queued in *ret. */
+int cd_api_modes_wait(cd_req *rq, int *nfree, enum MHD_Result *ret);
+/* Mode number text ("1" = the lowest) as a 0-based index below nfree, or -1. */
+int cd_api_mode_number(const char *text, int nfree);
+/* Frequency and shapes of mode k of s once computed (after
+ * cd_api_modes_wait said 1). 0 ok. */
+int cd_api_modes_kept(cd_sim *s, int *nfree, double *freq, int k, const double **shapes,
+                      const int **coord);
 
 /* Helpers those routes share (route_util.c). */
 /* Value of query argument key, or NULL. */

@@ -18,14 +18,14 @@ struct cd_metrics {
   atomic_llong work_us[CD_NWORK];
 };
 
-static const char *const work_names[CD_NWORK] = {"study_run", "study_chart",  "variant_json",
-                                                 "modes",     "mode_picture", "report"};
+static const char *const work_names[CD_NWORK] = {
+    "study_run", "study_chart", "variant_json", "modes", "mode_picture", "report", "video"};
 
 static const char *const route_names[CD_NROUTE] = {
-    "health",     "examples",   "example", "validate",    "simulations",
-    "simulation", "image",      "csv",     "openapi",     "metrics",
-    "static",     "studies",    "study",   "study_image", "study_variant",
-    "modes",      "mode_image", "reports", "none"};
+    "health",    "examples",    "example",       "validate", "simulations", "simulation",
+    "image",     "csv",         "openapi",       "metrics",  "static",      "studies",
+    "study",     "study_image", "study_variant", "modes",    "mode_image",  "reports",
+    "animation", "mode_video",  "none"};
 
 /* Label of a route. */
 const char *cd_metrics_route_name(int route) {

@@ -200,6 +200,40 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
 /* Queues the job that draws mode picture k of s. */
 static int queue_picture(cd_req *rq, cd_sim *s, int k) { return submit(rq, picture_job, s, k); }
 
+/* Mode number text as a 0-based index, or -1. */
+int cd_api_mode_number(const char *t, int nfree) {
+  int k = t[0] == '0' || strlen(t) > 3 ? -1 : 0;
+  for (const char *c = t; *c && k >= 0; c++) k = *c >= '0' && *c <= '9' ? k * 10 + (*c - '0') : -1;
+  return k >= 1 && k <= nfree ? k - 1 : -1;
+}
+
+/* The modes of rq->sim computed (1), or an answer queued / rq suspended. */
+int cd_api_modes_wait(cd_req *rq, int *nfree, enum MHD_Result *ret) {
+  modes_cache *mc = modes_or_wait(rq, ret);
+  if (!mc) return 0;
+  if (mc->status != CD_OK) {
+    *ret = modes_failed(rq, mc);
+    return 0;
+  }
+  *nfree = mc->nfree;
+  return 1;
+}
+
+/* Mode k of s as computed; 0 ok. */
+int cd_api_modes_kept(cd_sim *s, int *nfree, double *freq, int k, const double **shapes,
+                      const int **coord) {
+  pthread_mutex_lock(&s->mu);
+  modes_cache *mc = s->ext;
+  int ok = mc && mc->ended && mc->status == CD_OK && k >= 0 && k < mc->nfree;
+  pthread_mutex_unlock(&s->mu);
+  if (!ok) return -1;
+  *nfree = mc->nfree;
+  *freq = mc->freq[k];
+  *shapes = mc->shapes;
+  *coord = mc->coord;
+  return 0;
+}
+
 /* GET /api/v1/simulations/{id}/modes/{k}.png (k from 1, lowest first) */
 enum MHD_Result cd_api_mode_image(cd_req *rq) {
   enum MHD_Result ret;
@@ -207,16 +241,13 @@ enum MHD_Result cd_api_mode_image(cd_req *rq) {
   cd_sim *s = rq->sim;
   /* the pose is the run's first sample, so the run comes first */
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
-  modes_cache *mc = modes_or_wait(rq, &ret);
-  if (!mc) return ret;
-  if (mc->status != CD_OK) return modes_failed(rq, mc);
-  const char *t = rq->par[1];
-  int k = t[0] == '0' || strlen(t) > 3 ? -1 : 0;
-  for (const char *c = t; *c && k >= 0; c++) k = *c >= '0' && *c <= '9' ? k * 10 + (*c - '0') : -1;
-  if (k < 1 || k > mc->nfree)
+  int nfree = 0;
+  if (!cd_api_modes_wait(rq, &nfree, &ret)) return ret;
+  modes_cache *mc = s->ext;
+  int k = cd_api_mode_number(rq->par[1], nfree);
+  if (k < 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "no mode with this number (1 = the lowest)", NULL, NULL);
-  k--;
   if (s->res.n == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "the run has no samples (the picture's pose is its first)", NULL, NULL);

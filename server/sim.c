@@ -54,6 +54,7 @@ void cd_sim_unref(cd_sim *s) {
   free(s->csv);
   for (int i = 0; i < CD_SIM_MAX_IMAGES; i++) free(s->png[i].buf);
   if (s->ext_free) s->ext_free(s->ext);
+  if (s->media_free) s->media_free(s->media);
   pthread_mutex_destroy(&s->mu);
   free(s);
 }
