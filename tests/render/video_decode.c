@@ -59,7 +59,8 @@ int fx_video_decode(const unsigned char *buf, size_t len, fx_video *v) {
   int rc = -1;
   AVFormatContext *fc = avformat_alloc_context();
   unsigned char *iobuf = av_malloc(65536);
-  AVIOContext *io = iobuf ? avio_alloc_context(iobuf, 65536, 0, &m, mem_read, NULL, mem_seek) : NULL;
+  AVIOContext *io =
+      iobuf ? avio_alloc_context(iobuf, 65536, 0, &m, mem_read, NULL, mem_seek) : NULL;
   AVCodecContext *cc = NULL;
   AVPacket *pkt = av_packet_alloc();
   AVFrame *fr = av_frame_alloc();
