@@ -117,7 +117,7 @@ static int on_frame(void *ctx, int done, int total) {
   video *v = ctx;
   atomic_store(&v->done, done);
   atomic_store(&v->total, total);
-  return v->max_wall > 0 && cd_http_now() - v->t0 > v->max_wall;
+  return v->max_wall > 0 && cd_clock_s() - v->t0 > v->max_wall;
 }
 
 /* Job: draws and encodes the video with the worker's renderer. */
@@ -126,7 +126,7 @@ static void video_job(void *arg, cd_renderer **r, const int size[2]) {
   video_arg *a = arg;
   cd_sim *s = a->s;
   video *v = a->v;
-  v->t0 = cd_http_now();
+  v->t0 = cd_clock_s();
   if (!*r) *r = cd_render_new();
   unsigned char *out = NULL;
   size_t len = 0;
@@ -156,7 +156,7 @@ static void video_job(void *arg, cd_renderer **r, const int size[2]) {
   }
   v->pending = 0;
   pthread_mutex_unlock(&s->mu);
-  cd_metrics_work(a->metrics, CD_WORK_VIDEO, cd_http_now() - v->t0);
+  cd_metrics_work(a->metrics, CD_WORK_VIDEO, cd_clock_s() - v->t0);
   cd_sim_notify(s);
   cd_sim_unref(s);
   free(a);
@@ -203,8 +203,7 @@ static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
   char query[200], key[256];
   video_query(&o, query, sizeof query);
   snprintf(key, sizeof key, "%d|%s|%s", mode, webm ? "webm" : "mp4", query);
-  const char *as = cd_http_arg(rq, "async");
-  int async = as && (!strcmp(as, "1") || !strcmp(as, "true"));
+  int async = cd_http_flag(rq, "async");
   pthread_mutex_lock(&s->mu);
   media *md = media_of(s);
   video *v = md ? md->list : NULL;
@@ -289,16 +288,6 @@ static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
   }
 }
 
-/* Looks the simulation {id} up into rq->sim; 404 queued when absent. */
-static int lookup(cd_req *rq, enum MHD_Result *ret) {
-  if (rq->sim) return 1;
-  rq->sim = cd_store_get(rq->srv->store, rq->par[0]);
-  if (rq->sim) return 1;
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found",
-                         "no simulation with this id (it may have been evicted)", NULL, NULL);
-  return 0;
-}
-
 /* Is the route's pattern the .webm one? */
 static int is_webm(const cd_req *rq) {
   size_t n = strlen(rq->route->pattern);
@@ -308,7 +297,7 @@ static int is_webm(const cd_req *rq) {
 /* GET /api/v1/simulations/{id}/animation.mp4 and .webm */
 enum MHD_Result cd_api_animation(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
   if (rq->sim->res.n == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found", "the run has no samples to draw",
@@ -319,7 +308,7 @@ enum MHD_Result cd_api_animation(cd_req *rq) {
 /* GET /api/v1/simulations/{id}/modes/{k}.mp4 and .webm */
 enum MHD_Result cd_api_mode_video(cd_req *rq) {
   enum MHD_Result ret;
-  if (!lookup(rq, &ret)) return ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
   int nfree = 0;
   int rc = cd_api_modes_wait(rq, &nfree, &ret);
