@@ -244,6 +244,23 @@ int cd_scene_build_mode_phase(cd_scene *s, const cd_mode_view *v, const double *
 /* Widens the camera's depth range to hold the box lo..hi. */
 void cd_camera_cover_depth(cd_camera *c, const double lo[3], const double hi[3]);
 
+/* ------------------------------------------------------------- meshes */
+typedef struct {
+  float *v; /* interleaved normal xyz, position xyz (malloc'd) */
+  int n;    /* vertices (triangles * 3) */
+} cd_mesh;
+/* Unit shapes (mesh.c): cube [-0.5, 0.5]^3; cylinder of radius 1, z 0..1,
+ * capped; cone of base radius 1 at z = 0 (capped), tip at z = 1; sphere
+ * of radius 1. 0 ok, -1 no memory. */
+int cd_mesh_cube(cd_mesh *m);
+int cd_mesh_cylinder(cd_mesh *m);
+int cd_mesh_cone(cd_mesh *m);
+int cd_mesh_sphere(cd_mesh *m);
+/* Floats of a spring's helix tube, and the tube (radius R, length L along
+ * z, turns, wire radius) written into p; returns its vertex count. */
+size_t cd_mesh_spring_floats(double turns);
+int cd_mesh_spring(float *p, double R, double L, double turns, double wire);
+
 /* ---------------------------------------------------------------- GL */
 typedef struct cd_gl cd_gl;
 cd_gl *cd_gl_new(void);
