@@ -1,5 +1,6 @@
 /* cranesim animate: runs a spec and writes the video of the manoeuvre
- * (H.264 MP4 or VP9 WebM), or the looping clip of one natural mode. The
+ * (H.264 MP4 or VP9 WebM), the looping clip of one natural mode, or the
+ * animated 3D scene as glTF binary (-o NAME.glb, --exaggerate only). The
  * options are the service's query options (cd_video_opt). */
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,7 +12,7 @@
 enum { EXIT_USAGE = 1, EXIT_SPEC = 2, EXIT_SIM = 3 };
 
 static const char USAGE[] =
-    "usage: cranesim animate [SPEC.json] -o run.mp4|run.webm [--fps N] [--size WxH]\n"
+    "usage: cranesim animate [SPEC.json] -o run.mp4|run.webm|scene.glb [--fps N] [--size WxH]\n"
     "         [--view iso|side|front|top|AZ,EL[,DIST]] [--azimuth DEG] [--elevation DEG]\n"
     "         [--distance M] [--speed X] [--exaggerate K] [--forces] [--trail]\n"
     "         [--format mp4|webm] [--mode K]\n";
@@ -82,7 +83,9 @@ int cli_animate(int argc, char **argv) {
   if (st != CD_OK)
     fprintf(stderr, "cranesim: simulation failed (%s): %s\n", cd_status_name(st),
             r.failure.message);
-  cd_renderer *ren = r.n > 0 ? cd_render_new() : NULL;
+  const char *dot = strrchr(out, '.');
+  const int glb = dot && !strcmp(dot, ".glb") && mode == 0; /* the 3D scene, no renderer */
+  cd_renderer *ren = r.n > 0 && !glb ? cd_render_new() : NULL;
   unsigned char *bytes = NULL;
   size_t len = 0;
   int vr = CD_RENDER_EFAIL;
@@ -96,14 +99,16 @@ int cli_animate(int argc, char **argv) {
       fprintf(stderr, "cranesim: the crane has %d modes\n", nfree);
     else if (cd_render_mode_shape_full(m, nfree, shapes, coord, mode - 1, full) == 0)
       vr = cd_render_mode_video(ren, m, r.q, full, freq[mode - 1], mode - 1, &o, &bytes, &len);
+  } else if (glb && r.n > 0) {
+    vr = cd_render_gltf(m, &r, o.exaggerate, &bytes, &len);
   } else if (ren) {
     vr = cd_render_video(ren, m, &r, &o, &bytes, &len);
   }
-  if (!ren && r.n > 0) fprintf(stderr, "cranesim: no 3D renderer (OSMesa)\n");
+  if (!ren && !glb && r.n > 0) fprintf(stderr, "cranesim: no 3D renderer (OSMesa)\n");
   if (vr == 0 && cli_write_all(out, (const char *)bytes, len) != 0) {
     fprintf(stderr, "cranesim: cannot write %s\n", out);
     vr = CD_RENDER_EFAIL;
-  } else if (vr != 0 && ren) {
+  } else if (vr != 0 && (ren || glb)) {
     fprintf(stderr, "cranesim: the video could not be made (%d)\n", vr);
   }
   rc = vr != 0 ? EXIT_USAGE : st != CD_OK ? EXIT_SIM : 0;

@@ -140,6 +140,19 @@ int cd_render_mode_video(cd_renderer *r, const cd_model *m, const double *qfull_
                          const double *shape_full, double freq_hz, int k, const cd_video_opts *o,
                          unsigned char **out, size_t *len);
 
+/* ------------------------------------------------------------- glTF */
+/* The crane of a run as glTF 2.0 binary (.glb, malloc'd): a node per body
+ * (base, each chain link by its name, "load NAME", "support NAME" from its
+ * pad to the base, stretching), the ground with the pads, "point NAME" per
+ * tracked point, meshes of the pictures' shapes with their colours, under
+ * a root node turning {O} (z up) into glTF's y up, so that each node's
+ * translation and rotation are its frame in {O}; one animation
+ * "manoeuvre" with a key per output sample (translation, rotation; scale
+ * of the supports). exaggerate: factor on the base's motion as for the
+ * videos (0 = 1). 0 ok, -3 failure. */
+int cd_render_gltf(const cd_model *m, const cd_result *res, double exaggerate, unsigned char **out,
+                   size_t *len);
+
 /* ----------------------------------------------------------- reports */
 /* Natural frequencies of a run as cd_modes gave them (status CD_OK), or
  * its failure (status and message, written in the report). */

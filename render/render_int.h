@@ -56,9 +56,15 @@ enum {
   CD_PART_LINK = 16  /* + link index p */
 };
 
+/* What a shape moves with (the glTF nodes): link k (0 = the base), a
+ * load, a support (spring or leg from its pad to the base: stretches), or
+ * nothing (ground, pads, paths). */
+enum { CD_BODY_GROUND = -1, CD_BODY_LOAD = 1000, CD_BODY_SUPPORT = 2000 };
+
 typedef struct {
   int kind;         /* cd_shape_kind_t */
   int part;         /* CD_PART_* */
+  int body;         /* CD_BODY_* or the link index */
   double M[12];     /* placement (3x4, axes orthonormal) */
   double size[3];   /* m, meaning per kind */
   double width;     /* spring wire radius (m) or polyline width (px) */
@@ -92,6 +98,7 @@ typedef struct {
   char title[160], subtitle[200], corner[64];
   int legend; /* draw a legend of the labelled paths */
   int fast;   /* drawn without anti-aliasing (the frames of videos) */
+  int body;   /* body of the shapes being added (CD_BODY_*) */
   int oom;    /* an allocation failed */
 } cd_scene;
 

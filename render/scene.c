@@ -146,6 +146,7 @@ static cd_shape *push(cd_scene *s, int kind, int part, const double rgb[3], floa
   }
   cd_shape *h = &s->sh[s->nsh++];
   memset(h, 0, sizeof *h);
+  h->body = s->body;
   h->kind = kind;
   h->part = part;
   for (int i = 0; i < 3; i++) h->color[i] = (float)rgb[i];
@@ -293,9 +294,12 @@ static void add_base(cd_scene *s, const cd_pose *p) {
     }
     double pad = 0.06, bot[3] = {foot0[0], foot0[1], gz + pad};
     double padlo[3] = {foot0[0], foot0[1], gz};
+    s->body = CD_BODY_GROUND; /* the pads stay where they stood */
     add_cyl(s, CD_PART_SUPPORT, COL_PAD, p->alpha, padlo, bot, 0.28, xh);
+    s->body = CD_BODY_SUPPORT + k; /* pad to base: stretches */
     if (sp->support == CD_SUPPORT_RIGID) {
       add_cyl(s, CD_PART_SUPPORT, COL_PAD, p->alpha, bot, top, 0.08, xh);
+      s->body = 0;
       continue;
     }
     double L = top[2] - bot[2];
@@ -459,15 +463,21 @@ static void add_link(cd_scene *s, const cd_pose *p, int k) {
 
 /* Base, supports, links and loads of the crane at pose p. */
 void cd_scene_add_crane(cd_scene *s, const cd_pose *p) {
+  s->body = 0;
   add_base(s, p);
-  for (int k = 1; k < p->spec->nlink; k++) add_link(s, p, k);
+  for (int k = 1; k < p->spec->nlink; k++) {
+    s->body = k;
+    add_link(s, p, k);
+  }
   for (int i = 0; i < p->spec->nload; i++) {
+    s->body = CD_BODY_LOAD + i;
     const cd_load_spec *l = &p->spec->load[i];
     if (l->point < 0 || l->point >= p->spec->npoint || l->mass <= 0) continue;
     /* a lump of rock (2500 kg/m^3) of the load's mass */
     double r = clampd(cbrt(3 * l->mass / (4 * M_PI * 2500.0)), 0.05, 1.5);
     add_sphere(s, CD_PART_LOAD, COL_LOAD, p->alpha, p->points + 3 * l->point, r);
   }
+  s->body = CD_BODY_GROUND;
 }
 
 /* Path of a tracked point and its label (drawn over the picture by the
