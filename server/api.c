@@ -475,6 +475,7 @@ enum MHD_Result cd_api_dispatch(cd_req *rq) {
   case CD_ROUTE_REPORTS: return cd_api_reports(rq);
   case CD_ROUTE_ANIMATION: return cd_api_animation(rq);
   case CD_ROUTE_MODE_VIDEO: return cd_api_mode_video(rq);
+  case CD_ROUTE_SCENE: return cd_api_scene(rq);
   default: return cd_http_problem(rq, 404, "not-found", "Not Found", "no such route", NULL, NULL);
   }
 }

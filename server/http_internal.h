@@ -63,6 +63,7 @@ enum MHD_Result cd_api_mode_image(cd_req *rq);
 enum MHD_Result cd_api_reports(cd_req *rq);
 enum MHD_Result cd_api_animation(cd_req *rq);  /* media.c */
 enum MHD_Result cd_api_mode_video(cd_req *rq); /* media.c */
+enum MHD_Result cd_api_scene(cd_req *rq);      /* media.c */
 /* Adds "videos" (url, state, frames done, frames of each) to the status
  * document (a cJSON object) of s. */
 void cd_media_status(cd_sim *s, void *cjson);

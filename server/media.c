@@ -1,6 +1,7 @@
 /* The video routes: the manoeuvre as H.264 MP4 or VP9 WebM
- * (GET /api/v1/simulations/{id}/animation.mp4|.webm) and the looping clip
- * of a mode (GET /api/v1/simulations/{id}/modes/{k}.mp4|.webm). Options
+ * (GET /api/v1/simulations/{id}/animation.mp4|.webm), the looping clip
+ * of a mode (GET /api/v1/simulations/{id}/modes/{k}.mp4|.webm), and the
+ * animated 3D scene as glTF binary (GET .../scene.glb?exaggerate=K). Options
  * come in the query (cd_video_opt: fps, size, view, azimuth, elevation,
  * distance, speed, exaggerate, forces, trail). A video is drawn once per
  * set of options by a worker, with progress (frames done / frames), and
@@ -17,13 +18,13 @@
 
 /* Videos kept per entry (each set of options is one): beyond that a new
  * set is refused (503) rather than a kept one dropped while it is sent. */
-enum { MAX_VIDEOS = 16 };
+enum { MAX_VIDEOS = 16, RUN_VIDEO = -1, SCENE_GLB = -2 };
 
 typedef struct video {
   char key[256]; /* kind, format and the resolved options */
   char url[320]; /* path and query as asked first (for the status) */
   cd_video_opts o;
-  int mode; /* -1: the run; k >= 0: clip of mode k */
+  int mode; /* RUN_VIDEO, SCENE_GLB, or k >= 0: clip of mode k */
   unsigned char *buf;
   size_t len;
   int pending, failed, limit; /* (mu) */
@@ -62,6 +63,7 @@ static media *media_of(cd_sim *s) {
 typedef struct {
   cd_video_opts *o;
   cd_errors *errs;
+  int glb; /* scene.glb: exaggerate only */
 } opt_ctx;
 
 /* Query keys that are not video options. */
@@ -75,6 +77,10 @@ static enum MHD_Result one_opt(void *cls, enum MHD_ValueKind kind, const char *k
   char err[200], path[96];
   if (not_an_option(key)) return MHD_YES;
   snprintf(path, sizeof path, "query.%.80s", key);
+  if (c->glb && strcmp(key, "exaggerate")) {
+    cd_errors_add(c->errs, path, "unknown option (scene.glb takes exaggerate)");
+    return MHD_YES;
+  }
   int rc = cd_video_opt(c->o, key, value, err, sizeof err);
   if (rc == -1)
     cd_errors_add(c->errs, path,
@@ -127,14 +133,16 @@ static void video_job(void *arg, cd_renderer **r, const int size[2]) {
   cd_sim *s = a->s;
   video *v = a->v;
   v->t0 = cd_clock_s();
-  if (!*r) *r = cd_render_new();
+  if (!*r && v->mode != SCENE_GLB) *r = cd_render_new();
   unsigned char *out = NULL;
   size_t len = 0;
   int rc = CD_RENDER_EFAIL;
   cd_video_opts o = v->o;
   o.progress = on_frame;
   o.ctx = v;
-  if (*r && v->mode < 0) {
+  if (v->mode == SCENE_GLB) { /* no GL needed */
+    rc = cd_render_gltf(s->model, &s->res, o.exaggerate, &out, &len);
+  } else if (*r && v->mode == RUN_VIDEO) {
     rc = cd_render_video(*r, s->model, &s->res, &o, &out, &len);
   } else if (*r) {
     double full[CD_MAX_COORDS + 6], freq = 0;
@@ -174,16 +182,18 @@ static enum MHD_Result progress_doc(cd_req *rq, cd_sim *s, video *v) {
 }
 
 /* Serves the video of rq->sim for the options of the query, drawing it
- * first (mode < 0: the run; else the clip of mode `mode`). */
+ * first (RUN_VIDEO, SCENE_GLB: the 3D scene, or the clip of mode `mode`). */
 static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
   cd_sim *s = rq->sim;
   cd_video_opts o = {0};
   cd_errors errs;
   cd_errors_init(&errs);
-  opt_ctx c = {&o, &errs};
+  opt_ctx c = {&o, &errs, mode == SCENE_GLB};
   MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, one_opt, &c);
   o.webm = webm;
-  int nf = mode < 0 ? cd_video_frame_count(&s->res, &o) : cd_video_mode_frame_count(&o);
+  int nf = mode == RUN_VIDEO   ? cd_video_frame_count(&s->res, &o)
+           : mode == SCENE_GLB ? 1
+                               : cd_video_mode_frame_count(&o);
   if (errs.n == 0 && nf < 1)
     cd_errors_add(&errs, "query",
                   "the video would have more than 20000 frames (lower fps or raise speed)");
@@ -202,7 +212,9 @@ static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
   if (o.exaggerate == 0) o.exaggerate = 1;
   char query[200], key[256];
   video_query(&o, query, sizeof query);
-  snprintf(key, sizeof key, "%d|%s|%s", mode, webm ? "webm" : "mp4", query);
+  if (mode == SCENE_GLB) snprintf(query, sizeof query, "exaggerate=%.17g", o.exaggerate);
+  const char *ext = mode == SCENE_GLB ? "glb" : webm ? "webm" : "mp4";
+  snprintf(key, sizeof key, "%d|%s|%s", mode, ext, query);
   int async = cd_http_flag(rq, "async");
   pthread_mutex_lock(&s->mu);
   media *md = media_of(s);
@@ -227,12 +239,13 @@ static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
     v->mode = mode;
     v->max_wall = rq->srv->cfg.max_wall;
     atomic_store(&v->total, nf);
-    if (mode < 0)
-      snprintf(v->url, sizeof v->url, API "/simulations/%s/animation.%s?%s", s->id,
-               webm ? "webm" : "mp4", query);
+    if (mode == SCENE_GLB)
+      snprintf(v->url, sizeof v->url, API "/simulations/%s/scene.glb?%s", s->id, query);
+    else if (mode == RUN_VIDEO)
+      snprintf(v->url, sizeof v->url, API "/simulations/%s/animation.%s?%s", s->id, ext, query);
     else
-      snprintf(v->url, sizeof v->url, API "/simulations/%s/modes/%d.%s?%s", s->id, mode + 1,
-               webm ? "webm" : "mp4", query);
+      snprintf(v->url, sizeof v->url, API "/simulations/%s/modes/%d.%s?%s", s->id, mode + 1, ext,
+               query);
     v->next = md->list;
     md->list = v;
     md->n++;
@@ -242,7 +255,10 @@ static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
   for (;;) {
     if (v->buf) {
       pthread_mutex_unlock(&s->mu);
-      return cd_http_send_kept(rq, 200, s, v->buf, v->len, webm ? "video/webm" : "video/mp4",
+      return cd_http_send_kept(rq, 200, s, v->buf, v->len,
+                               mode == SCENE_GLB ? "model/gltf-binary"
+                               : webm            ? "video/webm"
+                                                 : "video/mp4",
                                (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL,
                                                      "private, max-age=3600", MHD_HTTP_HEADER_ETAG,
                                                      etag, NULL});
@@ -302,7 +318,17 @@ enum MHD_Result cd_api_animation(cd_req *rq) {
   if (rq->sim->res.n == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found", "the run has no samples to draw",
                            NULL, NULL);
-  return serve(rq, -1, is_webm(rq));
+  return serve(rq, RUN_VIDEO, is_webm(rq));
+}
+
+/* GET /api/v1/simulations/{id}/scene.glb */
+enum MHD_Result cd_api_scene(cd_req *rq) {
+  enum MHD_Result ret;
+  if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
+  if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
+  if (rq->sim->res.n == 0)
+    return cd_http_problem(rq, 404, "not-found", "Not Found", "the run has no samples", NULL, NULL);
+  return serve(rq, SCENE_GLB, 0);
 }
 
 /* GET /api/v1/simulations/{id}/modes/{k}.mp4 and .webm */

@@ -24,7 +24,7 @@ static const char *const route_names[CD_NROUTE] = {
     "health",    "examples",    "example",       "validate", "simulations", "simulation",
     "image",     "csv",         "openapi",       "metrics",  "static",      "studies",
     "study",     "study_image", "study_variant", "modes",    "mode_image",  "reports",
-    "animation", "mode_video",  "none"};
+    "animation", "mode_video",  "scene",         "none"};
 
 /* Zeroed counters. */
 cd_metrics *cd_metrics_new(void) { return calloc(1, sizeof(cd_metrics)); }

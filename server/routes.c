@@ -19,6 +19,7 @@ static const cd_route routes[] = {
     {"/api/v1/simulations/{id}/modes/{k}.webm", CD_M_GET | CD_M_HEAD, CD_ROUTE_MODE_VIDEO, 1, 0},
     {"/api/v1/simulations/{id}/animation.mp4", CD_M_GET | CD_M_HEAD, CD_ROUTE_ANIMATION, 1, 0},
     {"/api/v1/simulations/{id}/animation.webm", CD_M_GET | CD_M_HEAD, CD_ROUTE_ANIMATION, 1, 0},
+    {"/api/v1/simulations/{id}/scene.glb", CD_M_GET | CD_M_HEAD, CD_ROUTE_SCENE, 1, 0},
     {"/api/v1/studies", CD_M_POST, CD_ROUTE_STUDIES, 1, 0},
     {"/api/v1/studies/{id}", CD_M_GET | CD_M_HEAD, CD_ROUTE_STUDY, 1, 0},
     {"/api/v1/studies/{id}/images/{name}.png", CD_M_GET | CD_M_HEAD, CD_ROUTE_STUDY_IMAGE, 1, 0},
