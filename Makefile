@@ -25,7 +25,7 @@ ifdef FUZZ
 endif
 
 PKG_ENGINE := libcjson
-PKG_RENDER := osmesa glu libpng cairo libavcodec libavformat libavutil libswscale
+PKG_RENDER := osmesa glu libpng cairo freetype2 libavcodec libavformat libavutil libswscale
 PKG_SERVER := libmicrohttpd
 pc = $(shell pkg-config --cflags $(1) 2>/dev/null)
 pl = $(shell pkg-config --libs $(1) 2>/dev/null)

@@ -10,8 +10,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define FONT "DejaVu Sans"
-
 /* Dash pattern of a line style (0 solid .. 3 dash-dot), scaled by sc. */
 static void set_dash(cairo_t *cr, int style, double sc) {
   double d[4];
@@ -150,10 +148,10 @@ static void draw_panel(cairo_t *cr, const cd_figure *f, const cd_panel *p, doubl
   cairo_rotate(cr, -M_PI / 2);
   text_at(cr, p->ylabel, 0, 0, 0.5, 0);
   cairo_restore(cr);
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
+  cd_font(cr, 1);
   cairo_set_font_size(cr, 13.5 * sc);
   text_at(cr, p->title, left, top - 8 * sc, 0, 1);
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cd_font(cr, 0);
   /* series, clipped to the plot area */
   cairo_save(cr);
   cairo_rectangle(cr, left, top, w, h);
@@ -250,11 +248,11 @@ int cd_chart_draw(void *crv, const cd_figure *f, int width, int height, cd_panel
   double sc = fmax(0.55, fmin(width / 1200.0, height / 800.0));
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
+  cd_font(cr, 1);
   cairo_set_font_size(cr, 18 * sc);
   cairo_set_source_rgb(cr, 0.05, 0.05, 0.05);
   text_at(cr, f->title, width / 2.0, 12 * sc, 0.5, 0);
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cd_font(cr, 0);
   double top = 40 * sc;
   if (f->note[0]) {
     cairo_set_font_size(cr, 11.5 * sc);

@@ -7,8 +7,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#define FONT "DejaVu Sans"
-
 /* Text with its left edge at x and its vertical centre at y. */
 static void text_left(cairo_t *cr, const char *s, double x, double y) {
   cairo_text_extents_t e;
@@ -124,7 +122,7 @@ static void labels(cairo_t *cr, const cd_scene *s, double sc) {
     box[nb][0] = x - m, box[nb][1] = y - m, box[nb][2] = x + m, box[nb][3] = y + m;
     nb++;
   }
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
+  cd_font(cr, 1);
   cairo_set_font_size(cr, 15 * sc);
   for (int i = 0; i < s->nlab && nb < (int)(sizeof box / sizeof box[0]); i++) {
     double x, y;
@@ -179,20 +177,20 @@ void *cd_overlay_scene(const cd_scene *s, const unsigned char *rgba, void *reuse
   double sc = fmax(0.5, fmin(w / 1280.0, h / 960.0));
   static const double ink[3] = {0.08, 0.08, 0.08}, grey[3] = {0.35, 0.35, 0.35};
   /* title block and time on white backdrops, readable over the ground */
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
+  cd_font(cr, 1);
   cairo_set_font_size(cr, 24 * sc);
   double tw = advance(cr, s->title);
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cd_font(cr, 0);
   cairo_set_font_size(cr, 14 * sc);
   tw = fmax(tw, advance(cr, s->subtitle));
   backdrop(cr, 12 * sc, 10 * sc, tw + 20 * sc, 62 * sc);
   cairo_set_font_size(cr, 20 * sc);
   backdrop(cr, 12 * sc, h - 44 * sc, advance(cr, s->corner) + 20 * sc, 32 * sc);
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
+  cd_font(cr, 1);
   cairo_set_font_size(cr, 24 * sc);
   cairo_set_source_rgb(cr, ink[0], ink[1], ink[2]);
   text_left(cr, s->title, 22 * sc, 30 * sc);
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cd_font(cr, 0);
   cairo_set_font_size(cr, 14 * sc);
   cairo_set_source_rgb(cr, grey[0], grey[1], grey[2]);
   text_left(cr, s->subtitle, 22 * sc, 60 * sc);
@@ -216,7 +214,7 @@ void *cd_overlay_scene(const cd_scene *s, const unsigned char *rgba, void *reuse
   labels(cr, s, sc);
   /* legend: paths, start and end markers (top right) */
   if (s->legend && s->nlab > 0) {
-    cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cd_font(cr, 0);
     cairo_set_font_size(cr, 14 * sc);
     double tw = 0;
     for (int i = 0; i < s->nlab; i++) {
@@ -268,8 +266,7 @@ void cd_text_warm_up(void) {
   cairo_surface_t *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, 64, 64);
   cairo_t *cr = cairo_create(s);
   for (int bold = 0; bold < 2; bold++) {
-    cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL,
-                           bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
+    cd_font(cr, bold);
     cairo_set_font_size(cr, 14);
     cairo_move_to(cr, 2, 30);
     cairo_show_text(cr, "0123456789 t = s [kN m] -.,()");

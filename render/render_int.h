@@ -358,6 +358,13 @@ int cd_figure_build(cd_figure *f, const char *name, const cd_spec *const *specs,
                     const cd_result *const *res, const char *const *labels, int nruns,
                     double **scratch);
 
+/* -------------------------------------------------------------- font */
+/* Sets the project's font, DejaVu Sans (bold: DejaVu Sans Bold) loaded
+ * from its file, on a cairo_t (font.c); never fontconfig's choice. */
+void cd_font(void *cairo, int bold);
+/* 1 if both font files were found. */
+int cd_font_loaded(void);
+
 /* ----------------------------------------------------------- renderer */
 struct cd_renderer {
   cd_gl *gl;

@@ -15,7 +15,6 @@
 static const double PW = 595.276, PH = 841.890;
 static const double ML = 62, MR = 62, MT = 66, MB = 66;
 #define TW (PW - ML - MR)
-static const char *const FONT = "DejaVu Sans";
 static const double BODY = 9.5, LEAD = 13.2;
 static const double INK[3] = {0.10, 0.10, 0.12}, BLUE[3] = {0.09, 0.24, 0.45};
 static const double GREY[3] = {0.42, 0.42, 0.45};
@@ -32,8 +31,7 @@ typedef struct {
 
 /* Sets font, size and weight. */
 static void font(cairo_t *cr, double size, int bold) {
-  cairo_select_font_face(cr, FONT, CAIRO_FONT_SLANT_NORMAL,
-                         bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
+  cd_font(cr, bold);
   cairo_set_font_size(cr, size);
 }
 
