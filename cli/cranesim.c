@@ -4,14 +4,16 @@
  *   cranesim modes [SPEC.json]
  *   cranesim study STUDY.json [-o out.json] [-j threads]
  *   cranesim report [SPEC.json | --study STUDY.json] -o report.pdf [--format html]
- *   cranesim animate [SPEC.json] -o run.mp4|.webm [--fps N --size WxH --view V ...]
+ *   cranesim animate [SPEC.json] -o run.mp4|.webm|.glb [--fps N --size WxH --view V ...]
  *   cranesim example
  * Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed. */
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "cranedyn.h"
@@ -22,21 +24,58 @@ static void usage(FILE *f);
 void cli_usage(void) { usage(stderr); }
 
 static void usage(FILE *f) {
-  fputs(
-      "usage: cranesim run [SPEC.json] [-o result.json] [--csv result.csv] [--pretty]\n"
-      "       cranesim validate SPEC.json\n"
-      "       cranesim modes [SPEC.json]\n"
-      "       cranesim study STUDY.json|rigid-vs-flexible|stiffness-by-fixing-point [-o "
-      "out.json] [-j threads]\n"
-      "       cranesim report [SPEC.json | --study STUDY.json|NAME] -o report.pdf|.html "
-      "[--format pdf|html] [-j threads]\n"
-      "       cranesim animate [SPEC.json] -o run.mp4|run.webm [--fps N] [--size WxH] [--view V]\n"
-      "         [--speed X] [--exaggerate K] [--forces] [--trail] [--mode K] (see cranesim "
-      "animate -h)\n"
-      "       cranesim example\n"
-      "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
-      "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
-      f);
+  fputs("usage: cranesim run [SPEC.json] [-o result.json] [--csv result.csv] [--pretty]\n"
+        "       cranesim validate SPEC.json\n"
+        "       cranesim modes [SPEC.json]\n"
+        "       cranesim study STUDY.json|rigid-vs-flexible|stiffness-by-fixing-point [-o "
+        "out.json] [-j threads]\n"
+        "       cranesim report [SPEC.json | --study STUDY.json|NAME] -o report.pdf|.html "
+        "[--format pdf|html] [-j threads]\n"
+        "       cranesim animate [SPEC.json] -o run.mp4|run.webm|scene.glb [--fps N] [--size WxH]\n"
+        "         [--view V] [--speed X] [--exaggerate K] [--forces] [--trail] [--mode K]\n"
+        "         (cranesim animate --help lists them)\n"
+        "       cranesim example\n"
+        "Options (--name=VALUE or --name VALUE):\n"
+        "  -o, --output FILE  where the result, comparison or report goes (default: standard\n"
+        "                     output; report: required)\n"
+        "  --csv FILE         run: also the series as CSV (default: none)\n"
+        "  --pretty           run: indented JSON (default: compact)\n"
+        "  -j, --jobs N       study, report --study: threads (default: one per core)\n"
+        "  --study STUDY      report: of a study (a file, '-' or a built-in name) instead of a\n"
+        "                     spec (default: a spec)\n"
+        "  --format pdf|html  report: the format (default: from the output's extension, else pdf)\n"
+        "  -h, --help         this text\n"
+        "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
+        "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
+        f);
+}
+
+int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg, cli_opts *o) {
+  static const struct option all[] = {{"output", required_argument, NULL, 'o'},
+                                      {"csv", required_argument, NULL, 'c'},
+                                      {"pretty", no_argument, NULL, 'p'},
+                                      {"jobs", required_argument, NULL, 'j'},
+                                      {"study", required_argument, NULL, 's'},
+                                      {"format", required_argument, NULL, 'f'},
+                                      {0, 0, 0, 0}};
+  memset(o, 0, sizeof *o);
+  o->threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
+  optind = 0; /* a fresh scan */
+  for (int k; (k = getopt_long(argc + 1, argv - 1, "o:j:", all, NULL)) != -1;) {
+    if (k == '?' || !strchr(allowed, k)) return usage(stderr), EXIT_USAGE;
+    switch (k) {
+    case 'o': o->out = optarg; break;
+    case 'c': o->csv = optarg; break;
+    case 'p': o->pretty = 1; break;
+    case 'j': o->threads = atoi(optarg); break;
+    case 's': o->study = optarg; break;
+    default: o->format = optarg; break;
+    }
+  }
+  o->arg = argv - 1 + optind; /* GNU getopt puts the positional ones last */
+  o->narg = argc + 1 - optind;
+  if (o->narg < minarg || o->narg > maxarg) return usage(stderr), EXIT_USAGE;
+  return 0;
 }
 
 /* Writes len bytes to path (or stdout for NULL / "-"); 0 ok. */
@@ -107,21 +146,10 @@ int cli_load_model(const char *path, cd_model **m) {
 }
 
 static int cmd_run(int argc, char **argv) {
-  const char *spec_path = NULL, *out = NULL, *csv = NULL;
-  int pretty = 0;
-  for (int i = 0; i < argc; i++) {
-    if (!strcmp(argv[i], "-o") && i + 1 < argc)
-      out = argv[++i];
-    else if (!strcmp(argv[i], "--csv") && i + 1 < argc)
-      csv = argv[++i];
-    else if (!strcmp(argv[i], "--pretty"))
-      pretty = 1;
-    else if ((argv[i][0] == '-' && argv[i][1]) || spec_path) {
-      usage(stderr);
-      return EXIT_USAGE;
-    } else
-      spec_path = argv[i];
-  }
+  cli_opts op;
+  if (cli_parse(argc, argv, "ocp", 0, 1, &op)) return EXIT_USAGE;
+  const char *spec_path = op.narg ? op.arg[0] : NULL, *out = op.out, *csv = op.csv;
+  const int pretty = op.pretty;
   cd_model *m;
   int rc = cli_load_model(spec_path, &m);
   if (rc) return rc;
@@ -155,17 +183,16 @@ static int cmd_run(int argc, char **argv) {
 }
 
 static int cmd_validate(int argc, char **argv) {
-  if (argc != 1) {
-    usage(stderr);
-    return EXIT_USAGE;
-  }
+  cli_opts op;
+  if (cli_parse(argc, argv, "", 1, 1, &op)) return EXIT_USAGE;
+  const char *path = op.arg[0];
   cd_model *m;
-  const int rc = cli_load_model(argv[0], &m);
+  const int rc = cli_load_model(path, &m);
   if (rc) return rc;
   const cd_spec *ms = cd_model_spec(m);
   int drives = 0;
   for (int p = 1; p < ms->nlink; p++) drives += ms->link[p].driven;
-  printf("%s: valid (%d coordinates, %d drives, spec sha256 %s)\n", argv[0], cd_model_ncoord(m),
+  printf("%s: valid (%d coordinates, %d drives, spec sha256 %s)\n", path, cd_model_ncoord(m),
          drives, ms->hash_hex);
   cd_model_free(m);
   return 0;
@@ -173,7 +200,9 @@ static int cmd_validate(int argc, char **argv) {
 
 static int cmd_modes(int argc, char **argv) {
   cd_model *m;
-  int rc = cli_load_model(argc > 0 ? argv[0] : NULL, &m);
+  cli_opts op;
+  if (cli_parse(argc, argv, "", 0, 1, &op)) return EXIT_USAGE;
+  int rc = cli_load_model(op.narg ? op.arg[0] : NULL, &m);
   if (rc) return rc;
   cd_data *d = cd_data_new(m);
   int n = 0, coord[CD_MAX_COORDS];
@@ -195,6 +224,29 @@ static int cmd_modes(int argc, char **argv) {
   return rc;
 }
 
+#ifndef CD_CLI_FULL
+/* The commands that draw (report, animate) are in cranesim-full beside this
+ * program, which links the renderer: cranesim links the engine alone, so
+ * that run, validate, modes and study start without loading OSMesa's and
+ * cairo's libraries (tens of milliseconds of dynamic linking). Replaces
+ * this process by cranesim-full with the same arguments. */
+static int exec_full(char **argv) {
+  char path[4096];
+  const ssize_t n = readlink("/proc/self/exe", path, sizeof path - 32);
+  if (n <= 0) {
+    fprintf(stderr, "cranesim: cannot find this program's folder: %s\n", strerror(errno));
+    return EXIT_USAGE;
+  }
+  path[n] = 0;
+  char *slash = strrchr(path, '/');
+  strcpy(slash ? slash + 1 : path, "cranesim-full");
+  execv(path, argv);
+  fprintf(stderr, "cranesim: %s needs %s (the commands that draw): %s\n", argv[1], path,
+          strerror(errno));
+  return EXIT_USAGE;
+}
+#endif
+
 int main(int argc, char **argv) {
   if (argc < 2 || !strcmp(argv[1], "-h") || !strcmp(argv[1], "--help")) {
     usage(argc < 2 ? stderr : stdout);
@@ -208,8 +260,12 @@ int main(int argc, char **argv) {
   if (!strcmp(argv[1], "validate")) return cmd_validate(argc - 2, argv + 2);
   if (!strcmp(argv[1], "modes")) return cmd_modes(argc - 2, argv + 2);
   if (!strcmp(argv[1], "study")) return cli_study(argc - 2, argv + 2);
+#ifdef CD_CLI_FULL
   if (!strcmp(argv[1], "report")) return cli_report(argc - 2, argv + 2);
   if (!strcmp(argv[1], "animate")) return cli_animate(argc - 2, argv + 2);
+#else
+  if (!strcmp(argv[1], "report") || !strcmp(argv[1], "animate")) return exec_full(argv);
+#endif
   if (!strcmp(argv[1], "example")) {
     fputs(cd_reference_spec_json(), stdout);
     return 0;

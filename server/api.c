@@ -366,12 +366,7 @@ static enum MHD_Result csv(cd_req *rq) {
 static enum MHD_Result openapi(cd_req *rq) {
   size_t len = 0;
   const char *doc = cd_openapi_json(&len);
-  struct MHD_Response *r =
-      MHD_create_response_from_buffer(len, (void *)doc, MHD_RESPMEM_PERSISTENT);
-  if (!r) return MHD_NO;
-  MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
-  MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-  return cd_http_send(rq, 200, r);
+  return cd_http_static_doc(rq, doc, len, "application/json");
 }
 
 /* GET /metrics */
@@ -476,6 +471,7 @@ enum MHD_Result cd_api_dispatch(cd_req *rq) {
   case CD_ROUTE_ANIMATION: return cd_api_animation(rq);
   case CD_ROUTE_MODE_VIDEO: return cd_api_mode_video(rq);
   case CD_ROUTE_SCENE: return cd_api_scene(rq);
+  case CD_ROUTE_SCHEMA: return cd_api_schema(rq);
   default: return cd_http_problem(rq, 404, "not-found", "Not Found", "no such route", NULL, NULL);
   }
 }
