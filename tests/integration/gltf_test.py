@@ -7,10 +7,12 @@ import os
 import struct
 import subprocess
 
+import openapi_check  # noqa: E402
 from server_lib import CLI, OUT, ROOT, Checks, Server, short_spec
 
 C = Checks()
 ok = C.check
+OPENAPI = openapi_check.install(C)  # every answer against server/openapi.json
 VALIDATE = os.path.join(ROOT, "tests", "gltf", "validate.mjs")
 
 

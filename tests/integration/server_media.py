@@ -7,10 +7,12 @@ import json
 import struct
 import time
 
+import openapi_check  # noqa: E402
 from server_lib import Checks, Server, short_spec
 
 C = Checks()
 ok = C.check
+OPENAPI = openapi_check.install(C)  # every answer against server/openapi.json
 
 
 def boxes(b, start=0, end=None):
