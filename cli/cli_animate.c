@@ -2,6 +2,7 @@
  * (H.264 MP4 or VP9 WebM), the looping clip of one natural mode, or the
  * animated 3D scene as glTF binary (-o NAME.glb, --exaggerate only). The
  * options are the service's query options (cd_video_opt). */
+#include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -12,10 +13,20 @@
 enum { EXIT_USAGE = 1, EXIT_SPEC = 2, EXIT_SIM = 3 };
 
 static const char USAGE[] =
-    "usage: cranesim animate [SPEC.json] -o run.mp4|run.webm|scene.glb [--fps N] [--size WxH]\n"
-    "         [--view iso|side|front|top|AZ,EL[,DIST]] [--azimuth DEG] [--elevation DEG]\n"
-    "         [--distance M] [--speed X] [--exaggerate K] [--forces] [--trail]\n"
-    "         [--format mp4|webm] [--mode K]\n";
+    "usage: cranesim animate [SPEC.json] -o run.mp4|run.webm|scene.glb [options]\n"
+    "Options (--name=VALUE or --name VALUE), as the service's query:\n"
+    "  -o, --output FILE   the video (.mp4 H.264, .webm VP9) or 3D scene (.glb); required\n"
+    "  --fps N             frames per second of playback, 1..60 (default 25)\n"
+    "  --size WxH          even numbers up to 1920x1080 (default 960x720)\n"
+    "  --view V            iso, side, front, top or AZ,EL[,DIST] (degrees, metres; default iso)\n"
+    "  --azimuth DEG, --elevation DEG, --distance M   the camera piece by piece\n"
+    "  --speed X           playback rate, 0.05..20 (default 1)\n"
+    "  --exaggerate K      the base's motion from its initial pose times K (default 1)\n"
+    "  --forces            support force arrows, the static load a fixed length\n"
+    "  --trail             the tracked points' paths up to each frame\n"
+    "  --format mp4|webm   the container (default: from the output's extension)\n"
+    "  --mode K            a looping clip of mode K (1 = the lowest) instead of the run\n"
+    "  -h, --help          this text\n";
 
 /* Prints "frames done / frames" on one line of standard error. */
 static int progress(void *ctx, int done, int total) {
@@ -31,42 +42,59 @@ static void format_from_name(cd_video_opts *o, const char *out, int explicit_for
   if (!explicit_format && dot && !strcmp(dot, ".webm")) o->webm = 1;
 }
 
+/* Long options: the video options by their cd_video_opt names. */
+static const struct option LONG[] = {{"output", required_argument, NULL, 'o'},
+                                     {"fps", required_argument, NULL, 1},
+                                     {"size", required_argument, NULL, 1},
+                                     {"view", required_argument, NULL, 1},
+                                     {"azimuth", required_argument, NULL, 1},
+                                     {"elevation", required_argument, NULL, 1},
+                                     {"distance", required_argument, NULL, 1},
+                                     {"speed", required_argument, NULL, 1},
+                                     {"exaggerate", required_argument, NULL, 1},
+                                     {"format", required_argument, NULL, 1},
+                                     {"forces", no_argument, NULL, 2},
+                                     {"trail", no_argument, NULL, 2},
+                                     {"mode", required_argument, NULL, 'm'},
+                                     {"help", no_argument, NULL, 'h'},
+                                     {0, 0, 0, 0}};
+
 int cli_animate(int argc, char **argv) {
   const char *spec = NULL, *out = NULL;
   int mode = 0, explicit_format = 0;
   cd_video_opts o = {0};
-  for (int i = 0; i < argc; i++) {
-    const char *a = argv[i];
+  optind = 0; /* a fresh scan; argv[-1] is the command's name */
+  for (int k, li = -1; (k = getopt_long(argc + 1, argv - 1, "o:h", LONG, &li)) != -1; li = -1) {
     char err[200];
-    if (!strcmp(a, "-o") && i + 1 < argc) {
-      out = argv[++i];
-    } else if (!strcmp(a, "--forces") || !strcmp(a, "--trail")) {
-      cd_video_opt(&o, a + 2, "1", err, sizeof err);
-    } else if (!strcmp(a, "--mode") && i + 1 < argc) {
-      mode = atoi(argv[++i]);
+    const char *name = li >= 0 ? LONG[li].name : "";
+    if (k == 'o') {
+      out = optarg;
+    } else if (k == 'h') {
+      fputs(USAGE, stdout);
+      return 0;
+    } else if (k == 'm') {
+      mode = atoi(optarg);
       if (mode < 1) {
         fprintf(stderr, "cranesim: --mode must be 1 or more (1 = the lowest)\n");
         return EXIT_USAGE;
       }
-    } else if (!strncmp(a, "--", 2) && a[2] && i + 1 < argc) {
-      int rc = cd_video_opt(&o, a + 2, argv[i + 1], err, sizeof err);
-      if (rc) {
-        fprintf(stderr, rc == -1 ? "cranesim: unknown option %s\n%s" : "cranesim: %s: %s\n", a,
-                rc == -1 ? USAGE : err);
+    } else if (k == 1 || k == 2) {
+      if (cd_video_opt(&o, name, k == 2 ? "1" : optarg, err, sizeof err)) {
+        fprintf(stderr, "cranesim: --%s: %s\n", name, err);
         return EXIT_USAGE;
       }
-      explicit_format |= !strcmp(a, "--format");
-      i++;
-    } else if (a[0] == '-' && a[1]) {
-      fputs(USAGE, stderr);
-      return EXIT_USAGE;
-    } else if (spec) {
-      fputs(USAGE, stderr);
-      return EXIT_USAGE;
+      explicit_format |= !strcmp(name, "format");
     } else {
-      spec = a;
+      fputs(USAGE, stderr);
+      return EXIT_USAGE;
     }
   }
+  int npos = argc + 1 - optind; /* GNU getopt puts the positional ones last */
+  if (npos > 1) {
+    fputs(USAGE, stderr);
+    return EXIT_USAGE;
+  }
+  if (npos == 1) spec = argv[optind - 1];
   if (!out) {
     fputs(USAGE, stderr);
     return EXIT_USAGE;

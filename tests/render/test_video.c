@@ -485,3 +485,49 @@ TEST(video_webm_is_vp9_and_mode_clips_loop) {
   }
   free(buf);
 }
+
+/* Pixels close to an RGB colour (lit or shaded: same hue, within 60). */
+static long count_near(const unsigned char *rgb, int w, int h, int r, int g, int b) {
+  long n = 0;
+  for (size_t i = 0; i < (size_t)w * h; i++) {
+    const unsigned char *p = rgb + 3 * i;
+    n += abs(p[0] - r) < 60 && abs(p[1] - g) < 40 && abs(p[2] - b) < 40 && p[0] > p[1] + 80;
+  }
+  return n;
+}
+
+TEST(video_frames_show_force_arrows_and_trails) {
+  const fx_run *run = short_reference();
+  cd_renderer *r = renderer();
+  if (!run || !r) return;
+  cd_run_view v;
+  cd_render_run_view(run->m, &run->res, &v);
+  v.exaggerate = 1;
+  double f[3], u[3];
+  cd_view_dirs("iso", f, u);
+  long red[2];
+  for (int on = 0; on < 2; on++) {
+    cd_anim_view av = {640, 480, {f[0], f[1], f[2]}, {u[0], u[1], u[2]}, "iso", 0, 1, on, on};
+    cd_anim a;
+    CHECK(cd_anim_init(&a, &r->scene, &v, &av) == 0);
+    CHECK(cd_anim_frame(&a, &r->scene, 1.5) == 0);
+    int arrows = 0, paths = 0;
+    for (int k = 0; k < r->scene.nsh; k++) {
+      arrows += r->scene.sh[k].part == CD_PART_FORCE && r->scene.sh[k].kind == CD_SH_CONE;
+      paths += r->scene.sh[k].kind == CD_SH_POLYLINE;
+    }
+    /* one arrow per support, one path per tracked point (up to t) */
+    CHECK_MSG(arrows == (on ? run->res.nsde : 0), "arrows %d", arrows);
+    CHECK_MSG(paths == (on ? run->res.npoint : 0), "paths %d", paths);
+    CHECK(on == 0 || (a.static_load > 0 && a.arrow_scale > 0));
+    CHECK(cd_render_scene_pic(r, &r->scene) == 0);
+    unsigned char *rgb = pic_rgb(r, 640, 480);
+    if (rgb && on) dump_rgb("video-forces-trail.png", rgb, 640, 480);
+    red[on] = rgb ? count_near(rgb, 640, 480, 204, 26, 31) : -1;
+    free(rgb);
+    cd_anim_free(&a);
+  }
+  /* the arrows' red is on the picture only with forces (the grab's own red
+   * link is darker and bluer: counted in both) */
+  CHECK_MSG(red[1] > red[0] + 200, "red pixels %ld without, %ld with the arrows", red[0], red[1]);
+}
