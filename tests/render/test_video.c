@@ -260,16 +260,22 @@ static long band_diff(const unsigned char *a, const unsigned char *b, int w, int
   return n;
 }
 
+/* The run view of run (not exaggerated) and a 640 x 480 video view of it
+ * seen from `view`, with arrows and trails when on. */
+static cd_anim_view setup_640(const fx_run *run, const char *view, int on, cd_run_view *v) {
+  cd_render_run_view(run->m, &run->res, v);
+  v->exaggerate = 1;
+  double f[3], u[3];
+  cd_view_dirs(view, f, u);
+  return (cd_anim_view){640, 480, {f[0], f[1], f[2]}, {u[0], u[1], u[2]}, view, 0, 1, on, on};
+}
+
 TEST(video_frame_scenes_are_the_pictures_scenes) {
   const fx_run *run = short_reference();
   cd_renderer *r = renderer();
   if (!run || !r) return;
   cd_run_view v;
-  cd_render_run_view(run->m, &run->res, &v);
-  v.exaggerate = 1;
-  double f[3], u[3];
-  cd_view_dirs("side", f, u);
-  cd_anim_view av = {640, 480, {f[0], f[1], f[2]}, {u[0], u[1], u[2]}, "side", 0, 1, 0, 0};
+  cd_anim_view av = setup_640(run, "side", 0, &v);
   cd_anim a;
   CHECK(cd_anim_init(&a, &r->scene, &v, &av) == 0);
   static const char *names[2] = {"initial", "final"};
@@ -501,13 +507,9 @@ TEST(video_frames_show_force_arrows_and_trails) {
   cd_renderer *r = renderer();
   if (!run || !r) return;
   cd_run_view v;
-  cd_render_run_view(run->m, &run->res, &v);
-  v.exaggerate = 1;
-  double f[3], u[3];
-  cd_view_dirs("iso", f, u);
   long red[2];
   for (int on = 0; on < 2; on++) {
-    cd_anim_view av = {640, 480, {f[0], f[1], f[2]}, {u[0], u[1], u[2]}, "iso", 0, 1, on, on};
+    cd_anim_view av = setup_640(run, "iso", on, &v);
     cd_anim a;
     CHECK(cd_anim_init(&a, &r->scene, &v, &av) == 0);
     CHECK(cd_anim_frame(&a, &r->scene, 1.5) == 0);
