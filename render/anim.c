@@ -85,14 +85,14 @@ int cd_video_opt(cd_video_opts *o, const char *key, const char *value, char *err
     o->exaggerate = x == 0 ? 1e-300 : x; /* 0 means none: a rigid-looking base */
   } else if (!strcmp(key, "forces") || !strcmp(key, "trail")) {
     int on = value && (!strcmp(value, "1") || !strcmp(value, "true"));
-    if (!value || (!on && strcmp(value, "0") && strcmp(value, "false")))
+    if (!value || (!on && strcmp(value, "0") != 0 && strcmp(value, "false") != 0))
       return bad(err, errlen, key[0] == 'f' ? "forces must be 0 or 1" : "trail must be 0 or 1");
     if (key[0] == 'f')
       o->forces = on;
     else
       o->trail = on;
   } else if (!strcmp(key, "format")) {
-    if (!value || (strcmp(value, "mp4") && strcmp(value, "webm")))
+    if (!value || (strcmp(value, "mp4") != 0 && strcmp(value, "webm") != 0))
       return bad(err, errlen, "format must be mp4 or webm");
     o->webm = value[0] == 'w';
   } else {

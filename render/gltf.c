@@ -65,10 +65,15 @@ static int put_floats(glb *g, const float *f, int count, int comps, const char *
   return cJSON_GetArraySize(g->access) - 1;
 }
 
+/* Are two rgba colours equal? */
+static int same_color(const float a[4], const float b[4]) {
+  return a[0] == b[0] && a[1] == b[1] && a[2] == b[2] && a[3] == b[3];
+}
+
 /* Index of the material of colour c (made on first use). */
 static int material(glb *g, const float c[4]) {
   for (int i = 0; i < g->nmat; i++)
-    if (!memcmp(g->col[i], c, sizeof g->col[i])) return i;
+    if (same_color(g->col[i], c)) return i;
   if (g->nmat == MAX_MATS) return 0;
   memcpy(g->col[g->nmat], c, sizeof g->col[0]);
   cJSON *m = cJSON_CreateObject();
@@ -127,7 +132,7 @@ static int body_mesh(glb *g, cJSON *meshes, const cd_scene *s, int body, const d
                       : h0->body == body && h0->kind != CD_SH_GROUND;
     if (!mine || h0->kind == CD_SH_POLYLINE) continue;
     int seen = 0;
-    for (int i = 0; i < ndone; i++) seen |= !memcmp(done[i], h0->color, sizeof done[i]);
+    for (int i = 0; i < ndone; i++) seen |= same_color(done[i], h0->color);
     if (seen || ndone == MAX_MATS) continue;
     memcpy(done[ndone++], h0->color, sizeof done[0]);
     cd_buf pos = {0}, nrm = {0};
@@ -135,7 +140,7 @@ static int body_mesh(glb *g, cJSON *meshes, const cd_scene *s, int body, const d
       const cd_shape *h = &s->sh[j];
       int his = ground ? (h->kind == CD_SH_GROUND || h->body == CD_BODY_GROUND)
                        : h->body == body && h->kind != CD_SH_GROUND;
-      if (!his || memcmp(h->color, h0->color, sizeof h->color)) continue;
+      if (!his || !same_color(h->color, h0->color)) continue;
       cd_mesh m, tmp = {NULL, 0};
       double sc[3], M[12];
       memcpy(M, h->M, sizeof M);
@@ -288,8 +293,7 @@ static int container(glb *g, unsigned char **out, size_t *len) {
   }
   uint32_t hdr[5] = {0x46546C67u, 2, (uint32_t)total, (uint32_t)jp, 0x4E4F534Au};
   memcpy(o, hdr, sizeof hdr); /* little-endian host (x86-64, as the build) */
-  memcpy(o + 20, js, jl);
-  memset(o + 20 + jl, ' ', jp - jl);
+  for (size_t i = 0; i < jp; i++) o[20 + i] = i < jl ? (unsigned char)js[i] : ' '; /* padded */
   uint32_t bh[2] = {(uint32_t)g->bin.n, 0x004E4942u};
   memcpy(o + 20 + jp, bh, sizeof bh);
   memcpy(o + 28 + jp, g->bin.p, g->bin.n);

@@ -97,7 +97,7 @@ int cd_anim_init(cd_anim *a, cd_scene *scratch, const cd_run_view *v, const cd_a
     }
   }
   if (o->forces && res->nsde > 0 && res->sde && sp->support == CD_SUPPORT_FLEXIBLE) {
-    double F[3 * CD_MAX_SDES], sum = 0;
+    double F[3 * CD_MAX_SDES] = {0}, sum = 0;
     forces_at(a, 0, a->t0, F);
     for (int k = 0; k < res->nsde; k++)
       sum += sqrt(F[3 * k] * F[3 * k] + F[3 * k + 1] * F[3 * k + 1] + F[3 * k + 2] * F[3 * k + 2]);
@@ -142,7 +142,7 @@ int cd_anim_frame(cd_anim *a, cd_scene *s, double t) {
   }
   double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
   if (a->arrow_scale > 0) {
-    double F[3 * CD_MAX_SDES];
+    double F[3 * CD_MAX_SDES] = {0};
     forces_at(a, i, t, F);
     int first = s->nsh;
     for (int k = 0; k < res->nsde && k < sp->nsde; k++) {

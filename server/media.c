@@ -77,7 +77,7 @@ static enum MHD_Result one_opt(void *cls, enum MHD_ValueKind kind, const char *k
   char err[200], path[96];
   if (not_an_option(key)) return MHD_YES;
   snprintf(path, sizeof path, "query.%.80s", key);
-  if (c->glb && strcmp(key, "exaggerate")) {
+  if (c->glb && strcmp(key, "exaggerate") != 0) {
     cd_errors_add(c->errs, path, "unknown option (scene.glb takes exaggerate)");
     return MHD_YES;
   }
@@ -219,7 +219,7 @@ static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
   pthread_mutex_lock(&s->mu);
   media *md = media_of(s);
   video *v = md ? md->list : NULL;
-  while (v && strcmp(v->key, key)) v = v->next;
+  while (v && strcmp(v->key, key) != 0) v = v->next;
   if (!md || (!v && md->n >= MAX_VIDEOS)) {
     pthread_mutex_unlock(&s->mu);
     return cd_http_problem(rq, 503, "busy", "Service Unavailable",
