@@ -181,6 +181,55 @@ static enum MHD_Result progress_doc(cd_req *rq, cd_sim *s, video *v) {
   return cd_http_json(rq, 202, o);
 }
 
+/* A single byte range of a len-byte body from a Range header: 1 with
+ * [*a, *b] (inclusive), 0 when absent or not one "bytes=" range (the
+ * whole body is sent then, as RFC 9110 allows), -1 when unsatisfiable. */
+static int byte_range(const char *h, size_t len, size_t *a, size_t *b) {
+  if (!h || strncmp(h, "bytes=", 6) != 0 || strchr(h, ',')) return 0;
+  const char *p = h + 6;
+  char *end;
+  if (*p == '-') { /* the last N bytes */
+    unsigned long long n = strtoull(p + 1, &end, 10);
+    if (*end || end == p + 1) return 0;
+    if (n == 0 || len == 0) return -1;
+    *a = n >= len ? 0 : len - (size_t)n;
+    *b = len - 1;
+    return 1;
+  }
+  unsigned long long x = strtoull(p, &end, 10), y = len ? len - 1 : 0;
+  if (end == p || *end != '-') return 0;
+  if (end[1]) {
+    char *e2;
+    y = strtoull(end + 1, &e2, 10);
+    if (*e2 || y < x) return 0;
+  }
+  if (x >= len) return -1;
+  *a = (size_t)x;
+  *b = y >= len ? len - 1 : (size_t)y;
+  return 1;
+}
+
+/* Sends kept bytes whole (200) or the one range asked for (206; 416 when
+ * it lies beyond them), with Accept-Ranges. */
+static enum MHD_Result send_ranged(cd_req *rq, cd_sim *s, const unsigned char *buf, size_t len,
+                                   const char *type, const char *etag) {
+  size_t a = 0, b = 0;
+  char cr[96];
+  int r = byte_range(MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_RANGE),
+                     len, &a, &b);
+  if (r < 0) {
+    snprintf(cr, sizeof cr, "bytes */%zu", len);
+    return cd_http_problem(rq, 416, "range-not-satisfiable", "Range Not Satisfiable",
+                           "the range lies beyond the video's bytes", NULL, NULL);
+  }
+  snprintf(cr, sizeof cr, "bytes %zu-%zu/%zu", a, b, len);
+  return cd_http_send_kept(
+      rq, r ? 206 : 200, s, buf + a, r ? b - a + 1 : len, type,
+      (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL, "private, max-age=3600",
+                            MHD_HTTP_HEADER_ETAG, etag, "Accept-Ranges", "bytes",
+                            r ? MHD_HTTP_HEADER_CONTENT_RANGE : NULL, cr, NULL});
+}
+
 /* Serves the video of rq->sim for the options of the query, drawing it
  * first (RUN_VIDEO, SCENE_GLB: the 3D scene, or the clip of mode `mode`). */
 static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
@@ -255,13 +304,11 @@ static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
   for (;;) {
     if (v->buf) {
       pthread_mutex_unlock(&s->mu);
-      return cd_http_send_kept(rq, 200, s, v->buf, v->len,
-                               mode == SCENE_GLB ? "model/gltf-binary"
-                               : webm            ? "video/webm"
-                                                 : "video/mp4",
-                               (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL,
-                                                     "private, max-age=3600", MHD_HTTP_HEADER_ETAG,
-                                                     etag, NULL});
+      return send_ranged(rq, s, v->buf, v->len,
+                         mode == SCENE_GLB ? "model/gltf-binary"
+                         : webm            ? "video/webm"
+                                           : "video/mp4",
+                         etag);
     }
     if (v->failed) {
       pthread_mutex_unlock(&s->mu);
