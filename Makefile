@@ -27,7 +27,7 @@ endif
 
 PKG_ENGINE := libcjson
 PKG_RENDER := osmesa libpng cairo freetype2 libavcodec libavformat libavutil libswscale
-PKG_SERVER := libmicrohttpd
+PKG_SERVER := libmicrohttpd sqlite3 libpq
 pc = $(shell pkg-config --cflags $(1) 2>/dev/null)
 pl = $(shell pkg-config --libs $(1) 2>/dev/null)
 
@@ -82,7 +82,7 @@ all: $(CLI) $(CLI_FULL) $(if $(wildcard server/main.c),$(SERVERBIN))
 # libmicrohttpd; the CLI the engine's and the renderer's public headers.
 # A layer sees another's public headers only, through $(B)/include/<layer>/
 # (links to them alone). Tests and benches see their layer's internals.
-PUB_HEADERS := engine/cranedyn.h engine/cdutil.h render/cdrender.h
+PUB_HEADERS := engine/cranedyn.h engine/cdutil.h render/cdrender.h server/cdserver.h
 PUB_LINKS := $(PUB_HEADERS:%=$(B)/include/%)
 $(B)/include/%.h: %.h
 	@mkdir -p $(@D)
@@ -90,6 +90,7 @@ $(B)/include/%.h: %.h
 .SECONDARY: $(PUB_LINKS)
 PUB_ENGINE := -I$(B)/include/engine
 PUB_RENDER := -I$(B)/include/render $(PUB_ENGINE)
+PUB_SERVER := -I$(B)/include/server $(PUB_RENDER)
 LAYER_ENGINE := -Iengine $(call pc,$(PKG_ENGINE))
 LAYER_RENDER := -Irender $(PUB_ENGINE) $(call pc,$(PKG_ENGINE) $(PKG_RENDER))
 LAYER_SERVER := -Iserver $(PUB_RENDER) $(call pc,$(PKG_ENGINE) $(PKG_SERVER))
@@ -120,7 +121,7 @@ $(SRCLIST): FORCE
 # The engine's time-step loop is compiled with -O3 (measured ~10 % faster,
 # bitwise the same results: no fast-math, no -march); only with the default
 # OPT, so that OPT=-O0 or the sanitizer build keep their level.
-ENGINE_HOT := kinematics dynamics supports newmark sample simulate stability
+ENGINE_HOT := kinematics dynamics recursive supports evaluate newmark sample simulate stability
 ifeq ($(OPT)$(SANITIZE),-O2)
 $(ENGINE_HOT:%=$(B)/engine/%.o): CFLAGS_ALL += -O3
 endif
@@ -166,6 +167,9 @@ $(B)/cli/cranesim_full.o: cli/cranesim.c | $(PUB_LINKS)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CC    $< (full)")
 	$(Q)$(CC) $(CPPFLAGS_ALL) -DCD_CLI_FULL $(LAYER) $(CFLAGS_ALL) -c $< -o $@
+# cranesim worker (cli_worker.c) joins a fleet with the server layer's store
+# and pool: it sees the server's public header and cranesim-full links it
+$(B)/cli/cli_worker.o: LAYER = -Icli $(PUB_SERVER)
 $(CLI_FULL): $(B)/cli/cranesim_full.o $(filter-out $(B)/cli/cranesim.o,$(CLI_SRC:%.c=$(B)/%.o)) \
   $(LIB_SERVER) $(LIB_RENDER) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")
@@ -270,6 +274,9 @@ asan:
 	$(Q)$(MAKE) --no-print-directory SANITIZE=address,undefined OPT=-O1 test-bins-san
 	$(Q)for t in $(subst build/,build/san/,$(TEST_BINS)); do $$t || exit 1; done
 
+# make run keeps its jobs and results in var/cranedyn.db (git-ignored), so
+# they survive a restart; RUN_DATA= (empty) runs in memory only.
+RUN_DATA ?= var
 # make run installs only what building and running need (make test and
 # make deps install the test tools too); PORT= and BIND= choose the socket.
 PORT ?= 8080
@@ -277,7 +284,7 @@ BIND ?= 127.0.0.1
 run:
 	$(Q)bash scripts/install-deps.sh build runtime
 	$(Q)$(MAKE) --no-print-directory all
-	$(Q)./$(SERVERBIN) --bind $(BIND) --port $(PORT) --static static
+	$(Q)./$(SERVERBIN) --bind $(BIND) --port $(PORT) --static static $(if $(RUN_DATA),--data $(RUN_DATA))
 
 bench: all $(BENCH_ENGINE) $(RENDER_BENCH)
 	$(Q)bash bench/run.sh

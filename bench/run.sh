@@ -11,6 +11,14 @@ if [ -x build/bench/engine_bench ]; then
   args=(--runs "${BENCH_RUNS:-21}")
   [ -d build/bench/baseline ] && args+=(--check build/bench/baseline)
   build/bench/engine_bench "${args[@]}"
+  # instructions per step (callgrind, cd_simulate inclusive / steps): the
+  # figure of issue 14, independent of the machine's load; and the 64-link
+  # chain of the tests (cost per step linear in the links)
+  if command -v valgrind >/dev/null; then
+    echo "== engine instructions per step (callgrind; $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores)"
+    for v in reference rigid small; do bash bench/callgrind.sh "$v"; done
+    echo -n "chain-64   " && bash bench/callgrind.sh reference tests/engine/chain-64.json | cut -c12-
+  fi
 fi
 if [ -x build/bench/render_bench ]; then
   echo "== render (reference crane, default sizes, both cores)"
@@ -32,4 +40,10 @@ fi
 if [ -x build/crane-server ] && command -v wrk >/dev/null; then
   echo "== service (wrk on loopback, POST /api/v1/simulations of the reference crane)"
   bash bench/server_bench.sh "${BENCH_SECONDS:-10}"
+fi
+if [ -x build/crane-server ]; then
+  # the durable store: latency each backend adds, a fleet's throughput,
+  # jobs lost on kill -9, takeover time (a throwaway PostgreSQL in build/)
+  echo "== durable store (SQLite, PostgreSQL with fsync on; bench/store_bench.py)"
+  python3 bench/store_bench.py "${BENCH_STORE_REQUESTS:-300}"
 fi

@@ -12,6 +12,9 @@ typedef struct {
   const char *format; /* --format */
   int pretty;         /* --pretty */
   int threads;        /* -j, --jobs (default: one per core) */
+  const char *database; /* --database (worker) */
+  double lease;         /* --lease (worker; 0: the default) */
+  int exit_idle;        /* --exit-when-idle (worker) */
   char **arg;         /* the positional arguments */
   int narg;
 } cli_opts;
@@ -25,6 +28,7 @@ int cli_write_all(const char *path, const char *buf, size_t len);
 int cli_study(int argc, char **argv);
 int cli_report(int argc, char **argv);
 int cli_animate(int argc, char **argv);
+int cli_worker(int argc, char **argv); /* cli_worker.c: a fleet's pure worker */
 
 #include "cdutil.h"
 #include "cranedyn.h"

@@ -35,6 +35,7 @@ static void usage(FILE *f) {
         "         [--view V] [--speed X] [--exaggerate K] [--forces] [--trail] [--mode K]\n"
         "         (cranesim animate --help lists them)\n"
         "       cranesim example\n"
+        "       cranesim worker --database URL [-j threads] [--lease S] [--exit-when-idle]\n"
         "Options (--name=VALUE or --name VALUE):\n"
         "  -o, --output FILE  where the result, comparison or report goes (default: standard\n"
         "                     output; report: required)\n"
@@ -44,6 +45,9 @@ static void usage(FILE *f) {
         "  --study STUDY      report: of a study (a file, '-' or a built-in name) instead of a\n"
         "                     spec (default: a spec)\n"
         "  --format pdf|html  report: the format (default: from the output's extension, else pdf)\n"
+        "  --database URL     worker: the fleet's PostgreSQL store (default: CRANEDYN_DATABASE)\n"
+        "  --lease S          worker: its lease on a running job (default 10)\n"
+        "  --exit-when-idle   worker: stop once the queue is empty (default: run until a signal)\n"
         "  -h, --help         this text\n"
         "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
         "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
@@ -57,6 +61,9 @@ int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg
                                       {"jobs", required_argument, NULL, 'j'},
                                       {"study", required_argument, NULL, 's'},
                                       {"format", required_argument, NULL, 'f'},
+                                      {"database", required_argument, NULL, 'd'},
+                                      {"lease", required_argument, NULL, 'l'},
+                                      {"exit-when-idle", no_argument, NULL, 'x'},
                                       {0, 0, 0, 0}};
   memset(o, 0, sizeof *o);
   o->threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
@@ -69,6 +76,9 @@ int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg
     case 'p': o->pretty = 1; break;
     case 'j': o->threads = atoi(optarg); break;
     case 's': o->study = optarg; break;
+    case 'd': o->database = optarg; break;
+    case 'l': o->lease = atof(optarg); break;
+    case 'x': o->exit_idle = 1; break;
     default: o->format = optarg; break;
     }
   }
@@ -266,9 +276,10 @@ int main(int argc, char **argv) {
     return 0;
   }
 #ifdef CD_CLI_FULL
-  /* the commands that draw: only in cranesim-full */
+  /* the commands that draw or serve: only in cranesim-full */
   if (!strcmp(argv[1], "report")) return cli_report(argc - 2, argv + 2);
   if (!strcmp(argv[1], "animate")) return cli_animate(argc - 2, argv + 2);
+  if (!strcmp(argv[1], "worker")) return cli_worker(argc - 2, argv + 2);
   usage(stderr);
   return EXIT_USAGE;
 #else

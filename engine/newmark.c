@@ -1,6 +1,12 @@
-/* One Newmark (or HHT) step with the iterative procedure inside it: the
- * accelerations at the end of the step are corrected until the correction
- * is below tol, because A(q) and the velocity terms depend on the state. */
+/* One Newmark (or HHT) step with the iterative procedure inside it.
+ * Newmark predictor: the state at the end of the step as a function of the
+ * unknown accelerations a = q''_{n+1},
+ *   q_{n+1}  = q*  + beta h^2 a,   q*  = q_n + h q'_n + h^2 (1/2 - beta) q''_n,
+ *   q'_{n+1} = q'* + gamma h a,    q'* = q'_n + h (1 - gamma) q''_n;
+ * corrector: the free rows r_F(a) of the equations of motion (eq. 10) at
+ * t_{n+1} are driven to zero by a_F += -J^-1 r_F(a) until the largest
+ * correction is below tol, because A(q) and the velocity terms depend on
+ * the state. The drives' accelerations are prescribed (eq. 10.2). */
 #include "model.h"
 
 #include <math.h>
@@ -14,30 +20,33 @@
 #define J_MAX_ITER 2 /* a step that needed more iterations refreshes it */
 #endif
 
-/* Predictions of the free accelerations by polynomial extrapolation of
- * every order k = 0..kmax through the accelerations of the last k + 1
- * steps: pred[k][f] = sum_{l<=k} nabla^l q''_F (Newton's backward
- * differences, one step ahead). */
-static void predict_all(const cd_model *m, const cd_data *d, int kmax,
-                        double pred[][CD_MAX_COORDS]) {
+/* The first iterate of the free accelerations: the polynomial of order k
+ * through those of the last k + 1 steps extrapolated one step ahead,
+ * a_F = sum_{l<=k} nabla^l q''_F (Newton's backward differences). */
+static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
   for (int f = 0; f < m->nfree; f++) {
     double p = d->nabla[0][f];
-    pred[0][f] = p;
-    for (int l = 1; l <= kmax; l++) pred[l][f] = p += d->nabla[l][f];
+    for (int l = 1; l <= k; l++) p += d->nabla[l][f];
+    a[m->free_q[f]] = p;
   }
 }
 
-/* Order for the next step's prediction: the one that predicted the
- * accelerations a of this step best (max norm over the free coordinates),
- * one higher if that was the highest available. */
-static int next_order(const cd_model *m, int kmax, const double pred[][CD_MAX_COORDS],
-                      const double *a) {
-  double e[CD_PRED_MAX + 1] = {0}; /* one running max per order: independent chains */
+/* Appends the accelerations a of a new step to the difference table,
+ * nabla^l_new = nabla^(l-1)_new - nabla^(l-1)_old, and returns the order
+ * for the next prediction: the one that would have predicted a best (max
+ * norm over the free coordinates), one higher if that was the highest
+ * available (kmax). The error of order k is a - sum_{l<=k} nabla^l_old =
+ * nabla^(k+1)_new, so the table update yields every order's error. */
+static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
+  double e[CD_PRED_MAX + 2] = {0}; /* one running max per order (those above kmax unused) */
   for (int f = 0; f < m->nfree; f++) {
-    const double af = a[m->free_q[f]];
-    for (int k = 0; k <= kmax; k++) {
-      const double x = fabs(pred[k][f] - af);
-      e[k] = x > e[k] ? x : e[k];
+    double x = a[m->free_q[f]];
+    for (int l = 0; l <= CD_PRED_MAX + 1; l++) {
+      const double old = d->nabla[l][f];
+      d->nabla[l][f] = x;
+      x -= old;
+      const double ax = fabs(x);
+      e[l] = ax > e[l] ? ax : e[l];
     }
   }
   int best = 0;
@@ -46,23 +55,10 @@ static int next_order(const cd_model *m, int kmax, const double pred[][CD_MAX_CO
   return best == kmax && kmax < CD_PRED_MAX ? kmax + 1 : best;
 }
 
-/* Appends the accelerations a of a new step to the difference table:
- * nabla^l_new = nabla^(l-1)_new - nabla^(l-1)_old. */
-static void push_history(const cd_model *m, cd_data *d, const double *a) {
-  for (int f = 0; f < m->nfree; f++) {
-    double x = a[m->free_q[f]];
-    for (int l = 0; l <= CD_PRED_MAX; l++) {
-      const double old = d->nabla[l][f];
-      d->nabla[l][f] = x;
-      x -= old;
-    }
-  }
-}
-
 /* Inverse of J from its Cholesky factor L (lower triangle of d->J):
  * J^-1 = L^-T L^-1, so that each correction is one product. */
 static void invert_J(cd_data *d, int n) {
-  double X[CD_MAX_COORDS * CD_MAX_COORDS]; /* L^-1: only its lower triangle is used */
+  double *X = d->Jx; /* L^-1: only its lower triangle is used */
   const double *L = d->J;
   for (int c = 0; c < n; c++) {
     X[n * c + c] = 1 / L[n * c + c];
@@ -84,9 +80,10 @@ static void invert_J(cd_data *d, int n) {
  * positions of d->kin, factorised and inverted; A_KF (driven rows) kept
  * for the driving forces. K and C are the supports' linearised
  * stiffness and damping: they only make the iteration converge faster. */
-static int iteration_matrix(const cd_model *m, cd_data *d, double gh, double bh2) {
+static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, double gh,
+                            double bh2) {
   const int n = m->nfree, nq = m->nq;
-  cd_dyn_mass(m, &d->kin, d->A);
+  cd_eval_mass(m, d, q);
   for (int i = 0; i < n; i++)
     for (int j = 0; j < n; j++) {
       const int a = m->free_q[i], b = m->free_q[j];
@@ -97,16 +94,6 @@ static int iteration_matrix(const cd_model *m, cd_data *d, double gh, double bh2
   if (cd_chol(d->J, n, n) != 0) return -1;
   invert_J(d, n);
   return 0;
-}
-
-/* Non-inertial generalised forces at (q, q'): velocity, gravity, supports. */
-static void forces_at_rest_acc(const cd_model *m, cd_data *d, const double *q, const double *qd,
-                               double *fo) {
-  double zero[CD_MAX_COORDS] = {0};
-  memset(fo, 0, sizeof(double) * m->nq);
-  cd_kin_motion(m, q, qd, zero, 1, &d->kin);
-  cd_dyn_forces(m, &d->kin, fo);
-  cd_supports_forces(m, q, qd, &d->kin, fo, NULL, NULL, NULL);
 }
 
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
@@ -121,45 +108,52 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   double qs[CD_MAX_COORDS], qds[CD_MAX_COORDS], a[CD_MAX_COORDS];
   double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], tau[CD_MAX_COORDS];
   double fo_n[CD_MAX_COORDS], fo[CD_MAX_COORDS];
-  if (hht) forces_at_rest_acc(m, d, d->q, d->qd, fo_n);
+  if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
+  /* Newmark predictor: the parts of q_{n+1}, q'_{n+1} known at t_n */
   for (int i = 0; i < nq; i++) {
     qs[i] = d->q[i] + h * d->qd[i] + h * h * (0.5 - beta) * d->qdd[i];
     qds[i] = d->qd[i] + h * (1 - gamma) * d->qdd[i];
     a[i] = d->qdd[i]; /* every coordinate is free or driven: both set below */
   }
-  /* predictor: the accelerations extrapolated from the last steps (a
-   * better start saves iterations; the converged answer is the same) */
+  /* the first iterate of a: the accelerations extrapolated from the last
+   * steps (a better start saves iterations; the converged answer is the
+   * same) */
   if (d->nhist == 0) {
     /* (re)start the history from the current accelerations */
     memset(d->nabla, 0, sizeof d->nabla);
     for (int f = 0; f < nf; f++) d->nabla[0][f] = d->qdd[m->free_q[f]];
   }
-  double pred[CD_PRED_MAX + 1][CD_MAX_COORDS];
-  predict_all(m, d, d->nhist, pred);
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
-  for (int f = 0; f < nf; f++) a[m->free_q[f]] = pred[d->pred_order][f];
+  predict(m, d, d->pred_order, a);
   for (int k = 0; k < m->ndrive; k++) {
     double x, v;
     cd_profile_eval(m->profile[m->drive_q[k]], t1, -1, &x, &v, &a[m->drive_q[k]]);
   }
   const double bh2 = beta * h * h, gh = gamma * h;
   /* the iteration matrix at the predicted state (the first iterate), kept
-   * for some steps */
-  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || d->iter_last > J_MAX_ITER;
+   * for some steps; formed afresh when the predictor has no history (after
+   * an acceleration jump or a change of step size: a poorer first iterate,
+   * and J depends on h), and after a step that needed many iterations
+   * unless J is only a few steps old (then a fresh one would not help: the
+   * first iterate was poor, not J) */
+  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || (d->iter_last > J_MAX_ITER && d->J_age > 4) ||
+                      d->nhist == 0;
   d->J_age++;
   double corr[CD_MAX_COORDS];
   int it, worst = -1;
   double dmax = 0;
   for (it = 1; it <= s->max_iter; it++) {
+    /* corrector: the residual of the equations of motion at the state
+     * the current iterate a gives */
     for (int i = 0; i < nq; i++) {
       q[i] = qs[i] + bh2 * a[i];
       qd[i] = qds[i] + gh * a[i];
     }
     for (int i = 0; i < nq; i++) tau[i] = 0;
-    cd_eval_tau(m, d, q, qd, a, tau, NULL);
+    cd_eval_tau(m, d, q, qd, a, tau);
     if (it == 1 && refresh) {
-      if (iteration_matrix(m, d, gh, bh2) != 0) {
+      if (iteration_matrix(m, d, q, gh, bh2) != 0) {
         fail->status = CD_ENAN;
         fail->t = t1;
         snprintf(fail->message, sizeof fail->message,
@@ -171,7 +165,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
     }
     if (hht) {
       /* M a + (1 + alpha) f(n+1) - alpha f(n) = 0, f the non-inertial part */
-      forces_at_rest_acc(m, d, q, qd, fo);
+      cd_eval_rest(m, d, q, qd, fo);
       for (int f = 0; f < nf; f++) {
         const int i = m->free_q[f];
         tau[i] += alpha * (fo[i] - fo_n[i]);
@@ -208,15 +202,10 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
                "state became non-finite at t = %.6g s (coordinate %s)", t1, name);
     return fail->status;
   }
-  /* driving forces: the driven rows, corrected for the last correction */
-  for (int k = 0; k < m->ndrive; k++) {
-    const int r = m->drive_q[k];
-    double P = tau[r];
-    for (int f = 0; f < nf; f++) P += d->AKF[nf * k + f] * corr[f];
-    d->P[k] = P;
-  }
-  d->pred_order = next_order(m, d->nhist, (const double(*)[CD_MAX_COORDS])pred, a);
-  push_history(m, d, a);
+  /* the driving forces (Lagrange multipliers) from the driven rows of the
+   * last evaluation, which lacks the last correction */
+  cd_drive_forces(m, tau, d->AKF, corr, d->P);
+  d->pred_order = push_history(m, d, a, d->nhist);
   for (int i = 0; i < nq; i++) {
     d->q[i] = qs[i] + bh2 * a[i];
     d->qd[i] = qds[i] + gh * a[i];

@@ -444,21 +444,28 @@ char *cd_result_json(const cd_model *m, const cd_result *r, const cd_json_opts *
 /* ---------------------------------------------------------------- CSV */
 
 /* Header: t, pose, points, drive forces, SDE forces, energies, with units. */
+/* A header cell made of a name and its suffix, after a comma. A cell that
+ * begins with = + - @ tab or CR is one a spreadsheet runs as a formula:
+ * it is written quoted behind an apostrophe ("'=HYPERLINK(...)_x_m"), which
+ * spreadsheets show as text. Names hold no quote, comma or control byte
+ * (rd_name), so nothing else needs quoting; value cells are numbers. */
+static void name_cell(buf *b, const char *name, const char *suffix) {
+  const int formula = name[0] && strchr("=+-@\t\r", name[0]) != NULL;
+  putc_(b, ',');
+  if (formula) puts_(b, "\"'");
+  puts_(b, name);
+  puts_(b, suffix);
+  if (formula) putc_(b, '"');
+}
+
 static void csv_header(buf *b, const cd_spec *s, const cd_result *r) {
   puts_(b, "t_s");
-  for (int c = 0; c < r->nfull; c++) {
-    putc_(b, ',');
-    puts_(b, coord_name(s, c));
-    puts_(b, coord_scale(s, c) == 1.0 ? "_m" : "_deg");
-  }
+  for (int c = 0; c < r->nfull; c++)
+    name_cell(b, coord_name(s, c), coord_scale(s, c) == 1.0 ? "_m" : "_deg");
+  static const char *const axis_m[3] = {"_x_m", "_y_m", "_z_m"};
+  static const char *const axis_n[3] = {"_x_N", "_y_N", "_z_N"};
   for (int k = 0; k < r->npoint; k++)
-    for (int a = 0; a < 3; a++) {
-      putc_(b, ',');
-      puts_(b, s->point[k].name);
-      putc_(b, '_');
-      puts_(b, AXIS[a]);
-      puts_(b, "_m");
-    }
+    for (int a = 0; a < 3; a++) name_cell(b, s->point[k].name, axis_m[a]);
   for (int k = 0; k < r->ndrive; k++) {
     const cd_link_spec *L = &s->link[r->drive_link[k]];
     puts_(b, ",P_");
@@ -466,14 +473,8 @@ static void csv_header(buf *b, const cd_spec *s, const cd_result *r) {
     puts_(b, L->joint == CD_JOINT_REVOLUTE ? "_Nm" : "_N");
   }
   for (int k = 0; k < r->nsde; k++)
-    for (int a = 0; a < 3; a++) {
-      if (!s->sde[k].e[a].present) continue;
-      putc_(b, ',');
-      puts_(b, s->sde[k].name);
-      putc_(b, '_');
-      puts_(b, AXIS[a]);
-      puts_(b, "_N");
-    }
+    for (int a = 0; a < 3; a++)
+      if (s->sde[k].e[a].present) name_cell(b, s->sde[k].name, axis_n[a]);
   for (int e = 0; e < CD_NENERGY; e++) {
     puts_(b, ",E_");
     puts_(b, ENERGY[e]);

@@ -3,6 +3,7 @@
  * a handler that must wait suspends its connection and runs again when the
  * simulation changes. */
 #include "http_internal.h"
+#include "store_db.h"
 
 #include <cJSON.h>
 #include <fcntl.h>
@@ -18,7 +19,7 @@
 static enum MHD_Result health(cd_req *rq) {
   cd_server *s = rq->srv;
   cJSON *o = cJSON_CreateObject();
-  cJSON_AddStringToObject(o, "status", "ok");
+  cJSON_AddStringToObject(o, "status", cd_metrics_degraded(s->metrics) ? "degraded" : "ok");
   cJSON_AddStringToObject(o, "version", CD_VERSION);
   cJSON_AddNumberToObject(o, "workers", cd_pool_workers(s->pool));
   cJSON *q = cJSON_AddObjectToObject(o, "queue");
@@ -28,6 +29,8 @@ static enum MHD_Result health(cd_req *rq) {
   cJSON *st = cJSON_AddObjectToObject(o, "store");
   cJSON_AddNumberToObject(st, "entries", cd_store_count(s->store));
   cJSON_AddNumberToObject(st, "capacity", s->cfg.store);
+  cJSON_AddNumberToObject(st, "cache_bytes", (double)cd_store_bytes(s->store));
+  cd_persist_health(s->persist, st);
   return cd_http_json(rq, 200, o);
 }
 
@@ -258,6 +261,8 @@ static enum MHD_Result failed_run(cd_req *rq, cd_sim *s) {
   }
   snprintf(extra, sizeof extra, "{\"id\":\"%s\",\"failure_status\":\"%s\",\"t\":%.17g}", s->id,
            cd_status_name(s->status), f->t);
+  if (s->status == CD_ENOMEM) /* the server's trouble: 503, retry later */
+    return cd_http_problem(rq, 503, "out-of-memory", "Out of memory", d, NULL, extra);
   return cd_http_problem(rq, 422, slug, title, d, NULL, extra);
 }
 
@@ -271,6 +276,18 @@ static int images_or_wait(cd_req *rq, cd_sim *s) {
   if (!all) cd_http_wait(rq, s);
   pthread_mutex_unlock(&s->mu);
   return all;
+}
+
+/* Has s ended, with every picture drawn when they are asked inline? */
+static int complete(cd_sim *s, int inline_images) {
+  int n = 0, all = 1;
+  cd_render_names(&n);
+  pthread_mutex_lock(&s->mu);
+  int ended = s->state == CD_SIM_DONE || s->state == CD_SIM_FAILED;
+  for (int k = 0; inline_images && k < n && k < CD_SIM_MAX_IMAGES; k++)
+    all &= s->png[k].buf != NULL;
+  pthread_mutex_unlock(&s->mu);
+  return ended && all;
 }
 
 /* POST /api/v1/simulations[?async=1][&images=inline]. */
@@ -290,7 +307,25 @@ static enum MHD_Result simulations(cd_req *rq) {
       return ret;
     }
     cd_errors_free(&errs);
-    cd_sim *s = cd_sim_new(&spec, m);
+    enum MHD_Result refused;
+    if (cd_result_refused(rq, &spec, &refused)) {
+      cd_model_free(m);
+      cd_spec_free(&spec);
+      return refused;
+    }
+    /* the same spec and engine build: the stored result, unless ?fresh=1 */
+    const int fresh = cd_http_flag(rq, "fresh");
+    cd_sim *s =
+        fresh || inline_images ? NULL : cd_persist_same(rq->srv->persist, rq->srv->store, &spec);
+    if (s) {
+      cd_model_free(m);
+      cd_spec_free(&spec);
+      rq->sim = s;
+      snprintf(rq->location, sizeof rq->location, API "/simulations/%s", s->id);
+      if (async) return send_sim(rq, s, 202, 0);
+      return s->state == CD_SIM_FAILED ? failed_run(rq, s) : send_sim(rq, s, 201, 0);
+    }
+    s = cd_sim_new(&spec, m);
     if (!s) {
       cd_model_free(m);
       cd_spec_free(&spec);
@@ -298,8 +333,14 @@ static enum MHD_Result simulations(cd_req *rq) {
                              "cannot create the entry", NULL, NULL);
     }
     s->render_all = inline_images;
+    enum MHD_Result ret;
+    if (cd_http_commit(rq, s, CD_DB_SIM, rq->body ? rq->body : "", rq->len, &ret) != 0) {
+      cd_sim_unref(s);
+      return ret;
+    }
     cd_store_put(rq->srv->store, s);
-    if (cd_pool_submit(rq->srv->pool, CD_JOB_SIMULATE, s, -1) != 0) {
+    if (cd_persist_submit(rq->srv->persist, rq->srv->pool, s) != 0) {
+      cd_persist_drop(rq->srv->persist, s);
       cd_store_remove(rq->srv->store, s);
       cd_sim_unref(s);
       return cd_http_problem(rq, 503, "busy", "Service Unavailable",
@@ -308,10 +349,17 @@ static enum MHD_Result simulations(cd_req *rq) {
     rq->sim = s;
     snprintf(rq->location, sizeof rq->location, API "/simulations/%s", s->id);
     if (async) return send_sim(rq, s, 202, 0);
+    cd_http_deadline(rq, rq->srv->cfg.max_wall);
   }
+  if (cd_http_past_deadline(rq) && !complete(rq->sim, inline_images))
+    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
   if (rq->sim->state == CD_SIM_FAILED) return failed_run(rq, rq->sim);
   if (inline_images && !images_or_wait(rq, rq->sim)) return MHD_YES;
+  /* pictures left undrawn because the job reached its --max-wall */
+  const double end = atomic_load(&rq->sim->deadline);
+  if (inline_images && !complete(rq->sim, 1) && end > 0 && cd_clock_s() >= end)
+    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
   return send_sim(rq, rq->sim, 201, inline_images);
 }
 
@@ -339,7 +387,7 @@ static enum MHD_Result image(cd_req *rq) {
   if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   cd_sim *s = rq->sim;
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
-  if (s->res.n == 0)
+  if (s->samples == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found", "the run has no samples to draw",
                            NULL, NULL);
   return cd_http_lazy_png(rq, s, &s->png[k], "", k, "image", queue_image);
@@ -390,6 +438,15 @@ static enum MHD_Result metrics(cd_req *rq) {
                            NULL);
   }
   memcpy(all + len, active, (size_t)n + 1);
+  size_t sl = 0;
+  char *st = cd_persist_metrics(s->persist, cd_store_bytes(s->store), &sl);
+  char *more = st ? realloc(all, len + (size_t)n + sl + 1) : NULL;
+  if (more) {
+    memcpy(more + len + n, st, sl + 1);
+    all = more;
+    len += sl;
+  }
+  free(st);
   return cd_http_owned(rq, 200, "text/plain; version=0.0.4; charset=utf-8", all, len + (size_t)n);
 }
 

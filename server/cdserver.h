@@ -19,21 +19,35 @@
 
 /* ---------------------------------------------------------------- config */
 typedef struct {
-  const char *bind;       /* IPv4 address, default "127.0.0.1" */
-  int port;               /* 0 = ephemeral */
-  int workers;            /* simulation/render threads */
-  int queue;              /* pending jobs beyond the running ones */
-  size_t max_body;        /* bytes of a request body */
-  double max_steps;       /* integration steps per run, 0 = no limit */
-  double max_wall;        /* s of wall time per run, 0 = no limit */
-  int store;              /* results kept (least recently used out) */
-  const char *static_dir; /* page and assets; NULL = none */
-  const char *cors;       /* allowed origin, NULL = CORS off */
-  const char *token;      /* bearer token, NULL = no auth */
-  int http_threads;       /* MHD polling threads */
-  int conn_timeout;       /* s of inactivity before a connection is closed */
-  int body_deadline;      /* s a client may take to send one request body */
-  int max_variants;       /* variants of one study (POST /studies) */
+  const char *bind;        /* IPv4 address, default "127.0.0.1" */
+  int port;                /* 0 = ephemeral */
+  int workers;             /* simulation/render threads */
+  int queue;               /* pending jobs beyond the running ones */
+  size_t max_body;         /* bytes of a request body */
+  double max_steps;        /* integration steps per run, 0 = no limit */
+  double max_wall;         /* s of wall time per run, 0 = no limit */
+  int store;               /* results kept (least recently used out) */
+  const char *static_dir;  /* page and assets; NULL = none */
+  const char *cors;        /* allowed origin, NULL = CORS off */
+  const char *token;       /* bearer token, NULL = no auth */
+  int http_threads;        /* MHD polling threads */
+  int conn_timeout;        /* s of inactivity before a connection is closed */
+  int body_deadline;       /* s a client may take to send one request body */
+  int max_variants;        /* variants of one study (POST /studies) */
+  int max_conns;           /* open connections in all; beyond: refused (503) */
+  int max_per_client;      /* of one IPv4 address or IPv6 /64; 0 = no limit */
+  int max_idle;            /* idle keep-alive connections; the oldest closed first */
+  int header_timeout;      /* s to receive a request's whole header */
+  double max_result_bytes; /* estimated bytes of one result (series, JSON, CSV) */
+  double max_study_bytes;  /* series bytes of all the runs of one study */
+  double max_study_wall;   /* s of wall time of one whole study, 0 = no limit */
+  const char *data_dir;   /* durable store DIR/cranedyn.db; NULL = memory only */
+  size_t cache_bytes;     /* bytes of results kept in memory (0 = no bound) */
+  int max_attempts;       /* starts of one job before it fails for good */
+  double keep_days;       /* finished jobs older than this removed (0 = kept) */
+  size_t keep_bytes;      /* oldest finished removed beyond this (0 = no bound) */
+  const char *database;   /* PostgreSQL URL of a shared store (a fleet), or NULL */
+  double lease_s;         /* a fleet's lease on a running job, s */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);
@@ -78,10 +92,11 @@ typedef struct cd_sim {
   size_t json_len;
   char *csv;
   size_t csv_len;
-  int render_all;                             /* render every image at the end of the run */
-  cd_png png[CD_SIM_MAX_IMAGES];              /* (mu), indexed like cd_render_names */
-  cd_waiter *waiters;                         /* (mu) */
-  double engine_s, json_s, render_s;          /* timings */
+  int render_all;                    /* render every image at the end of the run */
+  cd_png png[CD_SIM_MAX_IMAGES];     /* (mu), indexed like cd_render_names */
+  cd_waiter *waiters;                /* (mu) */
+  double engine_s, json_s, render_s; /* timings */
+  _Atomic double deadline;           /* monotonic s: end of the job's --max-wall (0 = none) */
   struct cd_sim *lru_prev, *lru_next, *hnext; /* owned by the store */
   cd_entry_kind kind;                         /* immutable once the entry is shared */
   /* What the studies, modes and reports routes hang on an entry (a study
@@ -92,6 +107,14 @@ typedef struct cd_sim {
   /* The videos drawn of a run (media.c), freed with the entry. (mu) */
   void *media;
   void (*media_free)(void *media);
+  /* The durable store's side (store_persist.c). */
+  int persist;            /* the entry is a job of the durable store */
+  int attempt;            /* its lease: the attempt this process runs */
+  int samples;            /* samples of the run, also when res is not loaded */
+  int remote;             /* (mu) a job of a shared queue not run here (yet) */
+  int claimed;            /* this process claimed it (the claim was its start) */
+  int res_missing;        /* (res_mu) loaded from the store without its series */
+  pthread_mutex_t res_mu; /* guards reloading res */
 } cd_sim;
 
 /* New entry (kind CD_ENTRY_SIM) with a random id, state QUEUED, one
@@ -108,15 +131,29 @@ void cd_sim_wait_locked(cd_sim *s, cd_waiter *w);
 void cd_sim_unwait_locked(cd_sim *s, cd_waiter *w);
 /* Wakes every waiter (takes s->mu). */
 void cd_sim_notify(cd_sim *s);
+/* Makes sure s->res holds the run's series: an entry loaded from the
+ * durable store has only its JSON, CSV and pictures, and is run again
+ * (deterministic: the same series) the first time a picture or report
+ * needs it. 0 ok. */
+int cd_sim_need_result(cd_sim *s, double max_wall);
+/* Bytes an entry holds in memory (results, pictures, series). */
+size_t cd_sim_bytes(cd_sim *s);
 /* Random 128-bit id as 32 lower-case hex digits; 0 ok. */
 int cd_random_id(char out[CD_ID_HEX + 1]);
 
 typedef struct cd_metrics cd_metrics;
 
+/* Estimated bytes of a spec's result: its series, and series + JSON + CSV
+ * (limits.c). */
+double cd_result_series_bytes(const cd_spec *s);
+double cd_result_estimate(const cd_spec *s);
+
 /* ----------------------------------------------------------------- store */
 typedef struct cd_store cd_store;
 
-cd_store *cd_store_new(int capacity);
+/* At most capacity entries and max_bytes bytes (cd_sim_bytes; 0 = no
+ * bound) of finished ones; queued and running entries are never evicted. */
+cd_store *cd_store_new(int capacity, size_t max_bytes);
 void cd_store_free(cd_store *st);
 /* Lists s (takes a reference); evicts finished entries beyond capacity. */
 void cd_store_put(cd_store *st, cd_sim *s);
@@ -125,15 +162,22 @@ cd_sim *cd_store_get(cd_store *st, const char *id);
 /* Unlists s if present (drops the store's reference). */
 void cd_store_remove(cd_store *st, cd_sim *s);
 int cd_store_count(cd_store *st);
+/* Bytes the finished entries hold (as of the last put or trim). */
+size_t cd_store_bytes(cd_store *st);
+/* Evicts finished entries beyond the bounds (entries grow as they end). */
+void cd_store_trim(cd_store *st);
 
 /* ------------------------------------------------------------------ pool */
 typedef struct cd_pool cd_pool;
 
 typedef enum { CD_JOB_SIMULATE, CD_JOB_RENDER } cd_job_kind;
 
+typedef struct cd_persist cd_persist;
+
 typedef struct {
   double max_wall; /* s per run, 0 = none */
   int render_width, render_height;
+  cd_persist *persist; /* the durable store, NULL = memory only */
 } cd_pool_opts;
 
 cd_pool *cd_pool_new(int workers, int queue, const cd_pool_opts *o, cd_metrics *metrics);
@@ -143,6 +187,8 @@ int cd_pool_queued(cd_pool *p);  /* jobs waiting */
 int cd_pool_running(cd_pool *p); /* jobs being run */
 int cd_pool_workers(cd_pool *p);
 int cd_pool_capacity(cd_pool *p);
+/* Is the pool draining (the server stopping)? */
+int cd_pool_closing(cd_pool *p);
 /* Refuses new jobs, runs every queued one, joins the workers. */
 void cd_pool_drain(cd_pool *p);
 /* Simulation jobs accepted so far, and those that ran to an end. */
@@ -157,6 +203,16 @@ int cd_pool_call(cd_pool *p, cd_job_fn fn, void *arg);
 void cd_job_simulate(cd_sim *s, double max_wall);
 /* Renders image k of s into s->png[k] (the worker's body). */
 void cd_job_render(cd_sim *s, cd_renderer **renderer, int k, const int size[2]);
+
+/* -------------------------------------------------- durable store (glue) */
+/* What the workers tell the durable store (store_persist.c); each does
+ * nothing for an entry that is not a durable job. */
+void cd_persist_started(cd_persist *p, cd_sim *s);
+void cd_persist_ended(cd_persist *p, cd_sim *s);
+void cd_persist_png(cd_persist *p, cd_sim *s, int k);
+/* Queues the simulation job s: on the pool, or for a shared queue in the
+ * database (any instance's worker claims it). 0 ok, -1 queue full. */
+int cd_persist_submit(cd_persist *p, cd_pool *pool, cd_sim *s);
 
 /* --------------------------------------------------------------- metrics */
 enum {
@@ -198,6 +254,18 @@ enum {
   CD_NWORK
 };
 
+/* What the connection guard (guard.c) refused or cut off, for the metrics. */
+enum {
+  CD_GUARD_PER_CLIENT,
+  CD_GUARD_GLOBAL,
+  CD_GUARD_IDLE_EVICTED,
+  CD_GUARD_HEADER_DEADLINE,
+  CD_GUARD_KEEPALIVE,
+  CD_GUARD_BODY_DEADLINE,
+  CD_GUARD_FRAMING,
+  CD_NGUARD
+};
+
 cd_metrics *cd_metrics_new(void);
 void cd_metrics_free(cd_metrics *m);
 void cd_metrics_request(cd_metrics *m, int route, int status);
@@ -206,6 +274,12 @@ void cd_metrics_simulation(cd_metrics *m, int ok, double engine_s, double json_s
 void cd_metrics_render(cd_metrics *m, double render_s);
 /* Counts one function job of kind CD_WORK_* and its wall time. */
 void cd_metrics_work(cd_metrics *m, int kind, double seconds);
+/* Counts running out of memory: in a job (1) or in answering (0). */
+void cd_metrics_oom(cd_metrics *m, int in_job);
+/* Did memory run out in the last 30 s with no run finished since? */
+int cd_metrics_degraded(cd_metrics *m);
+/* Counts one connection or request the guard refused or cut (CD_GUARD_*). */
+void cd_metrics_guard(cd_metrics *m, int kind);
 /* Prometheus text exposition (malloc'd). */
 char *cd_metrics_text(cd_metrics *m, int queue_len, int running, int store, size_t *len);
 
@@ -268,5 +342,12 @@ int cd_server_port(cd_server *s);
  * response sent (up to grace_s), then everything freed. Returns the number
  * of jobs that were accepted, and in *finished those that ran to an end. */
 long cd_server_stop(cd_server *s, double grace_s, long *finished);
+
+/* A pure worker of a fleet (cranesim worker): claims jobs from the shared
+ * store c->database with c->workers threads until SIGINT/SIGTERM or, with
+ * exit_when_idle, until the queue is empty; *ran: the simulations it ran.
+ * 0 ok, -1 with the message in err. */
+int cd_worker_main(const cd_server_config *c, int exit_when_idle, long *ran, char *err,
+                   size_t errlen);
 
 #endif

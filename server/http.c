@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -28,6 +29,19 @@ void cd_server_config_defaults(cd_server_config *c) {
   c->conn_timeout = 30;
   c->body_deadline = 30;
   c->max_variants = 1000;
+  /* nginx's and HAProxy's habits: a whole header in 10 s (HAProxy's
+   * usual "timeout http-request"; its keep-alive wait falls back to it),
+   * idle keep-alive connections closed oldest first past a cap */
+  c->max_conns = 1024;
+  c->max_per_client = 64;
+  c->max_idle = 256;
+  c->header_timeout = 10;
+  c->max_result_bytes = 64.0 * 1024 * 1024;
+  c->max_study_bytes = 512.0 * 1024 * 1024;
+  c->max_study_wall = 600;
+  c->cache_bytes = (size_t)256 << 20;
+  c->max_attempts = 3;
+  c->lease_s = 10;
 }
 
 /* Adds the CORS headers when the request's Origin is the allowed one. */
@@ -47,6 +61,8 @@ enum MHD_Result cd_http_send(cd_req *rq, int status, struct MHD_Response *r) {
   if (!r) return MHD_NO;
   MHD_add_response_header(r, "X-Content-Type-Options", "nosniff");
   if (rq->location[0]) MHD_add_response_header(r, MHD_HTTP_HEADER_LOCATION, rq->location);
+  /* nothing after this request is read: MHD closes once it is sent */
+  if (rq->close) MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
   add_cors(rq, r);
   enum MHD_Result ret = MHD_queue_response(rq->conn, (unsigned)status, r);
   MHD_destroy_response(r);
@@ -73,7 +89,13 @@ enum MHD_Result cd_http_owned(cd_req *rq, int status, const char *type, char *te
 enum MHD_Result cd_http_problem(cd_req *rq, int status, const char *slug, const char *title,
                                 const char *detail, const cd_errors *errs, const char *extra) {
   static const char oom[] = "{\"type\":\"urn:cranedyn:problem:out-of-memory\",\"title\":\"Out of "
-                            "memory\",\"status\":500}";
+                            "memory\",\"status\":503}";
+  /* running out of memory is the server's trouble, not the client's: 503
+   * with Retry-After, counted, and /health says degraded for a while */
+  if (slug && !strcmp(slug, "out-of-memory")) {
+    status = 503;
+    cd_metrics_oom(rq->srv->metrics, 0);
+  }
   size_t len = 0;
   char *s = cd_problem_json(status, slug, title, detail, errs, extra, &len);
   struct MHD_Response *r;
@@ -81,7 +103,8 @@ enum MHD_Result cd_http_problem(cd_req *rq, int status, const char *slug, const 
     r = MHD_create_response_from_buffer(len, s, MHD_RESPMEM_MUST_FREE);
     if (!r) free(s);
   } else {
-    status = 500;
+    status = 503;
+    cd_metrics_oom(rq->srv->metrics, 0);
     r = MHD_create_response_from_buffer(sizeof oom - 1, (void *)oom, MHD_RESPMEM_PERSISTENT);
   }
   if (!r) return MHD_NO;
@@ -212,7 +235,6 @@ static void append(cd_req *rq, const char *data, size_t n) {
 static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const char *url,
                                const char *method, const char *version, const char *upload_data,
                                size_t *upload_data_size, void **con_cls) {
-  (void)version;
   cd_server *srv = cls;
   cd_req *rq = *con_cls;
   if (!rq) {
@@ -223,16 +245,37 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     rq->t0 = cd_clock_s();
     *con_cls = rq;
     atomic_fetch_add(&srv->active, 1);
-    return first_call(rq, url, method);
+    if (cd_guard_doomed(srv, conn)) return MHD_NO;
+    cd_guard_headers_in(srv, conn);
+    char why[160];
+    int bad = cd_framing_check(conn, version, why, sizeof why);
+    enum MHD_Result ret;
+    if (bad) {
+      rq->close = 1;
+      cd_metrics_guard(srv->metrics, CD_GUARD_FRAMING);
+      ret = cd_http_problem(rq, bad, bad == 501 ? "not-implemented" : "bad-framing",
+                            bad == 501 ? "Not Implemented" : "Bad Request", why, NULL, NULL);
+    } else {
+      ret = first_call(rq, url, method);
+    }
+    if (rq->answered) cd_guard_body_in(srv, conn);
+    return ret;
   }
   if (*upload_data_size) {
     /* a client that drips its body is cut off (slowloris) */
-    if (cd_clock_s() - rq->t0 > srv->cfg.body_deadline) return MHD_NO;
+    if (cd_clock_s() - rq->t0 > srv->cfg.body_deadline) {
+      cd_metrics_guard(srv->metrics, CD_GUARD_BODY_DEADLINE);
+      return MHD_NO;
+    }
     if (!rq->answered) append(rq, upload_data, *upload_data_size);
     *upload_data_size = 0;
     return MHD_YES;
   }
   if (rq->answered) return MHD_YES;
+  if (!rq->body_in) {
+    rq->body_in = 1;
+    cd_guard_body_in(srv, conn);
+  }
   if (rq->too_large) {
     char d[96];
     snprintf(d, sizeof d, "the body exceeds --max-body %zu", srv->cfg.max_body);
@@ -244,11 +287,12 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
 /* Completion (also for aborted requests): metrics, references, memory. */
 static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
                       enum MHD_RequestTerminationCode toe) {
-  (void)conn;
   cd_server *srv = cls;
+  cd_guard_request_done(srv, conn);
   cd_req *rq = *con_cls;
   if (!rq) return;
   *con_cls = NULL;
+  for (int k = 0; k < 2; k++) cd_guard_unwatch(srv->guard, rq->watch[k]);
   cd_metrics_request(srv->metrics, rq->route ? rq->route->route : CD_ROUTE_NONE,
                      rq->answered ? rq->status
                                   : (toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? 0 : 499));
@@ -291,10 +335,30 @@ static size_t unescape(void *cls, struct MHD_Connection *c, char *s) {
   return (size_t)(w - s);
 }
 
+/* Raises the soft limit of open files so that max connections, MHD's
+ * slack and the server's own files fit; returns the connections that fit. */
+static int room_for_connections(int want) {
+  struct rlimit rl;
+  if (getrlimit(RLIMIT_NOFILE, &rl) != 0) return want;
+  rlim_t need = (rlim_t)want + 256;
+  if (rl.rlim_cur != RLIM_INFINITY && rl.rlim_cur < need) {
+    rl.rlim_cur = rl.rlim_max == RLIM_INFINITY || rl.rlim_max > need ? need : rl.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &rl);
+    getrlimit(RLIMIT_NOFILE, &rl);
+  }
+  if (rl.rlim_cur != RLIM_INFINITY && rl.rlim_cur < need)
+    return rl.rlim_cur > 512 ? (int)(rl.rlim_cur - 256) : (int)(rl.rlim_cur / 2);
+  return want;
+}
+
 /* Frees what cd_server_start built. */
 static void destroy(cd_server *s) {
+  cd_guard_stop(s->guard);
   if (s->daemon) MHD_stop_daemon(s->daemon);
-  cd_pool_free(s->pool);
+  cd_guard_free(s->guard);
+  cd_persist_quiesce(s->persist); /* no more feeding of the pool */
+  cd_pool_free(s->pool);          /* the last jobs still write their ends */
+  cd_persist_close(s->persist);
   cd_store_free(s->store);
   cd_store_free(s->studies);
   cd_metrics_free(s->metrics);
@@ -336,25 +400,44 @@ cd_server *cd_server_start(const cd_server_config *c, char *err, size_t errlen) 
     free(s);
     return NULL;
   }
-  cd_pool_opts po = {c->max_wall, 960, 720};
+  s->persist = cd_persist_open(c, err, errlen);
+  if (!s->persist && err[0]) {
+    free(s);
+    return NULL;
+  }
+  cd_pool_opts po = {c->max_wall, 960, 720, s->persist};
   s->metrics = cd_metrics_new();
-  s->store = cd_store_new(c->store);
+  s->cfg.max_conns = room_for_connections(c->max_conns);
+  cd_guard_limits gl = {s->cfg.max_conns, c->max_per_client, c->max_idle, c->header_timeout,
+                        c->body_deadline};
+  s->guard = s->metrics ? cd_guard_new(&gl, s->metrics) : NULL;
+  /* with the durable store the entries are only a cache: bounded in bytes */
+  s->store = cd_store_new(s->persist ? 1 << 30 : c->store, c->cache_bytes);
   /* a study run keeps every variant's series: fewer of them are kept */
-  s->studies = cd_store_new(c->store < 8 ? c->store : 8);
+  s->studies = cd_store_new(c->store < 8 ? c->store : 8, c->cache_bytes);
   s->pool = s->metrics ? cd_pool_new(c->workers, c->queue, &po, s->metrics) : NULL;
-  if (!s->metrics || !s->store || !s->studies || !s->pool) {
+  if (!s->metrics || !s->guard || !s->store || !s->studies || !s->pool) {
     snprintf(err, errlen, "cannot start the worker pool");
+    destroy(s);
+    return NULL;
+  }
+  if (s->persist &&
+      cd_persist_attach(s->persist, s->pool, s->store, s->studies, s->metrics, err, errlen) != 0) {
     destroy(s);
     return NULL;
   }
   unsigned flags = MHD_USE_AUTO_INTERNAL_THREAD | MHD_ALLOW_SUSPEND_RESUME | MHD_USE_ERROR_LOG;
   if (v6) flags |= MHD_USE_IPv6;
   unsigned threads = c->http_threads > 1 ? (unsigned)c->http_threads : 1;
+  /* MHD's own limit (split among its threads) stays above the guard's,
+   * which refuses with a 503 and makes room by closing idle connections */
+  unsigned mhd_limit = (unsigned)s->cfg.max_conns + 64u * threads;
   s->daemon = MHD_start_daemon(
       flags, (uint16_t)c->port, NULL, NULL, handler, s, MHD_OPTION_SOCK_ADDR,
       (struct sockaddr *)&ss, MHD_OPTION_THREAD_POOL_SIZE, threads, MHD_OPTION_CONNECTION_TIMEOUT,
-      (unsigned)c->conn_timeout, MHD_OPTION_CONNECTION_LIMIT, 1000u, MHD_OPTION_NOTIFY_COMPLETED,
-      completed, s, MHD_OPTION_UNESCAPE_CALLBACK, unescape, NULL, MHD_OPTION_END);
+      (unsigned)c->conn_timeout, MHD_OPTION_CONNECTION_LIMIT, mhd_limit,
+      MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_NOTIFY_CONNECTION, cd_guard_notify, s,
+      MHD_OPTION_UNESCAPE_CALLBACK, unescape, NULL, MHD_OPTION_END);
   if (!s->daemon) {
     snprintf(err, errlen, "cannot listen on %s:%d", c->bind, c->port);
     destroy(s);

@@ -140,7 +140,9 @@ static void video_job(void *arg, cd_renderer **r, const int size[2]) {
   cd_video_opts o = v->o;
   o.progress = on_frame;
   o.ctx = v;
-  if (v->mode == SCENE_GLB) { /* no GL needed */
+  if (cd_sim_need_result(s, 0) != 0) { /* loaded from the durable store without its series */
+    rc = CD_RENDER_EFAIL;
+  } else if (v->mode == SCENE_GLB) { /* no GL needed */
     rc = cd_render_gltf(s->model, &s->res, o.exaggerate, &out, &len);
   } else if (*r && v->mode == RUN_VIDEO) {
     rc = cd_render_video(*r, s->model, &s->res, &o, &out, &len);
@@ -240,7 +242,11 @@ static enum MHD_Result serve(cd_req *rq, int mode, int webm) {
   opt_ctx c = {&o, &errs, mode == SCENE_GLB};
   MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, one_opt, &c);
   o.webm = webm;
-  int nf = mode == RUN_VIDEO   ? cd_video_frame_count(&s->res, &o)
+  /* frames from the run's time span (the samples' times may not be loaded) */
+  cd_result span = {0};
+  double tt[2] = {0, s->spec.t_end};
+  span.n = 2, span.t = tt;
+  int nf = mode == RUN_VIDEO   ? cd_video_frame_count(&span, &o)
            : mode == SCENE_GLB ? 1
                                : cd_video_mode_frame_count(&o);
   if (errs.n == 0 && nf < 1)
@@ -362,7 +368,7 @@ enum MHD_Result cd_api_animation(cd_req *rq) {
   enum MHD_Result ret;
   if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
-  if (rq->sim->res.n == 0)
+  if (rq->sim->samples == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found", "the run has no samples to draw",
                            NULL, NULL);
   return serve(rq, RUN_VIDEO, is_webm(rq));
@@ -373,7 +379,7 @@ enum MHD_Result cd_api_scene(cd_req *rq) {
   enum MHD_Result ret;
   if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
-  if (rq->sim->res.n == 0)
+  if (rq->sim->samples == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found", "the run has no samples", NULL, NULL);
   return serve(rq, SCENE_GLB, 0);
 }
@@ -390,7 +396,7 @@ enum MHD_Result cd_api_mode_video(cd_req *rq) {
   if (k < 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "no mode with this number (1 = the lowest)", NULL, NULL);
-  if (rq->sim->res.n == 0)
+  if (rq->sim->samples == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "the run has no samples (the clip's pose is its first)", NULL, NULL);
   return serve(rq, k, is_webm(rq));

@@ -19,15 +19,22 @@ int cd_http_flag(cd_req *rq, const char *key) {
 }
 
 /* The entry {id} (rq->par[0]) of store into rq->sim, unless rq already
- * holds one; 404 queued in *ret and 0 when absent. */
+ * holds one: from the cache or the durable store; the 404 (never existed),
+ * 410 (removed by retention) or 503 queued in *ret and 0 when absent. */
 int cd_http_lookup(cd_req *rq, cd_store *store, const char *what, enum MHD_Result *ret) {
+  (void)what; /* the store says which kind */
   if (rq->sim) return 1;
-  rq->sim = cd_store_get(store, rq->par[0]);
-  if (rq->sim) return 1;
-  char d[128];
-  snprintf(d, sizeof d, "no %s with this id (it may have been evicted)", what);
-  *ret = cd_http_problem(rq, 404, "not-found", "Not Found", d, NULL, NULL);
-  return 0;
+  rq->sim = store == rq->srv->studies ? cd_http_find_study(rq, rq->par[0], ret)
+                                      : cd_http_find_sim(rq, rq->par[0], ret);
+  return rq->sim != NULL;
+}
+
+/* Has s ended (done or failed)? */
+int cd_http_ended(cd_sim *s) {
+  pthread_mutex_lock(&s->mu);
+  int ended = s->state == CD_SIM_DONE || s->state == CD_SIM_FAILED;
+  pthread_mutex_unlock(&s->mu);
+  return ended;
 }
 
 /* Ended, or rq suspended on s under its lock (no lost wake-up). */

@@ -22,10 +22,23 @@ static const char *const chart_names[NCHART] = {"z", "drives", "supports", "base
 /* One run of the study. */
 typedef struct {
   cd_study_run run;
-  char *doc; /* the variants route's document, made on demand (mu) */
-  size_t doc_len;
-  int doc_pending; /* (mu) */
+  struct vdoc *doc; /* the variants route's document, made on demand (mu) */
+  int doc_pending;  /* (mu) */
 } run;
+
+/* A variant's document, shared by the study's cache and the responses
+ * sending it: the cache is bounded in bytes and may drop a document while
+ * a response still sends it. */
+typedef struct vdoc {
+  atomic_int refs;
+  size_t len;
+  char text[];
+} vdoc;
+
+static void vdoc_unref(void *p) {
+  vdoc *d = p;
+  if (d && atomic_fetch_sub(&d->refs, 1) == 1) free(d);
+}
 
 typedef struct {
   cd_study st;
@@ -35,10 +48,19 @@ typedef struct {
   cd_pool *pool;
   cd_metrics *metrics;
   double max_wall;
+  double max_result, max_study; /* bytes: --max-result-bytes, --max-study-bytes */
+  double max_study_wall;        /* s of the whole study, 0 = none */
+  atomic_llong series_bytes;    /* held by the runs so far */
+  atomic_int cut;               /* why the rest was not run: CUT_* */
+  size_t doc_bytes;             /* of the cached variant documents (mu) */
   double t0, wall_s;
   char *json; /* the comparison, once done */
   size_t json_len;
   cd_png png[NCHART]; /* (mu) */
+  cd_persist *persist;
+  int overlay_n;    /* runs the charts overlay (set when done) */
+  int runs_missing; /* (runs_mu) loaded from the store without its runs */
+  pthread_mutex_t runs_mu;
 } study_run;
 
 /* Frees a study run (the entry's ext). */
@@ -46,18 +68,41 @@ static void study_free(void *p) {
   study_run *sr = p;
   for (int i = 0; sr->runs && i < sr->n; i++) {
     cd_study_run_free(&sr->runs[i].run);
-    free(sr->runs[i].doc);
+    vdoc_unref(sr->runs[i].doc);
   }
   for (int k = 0; k < NCHART; k++) free(sr->png[k].buf);
   free(sr->runs);
   free(sr->json);
   cd_study_free(&sr->st);
+  pthread_mutex_destroy(&sr->runs_mu);
   free(sr);
+}
+
+/* The first runs that have samples, as the overlay charts take them. */
+static int overlay_runs(study_run *sr, int *idx) {
+  int k = 0;
+  for (int i = 0; i < sr->st.nvariant && k < MAX_OVERLAY; i++)
+    if (sr->runs[i].run.m && sr->runs[i].run.r.n > 0) idx[k++] = i;
+  return k;
+}
+
+/* Makes the runs of a study loaded from the store again (deterministic:
+ * the same results), in the calling worker, the first time a chart, a
+ * variant or a report needs them. */
+static void need_runs(study_run *sr) {
+  pthread_mutex_lock(&sr->runs_mu);
+  if (sr->runs_missing) {
+    cd_run_opts o = {NULL, NULL, sr->max_wall};
+    for (int i = 0; i < sr->n; i++) cd_study_run_item(&sr->st, i, &o, &sr->runs[i].run);
+    sr->runs_missing = 0;
+  }
+  pthread_mutex_unlock(&sr->runs_mu);
 }
 
 /* The items of every run: variants first, then twins (malloc'd). */
 cd_study_item *cd_study_items(cd_sim *s, const cd_study **st) {
   study_run *sr = s->ext;
+  need_runs(sr);
   cd_study_item *it = calloc((size_t)sr->n, sizeof *it);
   if (!it) return NULL;
   for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].run.item;
@@ -74,12 +119,107 @@ static void finish(cd_sim *s, study_run *sr) {
     free(it);
   }
   sr->wall_s = cd_clock_s() - sr->t0;
+  int idx[MAX_OVERLAY];
+  sr->overlay_n = overlay_runs(sr, idx);
+  char meta[128];
+  snprintf(meta, sizeof meta, "{\"wall_s\":%.17g,\"failed\":%d,\"overlay\":%d}", sr->wall_s,
+           atomic_load(&sr->failed), sr->overlay_n);
+  cd_db_blob b[2] = {{"result", sr->json, sr->json_len}, {"meta", meta, strlen(meta)}};
+  cd_persist_end(sr->persist, s, sr->json != NULL, "out of memory writing the comparison", b,
+                 sr->json ? 2 : 0);
   pthread_mutex_lock(&s->mu);
   s->state = sr->json ? CD_SIM_DONE : CD_SIM_FAILED;
   if (!sr->json)
     snprintf(s->res.failure.message, sizeof s->res.failure.message,
              "out of memory writing the comparison");
   pthread_mutex_unlock(&s->mu);
+}
+
+/* Is run i's result over --max-result-bytes, or would it take the study
+ * over --max-study-bytes? Then it fails with the limit, unrun. */
+static int over_limits(study_run *sr, int i, cd_study_run *out) {
+  const char *json =
+      i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
+  cd_spec s;
+  cd_errors err;
+  cd_errors_init(&err);
+  int parsed = cd_spec_parse(json, strlen(json), NULL, &s, &err) == CD_OK;
+  cd_errors_free(&err);
+  if (!parsed) return 0; /* cd_study_run_item reports it */
+  double one = cd_result_estimate(&s), series = cd_result_series_bytes(&s);
+  cd_spec_free(&s);
+  memset(out, 0, sizeof *out);
+  out->item.message = out->message;
+  out->item.status = CD_ELIMIT;
+  if (sr->max_result > 0 && one > sr->max_result) {
+    snprintf(out->message, sizeof out->message,
+             "not run: its result would take about %.0f bytes, over this server's limit "
+             "--max-result-bytes %.0f",
+             one, sr->max_result);
+    return 1;
+  }
+  if (sr->max_study > 0) {
+    long long add = (long long)series;
+    long long was = atomic_fetch_add(&sr->series_bytes, add);
+    if ((double)was + series > sr->max_study) {
+      atomic_fetch_sub(&sr->series_bytes, add);
+      snprintf(out->message, sizeof out->message,
+               "not run: its series (about %.0f bytes) would take the study's over this "
+               "server's limit --max-study-bytes %.0f",
+               series, sr->max_study);
+      return 1;
+    }
+  }
+  out->item.status = CD_OK;
+  return 0;
+}
+
+enum { CUT_NONE, CUT_WALL, CUT_STOP };
+
+/* Should the study stop before its next run: over --max-study-wall, or the
+ * server stopping (SIGTERM)? The runs done are kept; the rest are marked. */
+static int cut_now(study_run *sr) {
+  int why = atomic_load(&sr->cut);
+  if (why) return why;
+  if (sr->max_study_wall > 0 && cd_clock_s() - sr->t0 >= sr->max_study_wall)
+    why = CUT_WALL;
+  else if (cd_pool_closing(sr->pool))
+    why = CUT_STOP;
+  if (why) atomic_store(&sr->cut, why);
+  return why;
+}
+
+/* Marks run i as not run because the study was cut. */
+static void mark_cut(study_run *sr, cd_study_run *out, int why) {
+  memset(out, 0, sizeof *out);
+  out->item.message = out->message;
+  out->item.status = why == CUT_WALL ? CD_ELIMIT : CD_ECANCEL;
+  if (why == CUT_WALL)
+    snprintf(out->message, sizeof out->message,
+             "not run: the study went over this server's limit --max-study-wall %g s",
+             sr->max_study_wall);
+  else
+    snprintf(out->message, sizeof out->message, "not run: the server was stopping (SIGTERM)");
+}
+
+/* Runs run i: cut, over a byte limit, or given --max-wall and no more than
+ * the study has left. */
+static void run_one(study_run *sr, int i) {
+  cd_study_run *out = &sr->runs[i].run;
+  const int why = cut_now(sr);
+  if (why) {
+    mark_cut(sr, out, why);
+    return;
+  }
+  if (over_limits(sr, i, out)) return;
+  double wall = sr->max_wall;
+  if (sr->max_study_wall > 0) {
+    double left = sr->max_study_wall - (cd_clock_s() - sr->t0);
+    if (left < 0.001) left = 0.001;
+    if (!(wall > 0) || left < wall) wall = left;
+  }
+  cd_run_opts o = {NULL, NULL, wall};
+  cd_study_run_item(&sr->st, i, &o, out);
 }
 
 /* Job: runs the next runs of the study; arg is the entry (one reference,
@@ -95,10 +235,10 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
     int first = s->state == CD_SIM_QUEUED;
     if (first) s->state = CD_SIM_RUNNING;
     pthread_mutex_unlock(&s->mu);
+    if (first) cd_persist_started(sr->persist, s);
     if (first) cd_sim_notify(s);
     const double t0 = cd_clock_s();
-    cd_run_opts o = {NULL, NULL, sr->max_wall};
-    cd_study_run_item(&sr->st, i, &o, &sr->runs[i].run);
+    run_one(sr, i);
     cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_clock_s() - t0);
     if (sr->runs[i].run.item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
     const int done = atomic_fetch_add(&sr->done, 1) + 1;
@@ -111,15 +251,15 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
   cd_sim_unref(s);
 }
 
-/* Study entry in the store with its first jobs: one per worker (at most one
- * per run); 503 when the queue takes none. */
-cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
-  cd_server *srv = rq->srv;
+/* A study entry (queued) for st, which it takes; NULL when out of memory. */
+static cd_sim *study_new(cd_study *st, cd_pool *pool, cd_metrics *metrics,
+                         const cd_server_config *cfg, cd_persist *persist) {
   study_run *sr = calloc(1, sizeof *sr);
   cd_spec none;
   memset(&none, 0, sizeof none);
   cd_sim *s = sr ? cd_sim_new(&none, NULL) : NULL;
   if (sr) {
+    pthread_mutex_init(&sr->runs_mu, NULL);
     sr->st = *st;
     memset(st, 0, sizeof *st);
     sr->n = sr->st.nvariant + sr->st.ntwin;
@@ -131,29 +271,57 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
     else
       cd_study_free(st);
     cd_sim_unref(s);
-    *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
-                           NULL, NULL);
     return NULL;
   }
-  sr->pool = srv->pool;
-  sr->metrics = srv->metrics;
-  sr->max_wall = srv->cfg.max_wall;
+  sr->pool = pool;
+  sr->metrics = metrics;
+  sr->max_wall = cfg->max_wall;
+  sr->max_result = cfg->max_result_bytes;
+  sr->max_study = cfg->max_study_bytes;
+  sr->max_study_wall = cfg->max_study_wall;
+  sr->persist = persist;
   sr->t0 = cd_clock_s();
   s->kind = CD_ENTRY_STUDY;
   s->ext = sr;
   s->ext_free = study_free;
-  cd_store_put(srv->studies, s);
-  int lanes = cd_pool_workers(srv->pool), queued = 0;
+  return s;
+}
+
+/* Queues the first jobs of s: one per worker (at most one per run); the
+ * number queued. */
+static int start_lanes(cd_sim *s) {
+  study_run *sr = s->ext;
+  int lanes = cd_pool_workers(sr->pool), queued = 0;
   if (lanes > sr->n) lanes = sr->n;
   for (int k = 0; k < lanes; k++) {
     cd_sim_ref(s);
-    if (cd_pool_call(srv->pool, lane, s) != 0) {
+    if (cd_pool_call(sr->pool, lane, s) != 0) {
       cd_sim_unref(s);
       break;
     }
     queued++;
   }
-  if (queued == 0) {
+  return queued;
+}
+
+/* Study entry in the store, committed to the durable store with its text,
+ * with its first jobs; 503 when the queue takes none. */
+cd_sim *cd_study_start(cd_req *rq, cd_study *st, const char *text, size_t len,
+                       enum MHD_Result *ret) {
+  cd_server *srv = rq->srv;
+  cd_sim *s = study_new(st, srv->pool, srv->metrics, &srv->cfg, srv->persist);
+  if (!s) {
+    *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
+                           NULL, NULL);
+    return NULL;
+  }
+  if (cd_http_commit(rq, s, CD_DB_STUDY, text, len, ret) != 0) {
+    cd_sim_unref(s);
+    return NULL;
+  }
+  cd_store_put(srv->studies, s);
+  if (start_lanes(s) == 0) {
+    cd_persist_drop(srv->persist, s);
     cd_store_remove(srv->studies, s);
     cd_sim_unref(s);
     *ret = cd_http_problem(rq, 503, "busy", "Service Unavailable",
@@ -163,13 +331,70 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, enum MHD_Result *ret) {
   return s;
 }
 
-/* The first runs that have samples, as the overlay charts take them. */
-static int overlay_runs(study_run *sr, int *idx) {
-  int k = 0;
-  for (int i = 0; i < sr->st.nvariant && k < MAX_OVERLAY; i++)
-    if (sr->runs[i].run.m && sr->runs[i].run.r.n > 0) idx[k++] = i;
-  return k;
+/* Fills the study entry s with what the store keeps of its ended job j:
+ * the comparison, counts, charts; its runs are made again when needed. */
+void cd_study_fill(cd_persist *p, cd_sim *s, const cd_db_job *j) {
+  study_run *sr = s->ext;
+  sr->json = cd_persist_blob(p, s->id, "result", &sr->json_len);
+  size_t ml = 0;
+  char *meta = cd_persist_blob(p, s->id, "meta", &ml);
+  cJSON *o = meta ? cJSON_Parse(meta) : NULL;
+  free(meta);
+  sr->wall_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "wall_s"));
+  double failed = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "failed"));
+  atomic_store(&sr->failed, failed == failed ? (int)failed : 0);
+  double ov = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "overlay"));
+  sr->overlay_n = ov == ov ? (int)ov : 0;
+  cJSON_Delete(o);
+  for (int k = 0; k < NCHART; k++) {
+    char name[32];
+    snprintf(name, sizeof name, "chart:%s", chart_names[k]);
+    sr->png[k].buf = (unsigned char *)cd_persist_blob(p, s->id, name, &sr->png[k].len);
+  }
+  if (!sr->json)
+    snprintf(s->res.failure.message, sizeof s->res.failure.message, "%.*s",
+             (int)sizeof s->res.failure.message - 1, j->error);
+  atomic_store(&sr->next, sr->n);
+  atomic_store(&sr->done, sr->n);
+  atomic_store(&s->progress, 1.0);
+  pthread_mutex_lock(&sr->runs_mu);
+  sr->runs_missing = 1;
+  pthread_mutex_unlock(&sr->runs_mu);
+  pthread_mutex_lock(&s->mu);
+  s->state = sr->json ? CD_SIM_DONE : CD_SIM_FAILED;
+  pthread_mutex_unlock(&s->mu);
 }
+
+/* A study entry of a stored job: its text parsed again; an ended one with
+ * its comparison and the charts drawn before, its runs made again only
+ * when needed. */
+cd_sim *cd_study_from_store(cd_persist *p, const cd_db_job *j, cd_pool *pool, cd_metrics *metrics,
+                            const cd_server_config *cfg, char *why, size_t whylen) {
+  cd_study st;
+  cd_errors err;
+  cd_errors_init(&err);
+  cd_status rc = cd_study_parse(j->spec, j->spec_len, NULL, &st, &err);
+  if (rc != CD_OK) {
+    snprintf(why, whylen, "the study no longer parses with this build: %s: %s",
+             err.n ? err.e[0].path : "", err.n ? err.e[0].rule : cd_status_name(rc));
+    cd_errors_free(&err);
+    return NULL;
+  }
+  cd_errors_free(&err);
+  cd_sim *s = study_new(&st, pool, metrics, cfg, p);
+  if (!s) {
+    snprintf(why, whylen, "out of memory");
+    return NULL;
+  }
+  memcpy(s->id, j->id, sizeof s->id);
+  s->persist = 1;
+  s->attempt = j->attempts;
+  if (j->state == CD_DB_DONE || j->state == CD_DB_FAILED) cd_study_fill(p, s, j);
+  return s;
+}
+
+/* Starts the runs of a study taken up from the store. */
+int cd_study_resume(cd_sim *s) { return start_lanes(s) > 0 ? 0 : -1; }
 
 /* The status document of a study run, with the comparison once done. */
 static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
@@ -202,8 +427,7 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
       snprintf(url, sizeof url, "%s/images/%s.png", base, chart_names[k]);
       cJSON_AddStringToObject(im, chart_names[k], url);
     }
-    int idx[MAX_OVERLAY];
-    const int nov = overlay_runs(sr, idx);
+    const int nov = sr->overlay_n;
     cJSON *ov = cJSON_AddObjectToObject(o, "overlay");
     cJSON_AddNumberToObject(ov, "runs", nov);
     cJSON_AddNumberToObject(ov, "of", sr->st.nvariant);
@@ -216,6 +440,16 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
     }
   }
   if (state == CD_SIM_FAILED) cJSON_AddStringToObject(o, "failure", s->res.failure.message);
+  const int cut = atomic_load(&sr->cut);
+  if (state == CD_SIM_DONE && cut) {
+    char why[160];
+    if (cut == CUT_WALL)
+      snprintf(why, sizeof why, "stopped by this server's limit --max-study-wall %g s",
+               sr->max_study_wall);
+    else
+      snprintf(why, sizeof why, "stopped at a variant boundary: the server was stopping");
+    cJSON_AddStringToObject(o, "stopped", why);
+  }
   char *head = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
   if (!head) return cd_http_owned(rq, 500, "application/json", NULL, 0);
@@ -375,7 +609,7 @@ cd_sim *cd_study_after_parse(cd_req *rq, enum MHD_Result *ret) {
     return NULL;
   }
   ps->taken = 1;
-  cd_sim *s = cd_study_start(rq, &ps->st, ret);
+  cd_sim *s = cd_study_start(rq, &ps->st, ps->text, ps->len, ret);
   if (!s) return NULL;
   cd_sim_unref(e);
   rq->sim = s;
@@ -396,8 +630,14 @@ enum MHD_Result cd_api_studies(cd_req *rq) {
     if (!s) return ret;
     snprintf(rq->location, sizeof rq->location, API "/studies/%s", s->id);
     if (!cd_http_flag(rq, "wait")) return send_study(rq, s, 202);
+    cd_http_deadline(rq, rq->srv->cfg.max_study_wall);
   }
+  if (cd_http_past_deadline(rq) && !cd_http_ended(rq->sim))
+    return cd_http_over_wall(rq, "--max-study-wall", rq->srv->cfg.max_study_wall, "the study");
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
+  study_run *sr = rq->sim->ext;
+  if (atomic_load(&sr->cut) == CUT_WALL)
+    return cd_http_over_wall(rq, "--max-study-wall", rq->srv->cfg.max_study_wall, "the study");
   return send_study(rq, rq->sim, 201);
 }
 
@@ -418,6 +658,7 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   part *p = arg;
   study_run *sr = p->s->ext;
   const double t0 = cd_clock_s();
+  need_runs(sr);
   int idx[MAX_OVERLAY];
   const int n = overlay_runs(sr, idx);
   const cd_model *models[MAX_OVERLAY];
@@ -438,6 +679,9 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   if (rc == 0 && png) {
     sr->png[p->k].buf = png;
     sr->png[p->k].len = len;
+    char name[32];
+    snprintf(name, sizeof name, "chart:%s", chart_names[p->k]);
+    cd_persist_put_blob(sr->persist, p->s, name, png, len);
   } else {
     free(png);
     sr->png[p->k].failed = 1;
@@ -455,6 +699,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)r, (void)size;
   part *p = arg;
   study_run *sr = p->s->ext;
+  need_runs(sr);
   run *j = &sr->runs[p->k];
   const cd_variant *v = &sr->st.v[p->k];
   const double t0 = cd_clock_s();
@@ -470,7 +715,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   cd_json_opts jo = {0, 1};
   size_t rl = 0;
   char *res = j->run.m && j->run.r.n > 0 ? cd_result_json(j->run.m, &j->run.r, &jo, &rl) : NULL;
-  char *doc = NULL;
+  vdoc *doc = NULL;
   size_t total = 0;
   if (head) {
     static const char key[] = ",\"result\":";
@@ -478,21 +723,32 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
     const char *body = res ? res : "null";
     const size_t bl = res ? rl : 4;
     total = hl - 1 + (sizeof key - 1) + bl + 1;
-    doc = malloc(total + 1);
+    doc = malloc(sizeof *doc + total + 1);
     if (doc) {
-      memcpy(doc, head, hl - 1);
-      memcpy(doc + hl - 1, key, sizeof key - 1);
-      memcpy(doc + hl - 1 + sizeof key - 1, body, bl);
-      doc[total - 1] = '}';
-      doc[total] = 0;
+      atomic_init(&doc->refs, 1);
+      doc->len = total;
+      memcpy(doc->text, head, hl - 1);
+      memcpy(doc->text + hl - 1, key, sizeof key - 1);
+      memcpy(doc->text + hl - 1 + sizeof key - 1, body, bl);
+      doc->text[total - 1] = '}';
+      doc->text[total] = 0;
     }
   }
   free(head);
   free(res);
   pthread_mutex_lock(&p->s->mu);
   j->doc = doc;
-  j->doc_len = doc ? total : 0;
   j->doc_pending = 0;
+  /* the cache keeps this one and as many others as fit in
+   * --max-result-bytes: reading every variant in turn holds one or a few */
+  sr->doc_bytes += doc ? doc->len : 0;
+  for (int i = 0; i < sr->st.nvariant && sr->doc_bytes > sr->max_result; i++) {
+    run *other = &sr->runs[i];
+    if (i == p->k || !other->doc) continue;
+    sr->doc_bytes -= other->doc->len;
+    vdoc_unref(other->doc);
+    other->doc = NULL;
+  }
   pthread_mutex_unlock(&p->s->mu);
   cd_metrics_work(sr->metrics, CD_WORK_VARIANT_JSON, cd_clock_s() - t0);
   cd_sim_notify(p->s);
@@ -531,8 +787,7 @@ enum MHD_Result cd_api_study_image(cd_req *rq) {
   cd_sim *s = rq->sim;
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
   study_run *sr = s->ext;
-  int idx[MAX_OVERLAY];
-  if (s->state != CD_SIM_DONE || overlay_runs(sr, idx) == 0)
+  if (s->state != CD_SIM_DONE || sr->overlay_n == 0)
     return cd_http_problem(rq, 404, "not-found", "Not Found",
                            "no run of this study has samples to draw", NULL, NULL);
   return cd_http_lazy_png(rq, s, &sr->png[k], "s", k, "chart", queue_chart);
@@ -565,10 +820,18 @@ enum MHD_Result cd_api_study_variant(cd_req *rq) {
   for (;;) {
     pthread_mutex_lock(&s->mu);
     if (j->doc) {
+      vdoc *d = j->doc;
+      atomic_fetch_add(&d->refs, 1);
       pthread_mutex_unlock(&s->mu);
-      return cd_http_send_kept(
-          rq, 200, s, j->doc, j->doc_len, "application/json",
-          (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL, "no-store", NULL});
+      struct MHD_Response *r =
+          MHD_create_response_from_buffer_with_free_callback_cls(d->len, d->text, vdoc_unref, d);
+      if (!r) {
+        vdoc_unref(d);
+        return MHD_NO;
+      }
+      MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
+      MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+      return cd_http_send(rq, 200, r);
     }
     if (j->doc_pending) {
       cd_http_wait(rq, s);
