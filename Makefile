@@ -26,7 +26,7 @@ ifdef FUZZ
 endif
 
 PKG_ENGINE := libcjson
-PKG_RENDER := osmesa libpng cairo
+PKG_RENDER := osmesa libpng cairo freetype2 libavcodec libavformat libavutil libswscale
 PKG_SERVER := libmicrohttpd sqlite3 libpq
 pc = $(shell pkg-config --cflags $(1) 2>/dev/null)
 pl = $(shell pkg-config --libs $(1) 2>/dev/null)

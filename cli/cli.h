@@ -27,6 +27,7 @@ int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg
 int cli_write_all(const char *path, const char *buf, size_t len);
 int cli_study(int argc, char **argv);
 int cli_report(int argc, char **argv);
+int cli_animate(int argc, char **argv);
 int cli_worker(int argc, char **argv); /* cli_worker.c: a fleet's pure worker */
 
 #include "cdutil.h"

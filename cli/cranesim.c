@@ -4,6 +4,7 @@
  *   cranesim modes [SPEC.json]
  *   cranesim study STUDY.json [-o out.json] [-j threads]
  *   cranesim report [SPEC.json | --study STUDY.json] -o report.pdf [--format html]
+ *   cranesim animate [SPEC.json] -o run.mp4|.webm|.glb [--fps N --size WxH --view V ...]
  *   cranesim example
  * Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed. */
 #include <errno.h>
@@ -30,6 +31,9 @@ static void usage(FILE *f) {
         "out.json] [-j threads]\n"
         "       cranesim report [SPEC.json | --study STUDY.json|NAME] -o report.pdf|.html "
         "[--format pdf|html] [-j threads]\n"
+        "       cranesim animate [SPEC.json] -o run.mp4|run.webm|scene.glb [--fps N] [--size WxH]\n"
+        "         [--view V] [--speed X] [--exaggerate K] [--forces] [--trail] [--mode K]\n"
+        "         (cranesim animate --help lists them)\n"
         "       cranesim example\n"
         "       cranesim worker --database URL [-j threads] [--lease S] [--exit-when-idle]\n"
         "Options (--name=VALUE or --name VALUE):\n"
@@ -231,7 +235,7 @@ static int cmd_modes(int argc, char **argv) {
 }
 
 #ifndef CD_CLI_FULL
-/* The commands that draw (report) are in cranesim-full beside this
+/* The commands that draw (report, animate) are in cranesim-full beside this
  * program, which links the renderer: cranesim links the engine alone, so
  * that run, validate, modes and study start without loading OSMesa's and
  * cairo's libraries (tens of milliseconds of dynamic linking). Replaces
@@ -274,10 +278,11 @@ int main(int argc, char **argv) {
 #ifdef CD_CLI_FULL
   /* the commands that draw or serve: only in cranesim-full */
   if (!strcmp(argv[1], "report")) return cli_report(argc - 2, argv + 2);
+  if (!strcmp(argv[1], "animate")) return cli_animate(argc - 2, argv + 2);
   if (!strcmp(argv[1], "worker")) return cli_worker(argc - 2, argv + 2);
   usage(stderr);
   return EXIT_USAGE;
 #else
-  return exec_full(argv); /* report, and the usage of an unknown command */
+  return exec_full(argv); /* report, animate, and the usage of an unknown command */
 #endif
 }

@@ -14,102 +14,19 @@
 
 /* Samples of the anti-aliasing framebuffer: 4 is GL_MAX_SAMPLES of
  * llvmpipe (8 makes an incomplete FBO); measured cost in render/README.md. */
-enum { AA_SAMPLES = 4, CYL_SEG = 32, SPH_SEG = 24, SPH_RING = 14 };
+enum { AA_SAMPLES = 4 };
 /* Tile of the multisampled framebuffer: the default 3D picture in one. */
 enum { TILE_W = 1280, TILE_H = 960 };
-
-typedef struct {
-  float *v; /* interleaved normal xyz, position xyz */
-  int n;    /* vertices (triangles * 3) */
-} mesh;
 
 struct cd_gl {
   OSMesaContext ctx;
   unsigned char *buf; /* colour buffer OSMesa renders into (row 0 = top) */
   int w, h;
-  GLuint fbo, rb_color, rb_depth;
+  GLuint fbo[2], rb_color[2], rb_depth[2]; /* multisampled, plain */
   int samples;
-  mesh cube, cyl, sph;
+  cd_mesh cube, cyl, sph, cone;
   cd_buf scratch; /* floats of the spring tubes and grid lines */
 };
-
-/* ----------------------------------------------------------- meshes */
-/* Appends a vertex with normal to m (storage sized by the caller). */
-static void vtx(mesh *m, double nx, double ny, double nz, double x, double y, double z) {
-  float *p = m->v + 6 * m->n++;
-  p[0] = (float)nx, p[1] = (float)ny, p[2] = (float)nz;
-  p[3] = (float)x, p[4] = (float)y, p[5] = (float)z;
-}
-
-/* Unit cube [-0.5, 0.5]^3, counter-clockwise outward faces. */
-static int make_cube(mesh *m) {
-  m->v = malloc(sizeof(float) * 6 * 36);
-  if (!m->v) return -1;
-  m->n = 0;
-  for (int ax = 0; ax < 3; ax++)
-    for (int sgn = -1; sgn <= 1; sgn += 2) {
-      int a = (ax + 1) % 3, b = (ax + 2) % 3;
-      double c[4][2] = {{-0.5, -0.5}, {0.5, -0.5}, {0.5, 0.5}, {-0.5, 0.5}};
-      static const int idx[6] = {0, 1, 2, 0, 2, 3};
-      for (int k = 0; k < 6; k++) {
-        int i = sgn > 0 ? idx[k] : idx[5 - k];
-        double p[3], n[3] = {0, 0, 0};
-        p[ax] = 0.5 * sgn;
-        p[a] = c[i][0];
-        p[b] = c[i][1];
-        n[ax] = sgn;
-        vtx(m, n[0], n[1], n[2], p[0], p[1], p[2]);
-      }
-    }
-  return 0;
-}
-
-/* Unit cylinder: radius 1, z from 0 to 1, with caps. */
-static int make_cyl(mesh *m) {
-  m->v = malloc(sizeof(float) * 6 * CYL_SEG * 12);
-  if (!m->v) return -1;
-  m->n = 0;
-  for (int i = 0; i < CYL_SEG; i++) {
-    double a0 = 2 * M_PI * i / CYL_SEG, a1 = 2 * M_PI * (i + 1) / CYL_SEG;
-    double c0 = cos(a0), s0 = sin(a0), c1 = cos(a1), s1 = sin(a1);
-    vtx(m, c0, s0, 0, c0, s0, 0);
-    vtx(m, c1, s1, 0, c1, s1, 0);
-    vtx(m, c1, s1, 0, c1, s1, 1);
-    vtx(m, c0, s0, 0, c0, s0, 0);
-    vtx(m, c1, s1, 0, c1, s1, 1);
-    vtx(m, c0, s0, 0, c0, s0, 1);
-    vtx(m, 0, 0, 1, 0, 0, 1);
-    vtx(m, 0, 0, 1, c0, s0, 1);
-    vtx(m, 0, 0, 1, c1, s1, 1);
-    vtx(m, 0, 0, -1, 0, 0, 0);
-    vtx(m, 0, 0, -1, c1, s1, 0);
-    vtx(m, 0, 0, -1, c0, s0, 0);
-  }
-  return 0;
-}
-
-/* Unit sphere from rings and segments. */
-static int make_sphere(mesh *m) {
-  m->v = malloc(sizeof(float) * 6 * SPH_SEG * SPH_RING * 6);
-  if (!m->v) return -1;
-  m->n = 0;
-  for (int r = 0; r < SPH_RING; r++) {
-    double t0 = M_PI * r / SPH_RING, t1 = M_PI * (r + 1) / SPH_RING;
-    for (int i = 0; i < SPH_SEG; i++) {
-      double a0 = 2 * M_PI * i / SPH_SEG, a1 = 2 * M_PI * (i + 1) / SPH_SEG;
-      double p[4][3] = {{sin(t0) * cos(a0), sin(t0) * sin(a0), cos(t0)},
-                        {sin(t1) * cos(a0), sin(t1) * sin(a0), cos(t1)},
-                        {sin(t1) * cos(a1), sin(t1) * sin(a1), cos(t1)},
-                        {sin(t0) * cos(a1), sin(t0) * sin(a1), cos(t0)}};
-      static const int idx[6] = {0, 1, 2, 0, 2, 3};
-      for (int k = 0; k < 6; k++) {
-        const double *q = p[idx[k]];
-        vtx(m, q[0], q[1], q[2], q[0], q[1], q[2]);
-      }
-    }
-  }
-  return 0;
-}
 
 /* Scratch floats of at least n, grown geometrically. */
 static float *scratch(cd_gl *g, size_t n) {
@@ -117,76 +34,44 @@ static float *scratch(cd_gl *g, size_t n) {
   return cd_buf_room(&g->scratch, sizeof(float) * n) ? (float *)(void *)g->scratch.p : NULL;
 }
 
-/* Helix tube of a spring in its own frame (z from 0 to L); returns the
- * vertex count written to g->scratch, or -1. */
-static int spring_mesh(cd_gl *g, double R, double L, double turns, double wire) {
-  enum { PER_TURN = 28, AROUND = 8 };
-  int nseg = (int)ceil(turns * PER_TURN) + 2 * PER_TURN / 2;
-  float *p = scratch(g, (size_t)nseg * AROUND * 6 * 6);
-  if (!p) return -1;
-  mesh m = {p, 0};
-  /* flat end coils: half a turn at each end with no pitch */
-  double endturn = 0.5, total = turns + 2 * endturn;
-  for (int s = 0; s < nseg; s++) {
-    double pos[2][3], tan[2][3], nrm[2][3], bin[2][3];
-    for (int e = 0; e < 2; e++) {
-      double u = (double)(s + e) / nseg * total; /* turns along the wire */
-      double a = 2 * M_PI * u, z, dz;
-      double lo = wire, hi = L - wire;
-      if (u < endturn)
-        z = lo, dz = 0;
-      else if (u > total - endturn)
-        z = hi, dz = 0;
-      else
-        z = lo + (hi - lo) * (u - endturn) / turns, dz = (hi - lo) / turns / (2 * M_PI);
-      pos[e][0] = R * cos(a), pos[e][1] = R * sin(a), pos[e][2] = z;
-      double t[3] = {-R * sin(a), R * cos(a), dz},
-             tn = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-      for (int i = 0; i < 3; i++) tan[e][i] = t[i] / tn;
-      nrm[e][0] = cos(a), nrm[e][1] = sin(a), nrm[e][2] = 0; /* outward, ~orthogonal to t */
-      bin[e][0] = tan[e][1] * nrm[e][2] - tan[e][2] * nrm[e][1];
-      bin[e][1] = tan[e][2] * nrm[e][0] - tan[e][0] * nrm[e][2];
-      bin[e][2] = tan[e][0] * nrm[e][1] - tan[e][1] * nrm[e][0];
-    }
-    for (int k = 0; k < AROUND; k++) {
-      double q[4][6];
-      for (int c = 0; c < 4; c++) {
-        int e = (c == 1 || c == 2), kk = k + (c >= 2);
-        double b = 2 * M_PI * kk / AROUND, cb = cos(b), sb = sin(b);
-        for (int i = 0; i < 3; i++) {
-          double n = cb * nrm[e][i] + sb * bin[e][i];
-          q[c][i] = n;
-          q[c][3 + i] = pos[e][i] + wire * n;
-        }
-      }
-      static const int idx[6] = {0, 2, 1, 0, 3, 2};
-      for (int i = 0; i < 6; i++) {
-        const double *v = q[idx[i]];
-        vtx(&m, v[0], v[1], v[2], v[3], v[4], v[5]);
-      }
-    }
+/* ----------------------------------------------------------- context */
+/* Destroys framebuffer k (0 multisampled, 1 plain) if made. */
+static void drop_fbo(cd_gl *g, int k) {
+  if (g->fbo[k]) {
+    glDeleteFramebuffers(1, &g->fbo[k]);
+    glDeleteRenderbuffers(1, &g->rb_color[k]);
+    glDeleteRenderbuffers(1, &g->rb_depth[k]);
   }
-  return m.n;
+  g->fbo[k] = g->rb_color[k] = g->rb_depth[k] = 0;
 }
 
-/* ----------------------------------------------------------- context */
-/* Destroys the multisampled framebuffer if any. */
-static void drop_fbo(cd_gl *g) {
-  if (g->fbo) {
-    glDeleteFramebuffers(1, &g->fbo);
-    glDeleteRenderbuffers(1, &g->rb_color);
-    glDeleteRenderbuffers(1, &g->rb_depth);
-  }
-  g->fbo = g->rb_color = g->rb_depth = 0;
+/* Makes framebuffer k of one tile with `samples` samples. 0 ok. */
+static int make_fbo(cd_gl *g, int k, int samples) {
+  glGenFramebuffers(1, &g->fbo[k]);
+  glGenRenderbuffers(1, &g->rb_color[k]);
+  glGenRenderbuffers(1, &g->rb_depth[k]);
+  glBindRenderbuffer(GL_RENDERBUFFER, g->rb_color[k]);
+  glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, TILE_W, TILE_H);
+  glBindRenderbuffer(GL_RENDERBUFFER, g->rb_depth[k]);
+  glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, TILE_W, TILE_H);
+  glBindFramebuffer(GL_FRAMEBUFFER, g->fbo[k]);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, g->rb_color[k]);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, g->rb_depth[k]);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE) return 0;
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  drop_fbo(g, k);
+  return -1;
 }
 
 /* Binds the context to this thread on a w x h buffer, and makes the
- * multisampled framebuffer where all drawing happens (with its own depth
- * buffer; OSMesa's buffer only receives the resolved picture). That
- * framebuffer has the fixed size of one tile: making a new size costs
- * 100-250 ms in llvmpipe (against 20-30 ms a frame), and a 4096 x 4096
- * one would hold 540 MB; larger pictures are drawn tile by tile. 0 ok. */
-static int bind(cd_gl *g, int w, int h) {
+ * framebuffer where all drawing happens (with its own depth buffer;
+ * OSMesa's buffer only receives the resolved picture): multisampled, or
+ * plain for the frames of videos (fast = 1: 4x MSAA doubles a frame's
+ * cost, render/README.md). Each has the fixed size of one tile: making a
+ * new size costs 100-250 ms in llvmpipe (against 20-30 ms a frame), and a
+ * 4096 x 4096 one would hold 540 MB; larger pictures are drawn tile by
+ * tile. 0 ok. */
+static int bind(cd_gl *g, int w, int h, int fast) {
   if ((size_t)w * h > (size_t)g->w * g->h || !g->buf) {
     unsigned char *b = realloc(g->buf, (size_t)w * h * 4);
     if (!b) return -1;
@@ -196,27 +81,15 @@ static int bind(cd_gl *g, int w, int h) {
   }
   if (!OSMesaMakeCurrent(g->ctx, g->buf, GL_UNSIGNED_BYTE, w, h)) return -1;
   OSMesaPixelStore(OSMESA_Y_UP, 0);
-  if (!g->fbo) {
-    glGenFramebuffers(1, &g->fbo);
-    glGenRenderbuffers(1, &g->rb_color);
-    glGenRenderbuffers(1, &g->rb_depth);
-    glBindRenderbuffer(GL_RENDERBUFFER, g->rb_color);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, g->samples, GL_RGBA8, TILE_W, TILE_H);
-    glBindRenderbuffer(GL_RENDERBUFFER, g->rb_depth);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, g->samples, GL_DEPTH_COMPONENT24, TILE_W,
-                                     TILE_H);
-    glBindFramebuffer(GL_FRAMEBUFFER, g->fbo);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, g->rb_color);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, g->rb_depth);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      glBindFramebuffer(GL_FRAMEBUFFER, 0);
-      drop_fbo(g);
-      if (g->samples == 0) return -1;
+  int k = fast ? 1 : 0;
+  if (!g->fbo[k]) {
+    if (make_fbo(g, k, fast ? 0 : g->samples)) {
+      if (fast || g->samples == 0) return -1;
       g->samples = 0; /* try once more without anti-aliasing rather than fail */
-      return bind(g, w, h);
+      if (make_fbo(g, 0, 0)) return -1;
     }
   }
-  glBindFramebuffer(GL_FRAMEBUFFER, g->fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, g->fbo[k]);
   return 0;
 }
 
@@ -271,7 +144,8 @@ cd_gl *cd_gl_new(void) {
   if (!g) return NULL;
   g->ctx = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL); /* depth lives in the FBO */
   g->samples = AA_SAMPLES;
-  if (!g->ctx || make_cube(&g->cube) || make_cyl(&g->cyl) || make_sphere(&g->sph)) {
+  if (!g->ctx || cd_mesh_cube(&g->cube) || cd_mesh_cylinder(&g->cyl) || cd_mesh_sphere(&g->sph) ||
+      cd_mesh_cone(&g->cone)) {
     cd_gl_free(g);
     return NULL;
   }
@@ -283,7 +157,10 @@ cd_gl *cd_gl_new(void) {
 void cd_gl_free(cd_gl *g) {
   if (!g) return;
   if (g->ctx) {
-    if (g->buf && OSMesaMakeCurrent(g->ctx, g->buf, GL_UNSIGNED_BYTE, g->w, g->h)) drop_fbo(g);
+    if (g->buf && OSMesaMakeCurrent(g->ctx, g->buf, GL_UNSIGNED_BYTE, g->w, g->h)) {
+      drop_fbo(g, 0);
+      drop_fbo(g, 1);
+    }
     OSMesaMakeCurrent(NULL, NULL, 0, 0, 0); /* unbind before destroying */
     OSMesaDestroyContext(g->ctx);
   }
@@ -291,6 +168,7 @@ void cd_gl_free(cd_gl *g) {
   free(g->cube.v);
   free(g->cyl.v);
   free(g->sph.v);
+  free(g->cone.v);
   cd_buf_free(&g->scratch);
   free(g);
 }
@@ -368,13 +246,18 @@ static void draw_shape(cd_gl *g, const cd_shape *h) {
     glScaled(h->size[0], h->size[0], h->size[1]);
     draw_mesh(g->cyl.v, g->cyl.n);
     break;
+  case CD_SH_CONE:
+    glScaled(h->size[0], h->size[0], h->size[1]);
+    draw_mesh(g->cone.v, g->cone.n);
+    break;
   case CD_SH_SPHERE:
     glScaled(h->size[0], h->size[0], h->size[0]);
     draw_mesh(g->sph.v, g->sph.n);
     break;
   case CD_SH_SPRING: {
-    int n = spring_mesh(g, h->size[0], h->size[1], h->size[2], h->width);
-    if (n > 0) draw_mesh((const float *)(void *)g->scratch.p, n);
+    float *p = scratch(g, cd_mesh_spring_floats(h->size[2]));
+    int n = p ? cd_mesh_spring(p, h->size[0], h->size[1], h->size[2], h->width) : 0;
+    if (n > 0) draw_mesh(p, n);
     break;
   }
   default: break;
@@ -445,7 +328,8 @@ static void set_lights(void) {
  * scene into the framebuffer's corner: opaque shapes, then ghosts blended
  * over them. */
 static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int th) {
-  glBindFramebuffer(GL_FRAMEBUFFER, g->fbo);
+  const GLuint fbo = g->fbo[s->fast ? 1 : 0];
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glViewport(0, 0, tw, th);
   glClearColor(1, 1, 1, 1);
   glClearDepth(1.0);
@@ -460,7 +344,7 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
   glDisable(GL_BLEND);
   glDepthMask(GL_TRUE);
   glShadeModel(GL_SMOOTH);
-  if (g->samples > 1)
+  if (g->samples > 1 && !s->fast)
     glEnable(GL_MULTISAMPLE);
   else
     glDisable(GL_MULTISAMPLE);
@@ -484,7 +368,7 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
   glDisableClientState(GL_NORMAL_ARRAY);
   glDisableClientState(GL_VERTEX_ARRAY);
   /* resolve the samples into the tile's place in OSMesa's buffer */
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, g->fbo);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBlitFramebuffer(0, 0, tw, th, x0, y0, x0 + tw, y0 + th, GL_COLOR_BUFFER_BIT, GL_NEAREST);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -493,7 +377,7 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
 /* Draws the scene tile by tile (one tile up to 1280 x 960). */
 int cd_gl_draw(cd_gl *g, const cd_scene *s, const unsigned char **rgba) {
   int w = s->cam.width, h = s->cam.height;
-  if (bind(g, w, h)) return -1;
+  if (bind(g, w, h, s->fast)) return -1;
   for (int y0 = 0; y0 < h; y0 += TILE_H)
     for (int x0 = 0; x0 < w; x0 += TILE_W)
       draw_tile(g, s, x0, y0, w - x0 < TILE_W ? w - x0 : TILE_W, h - y0 < TILE_H ? h - y0 : TILE_H);

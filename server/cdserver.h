@@ -104,6 +104,9 @@ typedef struct cd_sim {
    * ext_free. (mu) */
   void *ext;
   void (*ext_free)(void *ext);
+  /* The videos drawn of a run (media.c), freed with the entry. (mu) */
+  void *media;
+  void (*media_free)(void *media);
   /* The durable store's side (store_persist.c). */
   int persist;            /* the entry is a job of the durable store */
   int attempt;            /* its lease: the attempt this process runs */
@@ -232,6 +235,9 @@ enum {
   CD_ROUTE_MODES,
   CD_ROUTE_MODE_IMAGE,
   CD_ROUTE_REPORTS,
+  CD_ROUTE_ANIMATION,
+  CD_ROUTE_MODE_VIDEO,
+  CD_ROUTE_SCENE,
   CD_ROUTE_SCHEMA,
   CD_ROUTE_NONE,
   CD_NROUTE
@@ -245,6 +251,7 @@ enum {
   CD_WORK_MODES,
   CD_WORK_MODE_PICTURE,
   CD_WORK_REPORT,
+  CD_WORK_VIDEO,
   CD_NWORK
 };
 
