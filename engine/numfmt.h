@@ -1,4 +1,4 @@
-/* Round-trip exact text of a double, faster than printf("%.17g"). */
+/* The shortest decimal text of a double that reads back to the same bits. */
 #ifndef CD_NUMFMT_H
 #define CD_NUMFMT_H
 
@@ -7,9 +7,10 @@
 /* Longest text cd_fmt_double writes, without a NUL. */
 #define CD_FMT_MAX 26
 
-/* Writes finite x so that strtod gives back the same bits (17 significant
- * digits, trailing zeros dropped; integers below 2^53 as integers). Writes
- * no NUL; returns the length. x must be finite. */
+/* Writes finite x as the shortest decimal that strtod reads back as x (the
+ * nearest to x of those, ties to even): "0.03", "12.25", "-0", "1e23",
+ * "5e-324"; fixed notation for decimal exponents -5..16, d.ddde-7 outside.
+ * Writes no NUL; returns the length. x must be finite. */
 int cd_fmt_double(char *out, double x);
 
 #endif
