@@ -201,6 +201,10 @@ BENCH_ENGINE := $(B)/bench/engine_bench
 $(BENCH_ENGINE): $(B)/bench/engine_bench.o $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")
 	$(Q)$(CC) $(LDSAN) -o $@ $^ $(LIBS_ENGINE)
+RESULT_BENCH := $(B)/bench/result_bench
+$(RESULT_BENCH): $(B)/bench/result_bench.o $(LIB_ENGINE)
+	@$(if $(Q),echo "  LD    $@")
+	$(Q)$(CC) $(LDSAN) -o $@ $^ $(LIBS_ENGINE)
 RENDER_BENCH := $(B)/bench/render_bench
 $(RENDER_BENCH): $(B)/bench/render_bench.o $(LIB_RENDER) $(LIB_ENGINE)
 	@$(if $(Q),echo "  LD    $@")
@@ -286,7 +290,7 @@ run:
 	$(Q)$(MAKE) --no-print-directory all
 	$(Q)./$(SERVERBIN) --bind $(BIND) --port $(PORT) --static static $(if $(RUN_DATA),--data $(RUN_DATA))
 
-bench: all $(BENCH_ENGINE) $(RENDER_BENCH)
+bench: all $(BENCH_ENGINE) $(RESULT_BENCH) $(RENDER_BENCH)
 	$(Q)bash bench/run.sh
 
 # make fmt: clang-format -i with the committed .clang-format, on every C

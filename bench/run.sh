@@ -2,6 +2,7 @@
 # `make bench`: runs the benchmarks that are built (build/bench/*).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+echo "machine: $(grep -m1 '^model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +%Y-%m-%dT%H:%MZ)"
 if [ -x build/bench/engine_bench ]; then
   # the engine's time-step loop: the reference crane and its rigid /
   # small-angle variants (medians of repeated runs); with
@@ -19,6 +20,10 @@ if [ -x build/bench/engine_bench ]; then
     for v in reference rigid small; do bash bench/callgrind.sh "$v"; done
     echo -n "chain-64   " && bash bench/callgrind.sh reference tests/engine/chain-64.json | cut -c12-
   fi
+fi
+if [ -x build/bench/result_bench ]; then
+  echo "== result writer (shortest round-trip numbers; JSON and CSV of the reference run, one core)"
+  build/bench/result_bench "${BENCH_RUNS:-21}"
 fi
 if [ -x build/bench/render_bench ]; then
   echo "== render (reference crane, default sizes, both cores)"

@@ -169,7 +169,7 @@ static int cmd_run(int argc, char **argv) {
   if (st != CD_OK)
     fprintf(stderr, "cranesim: simulation failed (%s): %s\n", cd_status_name(st),
             r.failure.message);
-  cd_json_opts jo = {.indent = pretty, .with_series = 1};
+  cd_json_opts jo = {.indent = pretty ? 2 : 0, .with_series = 1};
   size_t len = 0;
   char *json = cd_result_json(m, &r, &jo, &len);
   if (!json || cli_write_all(out, json, len) != 0) {

@@ -137,17 +137,18 @@ static void kobj(jw *w, const char *k) {
   open_(w, '{');
 }
 
-/* Member k: n numbers v[0], v[stride], ... times scale, on one line. */
+/* Member k: n numbers v[0], v[stride], ... times scale: on one line, or
+ * one number a line when pretty-printing. */
 static void kseries(jw *w, const char *k, const double *v, int n, size_t stride, double scale) {
   key(w, k);
-  /* typical number: up to ~24 characters and a comma */
-  reserve(&w->b, (size_t)n * 25 + 2);
-  putc_(&w->b, '[');
+  /* typical number: up to ~24 characters and a comma (and the indentation) */
+  reserve(&w->b, (size_t)n * (25 + (w->indent ? 1 + (size_t)(w->depth + 1) * w->indent : 0)) + 2);
+  open_(w, '[');
   for (int i = 0; i < n; i++) {
-    if (i) putc_(&w->b, ',');
+    elem(w);
     putnum(&w->b, v[(size_t)i * stride] * scale, "null");
   }
-  putc_(&w->b, ']');
+  close_(w, ']');
 }
 
 /* ---------------------------------------------------------- naming */
