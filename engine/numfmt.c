@@ -42,23 +42,69 @@ static const char DIGITS2[] =
     "37383940414243444546474849505152535455565758596061626364656667686970717273"
     "747576777879808182838485868788899091929394959697989900";
 
+/* Number of decimal digits of v (1 for 0): from the bit length b, the
+ * count is t = floor(b log10 2) or t + 1 (1233 / 4096 < log10 2). */
+static int ndigits(uint64_t v) {
+  static const uint64_t P10[20] = {1ULL,
+                                   10ULL,
+                                   100ULL,
+                                   1000ULL,
+                                   10000ULL,
+                                   100000ULL,
+                                   1000000ULL,
+                                   10000000ULL,
+                                   100000000ULL,
+                                   1000000000ULL,
+                                   10000000000ULL,
+                                   100000000000ULL,
+                                   1000000000000ULL,
+                                   10000000000000ULL,
+                                   100000000000000ULL,
+                                   1000000000000000ULL,
+                                   10000000000000000ULL,
+                                   100000000000000000ULL,
+                                   1000000000000000000ULL,
+                                   10000000000000000000ULL};
+  int b = 0;
+#ifdef __GNUC__
+  b = 64 - __builtin_clzll(v | 1);
+#else
+  for (uint64_t w = v | 1; w; w >>= 1) b++;
+#endif
+  int t = (b * 1233) >> 12;
+  return t + (v >= P10[t]) + (t == 0 && v < 1); /* t == 0: v is 0 or 1 */
+}
+
+/* Writes the nd decimal digits of v ending just before end, right to left,
+ * two at a time (32-bit arithmetic once v fits). */
+static void put_digits(char *end, uint64_t v, int nd) {
+  char *p = end;
+  while (v >= 100000000) { /* eight digits in 32-bit steps */
+    uint32_t lo = (uint32_t)(v % 100000000);
+    v /= 100000000;
+    for (int i = 0; i < 4; i++) {
+      uint32_t d = lo % 100;
+      lo /= 100;
+      *--p = DIGITS2[2 * d + 1];
+      *--p = DIGITS2[2 * d];
+    }
+    nd -= 8;
+  }
+  uint32_t w = (uint32_t)v;
+  while (nd >= 2) {
+    uint32_t d = w % 100;
+    w /= 100;
+    *--p = DIGITS2[2 * d + 1];
+    *--p = DIGITS2[2 * d];
+    nd -= 2;
+  }
+  if (nd) *--p = (char)('0' + w);
+}
+
 /* Decimal digits of v (no sign), returns their count. */
 static int fmt_u64(char *out, uint64_t v) {
-  char tmp[24];
-  int n = 0;
-  while (v >= 100) {
-    unsigned d = (unsigned)(v % 100);
-    v /= 100;
-    tmp[n++] = DIGITS2[2 * d + 1];
-    tmp[n++] = DIGITS2[2 * d];
-  }
-  if (v >= 10) {
-    tmp[n++] = DIGITS2[2 * v + 1];
-    tmp[n++] = DIGITS2[2 * v];
-  } else {
-    tmp[n++] = (char)('0' + v);
-  }
-  for (int i = 0; i < n; i++) out[i] = tmp[n - 1 - i];
+  int n = ndigits(v);
+  put_digits(out + n, v, n);
   return n;
 }
 
@@ -132,38 +178,47 @@ static uint64_t shortest(uint64_t c, int q, int irregular, int *e) {
   return d;
 }
 
-/* Text of D * 10^e with the sign (see the layout in the file comment). */
+/* Text of D * 10^e with the sign (see the layout in the file comment).
+ * The digits are written once, in place, and shifted by one character
+ * where the point goes in between. */
 static int fmt_decimal(char *out, int neg, uint64_t D, int e) {
-  char dig[24];
-  int nd = fmt_u64(dig, D);
+  int nd = ndigits(D);
   int E = e + nd - 1; /* exponent of the first digit */
-  int n = 0;
-  if (neg) out[n++] = '-';
+  char *o = out + neg;
+  out[0] = '-';
   if (E >= 0 && E <= 16) {
-    for (int i = 0; i <= E; i++) out[n++] = i < nd ? dig[i] : '0';
-    if (nd > E + 1) {
-      out[n++] = '.';
-      memcpy(out + n, dig + E + 1, (size_t)(nd - E - 1));
-      n += nd - E - 1;
+    if (nd <= E + 1) { /* an integer: digits, then zeros */
+      put_digits(o + nd, D, nd);
+      for (int i = nd; i <= E; i++) o[i] = '0';
+      return neg + E + 1;
     }
-  } else if (E < 0 && E >= -5) {
-    out[n++] = '0';
-    out[n++] = '.';
-    for (int i = 0; i < -E - 1; i++) out[n++] = '0';
-    memcpy(out + n, dig, (size_t)nd);
-    n += nd;
-  } else {
-    out[n++] = dig[0];
-    if (nd > 1) {
-      out[n++] = '.';
-      memcpy(out + n, dig + 1, (size_t)(nd - 1));
-      n += nd - 1;
-    }
-    out[n++] = 'e';
-    if (E < 0) out[n++] = '-';
-    n += fmt_u64(out + n, (uint64_t)(E < 0 ? -E : E));
+    put_digits(o + nd + 1, D, nd);
+    for (int i = 0; i <= E; i++) o[i] = o[i + 1];
+    o[E + 1] = '.';
+    return neg + nd + 1;
   }
-  return n;
+  if (E < 0 && E >= -5) {
+    int z = -E + 1; /* "0." and -E - 1 zeros */
+    o[0] = '0';
+    o[1] = '.';
+    for (int i = 2; i < z; i++) o[i] = '0';
+    put_digits(o + z + nd, D, nd);
+    return neg + z + nd;
+  }
+  int n;
+  if (nd > 1) {
+    put_digits(o + nd + 1, D, nd);
+    o[0] = o[1];
+    o[1] = '.';
+    n = nd + 1;
+  } else {
+    o[0] = (char)('0' + D);
+    n = 1;
+  }
+  o[n++] = 'e';
+  if (E < 0) o[n++] = '-';
+  n += fmt_u64(o + n, (uint64_t)(E < 0 ? -E : E));
+  return neg + n;
 }
 
 /* Shortest round-trip text of a finite double. */
