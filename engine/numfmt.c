@@ -75,30 +75,33 @@ static int ndigits(uint64_t v) {
   return t + (v >= P10[t]) + (t == 0 && v < 1); /* t == 0: v is 0 or 1 */
 }
 
-/* Writes the nd decimal digits of v ending just before end, right to left,
- * two at a time (32-bit arithmetic once v fits). */
+/* Two digits of d < 100 at p. */
+static void put2(char *p, uint32_t d) { memcpy(p, DIGITS2 + 2 * d, 2); }
+
+/* Exactly eight digits of v < 10^8 at p (leading zeros kept). */
+static void put8(char *p, uint32_t v) {
+  uint32_t a = v / 10000, b = v % 10000;
+  put2(p, a / 100);
+  put2(p + 2, a % 100);
+  put2(p + 4, b / 100);
+  put2(p + 6, b % 100);
+}
+
+/* Writes the nd decimal digits of v ending just before end: the last eight
+ * at a time in 32-bit arithmetic, then two at a time. */
 static void put_digits(char *end, uint64_t v, int nd) {
-  char *p = end;
-  while (v >= 100000000) { /* eight digits in 32-bit steps */
-    uint32_t lo = (uint32_t)(v % 100000000);
+  while (nd > 8) {
+    put8(end - 8, (uint32_t)(v % 100000000));
     v /= 100000000;
-    for (int i = 0; i < 4; i++) {
-      uint32_t d = lo % 100;
-      lo /= 100;
-      *--p = DIGITS2[2 * d + 1];
-      *--p = DIGITS2[2 * d];
-    }
+    end -= 8;
     nd -= 8;
   }
   uint32_t w = (uint32_t)v;
-  while (nd >= 2) {
-    uint32_t d = w % 100;
-    w /= 100;
-    *--p = DIGITS2[2 * d + 1];
-    *--p = DIGITS2[2 * d];
-    nd -= 2;
+  for (; nd >= 2; nd -= 2, w /= 100) {
+    end -= 2;
+    put2(end, w % 100);
   }
-  if (nd) *--p = (char)('0' + w);
+  if (nd) end[-1] = (char)('0' + w);
 }
 
 /* Decimal digits of v (no sign), returns their count. */
