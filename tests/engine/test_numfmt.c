@@ -170,10 +170,9 @@ static int is_shortest(double x) {
   }
   snprintf(p, sizeof p, "%.*e", nd - 1, x);
   if (reads_as(p, x)) {
-    significant(p, dig + 16); /* compare the nearest's digits with ours */
-    char o[32];
-    significant(ours, o);
-    if (strcmp(o, dig + 16)) {
+    char nearest[64]; /* compare the nearest's digits with ours */
+    significant(p, nearest);
+    if (strcmp(dig, nearest)) {
       cd_test_fail(__FILE__, __LINE__, "%a printed as \"%s\", nearer is \"%s\"", x, ours, p);
       return 0;
     }
