@@ -6,16 +6,16 @@
 void cli_usage(void);
 /* The options of every subcommand (cranesim --help lists them). */
 typedef struct {
-  const char *out;    /* -o, --output (NULL: standard output) */
-  const char *csv;    /* --csv */
-  const char *study;  /* --study */
-  const char *format; /* --format */
-  int pretty;         /* --pretty */
-  int threads;        /* -j, --jobs (default: one per core) */
+  const char *out;      /* -o, --output (NULL: standard output) */
+  const char *csv;      /* --csv */
+  const char *study;    /* --study */
+  const char *format;   /* --format */
+  int pretty;           /* --pretty */
+  int threads;          /* -j, --jobs (default: one per core) */
   const char *database; /* --database (worker) */
   double lease;         /* --lease (worker; 0: the default) */
   int exit_idle;        /* --exit-when-idle (worker) */
-  char **arg;         /* the positional arguments */
+  char **arg;           /* the positional arguments */
   int narg;
 } cli_opts;
 /* Parses a subcommand's arguments as main hands them on (argv[0] its first
@@ -39,6 +39,10 @@ int cli_load_spec(const char *path, cd_spec *s);
 cd_model *cli_compile(const cd_spec *s);
 /* Both: the model of the spec at path (NULL = built-in); 0 or the exit code. */
 int cli_load_model(const char *path, cd_model **m);
+/* And the run of it: *m, *d (NULL when out of memory) and *r (zeroed
+ * first) set, *st the run's status (a failure said on stderr, the partial
+ * result kept); 0 or the exit code of a spec that does not load. */
+int cli_run_spec(const char *path, cd_model **m, cd_data **d, cd_result *r, cd_status *st);
 
 /* The runs of a study (cli_study.c): every variant and rigid twin run on
  * a pool of threads. */

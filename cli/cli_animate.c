@@ -102,15 +102,11 @@ int cli_animate(int argc, char **argv) {
   format_from_name(&o, out, explicit_format);
   o.progress = progress;
   cd_model *m;
-  int rc = cli_load_model(spec, &m);
-  if (rc) return rc;
-  cd_data *d = cd_data_new(m);
+  cd_data *d;
   cd_result r;
-  memset(&r, 0, sizeof r);
-  cd_status st = d ? cd_simulate(m, d, &r, NULL) : CD_ENOMEM;
-  if (st != CD_OK)
-    fprintf(stderr, "cranesim: simulation failed (%s): %s\n", cd_status_name(st),
-            r.failure.message);
+  cd_status st;
+  int rc = cli_run_spec(spec, &m, &d, &r, &st);
+  if (rc) return rc;
   const char *dot = strrchr(out, '.');
   const int glb = dot && !strcmp(dot, ".glb") && mode == 0; /* the 3D scene, no renderer */
   cd_renderer *ren = r.n > 0 && !glb ? cd_render_new() : NULL;

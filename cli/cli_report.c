@@ -33,15 +33,11 @@ static int write_out(const char *out, unsigned char *bytes, size_t len, int rc) 
 /* Report of one spec: run, natural frequencies, report. */
 static int spec_report(const char *path, const char *out, int html) {
   cd_model *m;
-  int rc = cli_load_model(path, &m);
-  if (rc) return rc;
-  cd_data *d = cd_data_new(m);
+  cd_data *d;
   cd_result r;
-  memset(&r, 0, sizeof r);
-  cd_status st = d ? cd_simulate(m, d, &r, NULL) : CD_ENOMEM;
-  if (st != CD_OK)
-    fprintf(stderr, "cranesim: simulation failed (%s): %s\n", cd_status_name(st),
-            r.failure.message);
+  cd_status st;
+  int rc = cli_run_spec(path, &m, &d, &r, &st);
+  if (rc) return rc;
   int nfree = 0, coord[CD_MAX_COORDS];
   double freq[CD_MAX_COORDS], shapes[CD_MAX_COORDS * CD_MAX_COORDS];
   cd_failure fail = {0};

@@ -55,16 +55,12 @@ static void usage(FILE *f) {
 }
 
 int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg, cli_opts *o) {
-  static const struct option all[] = {{"output", required_argument, NULL, 'o'},
-                                      {"csv", required_argument, NULL, 'c'},
-                                      {"pretty", no_argument, NULL, 'p'},
-                                      {"jobs", required_argument, NULL, 'j'},
-                                      {"study", required_argument, NULL, 's'},
-                                      {"format", required_argument, NULL, 'f'},
-                                      {"database", required_argument, NULL, 'd'},
-                                      {"lease", required_argument, NULL, 'l'},
-                                      {"exit-when-idle", no_argument, NULL, 'x'},
-                                      {0, 0, 0, 0}};
+  static const struct option all[] = {
+      {"output", required_argument, NULL, 'o'},   {"csv", required_argument, NULL, 'c'},
+      {"pretty", no_argument, NULL, 'p'},         {"jobs", required_argument, NULL, 'j'},
+      {"study", required_argument, NULL, 's'},    {"format", required_argument, NULL, 'f'},
+      {"database", required_argument, NULL, 'd'}, {"lease", required_argument, NULL, 'l'},
+      {"exit-when-idle", no_argument, NULL, 'x'}, {0, 0, 0, 0}};
   memset(o, 0, sizeof *o);
   o->threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
   optind = 0; /* a fresh scan */
@@ -155,20 +151,30 @@ int cli_load_model(const char *path, cd_model **m) {
   return *m ? 0 : EXIT_SPEC;
 }
 
+int cli_run_spec(const char *path, cd_model **m, cd_data **d, cd_result *r, cd_status *st) {
+  *d = NULL;
+  memset(r, 0, sizeof *r);
+  const int rc = cli_load_model(path, m);
+  if (rc) return rc;
+  *d = cd_data_new(*m);
+  *st = *d ? cd_simulate(*m, *d, r, NULL) : CD_ENOMEM;
+  if (*st != CD_OK)
+    fprintf(stderr, "cranesim: simulation failed (%s): %s\n", cd_status_name(*st),
+            r->failure.message);
+  return 0;
+}
+
 static int cmd_run(int argc, char **argv) {
   cli_opts op;
   if (cli_parse(argc, argv, "ocp", 0, 1, &op)) return EXIT_USAGE;
   const char *spec_path = op.narg ? op.arg[0] : NULL, *out = op.out, *csv = op.csv;
   const int pretty = op.pretty;
   cd_model *m;
-  int rc = cli_load_model(spec_path, &m);
-  if (rc) return rc;
-  cd_data *d = cd_data_new(m);
+  cd_data *d;
   cd_result r;
-  cd_status st = cd_simulate(m, d, &r, NULL);
-  if (st != CD_OK)
-    fprintf(stderr, "cranesim: simulation failed (%s): %s\n", cd_status_name(st),
-            r.failure.message);
+  cd_status st;
+  int rc = cli_run_spec(spec_path, &m, &d, &r, &st);
+  if (rc) return rc;
   cd_json_opts jo = {.indent = pretty ? 2 : 0, .with_series = 1};
   size_t len = 0;
   char *json = cd_result_json(m, &r, &jo, &len);
