@@ -45,6 +45,15 @@ static int sample_count(const cd_spec *s, double eps) {
   return fabs(k * s->output_dt - s->t_end) <= eps ? (int)k + 1 : (int)k + 2;
 }
 
+/* The k-th multiple of a time step. A step that is 1/N s for a whole N
+ * (1 ms, 10 ms, 0.04 s) gives k / N, the double nearest to the decimal
+ * time, so that the result's times read 0.35 and not the k * step
+ * product 0.35000000000000003; other steps give k * step. */
+static double step_time(long k, double step) {
+  const double n = round(1.0 / step);
+  return n >= 1 && fabs(n * step - 1.0) <= 1e-12 ? (double)k / n : (double)k * step;
+}
+
 cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_opts *opt) {
   const double t_start = now_ms();
   const cd_spec *s = &m->spec;
@@ -85,8 +94,8 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
   long kg = 0;
   int ij = 0, jo = 1;
   while (jo < n) {
-    const double tg = (kg + 1) * s->dt;
-    const double to = jo == n - 1 ? s->t_end : jo * s->output_dt;
+    const double tg = step_time(kg + 1, s->dt);
+    const double to = jo == n - 1 ? s->t_end : step_time(jo, s->output_dt);
     const double tj = ij < m->njump ? m->jump[ij] : INFINITY;
     double tn = fmin(tg, fmin(to, tj));
     const int is_grid = tg <= tn + eps, is_out = to <= tn + eps, is_jump = tj <= tn + eps;

@@ -148,8 +148,11 @@ static void check_expected(const char *name, const cd_result *r, deviation *dv) 
     CHECK_MSG(js[i] < r->n, "%s: sample %d", name, js[i]);
     if (js[i] >= r->n) break;
     sample_values(r, js[i], v);
-    CHECK_MSG(v[0] == x0[0], "%s: sample %d at t = %.17g, recorded %.17g", name, js[i], v[0],
-              x0[0]);
+    /* the sample's time: the same multiple of output_dt; it may sit one
+     * ulp away since times are the doubles nearest their decimals
+     * (simulate.c's step_time), which 4e-15 s (4 ulp at 12 s) covers */
+    CHECK_MSG(fabs(v[0] - x0[0]) <= 4e-15, "%s: sample %d at t = %.17g, recorded %.17g", name,
+              js[i], v[0], x0[0]);
     for (int k = 1; k < f0; k++) {
       const double e = fabs(v[k] - x0[k]);
       dv->point = fmax(dv->point, e);

@@ -322,6 +322,11 @@ TEST(result_reference_run_size_and_speed) {
     CHECK(cJSON_GetArraySize(t) == 1201);
     CHECK(cJSON_GetArrayItem(t, 0)->valuedouble == 0);
     CHECK_NEAR(cJSON_GetArrayItem(t, 1200)->valuedouble, 12, 1e-9); /* sum of steps */
+    /* every sample time is the double nearest its decimal i / 100, so the
+     * shortest writer prints "0.35", never "0.35000000000000003" */
+    int off = 0;
+    for (int i = 0; i < r.n; i++) off += r.t[i] != i / 100.0;
+    CHECK_MSG(off == 0, "%d of %d sample times are not the nearest double to i / 100", off, r.n);
     CHECK(series_equal(at(o, "points.Pk1.z"), r.points + 2, r.n, r.npoint * 3, 1));
     CHECK(series_equal(at(o, "q.hanger"), r.q + 10, r.n, r.nfull, R2D));
   }
