@@ -258,8 +258,11 @@ def test_limits():
            "retries=0: a full queue raises 503")
         r = cranedyn.Client(url, retries=50, max_wait=0.2).simulate(short_spec(0.05))
         ok(r.status == "done", "retries: the run goes through once the queue drains")
+        # a spec of its own (the service answers a spec it has run from its
+        # store) and long enough (150,000 steps) to outlast the timeout
+        longer = dict(slow, simulation=dict(slow["simulation"], t_end=30.0))
         try:
-            cranedyn.Client(url, timeout=0.02).simulate(slow)
+            cranedyn.Client(url, timeout=0.02).simulate(longer)
             ok(False, "a timeout raises")
         except cranedyn.CranedynError as e:
             ok(e.status == 0 and "cannot reach" in str(e), "timeout: CranedynError with status 0 (%s)" % e)

@@ -531,23 +531,35 @@ def timed_post(srv, path, body, timeout=60):
 
 
 def wall():
-    """--max-wall bounds the whole job: with 12,001 samples the run takes
-    ~1 s alone, its nine pictures ~3 s more and its PDF report ~5 s (both
-    measured on this machine with --max-wall 60): under --max-wall 1.5 each
+    """--max-wall bounds the whole job (run, result, pictures, report). The
+    limit is set from this machine's own cost of each job, measured first
+    without a limit on one worker: a quarter of the quicker of the two, so
+    that every job is well over it however fast the machine is; each then
     answers 422 naming the limit within the limit plus a second."""
-    srv = Server("--workers", "2", "--max-wall", "1.5")
+    spec = short_spec(12.0)
+    spec["simulation"]["output_dt"] = 0.001
+    cases = (("/api/v1/simulations?images=inline", "inline pictures"),
+             ("/api/v1/reports", "a PDF report"))
+    srv = Server("--workers", "1", "--max-wall", "600")
     try:
-        spec = short_spec(12.0)
-        spec["simulation"]["output_dt"] = 0.001
-        for path, what in (("/api/v1/simulations?images=inline", "inline pictures"),
-                           ("/api/v1/reports", "a PDF report")):
+        cost = [timed_post(srv, path, spec, timeout=120) for path, _ in cases]
+        cost = [(st, t) for st, _, _, t in cost]
+    finally:
+        srv.stop()
+    print("without a limit: %s" % ", ".join("%s %d in %.2f s" % (w, st, t) for (_, w), (st, t) in zip(cases, cost)), flush=True)
+    ok(all(st in (200, 201) for st, _ in cost), "both jobs run without a limit")
+    limit = max(0.05, round(min(t for _, t in cost) / 4, 2))
+    flag = "--max-wall %g" % limit
+    srv = Server("--workers", "1", "--max-wall", "%g" % limit)
+    try:
+        for path, what in cases:
             st, _, b, dt = timed_post(srv, path, spec)
             p = json.loads(b) if b.startswith(b"{") else {}
-            print("--max-wall 1.5 with %s: %s in %.2f s" % (what, st, dt), flush=True)
+            print("%s with %s: %s in %.2f s" % (flag, what, st, dt), flush=True)
             ok(st == 422 and p.get("type") == "urn:cranedyn:problem:limit-exceeded"
-               and "--max-wall 1.5" in p.get("detail", ""),
+               and flag in p.get("detail", ""),
                "%s over --max-wall: 422 naming the limit (%s) %s" % (what, st, b[:160]))
-            ok(dt < 1.5 + 1, "%s: answered within the limit + 1 s (%.2f s)" % (what, dt))
+            ok(dt < limit + 1, "%s: answered within the limit + 1 s (%.2f s)" % (what, dt))
             ok(health_time(srv)[0], "healthy after %s" % what)
         # a report drawing once begun runs to its end on its worker (the
         # renderer has no cancel hook): the normal run below waits for it
@@ -559,10 +571,13 @@ def wall():
     finally:
         rc, _ = srv.stop()
         ok(rc == 0, "server exits 0 (rc %s)" % rc)
-    # a whole study: --max-study-wall 1 for ~300 runs of 3 s of crane time
+    # a whole study: --max-study-wall 1 for ~300 runs of 40 s of crane time
+    # (each ~40 ms of engine on this machine: ~6 s in all on 2 workers)
     srv = Server("--workers", "2", "--max-study-wall", "1")
     try:
-        study = {"name": "long", "base": short_spec(3.0),
+        base = short_spec(40.0)
+        base["simulation"]["output_dt"] = 0.1
+        study = {"name": "long", "base": base,
                  "vary": [{"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 300}}]}
         st, h, b, dt = timed_post(srv, "/api/v1/studies?wait=1", study)
         p = json.loads(b) if b.startswith(b"{") else {}
