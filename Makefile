@@ -219,7 +219,17 @@ build/fuzz/fuzz_%: build/fuzz/tests/fuzz/fuzz_%.o $(LIB_SERVER) $(LIB_RENDER) $(
 fuzz-bins: $(FUZZ_BINS)
 .SECONDARY: $(FUZZ_SRC:tests/fuzz/%.c=build/fuzz/tests/fuzz/%.o)
 
-TEST_BINS := $(TEST_ENGINE) $(if $(TEST_RENDER_SRC),$(TEST_RENDER)) $(if $(TEST_SERVER_SRC),$(TEST_SERVER))
+# The service as valgrind runs it (tests/integration/valgrind.py): without
+# libav, whose libhwy start-up valgrind cannot run (tests/memcheck/video_none.c).
+MEMCHECK_SERVER := $(B)/tests/crane-server-memcheck
+LIBS_RENDER_NOAV := $(call pl,$(filter-out libav% libswscale,$(PKG_RENDER))) -lm
+$(B)/tests/memcheck/%.o: LAYER = -Itests -Iengine $(LAYER_RENDER)
+$(MEMCHECK_SERVER): $(B)/server/main.o $(B)/tests/memcheck/video_none.o $(LIB_SERVER) $(LIB_RENDER) $(LIB_ENGINE)
+	@$(if $(Q),echo "  LD    $@")
+	$(Q)$(CC) $(LDSAN) -o $@ $(filter %.o %.a,$^) $(LIBS_SERVER) $(LIBS_RENDER_NOAV) $(LIBS_ENGINE) -lpthread
+
+TEST_BINS := $(TEST_ENGINE) $(if $(TEST_RENDER_SRC),$(TEST_RENDER)) $(if $(TEST_SERVER_SRC),$(TEST_SERVER)) \
+  $(if $(wildcard server/main.c),$(MEMCHECK_SERVER))
 
 .PHONY: FORCE all deps test test-unit test-engine test-render test-server help asan run bench \
   clean fmt lint fuzz fuzz-bins
