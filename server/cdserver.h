@@ -110,6 +110,7 @@ typedef struct cd_sim {
   /* The durable store's side (store_persist.c). */
   int persist;            /* the entry is a job of the durable store */
   int attempt;            /* its lease: the attempt this process runs */
+  int start_unsaved;      /* the store could not record its start (a full disk) */
   int samples;            /* samples of the run, also when res is not loaded */
   int remote;             /* (mu) a job of a shared queue not run here (yet) */
   int claimed;            /* this process claimed it (the claim was its start) */

@@ -126,8 +126,10 @@ void cd_persist_started(cd_persist *p, cd_sim *s) {
     s->attempt = a;
   else if (rc == CD_DB_STALE)
     atomic_fetch_add(&p->stale, 1);
-  else
+  else {
+    s->start_unsaved = 1;
     write_failed(p, "start", s->id, rc);
+  }
 }
 
 /* The meta blob: timings, sample count and the failure, as JSON. */
@@ -158,6 +160,11 @@ void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const
     if (rc != CD_DB_ERROR || !p->shared || t >= 240) break;
     usleep(250000);
   }
+  /* a job whose start the store could not record (a full disk) is still
+   * queued there, so its end matches no running attempt: not a newer
+   * attempt elsewhere but an unsaved one; this process keeps its answer
+   * and the store runs the job again after a restart */
+  if (rc == CD_DB_STALE && s->start_unsaved) rc = CD_DB_ERROR;
   wake_dispatcher(p);
   if (rc == CD_DB_STALE && p->cache) {
     /* a newer attempt (elsewhere) owns the job: its bytes are the answer,
