@@ -454,8 +454,12 @@ int cd_server_port(cd_server *s) { return s->port; }
 /* Stops accepting, finishes every accepted job, lets the answers go out
  * (up to grace_s), then frees everything. */
 long cd_server_stop(cd_server *s, double grace_s, long *finished) {
+  /* the quiesced listening socket is closed only after MHD_stop_daemon:
+   * MHD's thread takes it out of its epoll set lazily, and a number
+   * closed before that and reused (a database reconnecting meanwhile)
+   * makes that removal fail, which libmicrohttpd 0.9.75 answers with an
+   * abort ("Failed to remove listen FD from epoll set") */
   MHD_socket ls = MHD_quiesce_daemon(s->daemon);
-  if (ls != MHD_INVALID_SOCKET) close(ls);
   cd_pool_drain(s->pool);
   long fin = 0, acc = cd_pool_accepted(s->pool, &fin);
   double t0 = cd_clock_s();
@@ -464,5 +468,6 @@ long cd_server_stop(cd_server *s, double grace_s, long *finished) {
    * waiters, and a closed pool refuses new ones */
   if (finished) *finished = fin;
   destroy(s);
+  if (ls != MHD_INVALID_SOCKET) close(ls);
   return acc;
 }
