@@ -52,3 +52,7 @@ if [ -x build/crane-server ]; then
   echo "== durable store (SQLite, PostgreSQL with fsync on; bench/store_bench.py)"
   python3 bench/store_bench.py "${BENCH_STORE_REQUESTS:-300}"
 fi
+if [ -x build/cranesim ] && command -v python3 >/dev/null; then
+  echo "== study (cranesim study, grid of c_z x load mass; runs/s, speed-up, peak resident memory)"
+  bash bench/study_bench.sh "${BENCH_STUDY_VARIANTS:-10000}" "${BENCH_STUDY_SMALL:-400}"
+fi

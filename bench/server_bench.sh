@@ -4,7 +4,8 @@
 # requests/s and latency p50/p99 with wrk, at 1 connection (latency of one
 # request alone) and at 2x the cores (throughput), bounded in duration.
 # Then the server's own split of the time (engine, JSON writer, render) from
-# /metrics; and the same POST without images (simulation + JSON writer).
+# /metrics; and the same POST without images (simulation + JSON writer), alone
+# on one connection and at 2x the cores.
 # Usage: bench/server_bench.sh [seconds per run, default 10]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,6 +29,16 @@ for C in 1 $((2 * CORES)); do
   echo "== wrk -t1 -c$C -d${DUR}s"
   SPEC="$SPEC" wrk -t1 -c"$C" -d"${DUR}s" --timeout 30s -s bench/server_post.lua "$URL" | grep -E "^(requests|req/s|Non-2xx)"
 done
+echo "== without images (simulate + JSON result only), wrk -t1 -c1 -d${DUR}s (one request alone)"
+T0=$(awk '{print $14 + $15}' /proc/"$PID"/stat)
+L=$(SPEC="$SPEC" wrk -t1 -c1 -d"${DUR}s" --timeout 30s -s bench/server_post.lua \
+  "http://127.0.0.1:$PORT/api/v1/simulations" | grep -E "^(requests|req/s|Non-2xx)")
+T1=$(awk '{print $14 + $15}' /proc/"$PID"/stat)
+echo "$L"
+# the server's CPU time (user + system, all threads) per request: steadier
+# than latency on a machine that others share
+echo "$L" | awk -v t="$((T1 - T0))" -v hz="$(getconf CLK_TCK)" '/^requests/ {
+  n = $2 + 0; if (n > 0) printf "server CPU per request without images: %.1f ms\n", 1e3 * t / hz / n }'
 echo "== without images (simulate + JSON result only), wrk -t1 -c$((2 * CORES)) -d${DUR}s"
 SPEC="$SPEC" wrk -t1 -c$((2 * CORES)) -d"${DUR}s" --timeout 30s -s bench/server_post.lua \
   "http://127.0.0.1:$PORT/api/v1/simulations" | grep -E "^(requests|req/s|Non-2xx)"

@@ -49,6 +49,7 @@ int cli_run_spec(const char *path, cd_model **m, cd_data **d, cd_result *r, cd_s
 typedef struct cli_runs cli_runs;
 cli_runs *cli_study_run(const cd_study *st, int threads); /* NULL: no memory */
 const cd_study_item *cli_runs_items(const cli_runs *rs);  /* variants, then twins */
+char *cli_runs_json(cli_runs *rs, size_t *len);           /* the comparison (cd_study_runs_json) */
 void cli_runs_free(cli_runs *rs);
 /* Reads and expands a study (file, '-' or built-in name); 0 or exit code. */
 int cli_study_load(const char *path, cd_study *st);

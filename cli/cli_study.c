@@ -10,64 +10,56 @@
 #include "cli.h"
 #include "cranedyn.h"
 
-typedef struct {
-  const cd_study *st;
-  cd_study_run *runs;
+/* Overlaid charts of a report draw the first 8 variants that ran: those
+ * keep their series (render/report_study.c). */
+enum { KEEP_SERIES = 8 };
+
+struct cli_runs {
+  cd_study_runs *rs;
   int n;
   atomic_int next, done;
-} queue;
+};
 
 static void *worker(void *arg) {
-  queue *q = arg;
-  for (int i; (i = atomic_fetch_add(&q->next, 1)) < q->n;) {
-    cd_study_run_item(q->st, i, NULL, &q->runs[i]);
+  cli_runs *q = arg;
+  for (int k; (k = atomic_fetch_add(&q->next, 1)) < q->n;) {
+    cd_study_runs_run(q->rs, cd_study_runs_order(q->rs, k));
     const int done = atomic_fetch_add(&q->done, 1) + 1;
     fprintf(stderr, "\rcranesim study: %d/%d runs", done, q->n);
   }
   return NULL;
 }
 
-struct cli_runs {
-  queue q;
-  cd_study_item *items;
-};
-
-/* Runs every variant and twin of st on a pool of threads. */
+/* Runs every variant and twin of st on a pool of threads, in bounded
+ * memory (cd_study_runs). */
 cli_runs *cli_study_run(const cd_study *st, int threads) {
-  const int n = st->nvariant + st->ntwin;
-  cli_runs *rs = calloc(1, sizeof *rs);
-  if (!rs) return NULL;
-  rs->q.runs = calloc((size_t)(n ? n : 1), sizeof *rs->q.runs);
-  rs->items = calloc((size_t)(n ? n : 1), sizeof *rs->items);
-  rs->q.n = n;
-  rs->q.st = st;
-  if (!rs->q.runs || !rs->items) {
-    cli_runs_free(rs);
+  cli_runs *q = calloc(1, sizeof *q);
+  if (!q) return NULL;
+  q->rs = cd_study_runs_new(st, KEEP_SERIES, NULL);
+  if (!q->rs) {
+    free(q);
     return NULL;
   }
-  queue *q = &rs->q;
+  q->n = cd_study_runs_count(q->rs);
   if (threads < 1) threads = 1;
   if (threads > 64) threads = 64;
   pthread_t tid[64];
   int started = 0;
-  for (; started < threads && started < n; started++)
+  for (; started < threads && started < q->n; started++)
     if (pthread_create(&tid[started], NULL, worker, q) != 0) break;
   if (started == 0) worker(q);
   for (int i = 0; i < started; i++) pthread_join(tid[i], NULL);
   fputc('\n', stderr);
-  for (int i = 0; i < n; i++) rs->items[i] = q->runs[i].item;
-  return rs;
+  return q;
 }
 
 /* The runs' items: the variants', then the twins'. */
-const cd_study_item *cli_runs_items(const cli_runs *rs) { return rs->items; }
+const cd_study_item *cli_runs_items(const cli_runs *rs) { return cd_study_runs_items(rs->rs); }
 
 /* Frees the runs (models and results). */
 void cli_runs_free(cli_runs *rs) {
   if (!rs) return;
-  for (int i = 0; rs->q.runs && i < rs->q.n; i++) cd_study_run_free(&rs->q.runs[i]);
-  free(rs->q.runs);
-  free(rs->items);
+  cd_study_runs_free(rs->rs);
   free(rs);
 }
 
@@ -101,6 +93,11 @@ int cli_study_load(const char *path, cd_study *st_out) {
   return 0;
 }
 
+/* cd_study_write's output to a FILE. */
+static int write_file(void *ctx, const char *p, size_t n) {
+  return fwrite(p, 1, n, ctx) == n ? 0 : -1;
+}
+
 /* cranesim study: runs a study and prints the comparison. */
 int cli_study(int argc, char **argv) {
   cli_opts op;
@@ -119,10 +116,16 @@ int cli_study(int argc, char **argv) {
   const cd_study_item *items = cli_runs_items(runs);
   int rc = 0, failed = 0;
   for (int i = 0; i < n; i++) failed += items[i].status != CD_OK;
-  size_t olen = 0;
-  char *res = cd_study_json(&st, items, items + st.nvariant, &olen);
-  if (!res || cli_write_all(out, res, olen) != 0) rc = 1;
-  free(res);
+  /* the comparison goes out piece by piece: never whole in memory */
+  FILE *f = out && strcmp(out, "-") != 0 ? fopen(out, "wb") : stdout;
+  if (!f || cd_study_write(&st, items, items + st.nvariant, write_file, f) != 0) rc = 1;
+  if (f == stdout)
+    fflush(f);
+  else if (f && fclose(f) != 0)
+    rc = 1;
+  if (rc)
+    fprintf(stderr, "cranesim: cannot write the comparison%s%s\n", out ? " to " : "",
+            out ? out : "");
   cli_runs_free(runs);
   cd_study_free(&st);
   if (!rc && failed) {

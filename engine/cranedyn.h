@@ -289,6 +289,8 @@ typedef struct {
 } cd_result;
 
 void cd_result_free(cd_result *r);
+/* Frees only the time series (n becomes 0): the summary and counts stay. */
+void cd_result_free_series(cd_result *r);
 
 /* Caller's hooks for one run. */
 typedef struct {
@@ -347,12 +349,19 @@ const char *const *cd_study_builtin_names(int *n);
  * runs do not share their samples. */
 double cd_result_deviation(const cd_result *a, const cd_result *b, double *per_point);
 
-/* One finished run of a study. */
+/* One finished run of a study. A run kept by cd_study_runs may have given
+ * up its model and series (m NULL, r->n 0): then summary_json, hash_hex
+ * and the deviation fields say what the model and series would. */
 typedef struct {
-  const cd_model *m;  /* NULL if the spec did not compile */
+  const cd_model *m;  /* NULL if the spec did not compile (or not kept) */
   const cd_result *r; /* NULL if not run */
   cd_status status;
   const char *message;
+  const char *summary_json;      /* the result without series, or NULL: from m and r */
+  const char *hash_hex;          /* the spec's SHA-256, or NULL: from m */
+  const char *deviation_json;    /* {"P1": d, ..., "max": d}, or NULL: from the series */
+  double deviation;              /* its "max" when deviation_json is set */
+  const double *deviation_point; /* (npoint) its points when deviation_json is set */
 } cd_study_item;
 
 /* One run of a study, owned by its caller: the model and result of item
@@ -374,10 +383,47 @@ void cd_study_run_item(const cd_study *st, int i, const cd_run_opts *o, cd_study
 /* Frees the model and result of a run. */
 void cd_study_run_free(cd_study_run *run);
 
+/* A study run in bounded memory: each variant's deviation from its rigid
+ * twin is computed as soon as both have run, then its series and model are
+ * dropped; only the first keep_series variants that ran keep theirs (for
+ * overlaid charts). Runs are started in the order cd_study_runs_order
+ * gives (each twin just before its variants), from any number of threads.
+ * Memory: about 16 KB a run plus keep_series + (threads + 1) x 2 whole runs. */
+typedef struct cd_study_runs cd_study_runs;
+cd_study_runs *cd_study_runs_new(const cd_study *st, int keep_series, const cd_run_opts *o);
+void cd_study_runs_free(cd_study_runs *rs);
+/* Number of runs (variants, then twins) and the k-th to start. */
+int cd_study_runs_count(const cd_study_runs *rs);
+int cd_study_runs_order(const cd_study_runs *rs, int k);
+/* Compiles and runs run i, then reduces it; thread-safe for distinct i.
+ * Returns its status. */
+cd_status cd_study_runs_run(cd_study_runs *rs, int i);
+/* The same with its own run options (NULL: those of cd_study_runs_new). */
+cd_status cd_study_runs_run_with(cd_study_runs *rs, int i, const cd_run_opts *o);
+/* Ends run i unrun with status and message (e.g. a limit said no); the
+ * same bookkeeping as a run that failed. Returns status. */
+cd_status cd_study_runs_skip(cd_study_runs *rs, int i, cd_status status, const char *message);
+/* The items of every run (variants, then twins) once all have run. */
+const cd_study_item *cd_study_runs_items(cd_study_runs *rs);
+/* The "deviation_from_rigid" member text {"P1": d, ..., "max": all} of
+ * per (npoint values, named after s's points); malloc'd or NULL. */
+char *cd_study_deviation_json(const cd_spec *s, const double *per, int npoint, double all);
+/* The comparison (cd_study_json of the items), after which the items no
+ * longer hold their summary texts (they are in it); malloc'd or NULL. */
+char *cd_study_runs_json(cd_study_runs *rs, size_t *len);
+/* Run i's whole result JSON with series (run again if its series were
+ * dropped); malloc'd, NULL if it did not run or out of memory. */
+char *cd_study_runs_result_json(const cd_study_runs *rs, int i, size_t *len);
+
 /* The comparison: per variant its label, changes, status, summary and the
  * deviation of its points from its rigid twin. malloc'd JSON or NULL. */
 char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,
                     size_t *len);
+/* The same text handed to out piece by piece (one run's part at a time, so
+ * that a large study's comparison is never whole in memory); 0 ok, -1 out
+ * of memory or out returned non-zero. */
+int cd_study_write(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,
+                   int (*out)(void *ctx, const char *p, size_t n), void *ctx);
 
 /* ------------------------------------------------------------- output */
 typedef struct {

@@ -21,8 +21,8 @@ static const char *const AXIS[3] = {"x", "y", "z"};
 static const char *const ENERGY[CD_NENERGY] = {"kinetic",    "gravity", "spring",
                                                "dissipated", "work",    "balance"};
 
-/* Frees the series and leaves r empty (safe to call twice). */
-void cd_result_free(cd_result *r) {
+/* Frees the time series only (n becomes 0); the summary stays. */
+void cd_result_free_series(cd_result *r) {
   free(r->t);
   free(r->q);
   free(r->qd);
@@ -33,6 +33,9 @@ void cd_result_free(cd_result *r) {
   r->t = r->q = r->qd = r->points = r->P = r->sde = r->energy = NULL;
   r->n = 0;
 }
+
+/* Frees the series and leaves r empty (safe to call twice). */
+void cd_result_free(cd_result *r) { cd_result_free_series(r); }
 
 /* ------------------------------------------------------------- buffer */
 

@@ -9,6 +9,7 @@
 
 #include "cdutil.h"
 #include "model.h"
+#include "numfmt.h"
 #include "spec_read.h"
 
 enum { MAX_AXES = 8, MAX_OPTIONS = 1000, MAX_SETS = 16 };
@@ -503,7 +504,10 @@ static void sb_item(cd_buf *b, const cd_study_item *it) {
     cd_buf_puts(b, ",\"message\":");
     sb_str(b, it->message);
   }
-  if (it->m && it->r) {
+  if (it->summary_json) { /* written when the run ended */
+    cd_buf_puts(b, ",\"result\":");
+    cd_buf_puts(b, it->summary_json);
+  } else if (it->m && it->r) {
     cd_json_opts o = {.indent = 0, .with_series = 0};
     size_t n = 0;
     char *j = cd_result_json(it->m, it->r, &o, &n);
@@ -517,9 +521,56 @@ static void sb_item(cd_buf *b, const cd_study_item *it) {
   }
 }
 
-char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,
-                    size_t *len) {
+/* Appends a number as the result writer does (shortest round trip). */
+static void sb_num(cd_buf *b, double x) {
+  if (!isfinite(x)) {
+    cd_buf_puts(b, "null");
+    return;
+  }
+  if (!cd_buf_room(b, CD_FMT_MAX)) return;
+  b->n += (size_t)cd_fmt_double(b->p + b->n, x);
+  b->p[b->n] = 0;
+}
+
+char *cd_study_deviation_json(const cd_spec *s, const double *per, int npoint, double all) {
   cd_buf b = {0};
+  cd_buf_puts(&b, "{");
+  for (int k = 0; k < s->npoint && k < npoint; k++) {
+    sb_str(&b, s->point[k].name);
+    cd_buf_puts(&b, ":");
+    sb_num(&b, per[k]);
+    cd_buf_puts(&b, ",");
+  }
+  cd_buf_puts(&b, "\"max\":");
+  sb_num(&b, all);
+  cd_buf_puts(&b, "}");
+  return cd_buf_take(&b, NULL);
+}
+
+/* About the length of one item's text when its summary is written (to
+ * size the comparison at once: no doubling slack and copies, which a large
+ * study's text would pay in memory). */
+static size_t item_size(const cd_study_item *it) {
+  return 64 + (it->message ? strlen(it->message) : 0) +
+         (it->summary_json ? strlen(it->summary_json) : 4096) +
+         (it->deviation_json ? strlen(it->deviation_json) : 0);
+}
+
+/* Hands the bytes of b to out (when set) and empties b. */
+static void flush(cd_buf *b, int (*out)(void *ctx, const char *p, size_t n), void *ctx,
+                  int *failed) {
+  if (!out || b->oom) return;
+  *failed |= b->n && out(ctx, b->p, b->n) != 0;
+  b->n = 0;
+}
+
+/* The comparison into b; with out set, b is handed to out (and emptied)
+ * after every run's part, so that it never holds more than one. 0 ok, -1
+ * out of memory or out failed. */
+static int study_text(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,
+                      cd_buf *bp, int (*out)(void *ctx, const char *p, size_t n), void *ctx) {
+  cd_buf b = *bp;
+  int failed = 0;
   cd_buf_puts(&b, "{\"study\":");
   sb_str(&b, st->name);
   cd_buf_printf(&b, ",\"nvariant\":%d,\"variants\":[", st->nvariant);
@@ -532,20 +583,23 @@ char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_stu
     cd_buf_puts(&b, ",");
     sb_item(&b, &items[i]);
     const cd_study_item *tw = v->twin >= 0 && twins ? &twins[v->twin] : NULL;
-    if (tw && tw->r && items[i].r && items[i].status == CD_OK && tw->status == CD_OK) {
+    if (items[i].deviation_json) { /* computed as the runs ended */
+      cd_buf_puts(&b, ",\"deviation_from_rigid\":");
+      cd_buf_puts(&b, items[i].deviation_json);
+    } else if (tw && tw->r && items[i].m && items[i].r && items[i].status == CD_OK &&
+               tw->status == CD_OK) {
       double per[CD_MAX_POINTS] = {0}; /* the analyzer cannot see that all >= 0 filled it */
       const double all = cd_result_deviation(items[i].r, tw->r, per);
-      if (all >= 0) {
-        const cd_spec *s = cd_model_spec(items[i].m);
-        cd_buf_puts(&b, ",\"deviation_from_rigid\":{");
-        for (int k = 0; k < s->npoint; k++) {
-          sb_str(&b, s->point[k].name);
-          cd_buf_printf(&b, ":%.17g,", per[k]);
-        }
-        cd_buf_printf(&b, "\"max\":%.17g}", all);
+      const cd_spec *s = cd_model_spec(items[i].m);
+      char *text = all >= 0 ? cd_study_deviation_json(s, per, items[i].r->npoint, all) : NULL;
+      if (text) {
+        cd_buf_puts(&b, ",\"deviation_from_rigid\":");
+        cd_buf_puts(&b, text);
       }
+      free(text);
     }
     cd_buf_puts(&b, "}");
+    flush(&b, out, ctx, &failed);
   }
   cd_buf_puts(&b, "],\"rigid_twins\":[");
   for (int t = 0; t < st->ntwin; t++) {
@@ -555,9 +609,32 @@ char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_stu
     else
       cd_buf_puts(&b, "\"status\":\"not run\"");
     cd_buf_puts(&b, "}");
+    flush(&b, out, ctx, &failed);
   }
   /* each variant's and twin's result carries its own "units" */
   cd_buf_puts(&b, "],\"units\":{\"variants.*.deviation_from_rigid.*\":\"m\"}");
   cd_buf_printf(&b, ",\"meta\":{\"engine\":\"cranedyn\",\"version\":\"%s\"}}", CD_VERSION);
+  flush(&b, out, ctx, &failed);
+  *bp = b;
+  return b.oom || failed ? -1 : 0;
+}
+
+char *cd_study_json(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,
+                    size_t *len) {
+  cd_buf b = {0};
+  size_t want = 4096;
+  for (int i = 0; i < st->nvariant; i++)
+    want += 64 + strlen(st->v[i].label) * 2 + strlen(st->v[i].changes_json) + item_size(&items[i]);
+  for (int t = 0; twins && t < st->ntwin; t++) want += item_size(&twins[t]);
+  cd_buf_grow(&b, want);
+  study_text(st, items, twins, &b, NULL, NULL);
   return cd_buf_take(&b, len);
+}
+
+int cd_study_write(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,
+                   int (*out)(void *ctx, const char *p, size_t n), void *ctx) {
+  cd_buf b = {0};
+  const int rc = study_text(st, items, twins, &b, out, ctx);
+  cd_buf_free(&b);
+  return rc;
 }

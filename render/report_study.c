@@ -11,23 +11,35 @@
 static const double RAD2DEG = 180.0 / 3.14159265358979323846;
 enum { MAX_OVERLAY = 8 };
 
-/* Did variant i run to the end? */
-static int ran(const cd_study_item *it) { return it->m && it->r && it->status == CD_OK; }
+/* Did variant i run to the end? (A run of a bounded study may have given
+ * up its model and series: its result's summary stays.) */
+static int ran(const cd_study_item *it) { return it->r && it->status == CD_OK; }
 
-/* Deviation of variant i from its twin (-1 if none), per point too. */
+/* Deviation of variant i from its twin (-1 if none), per point too: as the
+ * study computed it, or from the series. */
 static double deviation(const cd_study *st, const cd_study_item *items, const cd_study_item *twins,
                         int i, double *per) {
+  const cd_study_item *it = &items[i];
+  if (it->deviation_json) {
+    for (int k = 0; per && k < it->r->npoint; k++) per[k] = it->deviation_point[k];
+    return it->deviation;
+  }
   const cd_variant *v = &st->v[i];
   const cd_study_item *tw = v->twin >= 0 && twins ? &twins[v->twin] : NULL;
-  if (!tw || !ran(tw) || !ran(&items[i])) return -1;
-  return cd_result_deviation(items[i].r, tw->r, per);
+  if (!tw || !ran(tw) || !ran(it) || !it->m) return -1;
+  return cd_result_deviation(it->r, tw->r, per);
+}
+
+/* The spec hash of a run, "-" if it did not compile. */
+static const char *hash_of(const cd_study_item *it) {
+  return it->m ? cd_model_spec(it->m)->hash_hex : it->hash_hex ? it->hash_hex : "-";
 }
 
 /* Title block of the study. */
 static void title_block(rdoc *d, const cd_study *st, const cd_study_item *items) {
   int ok = 0, first = -1;
   for (int i = 0; i < st->nvariant; i++)
-    if (ran(&items[i])) ok++, first = first < 0 ? i : first;
+    if (ran(&items[i])) ok++, first = first < 0 && items[i].m ? i : first;
   char a[RD_NUM], b[RD_NUM], c[RD_NUM], e[RD_NUM], f[RD_NUM];
   rdoc_fields(d);
   rdoc_cell(d, "Study");
@@ -68,7 +80,7 @@ static void variants_table(rdoc *d, const cd_study *st, const cd_study_item *ite
     else
       rdoc_cell(d, "%s%s%.60s", cd_status_name(it->status), it->message && *it->message ? ": " : "",
                 it->message ? it->message : "");
-    rdoc_cell(d, "%.16s", it->m ? cd_model_spec(it->m)->hash_hex : "-");
+    rdoc_cell(d, "%.16s", hash_of(it));
   }
 }
 
@@ -82,9 +94,10 @@ static int variant_row(rdoc *d, const cd_study *st, const cd_study_item *items, 
   return 0;
 }
 
-/* Smallest and largest vertical SDE force over all supports (samples). */
-static void fz_range(const cd_study_item *it, double *lo, double *hi) {
-  const cd_spec *s = cd_model_spec(it->m);
+/* Smallest and largest vertical SDE force over all supports (samples);
+ * which SDEs have a z element as in spec s0 when the run kept no model. */
+static void fz_range(const cd_study_item *it, const cd_spec *s0, double *lo, double *hi) {
+  const cd_spec *s = it->m ? cd_model_spec(it->m) : s0;
   *lo = INFINITY, *hi = -INFINITY;
   for (int k = 0; k < it->r->nsde; k++)
     if (s->sde[k].e[2].present)
@@ -117,7 +130,7 @@ static void forces_table(rdoc *d, const cd_study *st, const cd_study_item *items
     for (int k = 0; k < nd; k++)
       rdoc_cell(d, "%s", k < it->r->ndrive ? rdoc_kn(a, it->r->summary.drive[k].peak) : "-");
     double lo, hi;
-    fz_range(it, &lo, &hi);
+    fz_range(it, s0, &lo, &hi);
     rdoc_cell(d, "%s", rdoc_kn(a, lo));
     rdoc_cell(d, "%s", rdoc_kn(a, hi));
   }
@@ -188,7 +201,7 @@ static void overlays(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study
   char lab[MAX_OVERLAY][16];
   int n = 0, last = 0, flexible = 0;
   for (int i = 0; i < st->nvariant && n < MAX_OVERLAY; i++) {
-    if (!ran(&items[i])) continue;
+    if (!ran(&items[i]) || !items[i].m || items[i].r->n == 0) continue; /* series kept */
     snprintf(lab[n], sizeof lab[n], "#%d", i + 1);
     models[n] = items[i].m;
     res[n] = items[i].r;
@@ -232,7 +245,7 @@ int rdoc_build_study(rdoc *d, cd_renderer *r, const cd_study *st, const cd_study
   snprintf(d->footer, sizeof d->footer, "%d variants", st->nvariant);
   int first = -1;
   for (int i = 0; i < st->nvariant && first < 0; i++)
-    if (ran(&items[i])) first = i;
+    if (ran(&items[i]) && items[i].m) first = i; /* names from its model */
   title_block(d, st, items);
   rdoc_para(d, 0, "%s", rdoc_conventions);
   rdoc_toc(d);

@@ -1,12 +1,15 @@
 /* The studies routes. A study run is a cd_sim entry of the studies store
- * whose ext is the expanded study and one slot per run (every variant,
- * then every rigid twin). Its runs go to the worker pool one per job: a
- * job takes the next run, runs it with its own cd_data, and queues itself
- * again at the back, so that other requests interleave and idle workers
- * join in; when the queue has no room it goes on in place. The run that
- * finishes last writes the comparison (cd_study_json) and marks the entry
- * done. Overlay charts and each variant's full result are made by workers
- * on first request and kept in the entry. */
+ * whose ext is the expanded study and its runs in bounded memory
+ * (cd_study_runs: every variant, then every rigid twin; each run's
+ * deviation from its twin computed as both end, series kept only by the
+ * first MAX_OVERLAY variants that ran). Its runs go to the worker pool one
+ * per job, in cd_study_runs_order: a job takes the next run, runs it, and
+ * queues itself again at the back, so that other requests interleave and
+ * idle workers join in; when the queue has no room it goes on in place.
+ * The run that finishes last writes the comparison (cd_study_runs_json)
+ * and marks the entry done. Overlay charts and each variant's full result
+ * (run again when its series were dropped) are made by workers on first
+ * request and kept in the entry. */
 #include "http_internal.h"
 
 #include <cJSON.h>
@@ -19,10 +22,9 @@
 enum { NCHART = 4, MAX_OVERLAY = 8 };
 static const char *const chart_names[NCHART] = {"z", "drives", "supports", "base"};
 
-/* One run of the study. */
+/* The variants route's document of one variant, made on demand. */
 typedef struct {
-  cd_study_run run;
-  struct vdoc *doc; /* the variants route's document, made on demand (mu) */
+  struct vdoc *doc; /* (mu) */
   int doc_pending;  /* (mu) */
 } run;
 
@@ -43,7 +45,9 @@ static void vdoc_unref(void *p) {
 typedef struct {
   cd_study st;
   int n; /* variants + twins */
-  run *runs;
+  cd_study_runs *rs;
+  const cd_study_item *items; /* of rs, once done */
+  run *runs;                  /* (nvariant) */
   atomic_int next, done, failed;
   cd_pool *pool;
   cd_metrics *metrics;
@@ -68,10 +72,8 @@ typedef struct {
 /* Frees a study run (the entry's ext). */
 static void study_free(void *p) {
   study_run *sr = p;
-  for (int i = 0; sr->runs && i < sr->n; i++) {
-    cd_study_run_free(&sr->runs[i].run);
-    vdoc_unref(sr->runs[i].doc);
-  }
+  for (int i = 0; sr->runs && i < sr->st.nvariant; i++) vdoc_unref(sr->runs[i].doc);
+  cd_study_runs_free(sr->rs);
   for (int k = 0; k < NCHART; k++) free(sr->png[k].buf);
   free(sr->runs);
   free(sr->json);
@@ -81,46 +83,48 @@ static void study_free(void *p) {
   free(sr);
 }
 
-/* The first runs that have samples, as the overlay charts take them. */
+/* The first runs that kept their samples (the first that ran to the
+ * end), as the overlay charts take them; the study must be done. */
 static int overlay_runs(study_run *sr, int *idx) {
   int k = 0;
-  for (int i = 0; i < sr->st.nvariant && k < MAX_OVERLAY; i++)
-    if (sr->runs[i].run.m && sr->runs[i].run.r.n > 0) idx[k++] = i;
+  for (int i = 0; sr->items && i < sr->st.nvariant && k < MAX_OVERLAY; i++)
+    if (sr->items[i].m && sr->items[i].r && sr->items[i].r->n > 0) idx[k++] = i;
   return k;
 }
 
 /* Makes the runs of a study loaded from the store again (deterministic:
  * the same results), in the calling worker, the first time a chart, a
- * variant or a report needs them. */
+ * variant or a report needs them: the entry's fresh cd_study_runs runs
+ * them all, in bounded memory as the first time. */
 static void need_runs(study_run *sr) {
   pthread_mutex_lock(&sr->runs_mu);
   if (sr->runs_missing) {
-    cd_run_opts o = {NULL, NULL, sr->max_wall};
-    for (int i = 0; i < sr->n; i++) cd_study_run_item(&sr->st, i, &o, &sr->runs[i].run);
+    for (int k = 0; k < sr->n; k++) cd_study_runs_run(sr->rs, cd_study_runs_order(sr->rs, k));
+    sr->items = cd_study_runs_items(sr->rs);
     sr->runs_missing = 0;
   }
   pthread_mutex_unlock(&sr->runs_mu);
 }
 
-/* The items of every run: variants first, then twins (malloc'd). */
+/* The items of every run: variants first, then twins (malloc'd); the
+ * study must be done. */
 cd_study_item *cd_study_items(cd_sim *s, const cd_study **st) {
   study_run *sr = s->ext;
   need_runs(sr);
-  cd_study_item *it = calloc((size_t)sr->n, sizeof *it);
-  if (!it) return NULL;
-  for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].run.item;
+  cd_study_item *it = calloc((size_t)(sr->n ? sr->n : 1), sizeof *it);
+  if (!it || !sr->items) {
+    free(it);
+    return NULL;
+  }
+  for (int i = 0; i < sr->n; i++) it[i] = sr->items[i];
   *st = &sr->st;
   return it;
 }
 
 /* Writes the comparison and publishes the end of the study. */
 static void finish(cd_sim *s, study_run *sr) {
-  cd_study_item *it = calloc((size_t)sr->n, sizeof *it);
-  if (it) {
-    for (int i = 0; i < sr->n; i++) it[i] = sr->runs[i].run.item;
-    sr->json = cd_study_json(&sr->st, it, it + sr->st.nvariant, &sr->json_len);
-    free(it);
-  }
+  sr->json = cd_study_runs_json(sr->rs, &sr->json_len);
+  sr->items = cd_study_runs_items(sr->rs);
   sr->wall_s = cd_clock_s() - sr->t0;
   int idx[MAX_OVERLAY];
   sr->overlay_n = overlay_runs(sr, idx);
@@ -140,7 +144,7 @@ static void finish(cd_sim *s, study_run *sr) {
 
 /* Is run i's result over --max-result-bytes, or would it take the study
  * over --max-study-bytes? Then it fails with the limit, unrun. */
-static int over_limits(study_run *sr, int i, cd_study_run *out) {
+static int over_limits(study_run *sr, int i, char *msg, size_t msize) {
   const char *json =
       i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
   cd_spec s;
@@ -151,11 +155,8 @@ static int over_limits(study_run *sr, int i, cd_study_run *out) {
   if (!parsed) return 0; /* cd_study_run_item reports it */
   double one = cd_result_estimate(&s), series = cd_result_series_bytes(&s);
   cd_spec_free(&s);
-  memset(out, 0, sizeof *out);
-  out->item.message = out->message;
-  out->item.status = CD_ELIMIT;
   if (sr->max_result > 0 && one > sr->max_result) {
-    snprintf(out->message, sizeof out->message,
+    snprintf(msg, msize,
              "not run: its result would take about %.0f bytes, over this server's limit "
              "--max-result-bytes %.0f",
              one, sr->max_result);
@@ -166,14 +167,13 @@ static int over_limits(study_run *sr, int i, cd_study_run *out) {
     long long was = atomic_fetch_add(&sr->series_bytes, add);
     if ((double)was + series > sr->max_study) {
       atomic_fetch_sub(&sr->series_bytes, add);
-      snprintf(out->message, sizeof out->message,
+      snprintf(msg, msize,
                "not run: its series (about %.0f bytes) would take the study's over this "
                "server's limit --max-study-bytes %.0f",
                series, sr->max_study);
       return 1;
     }
   }
-  out->item.status = CD_OK;
   return 0;
 }
 
@@ -192,29 +192,25 @@ static int cut_now(study_run *sr) {
   return why;
 }
 
-/* Marks run i as not run because the study was cut. */
-static void mark_cut(study_run *sr, cd_study_run *out, int why) {
-  memset(out, 0, sizeof *out);
-  out->item.message = out->message;
-  out->item.status = why == CUT_WALL ? CD_ELIMIT : CD_ECANCEL;
+/* Ends run i as not run because the study was cut; its status. */
+static cd_status mark_cut(study_run *sr, int i, int why) {
+  char msg[160];
   if (why == CUT_WALL)
-    snprintf(out->message, sizeof out->message,
+    snprintf(msg, sizeof msg,
              "not run: the study went over this server's limit --max-study-wall %g s",
              sr->max_study_wall);
   else
-    snprintf(out->message, sizeof out->message, "not run: the server was stopping (SIGTERM)");
+    snprintf(msg, sizeof msg, "not run: the server was stopping (SIGTERM)");
+  return cd_study_runs_skip(sr->rs, i, why == CUT_WALL ? CD_ELIMIT : CD_ECANCEL, msg);
 }
 
 /* Runs run i: cut, over a byte limit, or given --max-wall and no more than
  * the study has left. */
-static void run_one(study_run *sr, int i) {
-  cd_study_run *out = &sr->runs[i].run;
+static cd_status run_one(study_run *sr, int i) {
   const int why = cut_now(sr);
-  if (why) {
-    mark_cut(sr, out, why);
-    return;
-  }
-  if (over_limits(sr, i, out)) return;
+  if (why) return mark_cut(sr, i, why);
+  char msg[400];
+  if (over_limits(sr, i, msg, sizeof msg)) return cd_study_runs_skip(sr->rs, i, CD_ELIMIT, msg);
   double wall = sr->max_wall;
   if (sr->max_study_wall > 0) {
     double left = sr->max_study_wall - (cd_clock_s() - sr->t0);
@@ -222,7 +218,7 @@ static void run_one(study_run *sr, int i) {
     if (!(wall > 0) || left < wall) wall = left;
   }
   cd_run_opts o = {NULL, NULL, wall};
-  cd_study_run_item(&sr->st, i, &o, out);
+  return cd_study_runs_run_with(sr->rs, i, &o);
 }
 
 /* Job: runs the next runs of the study; arg is the entry (one reference,
@@ -241,9 +237,9 @@ static void lane(void *arg, cd_renderer **r, const int size[2]) {
     if (first) cd_persist_started(sr->persist, s);
     if (first) cd_sim_notify(s);
     const double t0 = cd_clock_s();
-    run_one(sr, i);
+    const cd_status st = run_one(sr, cd_study_runs_order(sr->rs, i));
     cd_metrics_work(sr->metrics, CD_WORK_STUDY_RUN, cd_clock_s() - t0);
-    if (sr->runs[i].run.item.status != CD_OK) atomic_fetch_add(&sr->failed, 1);
+    if (st != CD_OK) atomic_fetch_add(&sr->failed, 1);
     const int done = atomic_fetch_add(&sr->done, 1) + 1;
     atomic_store(&s->progress, (double)done / sr->n);
     if (done == sr->n) finish(s, sr);
@@ -266,9 +262,11 @@ static cd_sim *study_new(cd_study *st, cd_pool *pool, cd_metrics *metrics,
     sr->st = *st;
     memset(st, 0, sizeof *st);
     sr->n = sr->st.nvariant + sr->st.ntwin;
-    sr->runs = calloc((size_t)(sr->n ? sr->n : 1), sizeof *sr->runs);
+    sr->runs = calloc((size_t)(sr->st.nvariant ? sr->st.nvariant : 1), sizeof *sr->runs);
+    cd_run_opts o = {NULL, NULL, cfg->max_wall};
+    if (sr->runs) sr->rs = cd_study_runs_new(&sr->st, MAX_OVERLAY, &o);
   }
-  if (!s || !sr->runs) {
+  if (!s || !sr->runs || !sr->rs) {
     if (sr)
       study_free(sr);
     else
@@ -670,8 +668,8 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   const cd_result *results[MAX_OVERLAY];
   const char *labels[MAX_OVERLAY];
   for (int i = 0; i < n; i++) {
-    models[i] = sr->runs[idx[i]].run.m;
-    results[i] = &sr->runs[idx[i]].run.r;
+    models[i] = sr->items[idx[i]].m;
+    results[i] = sr->items[idx[i]].r;
     labels[i] = sr->st.v[idx[i]].label;
   }
   unsigned char *png = NULL;
@@ -706,20 +704,20 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   study_run *sr = p->s->ext;
   need_runs(sr);
   run *j = &sr->runs[p->k];
+  const cd_study_item *it = &sr->items[p->k];
   const cd_variant *v = &sr->st.v[p->k];
   const double t0 = cd_clock_s();
   cJSON *o = cJSON_CreateObject();
   cJSON_AddNumberToObject(o, "index", p->k);
   cJSON_AddStringToObject(o, "label", v->label);
   cJSON_AddRawToObject(o, "changes", v->changes_json);
-  cJSON_AddStringToObject(o, "status", cd_status_name(j->run.item.status));
-  if (j->run.item.status != CD_OK) cJSON_AddStringToObject(o, "message", j->run.message);
+  cJSON_AddStringToObject(o, "status", cd_status_name(it->status));
+  if (it->status != CD_OK) cJSON_AddStringToObject(o, "message", it->message);
   cJSON_AddRawToObject(o, "spec", v->spec_json);
   char *head = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
-  cd_json_opts jo = {0, 1};
   size_t rl = 0;
-  char *res = j->run.m && j->run.r.n > 0 ? cd_result_json(j->run.m, &j->run.r, &jo, &rl) : NULL;
+  char *res = cd_study_runs_result_json(sr->rs, p->k, &rl);
   vdoc *doc = NULL;
   size_t total = 0;
   if (head) {

@@ -2,10 +2,12 @@
  * 3 x 2 study whose six runs equal six single runs of specs made by hand. */
 #include <cJSON.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "cdutil.h"
 #include "test.h"
 #include "util.h"
 
@@ -59,7 +61,7 @@ TEST(study_grid_equals_single_runs) {
     cd_model *m1 = run(json, &single);
     free(json);
     ms[i] = run(st.v[i].spec_json, &rs[i]);
-    items[i] = (cd_study_item){ms[i], &rs[i], CD_OK, ""};
+    items[i] = (cd_study_item){.m = ms[i], .r = &rs[i], .status = CD_OK, .message = ""};
     CHECK(m1 && ms[i]);
     if (!m1 || !ms[i]) continue;
     /* identical to the last bit: same spec values, same engine */
@@ -72,7 +74,7 @@ TEST(study_grid_equals_single_runs) {
   }
   for (int t = 0; t < st.ntwin && t < 2; t++) {
     mt[t] = run(st.twin_json[t], &rt[t]);
-    twins[t] = (cd_study_item){mt[t], &rt[t], CD_OK, ""};
+    twins[t] = (cd_study_item){.m = mt[t], .r = &rt[t], .status = CD_OK, .message = ""};
   }
   /* deviations from the rigid twin grow as the supports soften */
   double dev[3];
@@ -205,4 +207,121 @@ TEST(study_run_item_runs_and_reports) {
   free(bad);
   cd_study_free(&st);
   cd_errors_free(&err);
+}
+
+/* Drops the summary's engine_ms (wall time, differs between runs). */
+static void strip_engine_ms(cJSON *o) {
+  if (!o) return;
+  cJSON_DeleteItemFromObject(o, "engine_ms");
+  for (cJSON *c = o->child; c; c = c->next) strip_engine_ms(c);
+}
+
+typedef struct {
+  cd_study_runs *rs;
+  int n;
+  int next; /* taken with an atomic add */
+} lanes;
+
+static void *lane_run(void *arg) {
+  lanes *l = arg;
+  for (int k; (k = __atomic_fetch_add(&l->next, 1, __ATOMIC_SEQ_CST)) < l->n;)
+    cd_study_runs_run(l->rs, cd_study_runs_order(l->rs, k));
+  return NULL;
+}
+
+/* cd_study_write's output appended to a cd_buf. */
+static int collect(void *ctx, const char *p, size_t n) {
+  cd_buf_put(ctx, p, n);
+  return ((cd_buf *)ctx)->oom ? -1 : 0;
+}
+
+/* A study run in bounded memory (two threads, one variant keeping its
+ * series) gives the comparison of the runs kept whole, drops the series
+ * and models of the others, and runs a variant again for its whole result. */
+TEST(study_bounded_runs_equal_whole_runs) {
+  const char *study = "{\"name\": \"t\", \"base\": \"reference\", \"vary\": ["
+                      "{\"path\": \"base.sdes[*].z.c\", \"values\": [5e6, 1e6, 5e5]},"
+                      "{\"path\": \"loads[0].point\", \"values\": [\"P1\", \"P2\"]},"
+                      "{\"path\": \"simulation.t_end\", \"values\": [1]}]}";
+  cd_study st;
+  cd_errors err;
+  cd_errors_init(&err);
+  CHECK(cd_study_parse(study, strlen(study), NULL, &st, &err) == CD_OK);
+  cd_errors_free(&err);
+  if (st.nvariant != 6 || st.ntwin != 2) return;
+  /* every run whole, compared afterwards as before */
+  cd_study_item items[8];
+  cd_result res[8];
+  cd_model *ms[8];
+  for (int i = 0; i < 8; i++) {
+    ms[i] = run(i < 6 ? st.v[i].spec_json : st.twin_json[i - 6], &res[i]);
+    items[i] = (cd_study_item){.m = ms[i], .r = &res[i], .status = CD_OK, .message = ""};
+  }
+  char *whole = cd_study_json(&st, items, items + 6, NULL);
+  /* bounded, on two threads */
+  cd_study_runs *rs = cd_study_runs_new(&st, 1, NULL);
+  CHECK(rs && cd_study_runs_count(rs) == 8);
+  if (!rs) return;
+  int seen[8] = {0};
+  for (int k = 0; k < 8; k++) seen[cd_study_runs_order(rs, k)]++;
+  for (int i = 0; i < 8; i++) CHECK(seen[i] == 1);
+  /* each twin comes before its variants */
+  for (int k = 0; k < 8; k++) {
+    const int i = cd_study_runs_order(rs, k);
+    if (i >= 6) continue;
+    for (int j = k + 1; j < 8; j++) CHECK(cd_study_runs_order(rs, j) != 6 + st.v[i].twin);
+  }
+  lanes l = {rs, 8, 0};
+  pthread_t a;
+  const int started = pthread_create(&a, NULL, lane_run, &l) == 0;
+  lane_run(&l);
+  if (started) pthread_join(a, NULL);
+  const cd_study_item *it = cd_study_runs_items(rs);
+  char *bounded = cd_study_json(&st, it, it + 6, NULL);
+  cJSON *x = cJSON_Parse(whole), *y = cJSON_Parse(bounded);
+  strip_engine_ms(x);
+  strip_engine_ms(y);
+  CHECK(x && y && cJSON_Compare(x, y, 1));
+  cJSON_Delete(x);
+  cJSON_Delete(y);
+  /* variant 0 (the first that ran) keeps its series, no other run does */
+  CHECK(it[0].m && it[0].r->n == res[0].n);
+  for (int i = 1; i < 8; i++) CHECK(!it[i].m && it[i].r && it[i].r->n == 0 && it[i].summary_json);
+  for (int i = 0; i < 6; i++) {
+    double per[CD_MAX_POINTS];
+    const double dev = cd_result_deviation(&res[i], &res[6 + st.v[i].twin], per);
+    CHECK(it[i].deviation_json && it[i].deviation == dev);
+    for (int k = 0; k < res[i].npoint; k++) CHECK(it[i].deviation_point[k] == per[k]);
+  }
+  /* written piece by piece: the same text */
+  cd_buf pieces = {0};
+  CHECK(cd_study_write(&st, it, it + 6, collect, &pieces) == 0);
+  CHECK(pieces.p && bounded && !strcmp(pieces.p, bounded));
+  cd_buf_free(&pieces);
+  /* the comparison as the runs write it: the same text, whose summaries
+   * the items give up */
+  size_t blen = 0;
+  char *own = cd_study_runs_json(rs, &blen);
+  CHECK(own && bounded && !strcmp(own, bounded) && blen == strlen(bounded));
+  CHECK(cd_study_runs_items(rs)[1].summary_json == NULL);
+  free(own);
+  /* variant 3 is run again for its whole result: the same series */
+  size_t len = 0;
+  char *again = cd_study_runs_result_json(rs, 3, &len);
+  cd_json_opts jo = {0, 1};
+  char *orig = cd_result_json(ms[3], &res[3], &jo, NULL);
+  x = again ? cJSON_Parse(again) : NULL;
+  y = cJSON_Parse(orig);
+  strip_engine_ms(x);
+  strip_engine_ms(y);
+  CHECK(x && y && cJSON_Compare(x, y, 1));
+  cJSON_Delete(x);
+  cJSON_Delete(y);
+  free(again);
+  free(orig);
+  free(whole);
+  free(bounded);
+  cd_study_runs_free(rs);
+  for (int i = 0; i < 8; i++) cd_result_free(&res[i]), cd_model_free(ms[i]);
+  cd_study_free(&st);
 }

@@ -265,11 +265,13 @@ TEST(report_of_a_study_has_every_variant) {
   cd_errors_free(&err);
   if (st.nvariant != 3) return;
   /* the reference run stands in for variants 1 and 3, variant 2 failed */
-  cd_study_item items[3] = {{run->m, &run->res, CD_OK, ""},
-                            {NULL, NULL, CD_ENAN, "went non-finite at t = 1"},
-                            {run->m, &run->res, CD_OK, ""}};
+  cd_study_item items[3] = {
+      {.m = run->m, .r = &run->res, .status = CD_OK, .message = ""},
+      {.m = NULL, .r = NULL, .status = CD_ENAN, .message = "went non-finite at t = 1"},
+      {.m = run->m, .r = &run->res, .status = CD_OK, .message = ""}};
   cd_study_item twins[8];
-  for (int t = 0; t < 8; t++) twins[t] = (cd_study_item){rigid->m, &rigid->res, CD_OK, ""};
+  for (int t = 0; t < 8; t++)
+    twins[t] = (cd_study_item){.m = rigid->m, .r = &rigid->res, .status = CD_OK, .message = ""};
   unsigned char *html = NULL, *pdf = NULL;
   size_t n = 0, pn = 0;
   CHECK(st.ntwin <= 8);
