@@ -458,8 +458,11 @@ long cd_server_stop(cd_server *s, double grace_s, long *finished) {
    * MHD's thread takes it out of its epoll set lazily, and a number
    * closed before that and reused (a database reconnecting meanwhile)
    * makes that removal fail, which libmicrohttpd 0.9.75 answers with an
-   * abort ("Failed to remove listen FD from epoll set") */
+   * abort ("Failed to remove listen FD from epoll set"); shutdown(2)
+   * stops the kernel taking new connections at once (they are refused)
+   * while the number stays ours */
   MHD_socket ls = MHD_quiesce_daemon(s->daemon);
+  if (ls != MHD_INVALID_SOCKET) shutdown(ls, SHUT_RDWR);
   cd_pool_drain(s->pool);
   long fin = 0, acc = cd_pool_accepted(s->pool, &fin);
   double t0 = cd_clock_s();
