@@ -13,7 +13,7 @@ import threading
 import time
 import traceback
 
-from server_lib import Checks, Server, short_spec
+from server_lib import Checks, Server, parse_response, short_spec
 
 T = Checks()
 ok = T.check
@@ -50,16 +50,7 @@ def request(srv, method, path, body=None, src=CLIENT, timeout=30):
     except OSError:
         pass
     s.close()
-    head, _, rest = buf.partition(b"\r\n\r\n")
-    try:
-        st = int(head.split(b" ", 2)[1])
-    except (IndexError, ValueError):
-        st = 0
-    hd = {}
-    for line in head.split(b"\r\n")[1:]:
-        k, _, v = line.partition(b":")
-        hd[k.decode().lower()] = v.strip().decode()
-    return st, hd, rest
+    return parse_response(buf)
 
 
 def get(srv, path, **kw):

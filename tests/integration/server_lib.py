@@ -156,3 +156,17 @@ def short_spec(t_end=0.3):
     s = reference_spec()
     s["simulation"]["t_end"] = t_end
     return s
+
+
+def parse_response(buf):
+    """(status, headers lower-cased, rest) of the raw bytes of one answer."""
+    head, _, rest = buf.partition(b"\r\n\r\n")
+    try:
+        st = int(head.split(b" ", 2)[1])
+    except (IndexError, ValueError):
+        st = 0
+    hd = {}
+    for line in head.split(b"\r\n")[1:]:
+        k, _, v = line.partition(b":")
+        hd[k.decode().lower()] = v.strip().decode()
+    return st, hd, rest

@@ -16,7 +16,7 @@ import time
 import traceback
 
 from server_guard import CLIENT, SMUGGLED, framing_cases, metric
-from server_lib import ROOT, Checks, Server, short_spec
+from server_lib import ROOT, Checks, Server, parse_response, short_spec
 
 T = Checks()
 ok = T.check
@@ -109,15 +109,7 @@ class Nginx:
             data = body.encode() if isinstance(body, str) else body
             head += "Content-Type: application/json\r\nContent-Length: %d\r\n" % len(data)
         buf = self.exchange(head.encode() + b"\r\n" + data, src, timeout)
-        head, _, rest = buf.partition(b"\r\n\r\n")
-        try:
-            st = int(head.split(b" ", 2)[1])
-        except (IndexError, ValueError):
-            st = 0
-        hd = {}
-        for line in head.split(b"\r\n")[1:]:
-            k, _, v = line.partition(b":")
-            hd[k.decode().lower()] = v.strip().decode()
+        st, hd, rest = parse_response(buf)
         if hd.get("transfer-encoding") == "chunked":
             rest = dechunk(rest)
         return st, hd, rest
