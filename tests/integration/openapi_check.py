@@ -54,6 +54,12 @@ def operation(method, path):
     return None, None
 
 
+def operation_id(method, path):
+    """The operationId documented for method and path, or None."""
+    op = operation(method, path)[1]
+    return op["operationId"] if op else None
+
+
 # A suite under load gets the same answer many times over, differing only
 # in its ids and the measured seconds; the validator takes ~0.1 s for a
 # short result and ~2 s for a 6 s run's (pure Python), so a body is

@@ -27,7 +27,7 @@ import cranedyn  # noqa: E402
 T = Checks()
 ok = T.check
 OPENAPI = openapi_check.install(T)  # the suite's own Server.request calls
-SEEN = {"n": 0}
+SEEN = {"n": 0, "ops": set()}  # answers checked; operationIds they answered
 
 
 def checked(client):
@@ -41,11 +41,13 @@ def checked(client):
         except cranedyn.CranedynError as e:
             if e.status:
                 SEEN["n"] += 1
+                SEEN["ops"].add(openapi_check.operation_id(method, url))
                 for msg in openapi_check.check(method, url, e.status,
                                                {"content-type": "application/problem+json"}, json.dumps(e.problem)):
                     ok(False, "openapi (client): " + msg)
             raise
         SEEN["n"] += 1
+        SEEN["ops"].add(openapi_check.operation_id(method, url))
         for msg in openapi_check.check(method, url, st, h, data):
             ok(False, "openapi (client): " + msg)
         return st, h, data
@@ -392,7 +394,14 @@ def main():
         except Exception:
             traceback.print_exc()
             ok(False, "%s raised" % fn.__name__)
-    ok(SEEN["n"] > 40, "the client's answers were checked against the OpenAPI document (%d)" % SEEN["n"])
+    # which operations the methods above call does not depend on timing (how
+    # often an async job was polled does): each must have been checked
+    called = {"createReport", "createSimulation", "createStudy", "getExample", "getHealth", "getModes",
+              "getSchema", "getSimulation", "getSimulationCsv", "getSimulationImage", "getStudy",
+              "getStudyImage", "getStudyVariant", "listExamples", "validateSpec"}
+    ok(called <= SEEN["ops"] and SEEN["n"] >= len(called),
+       "the client's answers were checked against the OpenAPI document (%d answers; not seen: %s)"
+       % (SEEN["n"], " ".join(sorted(called - SEEN["ops"])) or "none"))
     OPENAPI.summary()
     T.finish()
 
