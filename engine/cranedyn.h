@@ -436,6 +436,12 @@ typedef struct {
 char *cd_result_json(const cd_model *m, const cd_result *r, const cd_json_opts *o, size_t *len);
 /* Time series as CSV. Returns malloc'd text, or NULL. */
 char *cd_result_csv(const cd_model *m, const cd_result *r, size_t *len);
+/* The same CSV made from the result's JSON (cd_result_json of m's run with
+ * its series, compact or pretty): the same bytes as cd_result_csv of the
+ * run, each cell the JSON's number text (null: empty), so a stored result
+ * needs no run again and no stored CSV. NULL if the JSON's series are not
+ * of m's shape, or out of memory. */
+char *cd_result_csv_of_json(const cd_model *m, const char *json, size_t json_len, size_t *len);
 /* The build the engine was made from (git describe), as meta.build. */
 const char *cd_engine_build(void);
 

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "cdutil.h"
+#include "model.h"
 #include "numfmt.h"
 
 #ifndef CD_BUILD
@@ -512,5 +513,177 @@ char *cd_result_csv(const cd_model *m, const cd_result *r, size_t *len) {
     for (int e = 0; e < CD_NENERGY; e++) cell(&b, r->energy[(size_t)j * CD_NENERGY + e]);
     putc_(&b, '\n');
   }
+  return cd_buf_take(&b, len);
+}
+
+/* ------------------------------------------------ CSV from the JSON */
+
+/* The CSV of a stored result is made from its JSON, whose series hold the
+ * same numbers in the same writer's text ("null" where the CSV's cell is
+ * empty): the series' arrays are found by a reader that converts no
+ * number, and their elements are copied a row at a time. */
+typedef struct {
+  const char *p, *end;
+} rd;
+
+static int rd_space(char c) { return c == ' ' || c == '\n' || c == '\t' || c == '\r'; }
+
+static void rd_ws(rd *r) {
+  while (r->p < r->end && rd_space(*r->p)) r->p++;
+}
+
+/* Consumes c (after white space) if it is next. */
+static int rd_is(rd *r, char c) {
+  rd_ws(r);
+  if (r->p >= r->end || *r->p != c) return 0;
+  r->p++;
+  return 1;
+}
+
+/* A string at r->p: its text between the quotes (escapes as written). */
+static int rd_string(rd *r, const char **s, size_t *n) {
+  if (!rd_is(r, '"')) return 0;
+  const char *b = r->p;
+  while (r->p < r->end && *r->p != '"') r->p += *r->p == '\\' ? 2 : 1;
+  if (r->p >= r->end) return 0;
+  *s = b, *n = (size_t)(r->p - b);
+  r->p++;
+  return 1;
+}
+
+/* Skips one value of any kind. */
+static int rd_skip(rd *r) {
+  rd_ws(r);
+  int depth = 0;
+  do {
+    if (r->p >= r->end) return 0;
+    const char c = *r->p;
+    if (c == '"') {
+      const char *s;
+      size_t n;
+      if (!rd_string(r, &s, &n)) return 0;
+    } else if (c == '{' || c == '[') {
+      depth++, r->p++;
+    } else if (c == '}' || c == ']') {
+      if (depth == 0) return 0;
+      depth--, r->p++;
+    } else if (depth == 0) { /* a scalar: up to the next delimiter */
+      while (r->p < r->end && !strchr(",}] \n\t\r", *r->p)) r->p++;
+    } else {
+      r->p++;
+    }
+  } while (depth > 0);
+  return 1;
+}
+
+typedef struct {
+  const char *p; /* next element of the array */
+  int n;         /* its elements */
+} rd_col;
+
+/* The arrays of the value at r->p, in the order written, into col[*k..max):
+ * an array (of numbers or null) is one, an object's members are read in
+ * turn. */
+static int rd_arrays(rd *r, rd_col *col, int max, int *k) {
+  if (rd_is(r, '[')) {
+    if (*k >= max) return 0;
+    rd_col *c = &col[(*k)++];
+    rd_ws(r);
+    c->p = r->p;
+    c->n = 0;
+    if (rd_is(r, ']')) return 1;
+    do {
+      rd_ws(r);
+      const char *b = r->p;
+      while (r->p < r->end && !strchr(",]{[\" \n\t\r", *r->p)) r->p++;
+      if (r->p == b) return 0;
+      c->n++;
+    } while (rd_is(r, ','));
+    return rd_is(r, ']');
+  }
+  if (!rd_is(r, '{')) return 0;
+  if (rd_is(r, '}')) return 1;
+  do {
+    const char *name;
+    size_t nl;
+    if (!rd_string(r, &name, &nl) || !rd_is(r, ':') || !rd_arrays(r, col, max, k)) return 0;
+  } while (rd_is(r, ','));
+  return rd_is(r, '}');
+}
+
+/* Is the top-level member name[0..n) one of the series (cd_result_json's
+ * "t", "points", "q", "qd", "drives", "sdes", "energy")? */
+static int series_member(const char *name, size_t n) {
+  static const char *const series[] = {"t", "points", "q", "qd", "drives", "sdes", "energy"};
+  for (size_t i = 0; i < sizeof series / sizeof *series; i++)
+    if (strlen(series[i]) == n && !memcmp(series[i], name, n)) return 1;
+  return 0;
+}
+
+/* Appends column c's next element as a cell ("null": empty) and moves on. */
+static void copy_cell(buf *b, rd_col *c) {
+  const char *p = c->p;
+  while (rd_space(*p)) p++;
+  const char *e = p;
+  while (*e != ',' && *e != ']' && !rd_space(*e)) e++;
+  if (!(e - p == 4 && !memcmp(p, "null", 4))) put(b, p, (size_t)(e - p));
+  while (rd_space(*e)) e++;
+  c->p = e + 1; /* past the comma (or the closing bracket, at the end) */
+}
+
+/* The CSV of m's run from its result JSON (NUL-terminated, malloc'd), or
+ * NULL: not a result of m's shape, or out of memory. */
+char *cd_result_csv_of_json(const cd_model *m, const char *json, size_t json_len, size_t *len) {
+  const cd_spec *s = cd_model_spec(m);
+  cd_result shape;
+  memset(&shape, 0, sizeof shape);
+  cd_result_shape(m, &shape);
+  const int np = 3 * shape.npoint, nf = shape.nfull;
+  int nsde = 0;
+  for (int k = 0; k < shape.nsde; k++)
+    for (int a = 0; a < 3; a++) nsde += s->sde[k].e[a].present;
+  /* as written: t, points, q, qd, drives, sdes, energy */
+  const int want = 1 + np + 2 * nf + shape.ndrive + nsde + CD_NENERGY;
+  rd_col *col = calloc((size_t)want + 1, sizeof *col);
+  if (!col) return NULL;
+  rd r = {json, json + json_len};
+  int k = 0, found = rd_is(&r, '{') && !rd_is(&r, '}');
+  if (found) do {
+      const char *name;
+      size_t nl;
+      found = rd_string(&r, &name, &nl) && rd_is(&r, ':') &&
+              (series_member(name, nl) ? rd_arrays(&r, col, want + 1, &k) : rd_skip(&r));
+    } while (found && rd_is(&r, ','));
+  found = found && rd_is(&r, '}');
+  for (int c = 0; found && c < k; c++) found = col[c].n == col[0].n;
+  if (!found || k != want) {
+    free(col);
+    return NULL;
+  }
+  shape.n = col[0].n;
+  /* the CSV's order: t, q, points, drives, SDEs, energies (qd not in it) */
+  rd_col **row = malloc(sizeof *row * (size_t)(want - nf));
+  if (!row) {
+    free(col);
+    return NULL;
+  }
+  int w = 0;
+  row[w++] = &col[0];
+  for (int c = 0; c < nf; c++) row[w++] = &col[1 + np + c];
+  for (int c = 0; c < np; c++) row[w++] = &col[1 + c];
+  for (int c = 1 + np + 2 * nf; c < want; c++) row[w++] = &col[c];
+  buf b = {0};
+  reserve(&b, json_len / 2 + 4096);
+  csv_header(&b, s, &shape);
+  for (int j = 0; j < shape.n; j++) {
+    copy_cell(&b, row[0]);
+    for (int c = 1; c < w; c++) {
+      putc_(&b, ',');
+      copy_cell(&b, row[c]);
+    }
+    putc_(&b, '\n');
+  }
+  free(row);
+  free(col);
   return cd_buf_take(&b, len);
 }

@@ -6,13 +6,19 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Allocates every series of r for n samples (r->n stays 0 until filled). */
-void cd_result_alloc_series(const cd_model *m, cd_result *r, int n) {
+/* Sets the counts of r's series (columns of the pose, points, drives,
+ * SDEs) to m's; allocates nothing. */
+void cd_result_shape(const cd_model *m, cd_result *r) {
   r->nfull = m->nfull;
   r->npoint = m->npoint;
   r->ndrive = m->ndrive;
   r->nsde = m->rigid ? 0 : m->spec.nsde;
   for (int k = 0; k < m->ndrive; k++) r->drive_link[k] = m->drive_link[k];
+}
+
+/* Allocates every series of r for n samples (r->n stays 0 until filled). */
+void cd_result_alloc_series(const cd_model *m, cd_result *r, int n) {
+  cd_result_shape(m, r);
   r->t = calloc(n, sizeof(double));
   r->q = calloc((size_t)n * m->nfull, sizeof(double));
   r->qd = calloc((size_t)n * m->nfull, sizeof(double));

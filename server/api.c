@@ -399,12 +399,19 @@ static enum MHD_Result csv(cd_req *rq) {
   if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   cd_sim *s = rq->sim;
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
-  if (!s->csv)
-    return cd_http_problem(rq, 500, "internal", "Internal Server Error", "no CSV for this run",
-                           NULL, NULL);
+  pthread_mutex_lock(&s->mu);
+  const int made = s->csv != NULL;
+  pthread_mutex_unlock(&s->mu);
+  size_t len = 0;
+  const char *text = cd_sim_csv(s, &len);
+  if (!text)
+    return cd_http_problem(rq, 500, "internal", "Internal Server Error",
+                           s->json ? "out of memory making the CSV" : "no CSV for this run", NULL,
+                           NULL);
+  if (!made) cd_store_trim(rq->srv->store); /* the entry grew */
   char etag[64];
   snprintf(etag, sizeof etag, "\"%.16s-csv\"", s->id);
-  return cd_http_send_kept(rq, 200, s, s->csv, s->csv_len, "text/csv; charset=utf-8",
+  return cd_http_send_kept(rq, 200, s, text, len, "text/csv; charset=utf-8",
                            (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL,
                                                  "private, max-age=3600", MHD_HTTP_HEADER_ETAG,
                                                  etag, NULL});

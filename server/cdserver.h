@@ -90,7 +90,7 @@ typedef struct cd_sim {
   cd_status status; /* of cd_simulate */
   char *json;       /* engine's result JSON (with series) */
   size_t json_len;
-  char *csv;
+  char *csv; /* (mu) made from json when first asked for (cd_sim_csv) */
   size_t csv_len;
   int render_all;                    /* render every image at the end of the run */
   cd_png png[CD_SIM_MAX_IMAGES];     /* (mu), indexed like cd_render_names */
@@ -133,10 +133,13 @@ void cd_sim_unwait_locked(cd_sim *s, cd_waiter *w);
 /* Wakes every waiter (takes s->mu). */
 void cd_sim_notify(cd_sim *s);
 /* Makes sure s->res holds the run's series: an entry loaded from the
- * durable store has only its JSON, CSV and pictures, and is run again
+ * durable store has only its JSON and pictures, and is run again
  * (deterministic: the same series) the first time a picture or report
  * needs it. 0 ok. */
 int cd_sim_need_result(cd_sim *s, double max_wall);
+/* The CSV of an ended run: made from its JSON when first asked for, then
+ * kept with the entry. NULL without a result or out of memory. */
+const char *cd_sim_csv(cd_sim *s, size_t *len);
 /* Bytes an entry holds in memory (results, pictures, series). */
 size_t cd_sim_bytes(cd_sim *s);
 /* Random 128-bit id as 32 lower-case hex digits; 0 ok. */

@@ -66,7 +66,8 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
   pthread_mutex_unlock(&s->mu);
 }
 
-/* Runs the simulation of s, writes its JSON and CSV, then publishes the final
+/* Runs the simulation of s, writes its JSON (the CSV is made from it when
+ * asked for: cd_sim_csv), then publishes the final
  * state (with every picture marked owed if all are asked for) and wakes the
  * waiters. */
 void cd_job_simulate(cd_sim *s, double max_wall) {
@@ -99,7 +100,6 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   cd_json_opts jo = {0, 1};
   s->json = cd_result_json(s->model, &s->res, &jo, &s->json_len);
   double t2 = cd_clock_s();
-  s->csv = cd_result_csv(s->model, &s->res, &s->csv_len);
   if (st == CD_OK && max_wall > 0 && cd_clock_s() > atomic_load(&s->deadline)) {
     st = CD_ELIMIT; /* the writers took the job over its wall time */
     s->res.failure.status = CD_ELIMIT;

@@ -90,6 +90,31 @@ int cd_sim_need_result(cd_sim *s, double max_wall) {
   return rc;
 }
 
+/* The CSV of an ended run, made from its result JSON the first time it is
+ * asked for and kept with the entry (the same bytes as cd_result_csv of the
+ * run: no run writes it, none is stored). NULL without a result or out of
+ * memory. */
+const char *cd_sim_csv(cd_sim *s, size_t *len) {
+  pthread_mutex_lock(&s->mu);
+  const char *csv = s->csv;
+  *len = s->csv_len;
+  pthread_mutex_unlock(&s->mu);
+  if (csv || !s->json) return csv;
+  size_t n = 0;
+  char *made = cd_result_csv_of_json(s->model, s->json, s->json_len, &n);
+  if (!made) return NULL;
+  pthread_mutex_lock(&s->mu);
+  if (!s->csv) { /* else another request made it meanwhile: the same bytes */
+    s->csv = made, s->csv_len = n;
+    made = NULL;
+  }
+  csv = s->csv;
+  *len = s->csv_len;
+  pthread_mutex_unlock(&s->mu);
+  free(made);
+  return csv;
+}
+
 /* Bytes of the entry's results, pictures and series. */
 size_t cd_sim_bytes(cd_sim *s) {
   pthread_mutex_lock(&s->mu);

@@ -7,7 +7,8 @@
  *          error; every state change is one transaction, and a worker's
  *          writes carry its attempt number (its lease), so a stale
  *          worker's late write matches nothing;
- *   blobs  named bytes of a job: "result" (JSON), "csv", "meta" (timings,
+ *   blobs  named bytes of a job: "result" (JSON; the CSV is made from it when
+ *          asked for, not stored), "meta" (timings,
  *          failure), "png:NAME", "chart:NAME", "report.pdf", ...;
  *   gone   ids removed by retention, with when and why (410 Gone).
  *

@@ -183,16 +183,15 @@ void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const
 void cd_persist_ended(cd_persist *p, cd_sim *s) {
   if (!p || !s->persist) return;
   char *meta = meta_json(s);
-  cd_db_blob b[3] = {{"result", s->json, s->json_len},
-                     {"csv", s->csv, s->csv_len},
-                     {"meta", meta, meta ? strlen(meta) : 0}};
+  /* no CSV: it is made from the result when asked for (cd_sim_csv) */
+  cd_db_blob b[2] = {{"result", s->json, s->json_len}, {"meta", meta, meta ? strlen(meta) : 0}};
   char error[512] = "";
   const int done = s->state == CD_SIM_DONE;
   if (!done)
     snprintf(error, sizeof error, "%s at t = %g s: %s", cd_status_name(s->status), s->res.failure.t,
              s->res.failure.message);
   if (meta)
-    cd_persist_end(p, s, done, error, b, 3);
+    cd_persist_end(p, s, done, error, b, 2);
   else
     write_failed(p, "end (out of memory)", s->id, CD_DB_ERROR);
   free(meta);
@@ -228,10 +227,10 @@ static cd_status status_of(const char *name) {
   return CD_ECANCEL;
 }
 
-/* Fills an ended entry from its blobs: result, CSV, meta, pictures. */
+/* Fills an ended entry from its blobs: result, meta, pictures (the CSV is
+ * made from the result when asked for). */
 static void load_ended(cd_persist *p, cd_sim *s, const cd_db_job *j) {
   s->json = blob(p, s->id, "result", &s->json_len);
-  s->csv = blob(p, s->id, "csv", &s->csv_len);
   size_t ml = 0;
   char *meta = blob(p, s->id, "meta", &ml);
   cJSON *o = meta ? cJSON_Parse(meta) : NULL;

@@ -1,4 +1,5 @@
-/* Result writer: JSON layout and units, exact numbers, CSV header, speed. */
+/* Result writer: JSON layout and units, exact numbers, CSV header, the
+ * CSV made from the JSON. (Its speed is in make bench: result_bench.) */
 #include "cranedyn.h"
 #include "test.h"
 #include "util.h"
@@ -8,7 +9,6 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 static const double R2D = 180.0 / 3.14159265358979323846;
 
@@ -282,28 +282,88 @@ TEST(result_csv_header_and_rows) {
   cd_model_free(m);
 }
 
-/* Wall time of f in ms, best of reps. */
-static double best_ms(char *(*f)(const cd_model *, const cd_result *, size_t *), const cd_model *m,
-                      const cd_result *r, size_t *len, int reps) {
-  double best = 1e30;
-  for (int i = 0; i < reps; i++) {
-    struct timespec t0, t1;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
-    char *s = f(m, r, len);
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    free(s);
-    double ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
-    if (ms < best) best = ms;
+/* 1 if the CSV made from m's JSON of r (compact and pretty) is byte for
+ * byte cd_result_csv of r. */
+static int csv_of_json_is_csv(const cd_model *m, const cd_result *r) {
+  size_t cl = 0;
+  char *csv = cd_result_csv(m, r, &cl);
+  int same = csv != NULL;
+  for (int indent = 0; indent <= 2 && same; indent += 2) {
+    cd_json_opts o = {indent, 1};
+    size_t jl = 0, ol = 0;
+    char *j = cd_result_json(m, r, &o, &jl);
+    char *of = j ? cd_result_csv_of_json(m, j, jl, &ol) : NULL;
+    same = of && ol == cl && !memcmp(of, csv, cl) && of[ol] == 0;
+    free(of);
+    free(j);
   }
-  return best;
+  free(csv);
+  return same;
 }
 
-/* cd_result_json with default options, in the shape best_ms takes. */
-static char *json_compact(const cd_model *m, const cd_result *r, size_t *len) {
-  return cd_result_json(m, r, NULL, len);
+TEST(result_csv_of_json_is_the_csv) {
+  cd_model *m = tu_reference_model();
+  if (!m) return;
+  cd_result r;
+  fake_result(m, &r, 9, 5);
+  /* not finite: null in the JSON, an empty cell in the CSV */
+  r.energy[2 * CD_NENERGY + 1] = NAN;
+  r.q[3 * r.nfull] = INFINITY;
+  r.points[5] = -INFINITY;
+  r.P[4 * r.ndrive + 1] = NAN;
+  r.sde[7] = NAN;
+  r.t[8] = NAN;
+  r.failure.status = CD_ENOCONV; /* a failed run's result has its failure after the series */
+  r.failure.t = 0.08;
+  snprintf(r.failure.message, sizeof r.failure.message, "a \"quoted\" [message], {with} brackets");
+  CHECK(csv_of_json_is_csv(m, &r));
+  /* a JSON not of this model's shape, or not a result, gives no CSV */
+  size_t jl = 0, ol = 0;
+  char *j = cd_result_json(m, &r, NULL, &jl);
+  CHECK(j && !cd_result_csv_of_json(m, j, jl / 2, &ol)); /* cut short */
+  cd_json_opts brief = {0, 0};
+  char *b = cd_result_json(m, &r, &brief, &jl);
+  CHECK(b && !cd_result_csv_of_json(m, b, jl, &ol)); /* no series */
+  CHECK(!cd_result_csv_of_json(m, "{}", 2, &ol) && !cd_result_csv_of_json(m, "", 0, &ol));
+  free(b);
+  /* a series one sample short */
+  char *q = strstr(j, "\"q\":{\"x\":[");
+  CHECK(q != NULL);
+  if (q) {
+    char *first = q + strlen("\"q\":{\"x\":[");
+    char *comma = strchr(first, ',');
+    memmove(first, comma + 1, strlen(comma + 1) + 1);
+    CHECK(!cd_result_csv_of_json(m, j, strlen(j), &ol));
+  }
+  free(j);
+  /* no samples: the header alone */
+  cd_result_free(&r);
+  CHECK(csv_of_json_is_csv(m, &r));
+  cd_model_free(m);
+  /* rigid base (no SDE columns), SDEs with only some axes */
+  char *ref = tu_read_file("data/paper-crane.json", NULL);
+  if (!ref) return;
+  for (int rigid = 0; rigid <= 1; rigid++) {
+    cJSON *root = cJSON_Parse(ref);
+    if (rigid)
+      cJSON_ReplaceItemInObject(cJSON_GetObjectItem(root, "base"), "support",
+                                cJSON_CreateString("rigid"));
+    char *txt = cJSON_PrintUnformatted(root);
+    cd_model *pm = tu_model_from_json(txt);
+    CHECK(pm != NULL);
+    if (pm) {
+      fake_result(pm, &r, 4, 6 + (uint64_t)rigid);
+      CHECK(csv_of_json_is_csv(pm, &r));
+      cd_result_free(&r);
+      cd_model_free(pm);
+    }
+    cJSON_free(txt);
+    cJSON_Delete(root);
+  }
+  free(ref);
 }
 
-TEST(result_reference_run_size_and_speed) {
+TEST(result_reference_run_size) {
   cd_model *m = tu_reference_model();
   if (!m) return;
   cd_data *d = cd_data_new(m);
@@ -311,9 +371,9 @@ TEST(result_reference_run_size_and_speed) {
   cd_status st = cd_simulate(m, d, &r, NULL);
   CHECK(st == CD_OK);
   size_t len = 0, clen = 0;
-  double ms = best_ms(json_compact, m, &r, &len, 5);
-  double cms = best_ms(cd_result_csv, m, &r, &clen, 5);
-  char *txt = cd_result_json(m, &r, NULL, NULL);
+  char *txt = cd_result_json(m, &r, NULL, &len);
+  char *csv = cd_result_csv(m, &r, &clen);
+  CHECK(txt && csv && len == strlen(txt) && clen == strlen(csv));
   cJSON *o = cJSON_Parse(txt);
   CHECK(o != NULL);
   if (o) {
@@ -332,9 +392,15 @@ TEST(result_reference_run_size_and_speed) {
   }
   size_t numbers =
       (size_t)r.n * (1 + 3 * r.npoint + 2 * r.nfull + r.ndrive + 3 * r.nsde + CD_NENERGY);
-  printf("result: %d samples, %zu numbers, JSON %zu bytes in %.2f ms, CSV %zu bytes in %.2f ms\n",
-         r.n, numbers, len, ms, clen, cms);
+  printf("result: %d samples, %zu numbers, JSON %zu bytes, CSV %zu bytes\n", r.n, numbers, len,
+         clen);
+  /* the stored result's CSV is the run's */
+  size_t jl = 0;
+  char *of = cd_result_csv_of_json(m, txt, len, &jl);
+  CHECK(of && jl == clen && !memcmp(of, csv, clen));
+  free(of);
   cJSON_Delete(o);
+  free(csv);
   free(txt);
   cd_result_free(&r);
   cd_data_free(d);

@@ -46,7 +46,16 @@ TEST(pool_drain_runs_every_accepted_job) {
     if (!s[i]) continue;
     CHECK(s[i]->state == CD_SIM_DONE && s[i]->status == CD_OK);
     CHECK(atomic_load(&s[i]->progress) == 1.0);
-    CHECK(s[i]->json && s[i]->json_len > 100 && s[i]->csv);
+    CHECK(s[i]->json && s[i]->json_len > 100);
+    /* no CSV written by the run: made from the JSON when asked for, the
+     * run's own CSV byte for byte, then kept */
+    CHECK(s[i]->csv == NULL);
+    size_t cl = 0, rl = 0;
+    const char *csv = cd_sim_csv(s[i], &cl);
+    char *run = cd_result_csv(s[i]->model, &s[i]->res, &rl);
+    CHECK(csv && run && cl == rl && !memcmp(csv, run, rl));
+    CHECK(cd_sim_csv(s[i], &rl) == csv && s[i]->csv == csv);
+    free(run);
     CHECK(s[i]->res.n == 11); /* 0.1 s / 0.01 s + 1 samples */
     /* the job's reference is gone: only ours is left */
     CHECK(atomic_load(&s[i]->refs) == 1);
