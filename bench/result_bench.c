@@ -1,7 +1,9 @@
 /* Benchmark of the result writer: the number writer alone (ns a number on
- * values of a result's size, against snprintf "%.17g") and the reference
- * crane's result as JSON and CSV (bytes and the median time of repeated
- * writes; thread CPU time). Usage: result_bench [repeats, default 21] */
+ * values of a result's size, against snprintf "%.17g"), the reference
+ * crane's result as JSON and CSV and the CSV made from the JSON (bytes and
+ * the median time of repeated writes; thread CPU time); and the spec
+ * reader (the reference spec, and one object of 100,000 and 200,000 keys:
+ * linear). Usage: result_bench [repeats, default 21] */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -72,20 +74,65 @@ int main(int argc, char **argv) {
   cd_data *d = cd_data_new(m);
   cd_result res;
   cd_simulate(m, d, &res, NULL);
-  size_t lj = 0, lc = 0;
+  size_t lj = 0, lc = 0, lo = 0;
+  double *tc = malloc((size_t)reps * sizeof *tc);
   for (int r = 0; r < reps; r++) {
     double t0 = now_ms();
     char *j = cd_result_json(m, &res, NULL, &lj);
     double t1 = now_ms();
     char *c = cd_result_csv(m, &res, &lc);
-    tb[r] = now_ms() - t1;
+    double t2 = now_ms();
+    char *o = cd_result_csv_of_json(m, j, lj, &lo); /* the service's CSV, made on demand */
+    tc[r] = now_ms() - t2;
+    tb[r] = t2 - t1;
     ta[r] = t1 - t0;
+    if (!o || lo != lc || memcmp(o, c, lc)) return fprintf(stderr, "CSV of the JSON differs\n"), 1;
     free(j);
     free(c);
+    free(o);
   }
-  printf("reference result (%d samples): JSON %zu bytes in %.2f ms, CSV %zu bytes in %.2f ms "
-         "(medians of %d)\n",
-         res.n, lj, median(ta, reps), lc, median(tb, reps), reps);
+  printf("reference result (%d samples): JSON %zu bytes in %.2f ms, CSV %zu bytes in %.2f ms, "
+         "the same CSV from the JSON in %.2f ms (medians of %d)\n",
+         res.n, lj, median(ta, reps), lc, median(tb, reps), median(tc, reps), reps);
+  /* the spec reader: the reference spec parsed, validated and hashed; one
+   * object of 100,000 and 200,000 keys (the time doubles: linear) */
+  for (int r = 0; r < reps; r++) {
+    double t0 = now_ms();
+    for (int i = 0; i < 100; i++) {
+      cd_spec sp2;
+      cd_errors e2;
+      cd_errors_init(&e2);
+      if (cd_spec_parse(json, strlen(json), NULL, &sp2, &e2) == CD_OK) cd_spec_free(&sp2);
+      cd_errors_free(&e2);
+    }
+    ta[r] = (now_ms() - t0) * 10; /* us a parse */
+  }
+  double keys_ms[2];
+  for (int h = 0; h < 2; h++) {
+    const int n = 100000 * (h + 1);
+    size_t cap = (size_t)n * 16 + 64, len = 0;
+    char *txt = malloc(cap);
+    len += (size_t)snprintf(txt + len, cap - len, "{");
+    for (int i = 0; i < n; i++)
+      len += (size_t)snprintf(txt + len, cap - len, "%s\"k%d\":0", i ? "," : "", i % 1000);
+    len += (size_t)snprintf(txt + len, cap - len, "}");
+    int kr = reps < 5 ? reps : 5;
+    for (int r = 0; r < kr; r++) {
+      double t0 = now_ms();
+      cd_spec sp2;
+      cd_errors e2;
+      cd_errors_init(&e2);
+      if (cd_spec_parse(txt, len, NULL, &sp2, &e2) == CD_OK) cd_spec_free(&sp2);
+      cd_errors_free(&e2);
+      tb[r] = now_ms() - t0;
+    }
+    keys_ms[h] = median(tb, kr);
+    free(txt);
+  }
+  printf("spec reader: reference spec (%zu bytes) parsed, validated and hashed in %.1f us; "
+         "one object of 100,000 keys in %.1f ms, of 200,000 in %.1f ms (%.2fx)\n",
+         strlen(json), median(ta, reps), keys_ms[0], keys_ms[1], keys_ms[1] / keys_ms[0]);
+  free(tc);
   cd_result_free(&res);
   cd_data_free(d);
   cd_model_free(m);

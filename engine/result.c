@@ -526,7 +526,13 @@ typedef struct {
   const char *p, *end;
 } rd;
 
-static int rd_space(char c) { return c == ' ' || c == '\n' || c == '\t' || c == '\r'; }
+static inline int rd_space(char c) { return c == ' ' || c == '\n' || c == '\t' || c == '\r'; }
+
+/* Does c end a scalar? (a table: the CSV is made a byte at a time) */
+static const unsigned char RD_STOP[256] = {
+    [','] = 1, [']'] = 1, ['}'] = 1, ['['] = 1, ['{'] = 1, ['"'] = 1,
+    [' '] = 1, ['\n'] = 1, ['\t'] = 1, ['\r'] = 1, [0] = 1};
+static inline int rd_stop(char c) { return RD_STOP[(unsigned char)c]; }
 
 static void rd_ws(rd *r) {
   while (r->p < r->end && rd_space(*r->p)) r->p++;
@@ -568,7 +574,7 @@ static int rd_skip(rd *r) {
       if (depth == 0) return 0;
       depth--, r->p++;
     } else if (depth == 0) { /* a scalar: up to the next delimiter */
-      while (r->p < r->end && !strchr(",}] \n\t\r", *r->p)) r->p++;
+      while (r->p < r->end && !rd_stop(*r->p)) r->p++;
     } else {
       r->p++;
     }
@@ -595,7 +601,7 @@ static int rd_arrays(rd *r, rd_col *col, int max, int *k) {
     do {
       rd_ws(r);
       const char *b = r->p;
-      while (r->p < r->end && !strchr(",]{[\" \n\t\r", *r->p)) r->p++;
+      while (r->p < r->end && !rd_stop(*r->p)) r->p++;
       if (r->p == b) return 0;
       c->n++;
     } while (rd_is(r, ','));
@@ -625,8 +631,12 @@ static void copy_cell(buf *b, rd_col *c) {
   const char *p = c->p;
   while (rd_space(*p)) p++;
   const char *e = p;
-  while (*e != ',' && *e != ']' && !rd_space(*e)) e++;
-  if (!(e - p == 4 && !memcmp(p, "null", 4))) put(b, p, (size_t)(e - p));
+  while (!rd_stop(*e)) e++;
+  const size_t n = (size_t)(e - p);
+  if (!(n == 4 && !memcmp(p, "null", 4)) && reserve(b, n)) {
+    memcpy(b->p + b->n, p, n);
+    b->n += n;
+  }
   while (rd_space(*e)) e++;
   c->p = e + 1; /* past the comma (or the closing bracket, at the end) */
 }

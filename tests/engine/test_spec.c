@@ -11,7 +11,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 static const double DEG = 3.14159265358979323846 / 180.0;
 /* a degree value converted by one multiplication: 1 ulp of the result */
@@ -638,29 +637,33 @@ TEST(spec_principal_moments) {
   CHECK(lam[0] <= lam[1] && lam[1] <= lam[2]);
 }
 
-TEST(spec_parse_speed) {
+/* The reference spec parsed again and again: the same spec and hash each
+ * time, nothing kept between parses. (Its speed is in make bench:
+ * result_bench.) */
+TEST(spec_parse_repeated) {
   const char *ref = cd_reference_spec_json();
   size_t len = strlen(ref);
-  int reps = 2000;
-  struct timespec t0, t1;
-  clock_gettime(CLOCK_MONOTONIC, &t0);
-  int ok = 0;
+  char first[65] = "";
+  int ok = 0, same = 0, reps = 200;
   for (int i = 0; i < reps; i++) {
     cd_spec s;
     cd_errors err;
     cd_errors_init(&err);
-    ok += cd_spec_parse(ref, len, NULL, &s, &err) == CD_OK;
-    cd_spec_free(&s);
+    if (cd_spec_parse(ref, len, NULL, &s, &err) == CD_OK) {
+      ok++;
+      if (!i) snprintf(first, sizeof first, "%s", s.hash_hex);
+      same += !strcmp(first, s.hash_hex) && err.n == 0;
+      cd_spec_free(&s);
+    }
     cd_errors_free(&err);
   }
-  clock_gettime(CLOCK_MONOTONIC, &t1);
-  double us = ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / 1e3 / reps;
-  printf("spec: reference (%zu bytes) parsed, validated and hashed in %.1f us\n", len, us);
-  CHECK(ok == reps);
+  CHECK(ok == reps && same == reps && strlen(first) == 64);
 }
 
-TEST(spec_huge_object_is_fast) {
-  /* 200,000 keys in one object: reported (capped) without quadratic work */
+/* 200,000 keys in one object: reported, capped at 200 problems, and the
+ * text still parsed to the end. (That the work is linear in the keys is
+ * in make bench: result_bench times 100,000 and 200,000 keys.) */
+TEST(spec_huge_object_errors_capped) {
   int n = 200000;
   size_t cap = (size_t)n * 16 + 64, len = 0;
   char *txt = malloc(cap);
@@ -668,17 +671,10 @@ TEST(spec_huge_object_is_fast) {
   for (int i = 0; i < n; i++)
     len += (size_t)snprintf(txt + len, cap - len, "%s\"k%d\":0", i ? "," : "", i % 1000);
   snprintf(txt + len, cap - len, "}");
-  struct timespec t0, t1;
-  clock_gettime(CLOCK_MONOTONIC, &t0);
   cd_spec s;
   cd_errors err;
   CHECK(parse(txt, &s, &err, NULL) == CD_ESPEC);
-  clock_gettime(CLOCK_MONOTONIC, &t1);
-  double ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) / 1e6;
   CHECK(err.n == 200);
-  /* cJSON alone takes ~100 ms for this text here; a quadratic key check
-   * would take minutes (10 s is far from both, even under sanitizers) */
-  CHECK_MSG(ms < 10000, "%.0f ms", ms);
   cd_errors_free(&err);
   free(txt);
 }

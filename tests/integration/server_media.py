@@ -52,12 +52,18 @@ def post_run(srv, t_end):
     return json.loads(body)["id"]
 
 
+def videos_drawn(srv):
+    """Videos the workers drew (the cranedyn_work_total counter)."""
+    for line in srv.get("/metrics")[2].decode().splitlines():
+        if line.startswith('cranedyn_work_total{kind="video"} '):
+            return int(line.split()[1])
+    return None
+
+
 def videos_of_a_run(srv):
     sid = post_run(srv, 2.0)
     base = "/api/v1/simulations/%s" % sid
-    t0 = time.time()
     st, h, mp4 = srv.get(base + "/animation.mp4", timeout=300)
-    first_s = time.time() - t0
     ok(st == 200 and h.get("content-type") == "video/mp4", "mp4: %s %s" % (st, h.get("content-type")))
     kinds = [k for k, _, _ in boxes(mp4)]
     ok(kinds[:1] == ["ftyp"] and "moov" in kinds and kinds.index("moov") < kinds.index("mdat"),
@@ -66,10 +72,10 @@ def videos_of_a_run(srv):
     ok(n == 51, "2 s at 25 fps, both ends: 51 frames (%d)" % n)
     ok(b"avc1" in mp4[:4096] or b"avc1" in mp4, "H.264 sample entry (avc1)")
     etag = h.get("etag")
-    t0 = time.time()
+    drawn = videos_drawn(srv)
     st, h2, again = srv.get(base + "/animation.mp4")
     ok(st == 200 and again == mp4 and h2.get("etag") == etag, "kept: the same bytes and ETag")
-    ok(time.time() - t0 < first_s, "served again faster than drawn")
+    ok(videos_drawn(srv) == drawn, "served again from the kept bytes: no video drawn (%s)" % drawn)
     # byte ranges (what a browser's video element asks for to seek)
     st, h4, part = srv.get(base + "/animation.mp4", headers={"Range": "bytes=0-99"})
     ok(st == 206 and part == mp4[:100] and h4.get("content-range") == "bytes 0-99/%d" % len(mp4)

@@ -56,15 +56,17 @@ def physics(result):
     return r
 
 
-def cli_result(spec):
-    """The result of `cranesim run` of spec (parsed JSON)."""
+def cli_result(spec, csv=False):
+    """The result of `cranesim run` of spec (parsed JSON), or its CSV
+    (bytes, of --csv)."""
     p = os.path.join(OUT, "store-spec-%d.json" % os.getpid())
     o = p + ".out"
     with open(p, "w") as f:
         json.dump(spec, f)
-    subprocess.run([CLI, "run", p, "-o", o], check=True, cwd=ROOT, capture_output=True)
-    with open(o) as f:
-        r = json.load(f)
+    args = ["-o", "/dev/null", "--csv", o] if csv else ["-o", o]
+    subprocess.run([CLI, "run", p] + args, check=True, cwd=ROOT, capture_output=True)
+    with open(o, "rb") as f:
+        r = f.read() if csv else json.load(f)
     os.unlink(p)
     os.unlink(o)
     return r
@@ -93,7 +95,8 @@ def crash_and_restart():
     png = srv.get(API + "/simulations/%s/images/final.png" % sid)
     ok(png[0] == 200 and png[2][:4] == b"\x89PNG", "a picture drawn before the crash")
     csv = srv.get(API + "/simulations/%s/result.csv" % sid)
-    ok(csv[0] == 200 and len(csv[2]) > 100, "the CSV before the crash")
+    ok(csv[0] == 200 and csv[2] == cli_result(first, csv=True),
+       "the CSV before the crash: cranesim run --csv of its spec")
     rep = srv.post_json(API + "/reports?format=html", {"simulation": sid})
     ok(rep[0] == 200 and b"<html" in rep[2][:400].lower(), "a report before the crash (%d)" % rep[0])
     st, _, body = srv.post_json(API + "/studies?wait=1", {"builtin": "rigid-vs-flexible"},
@@ -127,6 +130,9 @@ def crash_and_restart():
     ok(p2[0] == 200 and p2[2] == png[2], "its picture, the same bytes")
     c2 = srv.get(API + "/simulations/%s/result.csv" % sid)
     ok(c2[0] == 200 and c2[2] == csv[2], "its CSV, the same bytes")
+    c3 = srv.get(API + "/simulations/%s/result.csv" % ids[0])
+    ok(c3[0] == 200 and c3[2] == cli_result(specs[0], csv=True),
+       "the CSV of a job run after the restart, made from its stored result: cranesim's")
     r2 = srv.post_json(API + "/reports?format=html", {"simulation": sid})
     ok(r2[0] == 200 and r2[2] == rep[2], "its report, the same bytes")
     p3 = srv.get(API + "/simulations/%s/images/trajectory.png" % sid)

@@ -31,6 +31,21 @@ def metric(srv, name):
     return 0.0
 
 
+def cli_csv(spec):
+    """The CSV of `cranesim run --csv` of spec (bytes)."""
+    p = os.path.join(ROOT, "build", "pg-spec-%d.json" % os.getpid())
+    with open(p, "w") as f:
+        json.dump(spec, f)
+    o = p + ".csv"
+    subprocess.run([CLI, "run", p, "-o", "/dev/null", "--csv", o], check=True, cwd=ROOT,
+                   capture_output=True)
+    with open(o, "rb") as f:
+        b = f.read()
+    os.unlink(p)
+    os.unlink(o)
+    return b
+
+
 def long_spec(t_end):
     """A run of t_end s with few samples: long to compute, small to store."""
     s = short_spec(t_end)
@@ -61,19 +76,21 @@ def wait_all(servers, ids, timeout=180):
 
 def fleet(pg):
     srv = [Server("--database", pg.url, "--workers", "1", "--lease", LEASE) for _ in range(3)]
-    ids, refused, lock = [], [], threading.Lock()
+    ids, refused, lock, spec_of = [], [], threading.Lock(), {}
 
     def post(k):
         s = srv[k % 3]
         if s.proc.poll() is not None:
             return
         try:
-            st, _, body = s.post_json(API + "/simulations?async=1", short_spec(0.1 + 0.001 * k))
+            spec = short_spec(0.1 + 0.001 * k)
+            st, _, body = s.post_json(API + "/simulations?async=1", spec)
         except OSError:
             return  # the killed one: not accepted
         with lock:
             if st == 202:
                 ids.append(json.loads(body)["id"])
+                spec_of[ids[-1]] = spec
             else:
                 refused.append(st)
 
@@ -110,6 +127,13 @@ def fleet(pg):
     same = sum(1 for d in seen.values() if d[0] == d[1])
     ok(same == len(seen), "a GET of each from each surviving instance: the same bytes (%d of %d)"
        % (same, len(seen)))
+    # the CSV is made from the stored result by whichever instance is asked
+    # (none is stored): the same bytes from each, and cranesim's own CSV
+    csvs = [[s.get(API + "/simulations/%s/result.csv" % i) for s in alive] for i in ids[:12]]
+    ok(all(c[0][0] == 200 and c[0][2].startswith(b"t_s,") and c[0] == c[1] for c in csvs),
+       "the CSV of 12 ids from each surviving instance: 200, the same bytes")
+    ok(csvs and ids[0] in spec_of and csvs[0][0][2] == cli_csv(spec_of[ids[0]]),
+       "a CSV made from the stored result is cranesim run --csv of its spec")
     r = [runs(s) for s in alive]
     ok(all(x > 10 for x in r), "both surviving instances ran a share: %r" % r)
     ok(sum(r) <= len(ids) + 10 and sum(r) >= len(ids) - 110,
