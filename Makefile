@@ -300,7 +300,7 @@ run:
 	$(Q)$(MAKE) --no-print-directory all
 	$(Q)./$(SERVERBIN) --bind $(BIND) --port $(PORT) --static static $(if $(RUN_DATA),--data $(RUN_DATA))
 
-bench: all $(BENCH_ENGINE) $(RESULT_BENCH) $(RENDER_BENCH)
+bench: all $(BENCH_ENGINE) $(RESULT_BENCH) $(RENDER_BENCH) $(MEMCHECK_SERVER)
 	$(Q)bash bench/run.sh
 
 # make fmt: clang-format -i with the committed .clang-format, on every C

@@ -42,6 +42,11 @@ if [ -x build/cranesim ] && command -v hyperfine >/dev/null; then
     "build/cranesim validate data/paper-crane.json" \
     "build/cranesim-full validate data/paper-crane.json" 2>&1 | grep -E 'Benchmark|Time|Range'
 fi
+if [ -x build/tests/crane-server-memcheck ] && command -v valgrind >/dev/null; then
+  # the light request's instructions, by part (load-independent)
+  echo "== service instructions per light POST (callgrind; reference crane, no images, a fresh run)"
+  for b in memory sqlite; do bash bench/server_callgrind.sh "$b" 10; done
+fi
 if [ -x build/crane-server ] && command -v wrk >/dev/null; then
   echo "== service (wrk on loopback, POST /api/v1/simulations of the reference crane)"
   bash bench/server_bench.sh "${BENCH_SECONDS:-10}"

@@ -3,7 +3,9 @@ gains from each backend against the in-memory server (p50, p99 of
 POST /simulations?async=1: the commit before the 202; and of a synchronous
 POST of a short run), throughput of a fleet of 1, 2 and 3 instances on one
 PostgreSQL, jobs lost on kill -9 under load, and the time from an
-instance's death to its job running elsewhere. PostgreSQL runs with fsync
+instance's death to its job running elsewhere. First the light request of
+issue 14 (the reference crane without images, one connection) on each
+backend, with the server's CPU time a request. PostgreSQL runs with fsync
 on (as in production); SQLite with synchronous=FULL (the server's setting).
 Usage: python3 bench/store_bench.py [requests per latency run, default 300]"""
 import json
@@ -70,6 +72,46 @@ def latencies(pg):
         print("%-11s %9.2f / %-9.2f %+5.2f  %9.2f / %-9.2f %+5.2f" % (
             name, pct(a, .5), pct(a, .99), pct(a, .5) - pct(base[0], .5),
             pct(s, .5), pct(s, .99), pct(s, .5) - pct(base[1], .5)))
+
+
+def cpu_s(pid):
+    """User + system CPU time of process pid (all its threads), s."""
+    with open("/proc/%d/stat" % pid) as f:
+        v = f.read().rsplit(")", 1)[1].split()
+    return (int(v[11]) + int(v[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def light(pg):
+    """The light request of issue 14: POST of the reference crane (12 s,
+    1,201 samples) without images, one connection, a fresh run each time
+    (?fresh=1: not answered from the store), on each backend."""
+    n = max(20, N // 3)
+    with open(os.path.join(os.path.dirname(__file__), "..", "data", "paper-crane.json"), "rb") as f:
+        body = f.read()
+    print("== light POST /simulations?fresh=1 of the reference crane, no images (1 connection, "
+          "%d requests each; load %s)" % (n, open("/proc/loadavg").read().split()[0]))
+    print("%-11s %8s %8s %8s %16s" % ("backend", "p50 ms", "p99 ms", "mean ms", "server CPU ms/req"))
+    d = os.path.join(OUT, "bench-light-%d" % os.getpid())
+    for name, args in (("memory", ()), ("sqlite", ("--data", d)), ("postgresql", ("--database", pg.url))):
+        srv = Server("--workers", "2", "--queue", "4096", *args)
+        c = srv.conn(60)
+        out = []
+        for k in range(n + 5):
+            t0 = time.perf_counter()
+            c.request("POST", API + "/simulations?fresh=1", body=body,
+                      headers={"Content-Type": "application/json"})
+            r = c.getresponse()
+            r.read()
+            assert r.status == 201, r.status
+            if k == 4:
+                c0 = cpu_s(srv.proc.pid)  # after a warm-up of 5
+            if k >= 5:
+                out.append(time.perf_counter() - t0)
+        cpu = cpu_s(srv.proc.pid) - c0
+        c.close()
+        srv.stop()
+        print("%-11s %8.1f %8.1f %8.1f %16.1f" % (name, pct(out, .5), pct(out, .99),
+                                                 1e3 * sum(out) / len(out), 1e3 * cpu / n))
 
 
 def throughput(pg):
@@ -159,6 +201,10 @@ def takeover(pg):
 
 
 with Cluster("bench", fsync=True) as pg:
+    if os.environ.get("BENCH_STORE_ONLY") == "light":
+        light(pg)
+        sys.exit(0)
+    light(pg)
     latencies(pg)
     throughput(pg)
     kill9(pg)
