@@ -153,7 +153,10 @@ def simulations(srv):
         ok(raw == first["final"], "inline image equals the rendered one of the same spec")
         ok(ji["result"]["t"] == res["t"] and ji["result"]["drives"] == res["drives"], "same spec, same numbers")
     # async: 202 at once, progress from 0 to 1
-    long_spec = short_spec(30.0)  # 30,000 steps: long enough to watch
+    # 300,000 steps (a second or more of a worker): a poll every 2 ms sees
+    # it running unless the poller is not scheduled for all of that time
+    long_spec = short_spec(300.0)
+    long_spec["simulation"]["output_dt"] = 0.1  # 3001 samples, as many as 30 s at 10 ms
     st, h, b = srv.post_json("/api/v1/simulations?async=1", long_spec)
     ja = json.loads(b)
     ok(st == 202 and ja["status"] in ("queued", "running") and "result" not in ja, "async 202 (%s)" % st)
@@ -174,7 +177,7 @@ def simulations(srv):
     ok(all(a <= b for a, b in zip(seen, seen[1:])), "progress never decreases")
     ok(seen[0] < 0.5 and any(0 < p < 1 for p in seen), "progress seen between 0 and 1: %s" % seen[:5])
     ok("running" in states, "running state seen")
-    ok("result" in j and len(j["result"]["t"]) == 3001, "async result")  # 30 s / 0.01 s + 1
+    ok("result" in j and len(j["result"]["t"]) == 3001, "async result")  # 300 s / 0.1 s + 1
     # 422 invalid spec with the list; 400 with line and column
     bad = short_spec()
     bad["links"][1]["mass"] = "heavy"

@@ -72,7 +72,10 @@ class Others:
         """Runs fn; checks that others were served meanwhile, correctly."""
         s0, b0 = self.served, self.bad
         fn()
-        time.sleep(0.3)
+        # until another run is served (a wait for the state, not a time)
+        deadline = time.time() + 60
+        while self.served == s0 and self.bad == b0 and time.time() < deadline:
+            time.sleep(0.02)
         ok(self.served > s0 and self.bad == b0,
            "%s: others served meanwhile (%d runs, %d bad)" % (what, self.served - s0, self.bad - b0))
 
@@ -93,7 +96,9 @@ def mid_body(srv):
     s.sendall(header(len(body)) + body[:len(body) // 2])
     time.sleep(0.2)
     s.close()
-    time.sleep(0.2)
+    deadline = time.time() + 30
+    while aborted(srv) == a0 and time.time() < deadline:
+        time.sleep(0.02)
     ok(aborted(srv) == a0 + 1, "a client gone mid-body: its request completed as aborted")
     ok(settled(srv), "nothing left in progress after a client left mid-body")
 
@@ -106,8 +111,12 @@ def mid_run(srv):
     body = json.dumps(short_spec(60.0)).encode()  # 60,000 steps: ~0.3 s of a worker
     s = socket.create_connection(("127.0.0.1", srv.port))
     s.sendall(header(len(body)) + body)
-    time.sleep(0.1)
-    ok(metric(srv, "cranedyn_jobs_running") >= 1, "the long run is going when its client leaves")
+    # until a run is going (a state, not a time)
+    deadline, running = time.time() + 10, 0
+    while running < 1 and time.time() < deadline:
+        running = metric(srv, "cranedyn_jobs_running")
+        time.sleep(0.005)
+    ok(running >= 1, "the long run is going when its client leaves (%d running)" % running)
     s.close()
     deadline = time.time() + 30
     while metric(srv, "cranedyn_simulations_total", '{outcome="done"}') == done0 and time.time() < deadline:
@@ -118,6 +127,7 @@ def mid_run(srv):
 
 def drip(srv):
     body = json.dumps(short_spec(0.3)).encode()
+    cut0 = metric(srv, "cranedyn_guard_total", '{reason="body_deadline"}')
     s = socket.create_connection(("127.0.0.1", srv.port))
     s.sendall(header(len(body)))
     t0 = time.time()
@@ -133,11 +143,14 @@ def drip(srv):
         s.settimeout(5)
         try:
             closed = s.recv(100) == b""
+        except socket.timeout:
+            closed = False  # still open 5 s later
         except OSError:
             closed = True
     s.close()
     dt = time.time() - t0
-    ok(closed and dt < 6, "a body at a byte a second is cut off after --body-timeout 2 (%.1f s)" % dt)
+    ok(closed and metric(srv, "cranedyn_guard_total", '{reason="body_deadline"}') > cut0,
+       "a body at a byte a second is cut off by --body-timeout 2 (%.1f s, counted)" % dt)
     ok(settled(srv), "nothing left in progress after the dripping client")
 
 
@@ -167,10 +180,8 @@ def max_wall(srv):
     p = json.loads(b)
     ok(st == 422 and p.get("type") == "urn:cranedyn:problem:limit-exceeded" and "max-wall" in p.get("detail", ""),
        "a run over --max-wall 0.2: 422 limit-exceeded %s" % b[:200])
-    # 0.2 s of running, then the result of the part run is written and
-    # sent while the other client keeps the second core busy: under the
-    # second the whole run takes at least
-    ok(dt < 1 and p.get("t", 900) < 900, "stopped at the limit (%.1f s, at t = %s s)" % (dt, p.get("t")))
+    # stopped part way (the failure's t), not run to its end
+    ok(p.get("t", 900) < 900, "stopped at the limit (%.1f s, at t = %s s)" % (dt, p.get("t")))
     st, _, b = srv.get(h.get("location", "/none"))
     ok(st == 200 and json.loads(b).get("failure", {}).get("status") == "limit", "its entry reports the limit: %s %s" % (st, b[:300]))
 

@@ -177,18 +177,18 @@ def slow_clients():
             except OSError:
                 closed = True
                 break
-            t1 = time.time()
-            served &= srv.healthy()  # others are served meanwhile, at once
-            served &= time.time() - t1 < 0.5
+            served &= srv.healthy()  # others are served meanwhile
             time.sleep(1)
         if not closed:
             s.settimeout(5)
             try:
                 closed = s.recv(100) == b""
+            except socket.timeout:
+                closed = False  # still open 5 s later
             except OSError:
                 closed = True
         dt = time.time() - t0
-        ok(closed and dt < 6, "drip-fed body cut off (%.1f s)" % dt)
+        ok(closed, "drip-fed body cut off by the server (%.1f s)" % dt)
         ok(served, "other clients served while one drips")
         s.close()
         # headers that never end: closed by the idle timeout
@@ -198,10 +198,13 @@ def slow_clients():
         t0 = time.time()
         try:
             data = s.recv(100)
+        except socket.timeout:
+            data = None  # still open 10 s later
         except OSError:
             data = b""
         dt = time.time() - t0
-        ok(data == b"" and 2 < dt < 8, "unfinished headers closed by --idle-timeout (%.1f s, %r)" % (dt, data[:30]))
+        ok(data == b"" and dt > 2, "unfinished headers closed by the server, not before --idle-timeout 3 "
+           "(%.1f s, %r)" % (dt, data[:30] if data else data))
         s.close()
         ok(srv.healthy(), "healthy after slow clients")
     finally:

@@ -165,12 +165,20 @@ def db_restart(pg, srv):
 
     t = threading.Thread(target=poster)
     t.start()
-    time.sleep(1.0)
+    deadline = time.time() + 60
+    while len(ids) < 10 and time.time() < deadline:
+        time.sleep(0.05)
+    before = len(ids)
     pg.restart()
-    time.sleep(1.5)
+    # posting goes on until ten more are accepted after the restart (the
+    # instances reconnected): a count of states, not of a time
+    deadline = time.time() + 60
+    while len(ids) < before + 10 and time.time() < deadline:
+        time.sleep(0.05)
     stop.set()
     t.join()
-    ok(len(ids) > 20, "jobs accepted around the restart: %d" % len(ids))
+    ok(before >= 10 and len(ids) >= before + 10,
+       "jobs accepted before (%d) and after the restart (%d)" % (before, len(ids) - before))
     ok(all(c in (202, 503) for c in codes), "posts during the restart: 202 or 503 only (%r)"
        % sorted(set(codes)))
     seen = wait_all(srv, ids)

@@ -56,6 +56,11 @@ TEST(pool_drain_runs_every_accepted_job) {
     CHECK(csv && run && cl == rl && !memcmp(csv, run, rl));
     CHECK(cd_sim_csv(s[i], &rl) == csv && s[i]->csv == csv);
     free(run);
+    cd_json_opts jo = {0, 1};
+    size_t jl = 0;
+    char *whole = cd_result_json(s[i]->model, &s[i]->res, &jo, &jl);
+    CHECK(whole && jl == s[i]->json_len && !memcmp(whole, s[i]->json, jl));
+    free(whole);
     CHECK(s[i]->res.n == 11); /* 0.1 s / 0.01 s + 1 samples */
     /* the job's reference is gone: only ours is left */
     CHECK(atomic_load(&s[i]->refs) == 1);

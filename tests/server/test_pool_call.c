@@ -36,9 +36,12 @@ TEST(pool_call_runs_every_queued_job_and_refuses_when_full) {
   c.caller = pthread_self();
   /* one job taken by the worker (blocked on the gate), three queued */
   int accepted = cd_pool_call(p, count_job, &c) == 0;
-  for (int i = 0; i < 200 && cd_pool_running(p) != 1; i++) usleep(1000);
+  /* wait for the states, not for a time (bounded at 60 s only so that a
+   * broken pool fails instead of hanging) */
+  for (int i = 0; i < 60000 && cd_pool_running(p) != 1; i++) usleep(1000);
+  CHECK(cd_pool_running(p) == 1);
   for (int i = 0; i < 3; i++) accepted += cd_pool_call(p, count_job, &c) == 0;
-  for (int i = 0; i < 200 && cd_pool_queued(p) != 3; i++) usleep(1000);
+  for (int i = 0; i < 60000 && cd_pool_queued(p) != 3; i++) usleep(1000);
   CHECK(cd_pool_queued(p) == 3);
   CHECK(cd_pool_call(p, count_job, &c) == -1); /* the ring of 3 is full */
   atomic_store(&c.gate, 1);
