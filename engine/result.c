@@ -530,7 +530,7 @@ static inline int rd_space(char c) { return c == ' ' || c == '\n' || c == '\t' |
 
 /* Does c end a scalar? (a table: the CSV is made a byte at a time) */
 static const unsigned char RD_STOP[256] = {
-    [','] = 1, [']'] = 1, ['}'] = 1, ['['] = 1, ['{'] = 1, ['"'] = 1,
+    [','] = 1, [']'] = 1,  ['}'] = 1,  ['['] = 1,  ['{'] = 1, ['"'] = 1,
     [' '] = 1, ['\n'] = 1, ['\t'] = 1, ['\r'] = 1, [0] = 1};
 static inline int rd_stop(char c) { return RD_STOP[(unsigned char)c]; }
 
