@@ -86,7 +86,10 @@ int main(int argc, char **argv) {
     tc[r] = now_ms() - t2;
     tb[r] = t2 - t1;
     ta[r] = t1 - t0;
-    if (!o || lo != lc || memcmp(o, c, lc)) return fprintf(stderr, "CSV of the JSON differs\n"), 1;
+    if (!o || lo != lc || memcmp(o, c, lc) != 0) {
+      fprintf(stderr, "the CSV made from the JSON differs from cd_result_csv's\n");
+      return 1;
+    }
     free(j);
     free(c);
     free(o);

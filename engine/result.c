@@ -672,7 +672,7 @@ char *cd_result_csv_of_json(const cd_model *m, const char *json, size_t json_len
   }
   shape.n = col[0].n;
   /* the CSV's order: t, q, points, drives, SDEs, energies (qd not in it) */
-  rd_col **row = malloc(sizeof *row * (size_t)(want - nf));
+  rd_col **row = malloc((size_t)(want - nf) * sizeof(rd_col *));
   if (!row) {
     free(col);
     return NULL;

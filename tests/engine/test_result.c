@@ -397,7 +397,7 @@ TEST(result_reference_run_size) {
   /* the stored result's CSV is the run's */
   size_t jl = 0;
   char *of = cd_result_csv_of_json(m, txt, len, &jl);
-  CHECK(of && jl == clen && !memcmp(of, csv, clen));
+  CHECK(of && csv && jl == clen && !memcmp(of, csv, clen));
   free(of);
   cJSON_Delete(o);
   free(csv);
