@@ -239,7 +239,11 @@ def reports(srv, tmp, sid, study_id):
 def queue_full(srv):
     """With the one worker busy and the one queue slot taken, the new routes
     answer 503 with Retry-After instead of waiting."""
-    long_run = short_spec(60.0)  # ~0.3 s of engine time: long enough to hold the worker
+    # 600,000 steps: seconds of engine time, so the worker is still busy and
+    # the slot still taken when the routes below are asked (a state that
+    # lasts, rather than one a fast run could end before the checks)
+    long_run = short_spec(600.0)
+    long_run["simulation"]["output_dt"] = 1.0
     st1, h1, b1 = srv.post_json("/api/v1/simulations?async=1", long_run)
     st2, h2, b2 = srv.post_json("/api/v1/simulations?async=1", long_run)
     ok(st1 == 202 and st2 == 202, "worker busy and queue full (%s %s)" % (st1, st2))
@@ -251,10 +255,11 @@ def queue_full(srv):
         ok(st == 503 and h.get("retry-after") == "1", "%s with a full queue is 503 + Retry-After (%s)" % (what, st))
     for b in (b1, b2):
         loc = "/api/v1/simulations/" + json.loads(b)["id"]
-        for _ in range(1000):
+        deadline = time.time() + 300
+        while time.time() < deadline:
             if json.loads(srv.get(loc)[2])["status"] in ("done", "failed"):
                 break
-            time.sleep(0.02)
+            time.sleep(0.05)
     st, _, _ = srv.get("/api/v1/simulations/%s/modes" % sid)
     ok(st == 200, "modes once the queue has room (%s)" % st)
 
