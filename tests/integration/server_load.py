@@ -80,7 +80,10 @@ def thirty_two():
 def shutdown():
     """SIGTERM with jobs running and queued: the sync clients get their
     results, the async jobs finish, nothing new is accepted, exit 0."""
-    spec = short_spec(24.0)  # 24,000 steps a job: all ten are in long before the first ends
+    # 120,000 steps a job (1,201 samples): all ten are in long before the
+    # first ends, however fast the engine gets
+    spec = short_spec(120.0)
+    spec["simulation"]["output_dt"] = 0.1
     srv = Server("--workers", "1", "--queue", "64")
     sync = [None] * 6
 
