@@ -10,6 +10,7 @@ on (as in production); SQLite with synchronous=FULL (the server's setting).
 Usage: python3 bench/store_bench.py [requests per latency run, default 300]"""
 import json
 import os
+import shutil
 import signal
 import sys
 import threading
@@ -112,6 +113,7 @@ def light(pg):
         srv.stop()
         print("%-11s %8.1f %8.1f %8.1f %16.1f" % (name, pct(out, .5), pct(out, .99),
                                                  1e3 * sum(out) / len(out), 1e3 * cpu / n))
+    shutil.rmtree(d, ignore_errors=True)
 
 
 def throughput(pg):
