@@ -1,5 +1,6 @@
 /* The SQLite backend of the durable store: DIR/cranedyn.db in WAL mode,
- * synchronous=FULL (a commit is on disk before the 201/202 goes out), one
+ * synchronous=FULL (a commit is on disk before the 201/202 goes out; a job's
+ * start alone is NORMAL, flushed by the next commit: lite_job_start), one
  * connection guarded by a mutex (every operation is a short transaction). */
 #include "store_db.h"
 
@@ -136,9 +137,18 @@ static int lite_job_drop(cd_db *db, const char *id) {
   return rc;
 }
 
+/* A job's start is committed without its own flush (synchronous=NORMAL for
+ * this one transaction): the next commit with synchronous=FULL (its end,
+ * before any answer says it ended, or the next job accepted) flushes the
+ * WAL with this frame in it, a killed process loses no commit of WAL mode,
+ * and a start lost with the machine's power changes nothing, since the
+ * store runs every job left queued or running again at the next start
+ * (the attempt goes uncounted). One process owns the file, so no other
+ * worker can hold the lost attempt's number. */
 static int lite_job_start(cd_db *db, const char *id, int *attempt) {
   lite *l = (lite *)db;
   pthread_mutex_lock(&l->mu);
+  exec(l, "PRAGMA synchronous = NORMAL");
   sqlite3_stmt *st = prep(l, "UPDATE jobs SET state = 1, attempts = attempts + 1, started = ?"
                              " WHERE id = ? AND state IN (0, 1) RETURNING attempts");
   int rc = CD_DB_ERROR;
@@ -154,6 +164,7 @@ static int lite_job_start(cd_db *db, const char *id, int *attempt) {
     }
     sqlite3_finalize(st);
   }
+  if (exec(l, "PRAGMA synchronous = FULL") != CD_DB_OK && rc == CD_DB_OK) rc = CD_DB_ERROR;
   pthread_mutex_unlock(&l->mu);
   return rc;
 }
