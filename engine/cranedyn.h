@@ -218,12 +218,13 @@ typedef struct {
 } cd_range;
 
 /* Peaks and ranges are taken over the output samples (the series of the
- * result), and again over every step (drive_step, sde_step). */
+ * result), and again over every step (drive_step, sde_step). The arrays are
+ * sized from the model (cd_result_init) and freed by cd_result_free. */
 typedef struct {
-  cd_peak drive[CD_MAX_LINKS];           /* per driven link (drive order) */
-  cd_range sde[CD_MAX_SDES][3];          /* N */
-  double max_tilt, t_max_tilt;           /* rad, angle of base z to vertical */
-  double point_excursion[CD_MAX_POINTS]; /* m, max |r(t) - r(0)| */
+  cd_peak *drive;           /* (ndrive) per driven link (drive order) */
+  cd_range (*sde)[3];       /* (nsde) N */
+  double max_tilt, t_max_tilt; /* rad, angle of base z to vertical */
+  double *point_excursion;  /* (npoint) m, max |r(t) - r(0)| */
   double iter_mean;
   int iter_max;
   long steps;
@@ -234,8 +235,8 @@ typedef struct {
   double energy_scale;         /* J, for relative figures */
   /* The same peaks over every integration step, not only the samples:
    * what happens between two samples (a short lift-off) shows here. */
-  cd_peak drive_step[CD_MAX_LINKS];
-  cd_range sde_step[CD_MAX_SDES][3];
+  cd_peak *drive_step;     /* (ndrive) */
+  cd_range (*sde_step)[3]; /* (nsde) */
   /* Tipping (flexible support, over every step; 1 = as at rest, 0 = a
    * support has nothing left): sde_min_ratio[k] = min over t of
    * Fz_k(t) / Fz_k(0); min_load_share = the smallest of them; tipping_ratio
@@ -243,14 +244,15 @@ typedef struct {
    * line through the two most loaded ones, relative to the same moment of
    * the static reactions. tipping_flag: min_load_share or tipping_ratio
    * below CD_TIPPING_WARN, or a lift-off. */
-  double sde_min_ratio[CD_MAX_SDES], t_sde_min_ratio[CD_MAX_SDES];
+  double *sde_min_ratio, *t_sde_min_ratio; /* (nsde) */
   double min_load_share, t_min_load_share;
   double tipping_ratio, t_tipping_ratio;
   int tipping_flag;
 } cd_summary;
 
 #define CD_TIPPING_WARN 0.2
-#define CD_MAX_EVENTS 256
+/* Events a run records when its options do not say (cd_run_opts.max_events). */
+#define CD_DEFAULT_MAX_EVENTS 256
 
 /* A unilateral element losing (lift-off) or regaining (touch-down) contact. */
 typedef struct {
@@ -280,14 +282,20 @@ typedef struct {
   double *P;                    /* (n x ndrive) N m or N */
   double *sde;                  /* (n x nsde x 3) N, c d + b d' */
   double *energy;               /* (n x CD_NENERGY) J */
-  int drive_link[CD_MAX_LINKS]; /* link index of drive k */
+  int *drive_link;              /* (ndrive) link index of drive k */
   cd_summary summary;
   cd_failure failure;
-  int nevent;                    /* lift-off and touch-down events */
-  cd_event event[CD_MAX_EVENTS]; /* the first CD_MAX_EVENTS of them */
-  int nevent_dropped;            /* those beyond */
+  int nevent;         /* lift-off and touch-down events */
+  int max_events;     /* room in event */
+  cd_event *event;    /* (max_events) the first max_events of them */
+  int nevent_dropped; /* those beyond */
+  void *block;        /* the allocation of drive_link, event and the summary's arrays */
 } cd_result;
 
+/* Empties r and sizes it for ndrive drives, nsde SDEs and npoint points:
+ * the summary's arrays and room for max_events events (no series; ranges
+ * start empty: min +inf, max -inf). 0 ok, -1 out of memory. */
+int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_events);
 void cd_result_free(cd_result *r);
 /* Frees only the time series (n becomes 0): the summary and counts stay. */
 void cd_result_free_series(cd_result *r);
@@ -299,6 +307,7 @@ typedef struct {
   int (*progress)(void *ctx, double fraction);
   void *ctx;
   double max_wall_s; /* 0 = no limit; CD_ELIMIT when exceeded */
+  int max_events;    /* lift-off/touch-down events kept; 0 = CD_DEFAULT_MAX_EVENTS */
 } cd_run_opts;
 
 /* Equilibrium (or the given state), then integration to t_end, sampling the

@@ -219,7 +219,7 @@ void cd_drive_forces(const cd_model *m, const double *tau, const double *AKF, co
 void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side);
 
 /* sample.c: the result series, the samples and the per-step summary */
-void cd_result_alloc_series(const cd_model *m, cd_result *r, int n);
+int cd_result_alloc_series(const cd_model *m, cd_result *r, int n, int max_events);
 void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j);
 void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r);
 

@@ -34,8 +34,43 @@ void cd_result_free_series(cd_result *r) {
   r->n = 0;
 }
 
-/* Frees the series and leaves r empty (safe to call twice). */
-void cd_result_free(cd_result *r) { cd_result_free_series(r); }
+/* One block: the summary's peaks and ranges (doubles), the events, then
+ * the drive links (ints) last. */
+int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_events) {
+  memset(r, 0, sizeof *r);
+  r->failure.coord = -1;
+  const size_t nd = (size_t)(ndrive > 0 ? ndrive : 0), ns = (size_t)(nsde > 0 ? nsde : 0);
+  const size_t np = (size_t)(npoint > 0 ? npoint : 0), ne = (size_t)(max_events > 0 ? max_events : 0);
+  const size_t bytes = 2 * nd * sizeof(cd_peak) + 2 * ns * sizeof(cd_range[3]) +
+                       (np + 2 * ns) * sizeof(double) + ne * sizeof(cd_event) + nd * sizeof(int);
+  char *p = r->block = calloc(1, bytes ? bytes : 1);
+  if (!p) return -1;
+  cd_summary *s = &r->summary;
+  s->drive = (cd_peak *)p, p += nd * sizeof(cd_peak);
+  s->drive_step = (cd_peak *)p, p += nd * sizeof(cd_peak);
+  s->sde = (cd_range(*)[3])p, p += ns * sizeof(cd_range[3]);
+  s->sde_step = (cd_range(*)[3])p, p += ns * sizeof(cd_range[3]);
+  s->point_excursion = (double *)p, p += np * sizeof(double);
+  s->sde_min_ratio = (double *)p, p += ns * sizeof(double);
+  s->t_sde_min_ratio = (double *)p, p += ns * sizeof(double);
+  r->event = (cd_event *)p, p += ne * sizeof(cd_event);
+  r->drive_link = (int *)p;
+  r->max_events = (int)ne;
+  for (size_t k = 0; k < ns; k++)
+    for (int a = 0; a < 3; a++) {
+      s->sde[k][a].min = s->sde_step[k][a].min = INFINITY;
+      s->sde[k][a].max = s->sde_step[k][a].max = -INFINITY;
+    }
+  return 0;
+}
+
+/* Frees the series and the summary and leaves r empty (safe to call twice). */
+void cd_result_free(cd_result *r) {
+  cd_result_free_series(r);
+  free(r->block);
+  memset(r, 0, sizeof *r);
+  r->failure.coord = -1;
+}
 
 /* ------------------------------------------------------------- buffer */
 

@@ -6,8 +6,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Allocates every series of r for n samples (r->n stays 0 until filled). */
-void cd_result_alloc_series(const cd_model *m, cd_result *r, int n) {
+/* Sizes r for m (cd_result_init) and allocates every series for n samples
+ * (r->n stays 0 until filled); 0 ok, -1 out of memory. */
+int cd_result_alloc_series(const cd_model *m, cd_result *r, int n, int max_events) {
+  if (cd_result_init(r, m->ndrive, m->spec.nsde, m->npoint, max_events) != 0) return -1;
   r->nfull = m->nfull;
   r->npoint = m->npoint;
   r->ndrive = m->ndrive;
@@ -20,13 +22,7 @@ void cd_result_alloc_series(const cd_model *m, cd_result *r, int n) {
   r->P = calloc((size_t)n * (m->ndrive ? m->ndrive : 1), sizeof(double));
   r->sde = calloc((size_t)n * (r->nsde ? r->nsde : 1) * 3, sizeof(double));
   r->energy = calloc((size_t)n * CD_NENERGY, sizeof(double));
-  cd_summary *s = &r->summary;
-  for (int k = 0; k < m->ndrive; k++) s->drive[k].peak = 0, s->drive[k].t = 0;
-  for (int k = 0; k < CD_MAX_SDES; k++)
-    for (int a = 0; a < 3; a++) {
-      s->sde[k][a].min = s->sde_step[k][a].min = INFINITY;
-      s->sde[k][a].max = s->sde_step[k][a].max = -INFINITY;
-    }
+  return r->t && r->q && r->qd && r->points && r->P && r->sde && r->energy ? 0 : -1;
 }
 
 /* Running peak of |v| and running range of v. */

@@ -57,12 +57,10 @@ static double step_time(long k, double step) {
 cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_opts *opt) {
   const double t_start = now_ms();
   const cd_spec *s = &m->spec;
-  memset(r, 0, sizeof *r);
-  r->failure.coord = -1;
   const double eps = 1e-9 * s->dt;
   const int n = sample_count(s, eps);
-  cd_result_alloc_series(m, r, n);
-  if (!r->t || !r->q || !r->qd || !r->points || !r->P || !r->sde || !r->energy) {
+  if (cd_result_alloc_series(m, r, n, opt && opt->max_events > 0 ? opt->max_events
+                                                                 : CD_DEFAULT_MAX_EVENTS) != 0) {
     r->failure.status = CD_ENOMEM;
     return CD_ENOMEM;
   }

@@ -78,7 +78,7 @@ void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double
     const int e = m->uni_el[u], k = m->el[e].sde, ax = m->el[e].axis;
     const char contact = fel[e] < 0;
     if (r->n > 0 && contact != d->contact[e]) {
-      if (r->nevent < CD_MAX_EVENTS)
+      if (r->nevent < r->max_events)
         r->event[r->nevent++] = (cd_event){.t = d->t, .sde = k, .axis = ax, .liftoff = !contact};
       else
         r->nevent_dropped++;

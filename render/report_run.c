@@ -362,7 +362,7 @@ static void stability_section(rdoc *d, const cd_spec *s, const cd_result *res) {
     rdoc_cell(d, "SDE");
     rdoc_cell(d, "axis");
     rdoc_cell(d, "event");
-    for (int i = 0; i < res->nevent && i < CD_MAX_EVENTS; i++) {
+    for (int i = 0; i < res->nevent && i < res->max_events; i++) {
       const cd_event *e = &res->event[i];
       if (e->sde < 0 || e->sde >= s->nsde || e->axis < 0 || e->axis > 2) continue;
       rdoc_cell(d, "%s", rdoc_f3(a, e->t));

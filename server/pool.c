@@ -87,7 +87,7 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   cd_data *d = cd_data_new(s->model);
   cd_status st;
   if (d) {
-    cd_run_opts o = {on_progress, s, engine_wall};
+    cd_run_opts o = {on_progress, s, engine_wall, 0};
     st = cd_simulate(s->model, d, &s->res, &o);
     cd_data_free(d);
   } else {

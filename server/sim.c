@@ -74,7 +74,7 @@ int cd_sim_need_result(cd_sim *s, double max_wall) {
     cd_data *d = s->model ? cd_data_new(s->model) : NULL;
     cd_result r;
     memset(&r, 0, sizeof r);
-    cd_run_opts o = {NULL, NULL, max_wall};
+    cd_run_opts o = {NULL, NULL, max_wall, 0};
     cd_status st = d ? cd_simulate(s->model, d, &r, &o) : CD_ENOMEM;
     cd_data_free(d);
     if (d && r.n == s->samples && (st == CD_OK || s->status != CD_OK)) {

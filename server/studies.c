@@ -217,7 +217,7 @@ static cd_status run_one(study_run *sr, int i) {
     if (left < 0.001) left = 0.001;
     if (!(wall > 0) || left < wall) wall = left;
   }
-  cd_run_opts o = {NULL, NULL, wall};
+  cd_run_opts o = {NULL, NULL, wall, 0};
   return cd_study_runs_run_with(sr->rs, i, &o);
 }
 
@@ -263,7 +263,7 @@ static cd_sim *study_new(cd_study *st, cd_pool *pool, cd_metrics *metrics,
     memset(st, 0, sizeof *st);
     sr->n = sr->st.nvariant + sr->st.ntwin;
     sr->runs = calloc((size_t)(sr->st.nvariant ? sr->st.nvariant : 1), sizeof *sr->runs);
-    cd_run_opts o = {NULL, NULL, cfg->max_wall};
+    cd_run_opts o = {NULL, NULL, cfg->max_wall, 0};
     if (sr->runs) sr->rs = cd_study_runs_new(&sr->st, MAX_OVERLAY, &o);
   }
   if (!s || !sr->runs || !sr->rs) {

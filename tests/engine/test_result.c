@@ -21,7 +21,9 @@ static double rnd(uint64_t *s, double scale) {
 /* A result of n samples shaped after model m, filled with random values. */
 static void fake_result(const cd_model *m, cd_result *r, int n, uint64_t seed) {
   const cd_spec *s = cd_model_spec(m);
-  memset(r, 0, sizeof *r);
+  int ndrive = 0;
+  for (int p = 1; p < s->nlink; p++) ndrive += s->link[p].driven;
+  CHECK(cd_result_init(r, ndrive, s->nsde, s->npoint, CD_DEFAULT_MAX_EVENTS) == 0);
   r->n = n;
   r->nfull = cd_model_nfull(m);
   r->npoint = s->npoint;

@@ -231,9 +231,9 @@ TEST(report_lists_tipping_warning_events_and_modes_failure) {
   if (!run) return;
   cd_result r = run->res; /* shares the series; not freed here */
   r.summary.tipping_flag = 1;
-  r.nevent = 2;
-  r.event[0] = (cd_event){1.2345, 2, 2, 1};
-  r.event[1] = (cd_event){1.5, 2, 2, 0};
+  cd_event ev[2] = {{1.2345, 2, 2, 1}, {1.5, 2, 2, 0}}; /* its own, not the run's */
+  r.nevent = r.max_events = 2;
+  r.event = ev;
   r.nevent_dropped = 7;
   cd_report_modes md = {.status = CD_EEQUIL, .message = "no stable equilibrium"};
   unsigned char *html = NULL;
