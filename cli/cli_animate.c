@@ -114,15 +114,18 @@ int cli_animate(int argc, char **argv) {
   size_t len = 0;
   int vr = CD_RENDER_EFAIL;
   if (ren && mode > 0) {
-    int nfree = 0, coord[CD_MAX_COORDS];
-    double freq[CD_MAX_COORDS], shapes[CD_MAX_COORDS * CD_MAX_COORDS], full[CD_MAX_COORDS + 6];
+    cd_mode_set ms;
     cd_failure fail = {0};
-    if (cd_modes(m, d, &nfree, freq, shapes, coord, &fail) != CD_OK)
+    if (cd_mode_set_alloc(m, &ms) != 0)
+      fprintf(stderr, "cranesim: out of memory\n");
+    else if (cd_modes_into(m, d, &ms, &fail) != CD_OK)
       fprintf(stderr, "cranesim: no natural frequencies: %s\n", fail.message);
-    else if (mode > nfree)
-      fprintf(stderr, "cranesim: the crane has %d modes\n", nfree);
-    else if (cd_render_mode_shape_full(m, nfree, shapes, coord, mode - 1, full) == 0)
-      vr = cd_render_mode_video(ren, m, r.q, full, freq[mode - 1], mode - 1, &o, &bytes, &len);
+    else if (mode > ms.nfree)
+      fprintf(stderr, "cranesim: the crane has %d modes\n", ms.nfree);
+    else if (cd_render_mode_shape_full(m, ms.nfree, ms.shapes, ms.coord, mode - 1, ms.full) == 0)
+      vr = cd_render_mode_video(ren, m, r.q, ms.full, ms.freq_hz[mode - 1], mode - 1, &o, &bytes,
+                                &len);
+    cd_mode_set_free(&ms);
   } else if (glb && r.n > 0) {
     vr = cd_render_gltf(m, &r, o.exaggerate, &bytes, &len);
   } else if (ren) {

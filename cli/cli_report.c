@@ -38,15 +38,14 @@ static int spec_report(const char *path, const char *out, int html) {
   cd_status st;
   int rc = cli_run_spec(path, &m, &d, &r, &st);
   if (rc) return rc;
-  int nfree = 0, coord[CD_MAX_COORDS];
-  double freq[CD_MAX_COORDS], shapes[CD_MAX_COORDS * CD_MAX_COORDS];
+  cd_mode_set ms;
   cd_failure fail = {0};
-  cd_report_modes modes = {.status =
-                               d ? cd_modes(m, d, &nfree, freq, shapes, coord, &fail) : CD_ENOMEM};
-  modes.nfree = nfree;
-  modes.freq_hz = freq;
-  modes.shapes = shapes;
-  modes.coord = coord;
+  const int room = cd_mode_set_alloc(m, &ms) == 0;
+  cd_report_modes modes = {.status = d && room ? cd_modes_into(m, d, &ms, &fail) : CD_ENOMEM};
+  modes.nfree = ms.nfree;
+  modes.freq_hz = ms.freq_hz;
+  modes.shapes = ms.shapes;
+  modes.coord = ms.coord;
   modes.message = fail.message;
   cd_renderer *ren = cd_render_new();
   if (!ren) fprintf(stderr, "cranesim: no 3D renderer; the report has charts only\n");
@@ -62,6 +61,7 @@ static int spec_report(const char *path, const char *out, int html) {
   }
   free(bytes);
   cd_render_free(ren);
+  if (room) cd_mode_set_free(&ms);
   cd_result_free(&r);
   cd_data_free(d);
   cd_model_free(m);

@@ -221,20 +221,24 @@ static int cmd_modes(int argc, char **argv) {
   int rc = cli_load_model(op.narg ? op.arg[0] : NULL, &m);
   if (rc) return rc;
   cd_data *d = cd_data_new(m);
-  int n = 0, coord[CD_MAX_COORDS];
-  double f[CD_MAX_COORDS], shapes[CD_MAX_COORDS * CD_MAX_COORDS];
+  cd_mode_set ms;
   cd_failure fail = {0};
-  cd_status st = cd_modes(m, d, &n, f, shapes, coord, &fail);
+  const int room = d && cd_mode_set_alloc(m, &ms) == 0;
+  cd_status st = room ? cd_modes_into(m, d, &ms, &fail) : CD_ENOMEM;
   if (st != CD_OK) {
-    fprintf(stderr, "cranesim: %s\n", fail.message);
+    fprintf(stderr, "cranesim: %s\n", room ? fail.message : "out of memory");
     rc = EXIT_SIM;
   }
+  const int n = room ? ms.nfree : 0;
+  const double *f = ms.freq_hz, *shapes = ms.shapes;
+  const int *coord = ms.coord;
   for (int k = 0; k < n && !rc; k++) {
     int big = 0;
     for (int i = 0; i < n; i++)
       if (fabs(shapes[n * i + k]) > fabs(shapes[n * big + k])) big = i;
     printf("mode %d: %.5f Hz (mostly %s)\n", k + 1, f[k], cd_model_coord_name(m, coord[big]));
   }
+  if (room) cd_mode_set_free(&ms);
   cd_data_free(d);
   cd_model_free(m);
   return rc;

@@ -13,14 +13,9 @@
 
 #define CD_VERSION "0.1.0"
 
-enum {
-  CD_MAX_LINKS = 128, /* base + chain */
-  CD_MAX_COORDS = 6 + CD_MAX_LINKS,
-  CD_MAX_SDES = 16,
-  CD_MAX_POINTS = 64,
-  CD_MAX_LOADS = 64,
-  CD_NAME_LEN = 48
-};
+/* No size limit is compiled in: a spec's arrays, the model, the per-run
+ * data and the result are sized from the spec (cd_spec_limits and the
+ * service's flags set the limits a caller wants). */
 
 /* ---------------------------------------------------------------- status */
 typedef enum {
@@ -102,14 +97,16 @@ typedef struct {
   int unilateral; /* carries compression only (extension) */
 } cd_sde_elem;
 
+/* Names are malloc'd, owned by the spec (cd_spec_free), never NULL in a
+ * spec that cd_spec_parse accepted, of any length. */
 typedef struct {
-  char name[CD_NAME_LEN];
+  char *name;
   double at[3];     /* m, in frame {1} */
   cd_sde_elem e[3]; /* x, y, z elements */
 } cd_sde;
 
 typedef struct {
-  char name[CD_NAME_LEN];
+  char *name;
   cd_joint_kind joint;       /* chain links only */
   double a, alpha, d, theta; /* m, rad, m, rad (modified DH) */
   double mass;               /* kg */
@@ -124,33 +121,35 @@ typedef struct {
 } cd_link_spec;
 
 typedef struct {
-  char name[CD_NAME_LEN];
+  char *name;
   int link;     /* 0 = base */
   double at[3]; /* m, link frame (ignored if is_com) */
   int is_com;   /* centre of mass of the link including its loads */
 } cd_point_spec;
 
 typedef struct {
-  char name[CD_NAME_LEN];
+  char *name;
   int point;         /* index into points */
   double mass;       /* kg */
   double inertia[6]; /* kg m^2, about its own centre, link axes */
 } cd_load_spec;
 
+/* The arrays are malloc'd with as many entries as the counts say (sized
+ * from the text by cd_spec_parse, or by cd_spec_resize), owned by the spec. */
 typedef struct {
-  char name[160];
+  char *name;     /* "" when the text has none */
   double gravity; /* m/s^2 */
   cd_support_kind support;
   cd_angles_kind angles;
   double base_q0[6], base_qd0[6]; /* x y z psi theta phi: m, rad; rates */
   int nlink;                      /* base + chain */
-  cd_link_spec link[CD_MAX_LINKS];
+  cd_link_spec *link;             /* (nlink) */
   int nsde;
-  cd_sde sde[CD_MAX_SDES];
+  cd_sde *sde; /* (nsde) */
   int npoint;
-  cd_point_spec point[CD_MAX_POINTS];
+  cd_point_spec *point; /* (npoint) */
   int nload;
-  cd_load_spec load[CD_MAX_LOADS];
+  cd_load_spec *load; /* (nload) */
   /* simulation */
   double t_end, dt, output_dt; /* s */
   cd_init_kind initial_state;
@@ -165,9 +164,16 @@ typedef struct {
 /* Limits the caller imposes on a spec (the server sets them from flags). */
 typedef struct {
   double max_steps; /* more steps than this is a spec error */
+  int max_links;    /* more chain links than this is a spec error; 0 = no limit */
 } cd_spec_limits;
 
-void cd_spec_defaults(cd_spec *s);
+/* The defaults: the base alone (named "base"); 0 ok, -1 out of memory
+ * (then *s holds nothing to free). Free with cd_spec_free. */
+int cd_spec_defaults(cd_spec *s);
+/* Sets the counts to nlink, nsde, npoint, nload, keeping the entries that
+ * stay and zeroing the new ones (names NULL until set); 0 ok, -1 out of
+ * memory (the spec is unchanged). */
+int cd_spec_resize(cd_spec *s, int nlink, int nsde, int npoint, int nload);
 /* Parse and validate JSON text; every rule broken goes into err.
  * Returns CD_OK, CD_EJSON or CD_ESPEC. On error *s is freed. */
 cd_status cd_spec_parse(const char *json, size_t len, const cd_spec_limits *lim, cd_spec *s,
@@ -195,10 +201,11 @@ const char *cd_model_coord_name(const cd_model *m, int i);
  * nfull = 6 + nlink - 1. */
 int cd_model_nfull(const cd_model *m);
 /* Frames of all links at full pose qfull: B[p] (3x4 row-major, top rows of
- * the 4x4 homogeneous transform of link p in {O}). */
-void cd_model_frames(const cd_model *m, const double *qfull, double (*B)[12]);
-/* Position in {O} of point k at full pose qfull. */
-void cd_model_point(const cd_model *m, const double *qfull, int k, double r[3]);
+ * the 4x4 homogeneous transform of link p in {O}); 0 ok, -1 out of memory
+ * (they allocate their workspace). */
+int cd_model_frames(const cd_model *m, const double *qfull, double (*B)[12]);
+/* Position in {O} of point k at full pose qfull; 0 ok, -1 out of memory. */
+int cd_model_point(const cd_model *m, const double *qfull, int k, double r[3]);
 /* Centre of mass (link frame, with loads) and mass of link p. */
 void cd_model_link_com(const cd_model *m, int p, double com[3], double *mass);
 
@@ -322,6 +329,21 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
 cd_status cd_modes(const cd_model *m, cd_data *d, int *nfree, double *freq_hz, double *shapes,
                    int *coord, cd_failure *fail);
 
+/* Room for cd_modes of a model, sized from it (nq = cd_model_ncoord), and
+ * a full pose vector for a mode shape (cd_render_mode_shape_full). */
+typedef struct {
+  int nfree;
+  double *freq_hz; /* (nq) */
+  double *shapes;  /* (nq x nq) */
+  int *coord;      /* (nq) */
+  double *full;    /* (nfull) */
+} cd_mode_set;
+/* 0 ok (all zero), -1 out of memory (then nothing is left to free). */
+int cd_mode_set_alloc(const cd_model *m, cd_mode_set *ms);
+void cd_mode_set_free(cd_mode_set *ms);
+/* cd_modes into ms. */
+cd_status cd_modes_into(const cd_model *m, cd_data *d, cd_mode_set *ms, cd_failure *fail);
+
 /* ---------------------------------------------------------------- study */
 /* A study: a base spec and the parameters to vary (see docs/studies.md).
  * Parsing expands it into the full spec text of every variant and of every
@@ -336,7 +358,7 @@ typedef struct {
 } cd_variant;
 
 typedef struct {
-  char name[160];
+  char *name; /* malloc'd */
   int nvariant;
   cd_variant *v;
   int ntwin;

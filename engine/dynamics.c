@@ -188,7 +188,7 @@ static void congruence(const double *T, const double *X, double *out) {
  * W_j^(o) = Hc_o(j) D_j,o(j)^T carried down the chain, W^(p-1) = B~_p W^(p). */
 void cd_dyn_mass(const cd_model *m, const cd_kin *k, double *A) {
   const int n = m->nq;
-  double Hc[CD_MAX_LINKS][16], Bt[CD_MAX_LINKS][12];
+  double(*Hc)[16] = k->Hc, (*Bt)[12] = k->Bt; /* scratch (cd_kin) */
   for (int p = 1; p < m->nlink; p++) cd_kin_local(m, k, p, Bt[p]);
   memcpy(Hc[m->nlink - 1], m->H[m->nlink - 1], sizeof Hc[0]);
   for (int p = m->nlink - 2; p >= 0; p--) {

@@ -15,7 +15,9 @@
 /* Potential energy (gravity + springs) and its gradient over the free
  * coordinates at generalised q with zero velocities and accelerations. */
 static double potential(const cd_model *m, cd_data *d, const double *q, double *g) {
-  double zero[CD_MAX_COORDS] = {0}, tau[CD_MAX_COORDS] = {0}, Vs;
+  const double *zero = d->zero;
+  double *tau = d->ws[CD_WS_EQ_TAU], Vs;
+  memset(tau, 0, sizeof(double) * m->nq);
   cd_kin_motion(m, q, zero, zero, 1, &d->kin);
   cd_dyn_forces(m, &d->kin, tau);
   cd_supports_forces(m, q, zero, &d->kin, tau, NULL, &Vs, NULL);
@@ -29,7 +31,7 @@ static double potential(const cd_model *m, cd_data *d, const double *q, double *
 void cd_equilibrium_matrices(const cd_model *m, cd_data *d, const double *q0, double *K,
                              double *M) {
   const int n = m->nfree;
-  double q[CD_MAX_COORDS], gp[CD_MAX_COORDS], gm[CD_MAX_COORDS];
+  double *q = d->ws[CD_WS_EQ_Q], *gp = d->ws[CD_WS_EQ_GP], *gm = d->ws[CD_WS_EQ_GM];
   memcpy(q, q0, sizeof(double) * m->nq);
   for (int j = 0; j < n; j++) {
     /* h: truncation error ~h^2 (1e-10 relative), rounding ~1e-16 |g| / h */
@@ -45,8 +47,7 @@ void cd_equilibrium_matrices(const cd_model *m, cd_data *d, const double *q0, do
   for (int i = 0; i < n; i++)
     for (int j = i + 1; j < n; j++)
       K[n * i + j] = K[n * j + i] = 0.5 * (K[n * i + j] + K[n * j + i]);
-  double zero[CD_MAX_COORDS] = {0};
-  cd_kin_motion(m, q, zero, zero, 0, &d->kin);
+  cd_kin_motion(m, q, d->zero, d->zero, 0, &d->kin);
   cd_dyn_mass(m, &d->kin, d->A);
   for (int i = 0; i < n; i++)
     for (int j = 0; j < n; j++) M[n * i + j] = d->A[m->nq * m->free_q[i] + m->free_q[j]];
@@ -58,7 +59,7 @@ cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *i
   double W = 0; /* total weight, the scale of forces and moments (1 m arm) */
   for (int p = 0; p < m->nlink; p++) W += m->mass[p] * m->g;
   const double gtol = 1e-11 * (W > 0 ? W : 1);
-  double g[CD_MAX_COORDS], w[CD_MAX_COORDS];
+  double *g = d->ws[CD_WS_EQ_G], *w = d->ws[CD_WS_EQ_W];
   double *K = d->eqK, *M = d->eqM, *V = d->eqV;
   double gmax = 0;
   int it;
@@ -76,7 +77,8 @@ cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *i
     const int stable = n == 0 || w[0] > -NEUTRAL_W;
     if (gmax <= gtol && stable) break;
     /* step: -sum_i (v_i . g) / |w_i| v_i, neutral directions left alone */
-    double step[CD_MAX_COORDS] = {0};
+    double *step = d->ws[CD_WS_EQ_STEP];
+    memset(step, 0, sizeof(double) * m->nq);
     for (int i = 0; i < n; i++) {
       double vg = 0;
       for (int f = 0; f < n; f++) vg += V[n * f + i] * g[f];
@@ -105,7 +107,7 @@ cd_status cd_equilibrium(const cd_model *m, cd_data *d, double *residual, int *i
     /* limit a step to 0.5 m or rad; backtrack until the energy goes down
      * (near the minimum energy differences drown in rounding: accept) */
     double a = smax > 0.5 ? 0.5 / smax : 1;
-    double q[CD_MAX_COORDS];
+    double *q = d->ws[CD_WS_EQ_QT];
     for (int tries = 0; tries < 40; tries++, a *= 0.5) {
       memcpy(q, d->q, sizeof(double) * m->nq);
       for (int f = 0; f < n; f++) q[m->free_q[f]] += a * step[f];

@@ -30,7 +30,7 @@ void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *q
 
 /* The mass matrix A(q) into d->A (the frames at q, then cd_dyn_mass). */
 void cd_eval_mass(const cd_model *m, cd_data *d, const double *q) {
-  double qf[CD_MAX_COORDS];
+  double *qf = d->kin.qf;
   cd_model_full_pose(m, q, qf);
   cd_kin_frames(m, qf, &d->kin);
   cd_dyn_mass(m, &d->kin, d->A);
@@ -39,9 +39,8 @@ void cd_eval_mass(const cd_model *m, cd_data *d, const double *q) {
 /* fo = the non-inertial generalised forces at (q, q'): velocity terms,
  * gravity and supports (cd_eval_tau with q'' = 0; HHT weights them). */
 void cd_eval_rest(const cd_model *m, cd_data *d, const double *q, const double *qd, double *fo) {
-  double zero[CD_MAX_COORDS] = {0};
   memset(fo, 0, sizeof(double) * m->nq);
-  cd_eval_tau(m, d, q, qd, zero, fo);
+  cd_eval_tau(m, d, q, qd, d->zero, fo);
 }
 
 /* The driving forces, the Lagrange multipliers of the drives: the driven
@@ -67,13 +66,14 @@ void cd_drive_forces(const cd_model *m, const double *tau, const double *AKF, co
  * the Newmark predictor restarts its history. */
 void cd_solve_acc(const cd_model *m, cd_data *d, double t, int side) {
   const int nq = m->nq, nf = m->nfree;
-  double tau[CD_MAX_COORDS] = {0}, x, v;
+  double *tau = d->ws[CD_WS_EV_TAU], x, v;
+  memset(tau, 0, sizeof(double) * nq);
   for (int i = 0; i < nq; i++) d->qdd[i] = 0;
   for (int k = 0; k < m->ndrive; k++)
     cd_profile_eval(m->profile[m->drive_q[k]], t, side, &x, &v, &d->qdd[m->drive_q[k]]);
   cd_eval_tau(m, d, d->q, d->qd, d->qdd, tau);
   cd_eval_mass(m, d, d->q);
-  double acc[CD_MAX_COORDS];
+  double *acc = d->ws[CD_WS_EV_ACC];
   for (int i = 0; i < nf; i++) {
     acc[i] = -tau[m->free_q[i]];
     for (int j = 0; j < nf; j++) d->Aff[nf * i + j] = d->A[nq * m->free_q[i] + m->free_q[j]];

@@ -3,6 +3,7 @@
 #include "model.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 /* Skew matrix [u]x times a 3x3 matrix X (row-major). */
@@ -15,7 +16,39 @@ static void skew_mul(const double u[3], const double *X, double *out) {
   }
 }
 
-void cd_kin_init(cd_kin *k) { memset(&k->trig, 0, sizeof k->trig); }
+size_t cd_kin_layout(const cd_model *m, cd_kin *k, char *base) {
+  const size_t nl = (size_t)m->nlink, nf = (size_t)m->nfull;
+  size_t at = 0;
+  k->nfull = m->nfull;
+  k->trig.x = cd_take(base, &at, nf, sizeof *k->trig.x);
+  k->trig.s = cd_take(base, &at, nf, sizeof *k->trig.s);
+  k->trig.c = cd_take(base, &at, nf, sizeof *k->trig.c);
+  k->trig.ok = cd_take(base, &at, nf, sizeof *k->trig.ok);
+  k->B = cd_take(base, &at, nl, sizeof *k->B);
+  k->Bd = cd_take(base, &at, nl, sizeof *k->Bd);
+  k->Bdd = cd_take(base, &at, nl, sizeof *k->Bdd);
+  k->sct = cd_take(base, &at, nl, sizeof *k->sct);
+  k->lm = cd_take(base, &at, nl, sizeof *k->lm);
+  k->qf = cd_take(base, &at, nf, sizeof *k->qf);
+  k->Hc = cd_take(base, &at, nl, sizeof *k->Hc);
+  k->Bt = cd_take(base, &at, nl, sizeof *k->Bt);
+  return at;
+}
+
+int cd_kin_alloc(const cd_model *m, cd_kin *k) {
+  memset(k, 0, sizeof *k);
+  k->block = calloc(1, cd_kin_layout(m, k, NULL));
+  if (!k->block) return -1;
+  cd_kin_layout(m, k, k->block);
+  return 0;
+}
+
+void cd_kin_free(cd_kin *k) {
+  free(k->block);
+  memset(k, 0, sizeof *k);
+}
+
+void cd_kin_init(cd_kin *k) { memset(k->trig.ok, 0, (size_t)k->nfull * sizeof *k->trig.ok); }
 
 /* sin and cos of angle x of coordinate i, from the cached values of a nearby
  * angle when there is one (angle-sum formula): with |e| < 0.05 the series
@@ -247,7 +280,7 @@ static void base_motion(const cd_model *m, const double *qd, const double *qdd, 
  * samples' points and kinetic energy): B'_0 = [sum_k L_k a'_k, x'],
  * B'_p = B'_{p-1} B~_p + v B_p Q (cd_kin_motion without B''). */
 void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k) {
-  double qf[CD_MAX_COORDS];
+  double *qf = k->qf;
   cd_model_full_pose(m, q, qf);
   base_frame(m, qf, k);
   double *Bd0 = k->Bd[0];
@@ -286,7 +319,7 @@ void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *
  * B''_p = B''_{p-1} B~_p + 2 v (B'_{p-1} B~_p) Q + v^2 B_p Q Q + u B_p Q. */
 void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const double *qdd,
                    int with_gravity, cd_kin *k) {
-  double qf[CD_MAX_COORDS];
+  double *qf = k->qf;
   cd_model_full_pose(m, q, qf);
   base_frame(m, qf, k);
   base_motion(m, qd, qdd, k);

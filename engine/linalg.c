@@ -104,40 +104,35 @@ int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v, do
   memcpy(L, M, sizeof(double) * n * n);
   if (cd_chol(L, n, n) != 0) return -1;
   /* C = L^-1 K L^-T, column by column */
-  for (int j = 0; j < n; j++) {
-    double col[CD_MAX_COORDS];
-    for (int i = 0; i < n; i++) col[i] = K[n * i + j];
+  for (int j = 0; j < n; j++) { /* in column j of Y: Y = L^-1 K */
+    for (int i = 0; i < n; i++) Y[n * i + j] = K[n * i + j];
     for (int i = 0; i < n; i++) {
-      double s = col[i];
-      for (int k = 0; k < i; k++) s -= L[n * i + k] * col[k];
-      col[i] = s / L[n * i + i];
+      double s = Y[n * i + j];
+      for (int k = 0; k < i; k++) s -= L[n * i + k] * Y[n * k + j];
+      Y[n * i + j] = s / L[n * i + i];
     }
-    for (int i = 0; i < n; i++) Y[n * i + j] = col[i]; /* Y = L^-1 K */
   }
-  for (int i = 0; i < n; i++) {
-    double row[CD_MAX_COORDS];
+  for (int i = 0; i < n; i++) { /* in row i of C */
+    double *row = C + (size_t)n * i;
     for (int j = 0; j < n; j++) row[j] = Y[n * i + j];
     for (int j = 0; j < n; j++) {
       double s = row[j];
       for (int k = 0; k < j; k++) s -= L[n * j + k] * row[k];
       row[j] = s / L[n * j + j];
     }
-    for (int j = 0; j < n; j++) C[n * i + j] = row[j];
   }
   for (int i = 0; i < n; i++)
     for (int j = i + 1; j < n; j++)
       C[n * i + j] = C[n * j + i] = 0.5 * (C[n * i + j] + C[n * j + i]);
   if (cd_sym_eig(C, n, w, Y) != 0) return -1;
   /* v = L^-T y */
-  for (int j = 0; j < n; j++) {
-    double col[CD_MAX_COORDS];
-    for (int i = 0; i < n; i++) col[i] = Y[n * i + j];
+  for (int j = 0; j < n; j++) { /* in column j of v */
+    for (int i = 0; i < n; i++) v[n * i + j] = Y[n * i + j];
     for (int i = n - 1; i >= 0; i--) {
-      double s = col[i];
-      for (int k = i + 1; k < n; k++) s -= L[n * k + i] * col[k];
-      col[i] = s / L[n * i + i];
+      double s = v[n * i + j];
+      for (int k = i + 1; k < n; k++) s -= L[n * k + i] * v[n * k + j];
+      v[n * i + j] = s / L[n * i + i];
     }
-    for (int i = 0; i < n; i++) v[n * i + j] = col[i];
   }
   return 0;
 }

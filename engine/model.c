@@ -61,6 +61,45 @@ void cd_model_full_pose(const cd_model *m, const double *q, double *qf) {
   }
 }
 
+/* Points m's arrays into base (or, base NULL, only counts); returns the
+ * bytes they take. */
+static size_t layout(cd_model *m, char *base) {
+  const size_t nl = (size_t)m->nlink, nf = (size_t)m->nfull, ne = 3 * (size_t)m->spec.nsde;
+  const size_t np = (size_t)m->npoint;
+  size_t at = 0;
+  m->H = cd_take(base, &at, nl, sizeof *m->H);
+  m->Io = cd_take(base, &at, nl, sizeof *m->Io);
+  m->mass = cd_take(base, &at, nl, sizeof *m->mass);
+  m->com = cd_take(base, &at, nl, sizeof *m->com);
+  m->Fx = cd_take(base, &at, nl, sizeof *m->Fx);
+  m->ca = cd_take(base, &at, nl, sizeof *m->ca);
+  m->sa = cd_take(base, &at, nl, sizeof *m->sa);
+  m->dh_a = cd_take(base, &at, nl, sizeof *m->dh_a);
+  m->quarter = cd_take(base, &at, nl, sizeof *m->quarter);
+  m->theta0 = cd_take(base, &at, nl, sizeof *m->theta0);
+  m->d0 = cd_take(base, &at, nl, sizeof *m->d0);
+  m->prismatic = cd_take(base, &at, nl, sizeof *m->prismatic);
+  m->drive_q = cd_take(base, &at, nf, sizeof *m->drive_q);
+  m->drive_link = cd_take(base, &at, nl, sizeof *m->drive_link);
+  m->free_q = cd_take(base, &at, nf, sizeof *m->free_q);
+  m->is_driven = cd_take(base, &at, nf, sizeof *m->is_driven);
+  m->profile = cd_take(base, &at, nf, sizeof *m->profile);
+  m->qf0 = cd_take(base, &at, nf, sizeof *m->qf0);
+  m->qdf0 = cd_take(base, &at, nf, sizeof *m->qdf0);
+  m->el = cd_take(base, &at, ne, sizeof *m->el);
+  m->slot_el = cd_take(base, &at, ne, sizeof *m->slot_el);
+  m->sde_z = cd_take(base, &at, ne / 3, sizeof *m->sde_z);
+  m->uni_el = cd_take(base, &at, ne, sizeof *m->uni_el);
+  m->spring_q = cd_take(base, &at, nl, sizeof *m->spring_q);
+  m->spring_c = cd_take(base, &at, nl, sizeof *m->spring_c);
+  m->spring_b = cd_take(base, &at, nl, sizeof *m->spring_b);
+  m->spring_q0 = cd_take(base, &at, nl, sizeof *m->spring_q0);
+  m->point_link = cd_take(base, &at, np, sizeof *m->point_link);
+  m->point_at = cd_take(base, &at, np, sizeof *m->point_at);
+  m->coord_name = cd_take(base, &at, nf, sizeof *m->coord_name);
+  return at;
+}
+
 cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
   cd_model *m = calloc(1, sizeof *m);
   if (!m || cd_spec_copy(&m->spec, s) != 0) {
@@ -77,6 +116,14 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
   m->nq = m->nb + m->nchain;
   m->nfull = 6 + m->nchain;
   m->g = s->gravity;
+  m->npoint = s->npoint;
+  if (!(m->block = calloc(1, layout(m, NULL)))) {
+    cd_spec_free(&m->spec);
+    free(m);
+    if (err) cd_errors_add(err, "", "out of memory compiling the model");
+    return NULL;
+  }
+  layout(m, m->block);
 
   link_mass_com(s, m->mass, m->com);
   for (int p = 0; p < s->nlink; p++) {
@@ -115,14 +162,14 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
   for (int i = 0; i < 6; i++) {
     m->qf0[i] = s->base_q0[i];
     m->qdf0[i] = s->base_qd0[i];
-    snprintf(m->coord_name[i], CD_NAME_LEN, "%s", base_names[i]);
+    m->coord_name[i] = base_names[i];
   }
   if (!m->rigid)
     for (int i = 0; i < 6; i++) m->free_q[m->nfree++] = i;
   for (int p = 1; p < s->nlink; p++) {
     const cd_link_spec *l = &s->link[p];
     const int j = m->nb + p - 1;
-    memcpy(m->coord_name[j], l->name, CD_NAME_LEN);
+    m->coord_name[j] = l->name;
     if (l->driven) {
       double acc;
       if (cd_profile_prepare(&m->spec.link[p].drive) != 0) {
@@ -150,7 +197,7 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
   }
 
   /* support elements, measured from the initial (given) base pose */
-  for (int k = 0; k < CD_MAX_SDES * 3; k++) m->slot_el[k] = -1;
+  for (int k = 0; k < s->nsde * 3; k++) m->slot_el[k] = -1;
   if (!m->rigid) {
     double L[9];
     cd_base_rotation(m->small, s->base_q0 + 3, L, NULL);
@@ -172,7 +219,6 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
         m->sde_z[k][i] = s->sde[k].at[i] + (s->sde[k].e[2].present ? s->sde[k].e[2].point[i] : 0);
   }
 
-  m->npoint = s->npoint;
   for (int k = 0; k < s->npoint; k++) {
     m->point_link[k] = s->point[k].link;
     point_position(s, k, (const double(*)[3])m->com, m->point_at[k]);
@@ -189,6 +235,7 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
 void cd_model_free(cd_model *m) {
   if (!m) return;
   free(m->jump);
+  free(m->block);
   cd_spec_free(&m->spec);
   free(m);
 }
@@ -200,19 +247,24 @@ const char *cd_model_coord_name(const cd_model *m, int i) {
   return i >= 0 && i < m->nq ? m->coord_name[i] : "";
 }
 
-void cd_model_frames(const cd_model *m, const double *qfull, double (*B)[12]) {
+int cd_model_frames(const cd_model *m, const double *qfull, double (*B)[12]) {
   cd_kin k;
-  cd_kin_init(&k);
+  if (cd_kin_alloc(m, &k) != 0) return -1;
   cd_kin_frames(m, qfull, &k);
   memcpy(B, k.B, sizeof(double) * 12 * m->nlink);
+  cd_kin_free(&k);
+  return 0;
 }
 
-void cd_model_point(const cd_model *m, const double *qfull, int k, double r[3]) {
-  double B[CD_MAX_LINKS][12];
-  cd_model_frames(m, qfull, B);
-  const double *T = B[m->point_link[k]], *x = m->point_at[k];
+int cd_model_point(const cd_model *m, const double *qfull, int k, double r[3]) {
+  cd_kin kin;
+  if (cd_kin_alloc(m, &kin) != 0) return -1;
+  cd_kin_frames(m, qfull, &kin);
+  const double *T = kin.B[m->point_link[k]], *x = m->point_at[k];
   for (int i = 0; i < 3; i++)
     r[i] = T[F(i, 0)] * x[0] + T[F(i, 1)] * x[1] + T[F(i, 2)] * x[2] + T[F(i, 3)];
+  cd_kin_free(&kin);
+  return 0;
 }
 
 void cd_model_link_com(const cd_model *m, int p, double com[3], double *mass) {

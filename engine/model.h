@@ -25,60 +25,64 @@ typedef struct {
   int unilateral;
 } cd_sde_el;
 
+/* The arrays are sized from the spec and point into one block (cd_model_new):
+ * per link (nlink), per full or generalised coordinate (nfull >= nq), per
+ * support element slot (3 nsde), per point (npoint). */
 struct cd_model {
-  cd_spec spec;                /* deep copy, SI units */
-  int nlink;                   /* base + chain */
-  int nchain;                  /* nlink - 1 */
-  int rigid;                   /* base fixed */
-  int small;                   /* linearised base rotation (eq. 5.2) */
-  int nb;                      /* 6 if flexible, 0 if rigid */
-  int nq;                      /* generalised coordinates: nb + nchain */
-  int nfull;                   /* 6 + nchain */
-  double g;                    /* m/s^2 */
-  double H[CD_MAX_LINKS][16];  /* pseudo-inertia, link frame, with loads */
-  double Io[CD_MAX_LINKS][9];  /* inertia tensor about the link origin, tr(J) E - J */
-  double mass[CD_MAX_LINKS];   /* kg, with loads */
-  double com[CD_MAX_LINKS][3]; /* m, link frame, with loads */
-  double Fx[CD_MAX_LINKS][12]; /* RotX(alpha) TransX(a) of chain link p */
-  double ca[CD_MAX_LINKS], sa[CD_MAX_LINKS], dh_a[CD_MAX_LINKS]; /* cos, sin alpha; a */
-  int quarter[CD_MAX_LINKS]; /* alpha = quarter * 90 deg exactly, or -1 */
-  double theta0[CD_MAX_LINKS], d0[CD_MAX_LINKS];
-  int prismatic[CD_MAX_LINKS];
+  cd_spec spec;           /* deep copy, SI units */
+  int nlink;              /* base + chain */
+  int nchain;             /* nlink - 1 */
+  int rigid;              /* base fixed */
+  int small;              /* linearised base rotation (eq. 5.2) */
+  int nb;                 /* 6 if flexible, 0 if rigid */
+  int nq;                 /* generalised coordinates: nb + nchain */
+  int nfull;              /* 6 + nchain */
+  double g;               /* m/s^2 */
+  double (*H)[16];        /* pseudo-inertia, link frame, with loads */
+  double (*Io)[9];        /* inertia tensor about the link origin, tr(J) E - J */
+  double *mass;           /* kg, with loads */
+  double (*com)[3];       /* m, link frame, with loads */
+  double (*Fx)[12];       /* RotX(alpha) TransX(a) of chain link p */
+  double *ca, *sa, *dh_a; /* cos, sin alpha; a */
+  int *quarter;           /* alpha = quarter * 90 deg exactly, or -1 */
+  double *theta0, *d0;
+  int *prismatic;
   /* coordinates */
   int ndrive, nfree;
-  int drive_q[CD_MAX_COORDS];   /* coordinate of drive k */
-  int drive_link[CD_MAX_LINKS]; /* link of drive k */
-  int free_q[CD_MAX_COORDS];    /* coordinate of free unknown k */
-  int is_driven[CD_MAX_COORDS];
-  const cd_profile *profile[CD_MAX_COORDS]; /* of a driven coordinate */
-  double qf0[CD_MAX_COORDS];                /* full pose given as initial state */
-  double qdf0[CD_MAX_COORDS];
+  int *drive_q;              /* (nq) coordinate of drive k */
+  int *drive_link;           /* (nlink) link of drive k */
+  int *free_q;               /* (nq) coordinate of free unknown k */
+  int *is_driven;            /* (nq) */
+  const cd_profile **profile; /* (nq) of a driven coordinate */
+  double *qf0;               /* (nfull) full pose given as initial state */
+  double *qdf0;              /* (nfull) */
   /* supports */
   int nel;
-  cd_sde_el el[CD_MAX_SDES * 3];
-  int slot_el[CD_MAX_SDES * 3];      /* element of slot 3 k + axis of SDE k, or -1 */
-  double sde_z[CD_MAX_SDES][3];      /* base point of SDE k's z element (or its location) */
-  int nuni, uni_el[CD_MAX_SDES * 3]; /* the unilateral elements */
+  cd_sde_el *el;       /* (3 nsde) */
+  int *slot_el;        /* (3 nsde) element of slot 3 k + axis of SDE k, or -1 */
+  double (*sde_z)[3];  /* (nsde) base point of SDE k's z element (or its location) */
+  int nuni, *uni_el;   /* (3 nsde) the unilateral elements */
   /* joint springs on free joints: coordinate, c, b, q0 */
   int nspring;
-  int spring_q[CD_MAX_LINKS];
-  double spring_c[CD_MAX_LINKS], spring_b[CD_MAX_LINKS], spring_q0[CD_MAX_LINKS];
+  int *spring_q; /* (nlink) */
+  double *spring_c, *spring_b, *spring_q0;
   /* points */
   int npoint;
-  int point_link[CD_MAX_POINTS];
-  double point_at[CD_MAX_POINTS][3];
+  int *point_link;      /* (npoint) */
+  double (*point_at)[3]; /* (npoint) */
   /* acceleration jumps of the drive profiles in (0, t_end) */
   int njump;
   double *jump; /* sorted, unique */
-  char coord_name[CD_MAX_COORDS][CD_NAME_LEN];
+  const char **coord_name; /* (nfull) "x".."phi", then the chain's (spec) names */
+  void *block;             /* the allocation the arrays above share */
 };
 
 /* Sines and cosines of the angles last seen, per full coordinate: the next
  * call with a nearby angle (Newmark iterations, the next step) is exact from
  * these by the angle-sum formula, without calling sincos. */
 typedef struct {
-  double x[CD_MAX_COORDS], s[CD_MAX_COORDS], c[CD_MAX_COORDS];
-  int ok[CD_MAX_COORDS];
+  double *x, *s, *c; /* (nfull) */
+  int *ok;           /* (nfull) */
 } cd_trig;
 
 /* Motion of a link in its own frame for the recursive evaluation
@@ -89,26 +93,57 @@ typedef struct {
 } cd_link_motion;
 
 /* Kinematic state of all links for one (q, q', q'') (the workspace of the
- * dynamics stages). Zero-initialise it (or cd_kin_init) before first use. */
+ * dynamics stages). Its arrays are sized from the model: cd_kin_alloc (or
+ * a cd_data's, made with it); cd_kin_init forgets the cached sines. */
 typedef struct {
+  int nfull;
   cd_trig trig;
-  double sc[3][2];                 /* sin, cos of psi, theta, phi */
-  double L[9];                     /* base rotation (or its linearisation), row-major */
-  double Lk[3][9];                 /* dL/d(psi, theta, phi) */
-  double B[CD_MAX_LINKS][12];      /* frames in {O} */
-  double Bd[CD_MAX_LINKS][12];     /* time derivatives */
-  double Bdd[CD_MAX_LINKS][12];    /* second time derivatives (+ gravity) */
-  double sct[CD_MAX_LINKS][3];     /* sin, cos of theta and d of the local
-                                    * transform B~ of each chain link */
-  cd_link_motion lm[CD_MAX_LINKS]; /* recursive.c */
+  double sc[3][2];       /* sin, cos of psi, theta, phi */
+  double L[9];           /* base rotation (or its linearisation), row-major */
+  double Lk[3][9];       /* dL/d(psi, theta, phi) */
+  double (*B)[12];       /* (nlink) frames in {O} */
+  double (*Bd)[12];      /* (nlink) time derivatives */
+  double (*Bdd)[12];     /* (nlink) second time derivatives (+ gravity) */
+  double (*sct)[3];      /* (nlink) sin, cos of theta and d of the local
+                          * transform B~ of each chain link */
+  cd_link_motion *lm;    /* (nlink) recursive.c */
+  double *qf;            /* (nfull) scratch: the full pose (kinematics.c, recursive.c) */
+  double (*Hc)[16];      /* (nlink) scratch of cd_dyn_mass: composite inertias */
+  double (*Bt)[12];      /* (nlink) scratch of cd_dyn_mass: local transforms */
+  void *block;           /* cd_kin_alloc's allocation (NULL in a cd_data) */
 } cd_kin;
+
+/* n entries of size bytes at offset *at of base (8-byte aligned), or NULL
+ * when only counting (base NULL); *at moves on. For the one-block layouts
+ * of the model, the kinematic state and the per-run data. */
+static inline void *cd_take(char *base, size_t *at, size_t n, size_t size) {
+  void *p = base ? base + *at : NULL;
+  *at += (n * size + 7) & ~(size_t)7;
+  return p;
+}
+
+/* Scratch vectors of the stages (cd_data.ws, nfull doubles each), one per
+ * use so that nested calls never share one. */
+enum {
+  CD_WS_NM_QS, CD_WS_NM_QDS, CD_WS_NM_A, CD_WS_NM_Q, CD_WS_NM_QD, /* newmark.c */
+  CD_WS_NM_TAU, CD_WS_NM_FON, CD_WS_NM_FO, CD_WS_NM_CORR, CD_WS_NM_R,
+  CD_WS_EV_TAU, CD_WS_EV_ACC,                                     /* evaluate.c */
+  CD_WS_EQ_TAU, CD_WS_EQ_Q, CD_WS_EQ_GP, CD_WS_EQ_GM,             /* equilibrium.c */
+  CD_WS_EQ_G, CD_WS_EQ_W, CD_WS_EQ_STEP, CD_WS_EQ_QT,
+  CD_WS_MODES_W,                                                  /* modes.c */
+  CD_WS_SAMPLE_QF, CD_WS_SAMPLE_QDF,                              /* sample.c */
+  CD_WS_N
+};
 
 struct cd_data {
   const cd_model *m;
   double t;
-  double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
-  double P[CD_MAX_LINKS];
+  double *q, *qd, *qdd; /* (nq) */
+  double *P;            /* (nlink) */
   cd_kin kin;
+  double *zero;            /* (nfull) zeros, never written */
+  double *ws[CD_WS_N];     /* (nfull each) scratch, see CD_WS_* */
+  double *stab;            /* (4 nsde) scratch of cd_stability_step */
   /* workspace: the matrices below point into one block sized from the
    * model (nq x nq each, A_KF ndrive x nfree) by cd_data_new, so that a run
    * allocates nothing and a long chain costs memory as its size */
@@ -128,13 +163,13 @@ struct cd_data {
   /* backward differences nabla^l q''_F of the free accelerations at the
    * current step, l = 0..nhist (nabla^0 = q''), for the predictor; one
    * level more than the highest order, whose error it measures */
-  double nabla[CD_PRED_MAX + 2][CD_MAX_COORDS];
+  double *nabla[CD_PRED_MAX + 2]; /* (nq each) */
   int nhist;                     /* how many of them are valid (same step size) */
   int pred_order;                /* order of the next prediction, <= nhist */
   double h_last;                 /* s, size of the last step */
   int J_valid, J_age;            /* J formed in this run; steps since */
   int iter_last;                 /* iterations of the last step */
-  char contact[CD_MAX_SDES * 3]; /* unilateral element in contact */
+  char *contact; /* (3 nsde) unilateral element in contact */
   long iter_total, steps;
   int iter_max;
   double e_diss, e_work; /* J, accumulated */
@@ -142,7 +177,8 @@ struct cd_data {
   /* the supports at the state of the last evaluation (cd_eval_tau): the
    * force of every SDE element, the spring potential, the dissipated
    * power; the summary and the samples take them from here */
-  double fel[CD_MAX_SDES * 3], v_spring, p_diss_eval;
+  double *fel; /* (3 nsde) */
+  double v_spring, p_diss_eval;
 };
 
 /* Columns 1, 2 of X RotX(alpha) from columns x1, x2 of X (a row vector
@@ -170,6 +206,11 @@ void cd_model_full_pose(const cd_model *m, const double *q, double *qf);
 
 /* kinematics.c */
 void cd_base_rotation(int small, const double a[3], double L[9], double Lk[3][9]);
+/* Points k's arrays into base (or, base NULL, only counts) and returns
+ * the bytes they take; cd_kin_alloc allocates them, cd_kin_free frees. */
+size_t cd_kin_layout(const cd_model *m, cd_kin *k, char *base);
+int cd_kin_alloc(const cd_model *m, cd_kin *k); /* 0 ok, -1 out of memory */
+void cd_kin_free(cd_kin *k);
 void cd_kin_init(cd_kin *k);
 void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);

@@ -105,9 +105,9 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   const double h = t1 - d->t, beta = s->beta, gamma = s->gamma;
   const int hht = s->method == CD_METHOD_HHT;
   const double alpha = hht ? s->alpha : 0;
-  double qs[CD_MAX_COORDS], qds[CD_MAX_COORDS], a[CD_MAX_COORDS];
-  double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], tau[CD_MAX_COORDS];
-  double fo_n[CD_MAX_COORDS], fo[CD_MAX_COORDS];
+  double *qs = d->ws[CD_WS_NM_QS], *qds = d->ws[CD_WS_NM_QDS], *a = d->ws[CD_WS_NM_A];
+  double *q = d->ws[CD_WS_NM_Q], *qd = d->ws[CD_WS_NM_QD], *tau = d->ws[CD_WS_NM_TAU];
+  double *fo_n = d->ws[CD_WS_NM_FON], *fo = d->ws[CD_WS_NM_FO];
   if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
   /* Newmark predictor: the parts of q_{n+1}, q'_{n+1} known at t_n */
@@ -121,7 +121,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
    * same) */
   if (d->nhist == 0) {
     /* (re)start the history from the current accelerations */
-    memset(d->nabla, 0, sizeof d->nabla);
+    for (int l = 0; l < CD_PRED_MAX + 2; l++) memset(d->nabla[l], 0, sizeof(double) * nq);
     for (int f = 0; f < nf; f++) d->nabla[0][f] = d->qdd[m->free_q[f]];
   }
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
@@ -140,7 +140,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || (d->iter_last > J_MAX_ITER && d->J_age > 4) ||
                       d->nhist == 0;
   d->J_age++;
-  double corr[CD_MAX_COORDS];
+  double *corr = d->ws[CD_WS_NM_CORR];
   int it, worst = -1;
   double dmax = 0;
   for (it = 1; it <= s->max_iter; it++) {
@@ -171,7 +171,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
         tau[i] += alpha * (fo[i] - fo_n[i]);
       }
     }
-    double r[CD_MAX_COORDS];
+    double *r = d->ws[CD_WS_NM_R];
     for (int f = 0; f < nf; f++) r[f] = tau[m->free_q[f]];
     for (int f = 0; f < nf; f++) {
       const double *row = d->Jinv + nf * f;

@@ -104,7 +104,7 @@ static void base_out(const double *L, const double *x, double *y) {
 void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
                       cd_kin *k, double *tau) {
   const int nl = m->nlink;
-  double qf[CD_MAX_COORDS];
+  double *qf = k->qf;
   cd_link_motion *lm = k->lm;
   cd_model_full_pose(m, q, qf);
   cd_kin_base(m, qf + 3, k);

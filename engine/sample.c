@@ -71,7 +71,8 @@ static double kinetic_energy(const cd_model *m, const cd_kin *k) {
  * last correction, at most tol; or the re-solve at that very state after a
  * jump and at t = 0). */
 void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
-  double qf[CD_MAX_COORDS], qdf[CD_MAX_COORDS] = {0};
+  double *qf = d->ws[CD_WS_SAMPLE_QF], *qdf = d->ws[CD_WS_SAMPLE_QDF];
+  memset(qdf, 0, sizeof(double) * m->nfull);
   cd_model_full_pose(m, d->q, qf);
   if (!m->rigid) memcpy(qdf, d->qd, 6 * sizeof(double));
   memcpy(qdf + 6, d->qd + m->nb, m->nchain * sizeof(double));

@@ -11,23 +11,44 @@
 #include <string.h>
 #include <time.h>
 
+/* Points d's vectors and matrices into base (or, base NULL, only counts)
+ * and returns the bytes they take: everything a run needs, sized from the
+ * model, so that the run itself allocates nothing. */
+static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
+  const size_t n2 = (size_t)m->nq * m->nq, kf = (size_t)(m->ndrive ? m->ndrive : 1) * m->nq;
+  const size_t nq = (size_t)m->nq, nf = (size_t)m->nfull, ne = 3 * (size_t)m->spec.nsde;
+  size_t at = 0;
+  double **sq[] = {&d->A, &d->J, &d->Jinv, &d->Jx, &d->Aff, &d->Ksde, &d->Csde, &d->eqK, &d->eqM,
+                   &d->eqV};
+  for (size_t i = 0; i < sizeof sq / sizeof *sq; i++) *sq[i] = cd_take(base, &at, n2, sizeof(double));
+  d->eig = cd_take(base, &at, 3 * n2, sizeof(double));
+  d->AKF = cd_take(base, &at, kf, sizeof(double));
+  d->Akf = cd_take(base, &at, kf, sizeof(double));
+  d->q = cd_take(base, &at, nq, sizeof(double));
+  d->qd = cd_take(base, &at, nq, sizeof(double));
+  d->qdd = cd_take(base, &at, nq, sizeof(double));
+  d->P = cd_take(base, &at, (size_t)m->nlink, sizeof(double));
+  d->zero = cd_take(base, &at, nf, sizeof(double));
+  for (int i = 0; i < CD_WS_N; i++) d->ws[i] = cd_take(base, &at, nf, sizeof(double));
+  for (int l = 0; l < CD_PRED_MAX + 2; l++) d->nabla[l] = cd_take(base, &at, nq, sizeof(double));
+  d->stab = cd_take(base, &at, 4 * ne / 3, sizeof(double));
+  d->fel = cd_take(base, &at, ne, sizeof(double));
+  d->contact = cd_take(base, &at, ne, sizeof(char));
+  at += cd_kin_layout(m, &d->kin, base ? base + at : NULL);
+  return at;
+}
+
 /* The per-run data with its matrices, sized from the model, in one block. */
 cd_data *cd_data_new(const cd_model *m) {
   cd_data *d = calloc(1, sizeof *d);
   if (!d) return NULL;
   d->m = m;
-  const size_t n2 = (size_t)m->nq * m->nq, kf = (size_t)(m->ndrive ? m->ndrive : 1) * m->nq;
-  double *p = d->block = calloc(13 * n2 + 2 * kf + 1, sizeof(double));
-  if (!p) {
+  d->block = calloc(1, data_layout(m, d, NULL));
+  if (!d->block) {
     free(d);
     return NULL;
   }
-  double **sq[] = {&d->A, &d->J, &d->Jinv, &d->Jx, &d->Aff, &d->Ksde, &d->Csde, &d->eqK, &d->eqM,
-                   &d->eqV};
-  for (size_t i = 0; i < sizeof sq / sizeof *sq; i++, p += n2) *sq[i] = p;
-  d->eig = p, p += 3 * n2;
-  d->AKF = p, p += kf;
-  d->Akf = p;
+  data_layout(m, d, (char *)d->block);
   return d;
 }
 
@@ -65,8 +86,6 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
     return CD_ENOMEM;
   }
   /* initial state */
-  memset(d->q, 0, sizeof d->q);
-  memset(d->qd, 0, sizeof d->qd);
   for (int i = 0; i < m->nq; i++) {
     const int f = m->rigid ? i + 6 : i;
     d->q[i] = m->qf0[f];
@@ -79,7 +98,7 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
   d->J_valid = 0; /* no iteration matrix formed yet for this run */
   cd_status st = CD_OK;
   if (s->initial_state == CD_INIT_EQUILIBRIUM) {
-    memset(d->qd, 0, sizeof d->qd);
+    memset(d->qd, 0, sizeof(double) * m->nq);
     st = cd_equilibrium(m, d, &r->summary.equilibrium_residual, &r->summary.equilibrium_iterations,
                         &r->failure);
     if (st != CD_OK) return st;

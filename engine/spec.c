@@ -16,13 +16,22 @@ static const double DEG = 3.14159265358979323846 / 180.0;
 /* The one place of the spec's defaults. Fields that depend on others are
  * set after reading by cd_spec_derived_defaults (output_dt = dt; for HHT
  * beta = (1 - alpha)^2 / 4 and gamma = 1/2 - alpha). */
-void cd_spec_defaults(cd_spec *s) {
+int cd_spec_defaults(cd_spec *s) {
   memset(s, 0, sizeof *s);
   s->gravity = 9.81;
   s->support = CD_SUPPORT_FLEXIBLE;
   s->angles = CD_ANGLES_LARGE;
+  s->name = strdup("");
+  s->link = calloc(1, sizeof *s->link);
+  if (s->link) s->link[0].name = strdup("base");
+  if (!s->name || !s->link || !s->link[0].name) {
+    free(s->name);
+    if (s->link) free(s->link[0].name);
+    free(s->link);
+    memset(s, 0, sizeof *s);
+    return -1;
+  }
   s->nlink = 1;
-  strcpy(s->link[0].name, "base");
   s->t_end = 0;
   s->dt = 0;
   s->output_dt = 0; /* absent: every step is sampled (= dt) */
@@ -33,7 +42,50 @@ void cd_spec_defaults(cd_spec *s) {
   s->alpha = 0;
   s->tol = 1e-10;
   s->max_iter = 50;
+  return 0;
 }
+
+/* *a (of n entries of size bytes) grown or shrunk to m, new entries zero;
+ * 0 ok, -1 out of memory (*a unchanged). */
+static int resize(void **a, int n, int m, size_t size) {
+  if (m == n) return 0;
+  void *p = realloc(*a, (size_t)(m > 0 ? m : 1) * size);
+  if (!p) return -1;
+  if (m > n) memset((char *)p + (size_t)n * size, 0, (size_t)(m - n) * size);
+  *a = p;
+  return 0;
+}
+
+static void free_profile(cd_profile *p) {
+  free(p->kt);
+  free(p->kacc);
+  free(p->kx);
+  free(p->kv);
+  p->kt = p->kacc = p->kx = p->kv = NULL;
+  p->nknots = 0;
+}
+
+int cd_spec_resize(cd_spec *s, int nlink, int nsde, int npoint, int nload) {
+  /* what goes away first (it cannot fail), then what grows */
+  for (int i = nlink; i < s->nlink; i++) free(s->link[i].name), free_profile(&s->link[i].drive);
+  for (int i = nsde; i < s->nsde; i++) free(s->sde[i].name);
+  for (int i = npoint; i < s->npoint; i++) free(s->point[i].name);
+  for (int i = nload; i < s->nload; i++) free(s->load[i].name);
+  s->nlink = nlink < s->nlink ? nlink : s->nlink;
+  s->nsde = nsde < s->nsde ? nsde : s->nsde;
+  s->npoint = npoint < s->npoint ? npoint : s->npoint;
+  s->nload = nload < s->nload ? nload : s->nload;
+  if (resize((void **)&s->link, s->nlink, nlink, sizeof *s->link) ||
+      resize((void **)&s->sde, s->nsde, nsde, sizeof *s->sde) ||
+      resize((void **)&s->point, s->npoint, npoint, sizeof *s->point) ||
+      resize((void **)&s->load, s->nload, nload, sizeof *s->load))
+    return -1;
+  s->nlink = nlink, s->nsde = nsde, s->npoint = npoint, s->nload = nload;
+  return 0;
+}
+
+/* Are two names (either maybe not read) the same? */
+static int same_name(const char *a, const char *b) { return a && b && !strcmp(a, b); }
 
 /* Defaults that follow from other fields, where the text gave none. */
 void cd_spec_derived_defaults(cd_spec *s, const sr_given *g) {
@@ -253,7 +305,7 @@ static void read_link(rd *r, const cJSON *o, const char *path, cd_link_spec *L) 
     return;
   }
   sr_keys(r, o, path, keys);
-  sr_name(r, o, path, "name", 1, L->name);
+  sr_name(r, o, path, "name", 1, &L->name);
   int joint = CD_JOINT_REVOLUTE;
   sr_enum(r, o, path, "joint", joints, 1, &joint);
   L->joint = (cd_joint_kind)joint;
@@ -299,30 +351,30 @@ static void read_sdes(rd *r, const cJSON *base, cd_spec *s) {
   static const char *const axes[] = {"x", "y", "z"};
   const cJSON *a = sr_array(r, base, "base", "sdes", 0);
   if (!a) return;
-  int n = cJSON_GetArraySize(a);
-  if (n > CD_MAX_SDES) {
-    sr_fail(r, "base", "sdes", "at most %d SDEs", CD_MAX_SDES);
-    n = CD_MAX_SDES;
+  const int n = cJSON_GetArraySize(a);
+  if (cd_spec_resize(s, s->nlink, n, s->npoint, s->nload) != 0) {
+    sr_fail(r, "base", "sdes", "out of memory");
+    return;
   }
   const cJSON *o = a->child;
   for (int k = 0; k < n; k++, o = o->next) {
     cd_sde *e = &s->sde[k];
-    char path[RD_PATH];
+    char path[RD_PATH], dflt[24];
     sr_index(path, "base.sdes", k);
-    snprintf(e->name, sizeof e->name, "E%d", k + 1);
+    snprintf(dflt, sizeof dflt, "E%d", k + 1);
+    sr_set(r, path, "name", dflt, &e->name);
     if (!cJSON_IsObject(o)) {
       cd_errors_add(r->err, path, "expected an object");
       continue;
     }
     sr_keys(r, o, path, keys);
-    sr_name(r, o, path, "name", 0, e->name);
+    sr_name(r, o, path, "name", 0, &e->name);
     for (int i = 0; i < k; i++)
-      if (!strcmp(s->sde[i].name, e->name))
+      if (same_name(s->sde[i].name, e->name))
         sr_fail(r, path, "name", "name \"%s\" used twice", e->name);
     sr_vec(r, o, path, "at", 3, 1, e->at);
     for (int i = 0; i < 3; i++) read_sde_elem(r, o, path, axes[i], &e->e[i]);
   }
-  s->nsde = n;
 }
 
 /* The base: support, angles, inertia, initial pose, SDEs, visual. */
@@ -361,7 +413,7 @@ static void read_base(rd *r, const cJSON *root, cd_spec *s, sr_given *g) {
 /* Link index of a name ("base" = 0), -1 if unknown. */
 static int link_index(const cd_spec *s, const char *name) {
   for (int i = 0; i < s->nlink; i++)
-    if (!strcmp(s->link[i].name, name)) return i;
+    if (same_name(s->link[i].name, name)) return i;
   return -1;
 }
 
@@ -373,11 +425,11 @@ static void read_points(rd *r, const cJSON *root, cd_spec *s, const sr_given *g)
   /* a name that failed to read already has its error: no second one here */
   int names_known = !g->links_bad;
   for (int i = 1; i < s->nlink; i++)
-    if (!s->link[i].name[0]) names_known = 0;
-  int n = cJSON_GetArraySize(a);
-  if (n > CD_MAX_POINTS) {
-    sr_fail(r, "", "points", "at most %d points", CD_MAX_POINTS);
-    n = CD_MAX_POINTS;
+    if (!s->link[i].name) names_known = 0;
+  const int n = cJSON_GetArraySize(a);
+  if (cd_spec_resize(s, s->nlink, s->nsde, n, s->nload) != 0) {
+    sr_fail(r, "", "points", "out of memory");
+    return;
   }
   const cJSON *o = a->child;
   for (int k = 0; k < n; k++, o = o->next) {
@@ -390,12 +442,12 @@ static void read_points(rd *r, const cJSON *root, cd_spec *s, const sr_given *g)
       continue;
     }
     sr_keys(r, o, path, keys);
-    if (sr_name(r, o, path, "name", 1, p->name))
+    if (sr_name(r, o, path, "name", 1, &p->name))
       for (int i = 0; i < k; i++)
-        if (!strcmp(s->point[i].name, p->name))
+        if (same_name(s->point[i].name, p->name))
           sr_fail(r, path, "name", "name \"%s\" used twice", p->name);
-    char lname[CD_NAME_LEN];
-    if (sr_str(r, o, path, "link", 1, lname, sizeof lname)) {
+    const char *lname = sr_text(r, o, path, "link", 1);
+    if (lname) {
       p->link = link_index(s, lname);
       if (p->link < 0 && names_known) sr_fail(r, path, "link", "unknown link \"%s\"", lname);
     }
@@ -407,7 +459,6 @@ static void read_points(rd *r, const cJSON *root, cd_spec *s, const sr_given *g)
     else if (at)
       sr_fail(r, path, "at", "expected [x, y, z] or \"com\"");
   }
-  s->npoint = n;
 }
 
 /* Point masses {name, point, mass, inertia} fixed at a named point. */
@@ -415,34 +466,35 @@ static void read_loads(rd *r, const cJSON *root, cd_spec *s) {
   static const char *const keys[] = {"name", "point", "mass", "inertia", NULL};
   const cJSON *a = sr_array(r, root, "", "loads", 0);
   if (!a) return;
-  int n = cJSON_GetArraySize(a);
-  if (n > CD_MAX_LOADS) {
-    sr_fail(r, "", "loads", "at most %d loads", CD_MAX_LOADS);
-    n = CD_MAX_LOADS;
+  const int n = cJSON_GetArraySize(a);
+  if (cd_spec_resize(s, s->nlink, s->nsde, s->npoint, n) != 0) {
+    sr_fail(r, "", "loads", "out of memory");
+    return;
   }
   const cJSON *o = a->child;
   for (int k = 0; k < n; k++, o = o->next) {
     cd_load_spec *L = &s->load[k];
-    char path[RD_PATH];
+    char path[RD_PATH], dflt[24];
     sr_index(path, "loads", k);
-    snprintf(L->name, sizeof L->name, "load%d", k + 1);
+    snprintf(dflt, sizeof dflt, "load%d", k + 1);
+    sr_set(r, path, "name", dflt, &L->name);
     L->point = -1;
     if (!cJSON_IsObject(o)) {
       cd_errors_add(r->err, path, "expected an object");
       continue;
     }
     sr_keys(r, o, path, keys);
-    sr_name(r, o, path, "name", 0, L->name);
-    char pname[CD_NAME_LEN];
-    if (sr_str(r, o, path, "point", 1, pname, sizeof pname)) {
+    sr_name(r, o, path, "name", 0, &L->name);
+    const char *pname = sr_text(r, o, path, "point", 1);
+    if (pname) {
       for (int i = 0; i < s->npoint; i++)
-        if (!strcmp(s->point[i].name, pname)) {
+        if (same_name(s->point[i].name, pname)) {
           L->point = i;
           break;
         }
       int names_known = 1;
       for (int i = 0; i < s->npoint; i++)
-        if (!s->point[i].name[0]) names_known = 0;
+        if (!s->point[i].name) names_known = 0;
       /* a load at a "com" point sits at the centre of the rest of its link */
       if (L->point < 0 && names_known) sr_fail(r, path, "point", "unknown point \"%s\"", pname);
     }
@@ -452,10 +504,9 @@ static void read_loads(rd *r, const cJSON *root, cd_spec *s) {
     if (sr_vec(r, o, path, "inertia", 6, 0, L->inertia))
       cd_spec_check_inertia(r, ip, L->inertia, 0);
     for (int i = 0; i < k; i++)
-      if (!strcmp(s->load[i].name, L->name))
+      if (same_name(s->load[i].name, L->name))
         sr_fail(r, path, "name", "name \"%s\" used twice", L->name);
   }
-  s->nload = n;
 }
 
 /* ----------------------------------------------------------- simulation */
@@ -512,11 +563,12 @@ static int reserved_name(const char *n) {
 }
 
 /* Every part of the document, in a fixed order whatever the key order. */
-static void read_spec(rd *r, const cJSON *root, cd_spec *s, sr_given *g) {
+static void read_spec(rd *r, const cJSON *root, const cd_spec_limits *lim, cd_spec *s,
+                      sr_given *g) {
   static const char *const keys[] = {"name",   "description", "gravity",    "base", "links",
                                      "points", "loads",       "simulation", NULL};
   sr_keys(r, root, "", keys);
-  sr_str(r, root, "", "name", 0, s->name, sizeof s->name);
+  sr_str(r, root, "", "name", 0, &s->name);
   const cJSON *d = sr_get(r, root, "", "description", 0);
   if (d && !cJSON_IsString(d)) sr_fail(r, "", "description", "expected a string");
   sr_num_pos(r, root, "", "gravity", 0, 0, &s->gravity);
@@ -525,9 +577,15 @@ static void read_spec(rd *r, const cJSON *root, cd_spec *s, sr_given *g) {
   g->links_bad = !links;
   if (links) {
     int n = cJSON_GetArraySize(links);
-    if (n > CD_MAX_LINKS - 1) {
-      sr_fail(r, "", "links", "at most %d links besides the base", CD_MAX_LINKS - 1);
-      n = CD_MAX_LINKS - 1;
+    if (lim && lim->max_links > 0 && n > lim->max_links) {
+      sr_fail(r, "", "links", "at most %d links besides the base (a limit of this service)",
+              lim->max_links);
+      n = 0;
+      g->links_bad = 1;
+    }
+    if (cd_spec_resize(s, 1 + n, s->nsde, s->npoint, s->nload) != 0) {
+      sr_fail(r, "", "links", "out of memory");
+      n = 0;
     }
     const cJSON *o = links->child;
     for (int k = 0; k < n; k++, o = o->next) {
@@ -535,13 +593,12 @@ static void read_spec(rd *r, const cJSON *root, cd_spec *s, sr_given *g) {
       sr_index(path, "links", k);
       cd_link_spec *L = &s->link[k + 1];
       read_link(r, o, path, L);
-      if (!L->name[0]) continue;
+      if (!L->name) continue;
       if (reserved_name(L->name)) sr_fail(r, path, "name", "\"%s\" is reserved", L->name);
       for (int i = 1; i <= k; i++)
-        if (!strcmp(s->link[i].name, L->name))
+        if (same_name(s->link[i].name, L->name))
           sr_fail(r, path, "name", "name \"%s\" used twice", L->name);
     }
-    s->nlink = 1 + n;
   }
   read_points(r, root, s, g);
   read_loads(r, root, s);
@@ -615,17 +672,18 @@ cd_status cd_spec_parse(const char *json, size_t len, const cd_spec_limits *lim,
     cd_errors_init(&local);
     err = &local;
   }
-  cd_spec_defaults(s);
   int before = err->n;
   cd_status st = CD_OK;
-  cJSON *root = cd_json_parse(json ? json : "", json ? len : 0, err, &st);
+  cJSON *root = cd_spec_defaults(s) != 0 ? NULL
+                                          : cd_json_parse(json ? json : "", json ? len : 0, err, &st);
+  if (!s->link) st = CD_ENOMEM;
   if (root) {
     rd r = {err};
     if (!cJSON_IsObject(root)) {
       cd_errors_add(err, "", "expected an object");
     } else {
       sr_given g = {0, 0, 0, 0, 0};
-      read_spec(&r, root, s, &g);
+      read_spec(&r, root, lim, s, &g);
       cd_spec_derived_defaults(s, &g);
       cd_spec_check(&r, s, lim, &g);
     }
@@ -640,39 +698,63 @@ cd_status cd_spec_parse(const char *json, size_t len, const cd_spec_limits *lim,
   return st;
 }
 
-/* Frees the drive tables; *s stays safe to free again. */
+/* Frees the names, drive tables and arrays; *s stays safe to free again. */
 void cd_spec_free(cd_spec *s) {
-  for (int i = 0; i < CD_MAX_LINKS; i++) {
-    cd_profile *p = &s->link[i].drive;
-    free(p->kt);
-    free(p->kacc);
-    free(p->kx);
-    free(p->kv);
-    p->kt = p->kacc = p->kx = p->kv = NULL;
-    p->nknots = 0;
-  }
+  cd_spec_resize(s, 0, 0, 0, 0);
+  free(s->name);
+  free(s->link);
+  free(s->sde);
+  free(s->point);
+  free(s->load);
+  s->name = NULL;
+  s->link = NULL, s->sde = NULL, s->point = NULL, s->load = NULL;
 }
 
-/* Deep copy (drive tables included); 0 on success, -1 out of memory. */
+/* *dst = a malloc'd copy of src (NULL stays NULL); 0 ok. */
+static int copy_name(char **dst, const char *src) {
+  *dst = src ? strdup(src) : NULL;
+  return src && !*dst ? -1 : 0;
+}
+
+/* *dst = a malloc'd copy of the n doubles at src (none: NULL); 0 ok. */
+static int copy_doubles(double **dst, const double *src, int n) {
+  *dst = NULL;
+  if (!src || n <= 0) return 0;
+  if (!(*dst = malloc((size_t)n * sizeof **dst))) return -1;
+  memcpy(*dst, src, (size_t)n * sizeof **dst);
+  return 0;
+}
+
+/* Deep copy (names, arrays and drive tables; not the tabulation of a
+ * table, which cd_profile_prepare makes); 0 on success, -1 out of memory. */
 int cd_spec_copy(cd_spec *dst, const cd_spec *src) {
   memcpy(dst, src, sizeof *dst);
-  for (int i = 0; i < CD_MAX_LINKS; i++) {
-    cd_profile *p = &dst->link[i].drive;
-    p->kt = p->kacc = p->kx = p->kv = NULL; /* the tabulation is not copied */
+  dst->name = NULL;
+  dst->link = NULL, dst->sde = NULL, dst->point = NULL, dst->load = NULL;
+  dst->nlink = dst->nsde = dst->npoint = dst->nload = 0;
+  int bad = cd_spec_resize(dst, src->nlink, src->nsde, src->npoint, src->nload) ||
+            copy_name(&dst->name, src->name);
+  for (int i = 0; !bad && i < src->nlink; i++) {
+    cd_link_spec *l = &dst->link[i];
+    *l = src->link[i];
+    l->name = NULL;
+    cd_profile *p = &l->drive;
+    p->kt = p->kacc = p->kx = p->kv = NULL;
+    bad = copy_name(&l->name, src->link[i].name) || copy_doubles(&p->kt, src->link[i].drive.kt, p->nknots) ||
+          copy_doubles(&p->kacc, src->link[i].drive.kacc, p->nknots);
   }
-  for (int i = 0; i < CD_MAX_LINKS; i++) {
-    const cd_profile *q = &src->link[i].drive;
-    cd_profile *p = &dst->link[i].drive;
-    if (!q->nknots) continue;
-    size_t bytes = (size_t)q->nknots * sizeof(double);
-    p->kt = malloc(bytes);
-    p->kacc = malloc(bytes);
-    if (!p->kt || !p->kacc) {
-      cd_spec_free(dst);
-      return -1;
-    }
-    memcpy(p->kt, q->kt, bytes);
-    memcpy(p->kacc, q->kacc, bytes);
+  for (int i = 0; !bad && i < src->nsde; i++) {
+    dst->sde[i] = src->sde[i];
+    bad = copy_name(&dst->sde[i].name, src->sde[i].name);
   }
-  return 0;
+  for (int i = 0; !bad && i < src->npoint; i++) {
+    dst->point[i] = src->point[i];
+    bad = copy_name(&dst->point[i].name, src->point[i].name);
+  }
+  for (int i = 0; !bad && i < src->nload; i++) {
+    dst->load[i] = src->load[i];
+    bad = copy_name(&dst->load[i].name, src->load[i].name);
+  }
+  if (bad) cd_spec_free(dst);
+  return bad ? -1 : 0;
 }

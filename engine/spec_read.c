@@ -5,6 +5,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 /* Joins parent and key with a dot. */
@@ -168,7 +169,6 @@ int sr_bool(rd *r, const cJSON *o, const char *path, const char *key, int requir
   return 1;
 }
 
-/* String that fits in size bytes with its NUL. */
 /* Is s well-formed UTF-8 (no overlong forms, surrogates or code points
  * beyond U+10FFFF)? */
 static int utf8_valid(const unsigned char *s) {
@@ -198,47 +198,54 @@ static int utf8_valid(const unsigned char *s) {
   return 1;
 }
 
-int sr_str(rd *r, const cJSON *o, const char *path, const char *key, int required, char *out,
-           size_t size) {
+/* The text of a string member (valid UTF-8), or NULL with the error. */
+const char *sr_text(rd *r, const cJSON *o, const char *path, const char *key, int required) {
   const cJSON *it = sr_get(r, o, path, key, required);
-  if (!it) return 0;
+  if (!it) return NULL;
   if (!cJSON_IsString(it)) {
     sr_fail(r, path, key, "expected a string");
-    return 0;
-  }
-  size_t n = strlen(it->valuestring);
-  if (n >= size) {
-    sr_fail(r, path, key, "longer than %zu bytes", size - 1);
-    return 0;
+    return NULL;
   }
   if (!utf8_valid((const unsigned char *)it->valuestring)) {
     sr_fail(r, path, key, "must be valid UTF-8");
+    return NULL;
+  }
+  return it->valuestring;
+}
+
+/* *out = a malloc'd copy of text (the old one freed). */
+int sr_set(rd *r, const char *path, const char *key, const char *text, char **out) {
+  char *c = strdup(text);
+  if (!c) {
+    sr_fail(r, path, key, "out of memory");
     return 0;
   }
-  memcpy(out, it->valuestring, n + 1);
+  free(*out);
+  *out = c;
   return 1;
 }
 
-/* Name usable as a JSON key and CSV column: letters, digits, "_-.". */
-int sr_name(rd *r, const cJSON *o, const char *path, const char *key, int required,
-            char out[CD_NAME_LEN]) {
-  char tmp[CD_NAME_LEN];
-  if (!sr_str(r, o, path, key, required, tmp, sizeof tmp)) return 0;
-  /* names become JSON keys and CSV column names: no control characters,
-   * no comma or quote, no space at either end */
-  const size_t n = strlen(tmp);
-  int ok = n > 0 && tmp[0] != ' ' && tmp[n - 1] != ' ';
-  for (const unsigned char *c = (const unsigned char *)tmp; *c; c++)
+int sr_str(rd *r, const cJSON *o, const char *path, const char *key, int required, char **out) {
+  const char *t = sr_text(r, o, path, key, required);
+  return t && sr_set(r, path, key, t, out);
+}
+
+/* Name usable as a JSON key and CSV column: no control characters, no
+ * comma, quote or backslash, no space at either end; any length. */
+int sr_name(rd *r, const cJSON *o, const char *path, const char *key, int required, char **out) {
+  const char *t = sr_text(r, o, path, key, required);
+  if (!t) return 0;
+  const size_t n = strlen(t);
+  int ok = n > 0 && t[0] != ' ' && t[n - 1] != ' ';
+  for (const unsigned char *c = (const unsigned char *)t; *c; c++)
     if (*c < 0x20 || *c == 0x7f || *c == ',' || *c == '"' || *c == '\\') ok = 0;
   if (!ok) {
     sr_fail(r, path, key,
-            "must be 1 to %d characters without control characters, commas, quotes or "
-            "backslashes, and no space at either end",
-            CD_NAME_LEN - 1);
+            "must be at least 1 character without control characters, commas, quotes or "
+            "backslashes, and no space at either end");
     return 0;
   }
-  memcpy(out, tmp, sizeof tmp);
-  return 1;
+  return sr_set(r, path, key, t, out);
 }
 
 /* One string out of a fixed set. */

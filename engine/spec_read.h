@@ -47,12 +47,17 @@ int sr_vec(rd *r, const cJSON *o, const char *path, const char *key, int n, int 
 /* A finite number given the item itself (path is the item's own path). */
 int sr_num_item(rd *r, const cJSON *it, const char *path, double *out);
 int sr_bool(rd *r, const cJSON *o, const char *path, const char *key, int required, int *out);
-/* A string shorter than size bytes. */
-int sr_str(rd *r, const cJSON *o, const char *path, const char *key, int required, char *out,
-           size_t size);
-/* A name: 1..CD_NAME_LEN-1 characters out of letters, digits, "_-.". */
-int sr_name(rd *r, const cJSON *o, const char *path, const char *key, int required,
-            char out[CD_NAME_LEN]);
+/* The text of a string member (valid UTF-8; owned by the tree), or NULL. */
+const char *sr_text(rd *r, const cJSON *o, const char *path, const char *key, int required);
+/* *out (NULL or malloc'd) replaced by a malloc'd copy of text; 0 (with
+ * the error at path.key) out of memory. */
+int sr_set(rd *r, const char *path, const char *key, const char *text, char **out);
+/* A string: *out (NULL or malloc'd) replaced by a malloc'd copy. */
+int sr_str(rd *r, const cJSON *o, const char *path, const char *key, int required, char **out);
+/* A name (JSON key, CSV column): at least one character, no control
+ * characters, commas, quotes or backslashes, no space at either end; into
+ * *out as sr_str does. */
+int sr_name(rd *r, const cJSON *o, const char *path, const char *key, int required, char **out);
 /* One of the NULL-terminated names; *out = its index. */
 int sr_enum(rd *r, const cJSON *o, const char *path, const char *key, const char *const *names,
             int required, int *out);

@@ -36,7 +36,7 @@ void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double
   const int n = m->spec.nsde;
   cd_summary *s = &r->summary;
   if (n == 0) return;
-  double Fz[CD_MAX_SDES], Fz0[CD_MAX_SDES], xy[CD_MAX_SDES][2];
+  double *Fz = d->stab, *Fz0 = d->stab + n, (*xy)[2] = (double(*)[2])(d->stab + 2 * n);
   for (int k = 0; k < n; k++) {
     const int ez = m->slot_el[3 * k + 2];
     Fz[k] = ez >= 0 ? fel[ez] : 0;

@@ -321,10 +321,13 @@ static void check_variant(cd_errors *err, const cd_spec_limits *lim, int k, cons
 cd_status cd_study_parse(const char *json, size_t len, const cd_spec_limits *lim, cd_study *st,
                          cd_errors *err) {
   memset(st, 0, sizeof *st);
-  snprintf(st->name, sizeof st->name, "study");
+  if (!(st->name = strdup("study"))) return CD_ENOMEM;
   cd_status status = CD_OK;
   cJSON *root = cd_json_parse(json ? json : "", json ? len : 0, err, &status);
-  if (!root) return status;
+  if (!root) {
+    cd_study_free(st);
+    return status;
+  }
   rd r = {err};
   const int before = err->n;
   axis ax[MAX_AXES];
@@ -337,7 +340,7 @@ cd_status cd_study_parse(const char *json, size_t len, const cd_spec_limits *lim
   }
   static const char *const keys[] = {"name", "description", "base", "vary", "combine", NULL};
   sr_keys(&r, root, "", keys);
-  sr_str(&r, root, "", "name", 0, st->name, sizeof st->name);
+  sr_str(&r, root, "", "name", 0, &st->name);
   const cJSON *b = cJSON_GetObjectItemCaseSensitive(root, "base");
   if (!b || (cJSON_IsString(b) && !strcmp(b->valuestring, "reference"))) {
     base = cJSON_Parse(cd_reference_spec_json());
@@ -437,6 +440,7 @@ void cd_study_free(cd_study *st) {
   for (int i = 0; i < st->ntwin; i++) cJSON_free(st->twin_json[i]);
   free(st->v);
   free(st->twin_json);
+  free(st->name);
   memset(st, 0, sizeof *st);
 }
 
@@ -588,15 +592,17 @@ static int study_text(const cd_study *st, const cd_study_item *items, const cd_s
       cd_buf_puts(&b, items[i].deviation_json);
     } else if (tw && tw->r && items[i].m && items[i].r && items[i].status == CD_OK &&
                tw->status == CD_OK) {
-      double per[CD_MAX_POINTS] = {0}; /* the analyzer cannot see that all >= 0 filled it */
-      const double all = cd_result_deviation(items[i].r, tw->r, per);
+      const int np = items[i].r->npoint;
+      double *per = calloc((size_t)(np > 0 ? np : 1), sizeof *per);
+      const double all = per ? cd_result_deviation(items[i].r, tw->r, per) : -1;
       const cd_spec *s = cd_model_spec(items[i].m);
-      char *text = all >= 0 ? cd_study_deviation_json(s, per, items[i].r->npoint, all) : NULL;
+      char *text = all >= 0 ? cd_study_deviation_json(s, per, np, all) : NULL;
       if (text) {
         cd_buf_puts(&b, ",\"deviation_from_rigid\":");
         cd_buf_puts(&b, text);
       }
       free(text);
+      free(per);
     }
     cd_buf_puts(&b, "}");
     flush(&b, out, ctx, &failed);

@@ -27,7 +27,16 @@ static cd_panel *panel(cd_figure *f, const char *title, const char *xlabel, cons
 /* Adds a series to the last panel. */
 static void series(cd_figure *f, const double *x, const double *y, int n, int ystride, double scale,
                    const double rgb[3], int run, const char *label) {
-  if (f->ns >= CD_CHART_MAX_SERIES || f->npanel == 0) return;
+  if (f->npanel == 0) return;
+  if (f->ns == f->caps) {
+    const int cap = f->caps ? 2 * f->caps : 16;
+    cd_series *more = realloc(f->s, sizeof *more * (size_t)cap);
+    if (!more) {
+      f->oom = 1;
+      return;
+    }
+    f->s = more, f->caps = cap;
+  }
   cd_series *s = &f->s[f->ns++];
   memset(s, 0, sizeof *s);
   s->x = x;
@@ -214,7 +223,14 @@ static int fig_profiles(cd_figure *f, const cd_spec *const *sp, const cd_result 
   return 0;
 }
 
-/* Figure `name` of nruns runs. 0 ok, -1 unknown name, -3 no memory. */
+void cd_figure_free(cd_figure *f) {
+  free(f->s);
+  f->s = NULL;
+  f->ns = f->caps = 0;
+}
+
+/* Figure `name` of nruns runs (cd_figure_free after, whatever it returns).
+ * 0 ok, -1 unknown name, -3 no memory. */
 int cd_figure_build(cd_figure *f, const char *name, const cd_spec *const *specs,
                     const cd_result *const *res, const char *const *labels, int nruns,
                     double **scratch) {
@@ -238,6 +254,7 @@ int cd_figure_build(cd_figure *f, const char *name, const cd_spec *const *specs,
     if (fig_profiles(f, specs, res, nruns, scratch)) return -3;
   } else
     return -1;
+  if (f->oom) return -3;
   if (!f->note[0])
     snprintf(f->note, sizeof f->note, "%.100s  |  spec %.12s", specs[0]->name, specs[0]->hash_hex);
   return 0;

@@ -18,7 +18,7 @@
 #include "cdutil.h"
 #include "render_int.h"
 
-enum { MAX_BODIES = CD_MAX_LINKS + CD_MAX_LOADS + CD_MAX_SDES + 1, MAX_MATS = 64 };
+enum { MAX_MATS = 64 };
 
 typedef struct {
   cd_buf bin;    /* the BIN chunk */
@@ -325,10 +325,17 @@ int cd_render_gltf(const cd_model *m, const cd_result *res, double exaggerate, u
   for (int i = 0; i < res->n; i++)
     if (n == 0 || (float)res->t[i] > times[n - 1]) times[n] = (float)res->t[i], use[n++] = i;
   const int nb = sp->nlink + sp->nload + sp->nsde, np = res->npoint;
-  track tk[MAX_BODIES + CD_MAX_POINTS];
-  memset(tk, 0, sizeof tk);
-  int rc = 0;
-  for (int b = 0; b < nb + np; b++) {
+  /* per body and point its track; the frames of the links now and at the
+   * start, the points, the first length of each support, the first frame
+   * of each body */
+  track *tk = calloc((size_t)(nb + np), sizeof *tk);
+  double(*B0)[12] = calloc((size_t)sp->nlink, sizeof *B0);
+  double(*B)[12] = calloc((size_t)sp->nlink, sizeof *B);
+  double *pts = calloc((size_t)(3 * np + 1), sizeof *pts);
+  double *L0 = calloc((size_t)(sp->nsde + 1), sizeof *L0);
+  double(*F0)[12] = calloc((size_t)nb, sizeof *F0);
+  int rc = tk && B0 && B && pts && L0 && F0 ? 0 : -1;
+  for (int b = 0; b < nb + np && tk; b++) {
     tk[b].tr = malloc(sizeof(float) * 3 * (size_t)n);
     tk[b].rot = malloc(sizeof(float) * 4 * (size_t)n);
     if (b >= sp->nlink + sp->nload && b < nb) tk[b].scale = malloc(sizeof(float) * 3 * (size_t)n);
@@ -337,9 +344,7 @@ int cd_render_gltf(const cd_model *m, const cd_result *res, double exaggerate, u
   cd_scene s, s0;
   cd_scene_init(&s);
   cd_scene_init(&s0);
-  double B0[CD_MAX_LINKS][12], B[CD_MAX_LINKS][12], pts[CD_MAX_POINTS * 3], L0[CD_MAX_SDES] = {0};
-  double F0[MAX_BODIES][12];
-  cd_run_base0(&v, B0);
+  if (!rc) cd_run_base0(&v, B0);
   /* every sample: the crane's scene, the frames of its bodies */
   for (int j = 0; j < n && !rc; j++) {
     const int i = use[j];
@@ -437,23 +442,33 @@ int cd_render_gltf(const cd_model *m, const cd_result *res, double exaggerate, u
       cJSON_AddItemToArray(kids, cJSON_CreateNumber(cJSON_GetArraySize(nodes) - 1));
     }
     for (int b = 0; b < nb && !rc; b++) {
-      char name[CD_NAME_LEN + 16];
+      char *name = NULL;
+      int named;
       if (b < sp->nlink)
-        snprintf(name, sizeof name, "%s", b == 0 ? "base" : sp->link[b].name);
+        named = asprintf(&name, "%s", b == 0 ? "base" : sp->link[b].name);
       else if (b < sp->nlink + sp->nload)
-        snprintf(name, sizeof name, "load %s", sp->load[b - sp->nlink].name);
+        named = asprintf(&name, "load %s", sp->load[b - sp->nlink].name);
       else
-        snprintf(name, sizeof name, "support %s", sp->sde[b - sp->nlink - sp->nload].name);
+        named = asprintf(&name, "support %s", sp->sde[b - sp->nlink - sp->nload].name);
+      if (named < 0) {
+        rc = -1;
+        break;
+      }
       int body = b < sp->nlink               ? b
                  : b < sp->nlink + sp->nload ? CD_BODY_LOAD + (b - sp->nlink)
                                              : CD_BODY_SUPPORT + (b - sp->nlink - sp->nload);
       int me = body_mesh(&g, meshes, &s0, body, F0[b], unit, name, 0);
       tk[b].node = add_node(nodes, kids, name, me, &tk[b]);
+      free(name);
     }
     for (int k = 0; k < np && !rc; k++) {
-      char name[CD_NAME_LEN + 16];
-      snprintf(name, sizeof name, "point %s", sp->point[k].name);
+      char *name = NULL;
+      if (asprintf(&name, "point %s", sp->point[k].name) < 0) {
+        rc = -1;
+        break;
+      }
       tk[nb + k].node = add_node(nodes, kids, name, -1, &tk[nb + k]);
+      free(name);
     }
     for (int i = 0; i < 4; i++) free(unit[i].v);
     /* the animation */
@@ -477,7 +492,13 @@ int cd_render_gltf(const cd_model *m, const cd_result *res, double exaggerate, u
   }
   cJSON_Delete(g.root);
   cd_buf_free(&g.bin);
-  for (int b = 0; b < nb + np; b++) free(tk[b].tr), free(tk[b].rot), free(tk[b].scale);
+  for (int b = 0; b < nb + np && tk; b++) free(tk[b].tr), free(tk[b].rot), free(tk[b].scale);
+  free(tk);
+  free(B0);
+  free(B);
+  free(pts);
+  free(L0);
+  free(F0);
   cd_scene_free(&s);
   cd_scene_free(&s0);
   free(use);

@@ -4,6 +4,7 @@
 
 #include <cairo.h>
 #include <math.h>
+#include <stdlib.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -111,9 +112,11 @@ static void paths(cairo_t *cr, const cd_scene *s, double sc) {
 /* Labels next to the path ends, moved down in rows until they overlap
  * neither each other nor the picture's edge. */
 static void labels(cairo_t *cr, const cd_scene *s, double sc) {
-  double box[CD_MAX_POINTS * 4][4];
+  /* a box per path end and per label */
+  double(*box)[4] = malloc(sizeof *box * (size_t)(s->nsh + s->nlab + 1));
+  if (!box) return;
   int nb = 0;
-  for (int k = 0; k < s->nsh && nb < CD_MAX_POINTS * 2; k++) { /* the end squares */
+  for (int k = 0; k < s->nsh; k++) { /* the end squares */
     const cd_shape *h = &s->sh[k];
     if (h->kind != CD_SH_POLYLINE || h->count < 1) continue;
     double x, y, m = 7 * sc;
@@ -124,7 +127,7 @@ static void labels(cairo_t *cr, const cd_scene *s, double sc) {
   }
   cd_font(cr, 1);
   cairo_set_font_size(cr, 15 * sc);
-  for (int i = 0; i < s->nlab && nb < (int)(sizeof box / sizeof box[0]); i++) {
+  for (int i = 0; i < s->nlab; i++) {
     double x, y;
     cd_camera_project(&s->cam, s->lab[i].world, &x, &y, NULL);
     if (!isfinite(x) || !isfinite(y)) continue;
@@ -143,6 +146,7 @@ static void labels(cairo_t *cr, const cd_scene *s, double sc) {
     nb++;
     halo_text(cr, s->lab[i].text, bx, by + h / 2, s->lab[i].color, sc);
   }
+  free(box);
 }
 
 /* Copies rgba (row 0 = top) into a cairo RGB24 picture and writes the

@@ -152,6 +152,7 @@ static int chart_out(const cd_model *const *models, const cd_result *const *resu
   else
     rc = rc == -1 ? CD_RENDER_EUNKNOWN : CD_RENDER_EFAIL;
   free(scratch);
+  cd_figure_free(f);
   free(f);
   return rc;
 }

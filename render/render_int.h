@@ -91,8 +91,8 @@ typedef struct {
   int nsh, cap;
   double *pts; /* (npts x 3) m */
   int npts, cappts;
-  cd_label lab[CD_MAX_POINTS * 2];
-  int nlab;
+  cd_label *lab; /* (nlab) one per labelled path */
+  int nlab, caplab;
   double lo[3], hi[3]; /* bounding box of the shapes (ground excluded) */
   cd_camera cam;
   char title[160], subtitle[200], corner[64];
@@ -201,7 +201,11 @@ typedef struct {
   cd_anim_view o;
   cd_camera cam;
   cd_shape ground;
-  double B0[CD_MAX_LINKS][12];
+  double (*B0)[12];   /* (nlink) frames at the base's initial pose */
+  double (*B)[12];    /* (nlink) scratch: the frames of a frame's pose */
+  double *pts;        /* (npoint x 3) scratch: its points */
+  double *q;          /* (nfull) scratch: its interpolated pose */
+  double *F;          /* (nsde x 3) scratch: its support forces */
   double *trail;      /* (n x npoint x 3) exaggerated points of the samples */
   double static_load; /* N, mean support force at the first sample */
   double arrow_scale; /* m per N; 0 = no arrows */
@@ -303,8 +307,7 @@ void cd_ticks_tight(double min, double max, int target, cd_ticks *t);
 void cd_ticks_label(const cd_ticks *t, double v, char *buf, size_t n);
 
 /* -------------------------------------------------------------- chart */
-/* series: every SDE direction of 8 overlaid runs */
-enum { CD_CHART_MAX_SERIES = 8 * CD_MAX_SDES * 3, CD_CHART_MAX_PANELS = 9 };
+enum { CD_CHART_MAX_PANELS = 9 };
 
 typedef struct {
   const double *x, *y; /* x[i * xstride], y[i * ystride] */
@@ -328,8 +331,9 @@ typedef struct {
   char note[160]; /* small text under the title (run, spec hash) */
   int rows, cols, npanel;
   cd_panel p[CD_CHART_MAX_PANELS];
-  cd_series s[CD_CHART_MAX_SERIES];
-  int ns;
+  cd_series *s; /* (ns) malloc'd by cd_figure_build, cd_figure_free */
+  int ns, caps;
+  int oom; /* a series did not fit in memory */
   char runs[8][64]; /* compare: run labels, line style = run index */
   int nruns;
 } cd_figure;
@@ -357,6 +361,8 @@ int cd_chart_vector(const cd_figure *f, int width, int height, int pdf, unsigned
 int cd_figure_build(cd_figure *f, const char *name, const cd_spec *const *specs,
                     const cd_result *const *res, const char *const *labels, int nruns,
                     double **scratch);
+/* Frees what cd_figure_build allocated in f (its series). */
+void cd_figure_free(cd_figure *f);
 
 /* -------------------------------------------------------------- font */
 /* Sets the project's font, DejaVu Sans (bold: DejaVu Sans Bold) loaded

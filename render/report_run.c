@@ -382,7 +382,7 @@ static void modes_section(rdoc *d, cd_renderer *r, const cd_model *m, const cd_r
                           const cd_report_modes *md, const cd_report_opts *o) {
   rdoc_heading(d, 1, "Natural frequencies");
   if (md->status == CD_OK &&
-      (md->nfree < 0 || md->nfree > CD_MAX_COORDS || (md->nfree > 0 && !md->freq_hz))) {
+      (md->nfree < 0 || md->nfree > cd_model_ncoord(m) || (md->nfree > 0 && !md->freq_hz))) {
     rdoc_para(d, 1, "The natural frequencies given are not usable (%d values).", md->nfree);
     return;
   }
@@ -425,7 +425,11 @@ static void modes_section(rdoc *d, cd_renderer *r, const cd_model *m, const cd_r
     rdoc_para(d, 0,
               "The run starts from the state given in the spec, not from the equilibrium: the "
               "mode pictures deform the crane about that initial state.");
-  double shape[6 + CD_MAX_LINKS];
+  double *shape = malloc(sizeof *shape * (size_t)cd_model_nfull(m));
+  if (!shape) {
+    rdoc_para(d, 0, "(Mode pictures left out: out of memory.)");
+    return;
+  }
   for (int k = 0; k < npic; k++) {
     unsigned char *png = NULL;
     size_t len = 0;
@@ -438,6 +442,7 @@ static void modes_section(rdoc *d, cd_renderer *r, const cd_model *m, const cd_r
     else
       rdoc_para(d, 0, "(Mode %d could not be drawn.)", k + 1);
   }
+  free(shape);
 }
 
 /* Content of a run's report. */

@@ -117,6 +117,7 @@ void cd_scene_init(cd_scene *s) { memset(s, 0, sizeof *s); }
 void cd_scene_free(cd_scene *s) {
   free(s->sh);
   free(s->pts);
+  free(s->lab);
   cd_scene_init(s);
 }
 
@@ -124,12 +125,15 @@ void cd_scene_free(cd_scene *s) {
 void cd_scene_clear(cd_scene *s) {
   cd_shape *sh = s->sh;
   double *pts = s->pts;
-  int cap = s->cap, cappts = s->cappts;
+  cd_label *lab = s->lab;
+  int cap = s->cap, cappts = s->cappts, caplab = s->caplab;
   memset(s, 0, sizeof *s);
   s->sh = sh;
   s->pts = pts;
+  s->lab = lab;
   s->cap = cap;
   s->cappts = cappts;
+  s->caplab = caplab;
 }
 
 /* Appends a shape; NULL (and s->oom) if out of memory. */
@@ -514,7 +518,15 @@ void cd_scene_add_path(cd_scene *s, const double *xyz, int n, int stride, const 
       break;
     }
   }
-  if (s->nlab < (int)(sizeof s->lab / sizeof s->lab[0])) {
+  if (s->nlab == s->caplab) {
+    const int cap = s->caplab ? 2 * s->caplab : 16;
+    cd_label *more = realloc(s->lab, sizeof *more * (size_t)cap);
+    if (more)
+      s->lab = more, s->caplab = cap;
+    else
+      s->oom = 1;
+  }
+  if (s->nlab < s->caplab) {
     cd_label *l = &s->lab[s->nlab++];
     memcpy(l->world, b, sizeof l->world);
     snprintf(l->text, sizeof l->text, "%s", name);

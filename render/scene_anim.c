@@ -28,7 +28,7 @@ static int pose_at_time(cd_anim *a, double t, double (*B)[12], double *pts, cd_p
   while (i + 1 < res->n && res->t[i + 1] <= t) i++;
   a->hint = i;
   *sample = i;
-  double q[6 + CD_MAX_LINKS];
+  double *q = a->q;
   const int nf = res->nfull;
   const double *q0 = res->q + (size_t)i * nf;
   if (i + 1 >= res->n || t <= res->t[i])
@@ -73,6 +73,12 @@ int cd_anim_init(cd_anim *a, cd_scene *scratch, const cd_run_view *v, const cd_a
   const cd_result *res = v->res;
   const cd_spec *sp = v->spec;
   if (res->n < 1 || !v->point) return -1;
+  a->B0 = malloc(sizeof *a->B0 * (size_t)sp->nlink);
+  a->B = malloc(sizeof *a->B * (size_t)sp->nlink);
+  a->pts = malloc(sizeof *a->pts * (size_t)(3 * sp->npoint + 1));
+  a->q = malloc(sizeof *a->q * (size_t)res->nfull);
+  a->F = calloc((size_t)(3 * sp->nsde + 1), sizeof *a->F);
+  if (!a->B0 || !a->B || !a->pts || !a->q || !a->F) return -3;
   int rc =
       cd_scene_run_camera(scratch, &a->v, o->width, o->height, o->f, o->u, &a->cam, &a->ground);
   if (rc) return rc;
@@ -87,7 +93,7 @@ int cd_anim_init(cd_anim *a, cd_scene *scratch, const cd_run_view *v, const cd_a
   if (o->trail && res->npoint > 0) {
     a->trail = malloc(sizeof(double) * 3 * (size_t)res->npoint * (size_t)res->n);
     if (!a->trail) return -3;
-    double B[CD_MAX_LINKS][12];
+    double(*B)[12] = a->B;
     for (int i = 0; i < res->n; i++) {
       cd_pose p;
       double *pts = a->trail + (size_t)i * 3 * res->npoint;
@@ -97,7 +103,7 @@ int cd_anim_init(cd_anim *a, cd_scene *scratch, const cd_run_view *v, const cd_a
     }
   }
   if (o->forces && res->nsde > 0 && res->sde && sp->support == CD_SUPPORT_FLEXIBLE) {
-    double F[3 * CD_MAX_SDES] = {0}, sum = 0;
+    double *F = a->F, sum = 0;
     forces_at(a, 0, a->t0, F);
     for (int k = 0; k < res->nsde; k++)
       sum += sqrt(F[3 * k] * F[3 * k] + F[3 * k + 1] * F[3 * k + 1] + F[3 * k + 2] * F[3 * k + 2]);
@@ -110,7 +116,13 @@ int cd_anim_init(cd_anim *a, cd_scene *scratch, const cd_run_view *v, const cd_a
 
 void cd_anim_free(cd_anim *a) {
   free(a->trail);
-  a->trail = NULL;
+  free(a->B0);
+  free(a->B);
+  free(a->pts);
+  free(a->q);
+  free(a->F);
+  a->trail = a->pts = a->q = a->F = NULL;
+  a->B0 = a->B = NULL;
 }
 
 /* Adds the arrow of force F (N) at point r, arrow_scale m per N. */
@@ -129,7 +141,7 @@ static void add_arrow(cd_scene *s, const cd_anim *a, const double r[3], const do
 int cd_anim_frame(cd_anim *a, cd_scene *s, double t) {
   const cd_result *res = a->v.res;
   const cd_spec *sp = a->v.spec;
-  double B[CD_MAX_LINKS][12], pts[CD_MAX_POINTS * 3];
+  double(*B)[12] = a->B, *pts = a->pts;
   cd_pose p;
   int i;
   cd_scene_clear(s);
@@ -142,7 +154,7 @@ int cd_anim_frame(cd_anim *a, cd_scene *s, double t) {
   }
   double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
   if (a->arrow_scale > 0) {
-    double F[3 * CD_MAX_SDES] = {0};
+    double *F = a->F;
     forces_at(a, i, t, F);
     int first = s->nsh;
     for (int k = 0; k < res->nsde && k < sp->nsde; k++) {

@@ -42,7 +42,14 @@ static int pose_of(const cd_mode_view *v, const double *q, double (*B)[12], doub
 /* Largest displacement of a link origin or tracked point between poses a
  * and b. */
 static double max_move(const cd_mode_view *v, const double *a, const double *b) {
-  double Ba[CD_MAX_LINKS][12], Bb[CD_MAX_LINKS][12], pa[3], pb[3], big = 0;
+  double pa[3], pb[3], big = 0;
+  double(*Ba)[12] = malloc(sizeof *Ba * (size_t)v->spec->nlink);
+  double(*Bb)[12] = malloc(sizeof *Bb * (size_t)v->spec->nlink);
+  if (!Ba || !Bb) {
+    free(Ba);
+    free(Bb);
+    return NAN;
+  }
   v->frames(v->ctx, a, Ba);
   v->frames(v->ctx, b, Bb);
   for (int k = 0; k < v->spec->nlink; k++) {
@@ -55,6 +62,8 @@ static double max_move(const cd_mode_view *v, const double *a, const double *b) 
     v->point(v->ctx, b, k, pb);
     big = fmax(big, sqrt(pow(pa[0] - pb[0], 2) + pow(pa[1] - pb[1], 2) + pow(pa[2] - pb[2], 2)));
   }
+  free(Ba);
+  free(Bb);
   return big;
 }
 
@@ -67,11 +76,17 @@ int cd_scene_build_mode(cd_scene *s, const cd_mode_view *v, const double *qeq, c
                                    1.0, 0, scale_out);
 }
 
-/* Scene of mode k at a phase of its oscillation; see render_int.h. */
-int cd_scene_build_mode_phase(cd_scene *s, const cd_mode_view *v, const double *qeq,
-                              const double *shape, double freq_hz, int k, int w, int h,
-                              const double f[3], const double u[3], const char *view_name,
-                              double phase, int clip, double *scale_out) {
+/* Room for the frames of a pose and at the start, its points and two
+ * full poses. */
+typedef struct {
+  double (*B)[12], (*B0)[12], *pts, *q0, *qd;
+} mode_room;
+
+/* cd_scene_build_mode_phase with room for the poses. */
+static int mode_phase(cd_scene *s, const cd_mode_view *v, const double *qeq, const double *shape,
+                      double freq_hz, int k, int w, int h, const double f[3], const double u[3],
+                      const char *view_name, double phase, int clip, double *scale_out,
+                      const mode_room *room) {
   const cd_spec *sp = v->spec;
   const int nfull = v->nfull;
   if (sp->nlink < 1 || nfull != 6 + sp->nlink - 1) return -3;
@@ -83,8 +98,8 @@ int cd_scene_build_mode_phase(cd_scene *s, const cd_mode_view *v, const double *
   }
   if (big == 0 || !isfinite(freq_hz)) return -3;
 
-  double B[CD_MAX_LINKS][12], B0[CD_MAX_LINKS][12], pts[CD_MAX_POINTS * 3];
-  double q0[6 + CD_MAX_LINKS], qd[6 + CD_MAX_LINKS];
+  double(*B)[12] = room->B, (*B0)[12] = room->B0, *pts = room->pts, *q0 = room->q0,
+                   *qd = room->qd;
   memcpy(q0, qeq, sizeof(double) * (size_t)nfull);
   memcpy(q0, sp->base_q0, sizeof(double) * 6); /* pads where the base stood unloaded */
   v->frames(v->ctx, q0, B0);
@@ -160,4 +175,26 @@ int cd_scene_build_mode_phase(cd_scene *s, const cd_mode_view *v, const double *
            clip ? phase * scale : scale, view_name);
   snprintf(s->corner, sizeof s->corner, "largest entry: %.40s", v->coord_name(v->ctx, dom));
   return s->oom ? -3 : 0;
+}
+
+/* Scene of mode k at a phase of its oscillation; see render_int.h. */
+int cd_scene_build_mode_phase(cd_scene *s, const cd_mode_view *v, const double *qeq,
+                              const double *shape, double freq_hz, int k, int w, int h,
+                              const double f[3], const double u[3], const char *view_name,
+                              double phase, int clip, double *scale_out) {
+  const cd_spec *sp = v->spec;
+  const size_t nl = (size_t)(sp->nlink > 0 ? sp->nlink : 1), nf = (size_t)(v->nfull > 6 ? v->nfull : 6);
+  mode_room r = {malloc(sizeof *r.B * nl), malloc(sizeof *r.B0 * nl),
+                 malloc(sizeof *r.pts * (size_t)(3 * sp->npoint + 1)), malloc(sizeof *r.q0 * nf),
+                 malloc(sizeof *r.qd * nf)};
+  int rc = r.B && r.B0 && r.pts && r.q0 && r.qd
+               ? mode_phase(s, v, qeq, shape, freq_hz, k, w, h, f, u, view_name, phase, clip,
+                            scale_out, &r)
+               : -3;
+  free(r.B);
+  free(r.B0);
+  free(r.pts);
+  free(r.q0);
+  free(r.qd);
+  return rc;
 }

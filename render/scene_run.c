@@ -31,10 +31,12 @@ int cd_run_pose(const cd_run_view *v, const double *q, const double *sample_pts,
   const cd_spec *sp = v->spec;
   const double *pp = sample_pts;
   if (exaggerated(v) || !sample_pts) {
-    double qe[6 + CD_MAX_LINKS];
+    double *qe = malloc(sizeof(double) * (size_t)v->res->nfull);
+    if (!qe) return 0;
     cd_run_exaggerate(sp, exaggerated(v) ? v->exaggerate : 1, q, v->res->nfull, qe);
     v->frames(v->ctx, qe, B);
     for (int k = 0; k < v->res->npoint && v->point; k++) v->point(v->ctx, qe, k, pts + 3 * k);
+    free(qe);
     pp = pts;
   } else {
     v->frames(v->ctx, q, B);
@@ -59,13 +61,30 @@ static int pose_at(const cd_run_view *v, int i, double (*B)[12], double *pts, co
                      v->res->points + (size_t)i * 3 * v->res->npoint, B, pts, B0, alpha, p);
 }
 
-/* Camera of a run's 3D pictures and its ground, see render_int.h. */
-int cd_scene_run_camera(cd_scene *s, const cd_run_view *v, int w, int h, const double f[3],
-                        const double u[3], cd_camera *cam, cd_shape *ground) {
+/* Room for the frames of a pose and at the start and for its points. */
+typedef struct {
+  double (*B)[12], (*B0)[12], *pts;
+} pose_room;
+
+static int room_new(pose_room *r, const cd_spec *sp) {
+  r->B = malloc(sizeof *r->B * (size_t)sp->nlink);
+  r->B0 = malloc(sizeof *r->B0 * (size_t)sp->nlink);
+  r->pts = malloc(sizeof *r->pts * (size_t)(3 * sp->npoint + 1));
+  return r->B && r->B0 && r->pts ? 0 : -1;
+}
+
+static void room_free(pose_room *r) {
+  free(r->B);
+  free(r->B0);
+  free(r->pts);
+}
+
+/* cd_scene_run_camera with room for the poses. */
+static int run_camera(cd_scene *s, const cd_run_view *v, int w, int h, const double f[3],
+                      const double u[3], cd_camera *cam, cd_shape *ground, const pose_room *room) {
   const cd_spec *sp = v->spec;
   const cd_result *res = v->res;
-  if (res->n < 1 || sp->nlink < 1 || res->nfull < 6 + sp->nlink - 1) return -1;
-  double B[CD_MAX_LINKS][12], B0[CD_MAX_LINKS][12], pts[CD_MAX_POINTS * 3];
+  double(*B)[12] = room->B, (*B0)[12] = room->B0, *pts = room->pts;
   cd_run_base0(v, B0);
 
   /* bounds of the whole motion: the crane at evenly spread samples and
@@ -123,13 +142,32 @@ int cd_scene_run_camera(cd_scene *s, const cd_run_view *v, int w, int h, const d
   return 0;
 }
 
+/* Camera of a run's 3D pictures and its ground, see render_int.h. */
+int cd_scene_run_camera(cd_scene *s, const cd_run_view *v, int w, int h, const double f[3],
+                        const double u[3], cd_camera *cam, cd_shape *ground) {
+  const cd_spec *sp = v->spec;
+  const cd_result *res = v->res;
+  if (res->n < 1 || sp->nlink < 1 || res->nfull < 6 + sp->nlink - 1) return -1;
+  pose_room room;
+  int rc = room_new(&room, sp) ? -3 : run_camera(s, v, w, h, f, u, cam, ground, &room);
+  room_free(&room);
+  return rc;
+}
+
 /* Frames at the base's initial (unloaded) pose, where the pads stand. */
 void cd_run_base0(const cd_run_view *v, double (*B0)[12]) {
-  double q0[6 + CD_MAX_LINKS];
+  double *q0 = malloc(sizeof(double) * (size_t)v->res->nfull);
+  if (!q0) { /* nothing finite: the picture fails */
+    for (int p = 0; p < v->spec->nlink; p++)
+      for (int j = 0; j < 12; j++) B0[p][j] = NAN;
+    return;
+  }
   memcpy(q0, v->res->q, sizeof(double) * (size_t)v->res->nfull);
   memcpy(q0, v->spec->base_q0, sizeof(double) * 6);
   v->frames(v->ctx, q0, B0);
+  free(q0);
 }
+
 
 /* Appends a copy of shape h (the ground) to s. */
 void cd_scene_push_copy(cd_scene *s, const cd_shape *h) {
@@ -161,7 +199,12 @@ int cd_scene_build_run(cd_scene *s, const cd_run_view *v, const char *name, int 
   if (rc) return rc;
   const cd_spec *sp = v->spec;
   const cd_result *res = v->res;
-  double B[CD_MAX_LINKS][12], B0[CD_MAX_LINKS][12], pts[CD_MAX_POINTS * 3];
+  pose_room room;
+  if (room_new(&room, sp)) {
+    room_free(&room);
+    return -3;
+  }
+  double(*B)[12] = room.B, (*B0)[12] = room.B0, *pts = room.pts;
   cd_run_base0(v, B0);
   cd_pose p;
   double t0 = res->t[0], t1 = res->t[res->n - 1];
@@ -199,6 +242,7 @@ int cd_scene_build_run(cd_scene *s, const cd_run_view *v, const char *name, int 
              t1, t0);
     break;
   }
+  room_free(&room);
   if (!ok) return -3;
   cd_scene_push_copy(s, &ground);
   s->cam = cam;

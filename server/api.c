@@ -61,7 +61,7 @@ static enum MHD_Result example(cd_req *rq) {
 /* Parses the body as a spec. 0 ok; else the status (400 or 422) with errs
  * filled, or 500. */
 static int parse_body(cd_req *rq, cd_spec *spec, cd_model **m, cd_errors *errs) {
-  cd_spec_limits lim = {rq->srv->cfg.max_steps};
+  cd_spec_limits lim = {rq->srv->cfg.max_steps, rq->srv->cfg.max_links};
   const char *b = rq->body ? rq->body : "";
   cd_status st = cd_spec_parse(b, rq->len, &lim, spec, errs);
   if (st == CD_EJSON) return 400;

@@ -25,6 +25,7 @@ typedef struct {
   int queue;               /* pending jobs beyond the running ones */
   size_t max_body;         /* bytes of a request body */
   double max_steps;        /* integration steps per run, 0 = no limit */
+  int max_links;           /* chain links of a spec (the run's matrices grow as links^2) */
   double max_wall;         /* s of wall time per run, 0 = no limit */
   int store;               /* results kept (least recently used out) */
   const char *static_dir;  /* page and assets; NULL = none */

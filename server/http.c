@@ -22,6 +22,7 @@ void cd_server_config_defaults(cd_server_config *c) {
   c->queue = 64;
   c->max_body = 1 << 20;
   c->max_steps = 1e6;
+  c->max_links = 1000;
   c->max_wall = 60;
   c->store = 64;
   c->static_dir = "static";

@@ -30,6 +30,8 @@ static int flags(cd_server_config *c, flag *f) {
       {"queue", "N", F_INT, &c->queue, 1, 1e6, "jobs that may wait for a worker; beyond: 503"},
       {"max-body", "BYTES", F_SIZE, &c->max_body, 1, 1e10, "request body limit; beyond: 413"},
       {"max-steps", "N", F_DBL, &c->max_steps, 1, 1e12, "integration steps per run; beyond: 422"},
+      {"max-links", "N", F_INT, &c->max_links, 1, 1e6,
+       "chain links of a crane (memory grows as their square); beyond: 422"},
       {"max-wall", "S", F_DBL, &c->max_wall, 0.001, 1e6,
        "seconds of wall time per job (run, result, pictures, report); beyond: 422"},
       {"store", "N", F_INT, &c->store, 1, 1e6,

@@ -147,13 +147,14 @@ static void video_job(void *arg, cd_renderer **r, const int size[2]) {
   } else if (*r && v->mode == RUN_VIDEO) {
     rc = cd_render_video(*r, s->model, &s->res, &o, &out, &len);
   } else if (*r) {
-    double full[CD_MAX_COORDS + 6], freq = 0;
+    double *full = malloc(sizeof(double) * (size_t)cd_model_nfull(s->model)), freq = 0;
     const double *shapes = NULL;
     const int *coord = NULL;
     int nfree = 0;
-    if (cd_api_modes_kept(s, &nfree, &freq, v->mode, &shapes, &coord) == 0 &&
+    if (full && cd_api_modes_kept(s, &nfree, &freq, v->mode, &shapes, &coord) == 0 &&
         cd_render_mode_shape_full(s->model, nfree, shapes, coord, v->mode, full) == 0)
       rc = cd_render_mode_video(*r, s->model, s->res.q, full, freq, v->mode, &o, &out, &len);
+    free(full);
   }
   pthread_mutex_lock(&s->mu);
   if (rc == 0 && out) {

@@ -15,17 +15,17 @@ typedef struct {
   int ended; /* (mu) the job has run */
   cd_status status;
   char message[256];
-  int nfree;
-  double freq[CD_MAX_COORDS];
-  double shapes[CD_MAX_COORDS * CD_MAX_COORDS];
-  int coord[CD_MAX_COORDS];
-  cd_png png[CD_MAX_COORDS]; /* (mu) picture of each mode */
+  cd_mode_set ms; /* sized from the model */
+  cd_png *png;    /* (nq) (mu) picture of each mode */
+  int npng;
 } modes_cache;
 
 /* Frees the cache (the entry's ext). */
 static void modes_free(void *p) {
   modes_cache *mc = p;
-  for (int k = 0; k < CD_MAX_COORDS; k++) free(mc->png[k].buf);
+  for (int k = 0; k < mc->npng; k++) free(mc->png[k].buf);
+  free(mc->png);
+  cd_mode_set_free(&mc->ms);
   free(mc);
 }
 
@@ -44,13 +44,11 @@ static void modes_job(void *arg, cd_renderer **r, const int size[2]) {
   cd_data *d = cd_data_new(a->s->model);
   cd_failure fail;
   memset(&fail, 0, sizeof fail);
-  int n = 0;
-  cd_status st =
-      d ? cd_modes(a->s->model, d, &n, mc->freq, mc->shapes, mc->coord, &fail) : CD_ENOMEM;
+  cd_status st = d ? cd_modes_into(a->s->model, d, &mc->ms, &fail) : CD_ENOMEM;
   cd_data_free(d);
   pthread_mutex_lock(&a->s->mu);
   mc->status = st;
-  mc->nfree = st == CD_OK ? n : 0;
+  if (st != CD_OK) mc->ms.nfree = 0;
   snprintf(mc->message, sizeof mc->message, "%s", d ? fail.message : "out of memory");
   mc->ended = 1;
   pthread_mutex_unlock(&a->s->mu);
@@ -89,7 +87,13 @@ static modes_cache *modes_or_wait(cd_req *rq, enum MHD_Result *ret) {
     return NULL;
   }
   mc = calloc(1, sizeof *mc);
-  if (!mc) {
+  if (mc && cd_mode_set_alloc(s->model, &mc->ms) == 0) {
+    mc->npng = cd_model_ncoord(s->model);
+    mc->png = calloc((size_t)(mc->npng > 0 ? mc->npng : 1), sizeof *mc->png);
+  }
+  if (!mc || !mc->png) {
+    if (mc) modes_free(mc);
+    mc = NULL;
     pthread_mutex_unlock(&s->mu);
     *ret = cd_http_problem(rq, 500, "out-of-memory", "Out of memory", NULL, NULL, NULL);
     return NULL;
@@ -134,20 +138,20 @@ enum MHD_Result cd_api_modes(cd_req *rq) {
   if (!mc) return ret;
   if (mc->status != CD_OK) return modes_failed(rq, mc);
   cd_sim *s = rq->sim;
-  const int n = mc->nfree;
+  const int n = mc->ms.nfree;
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "id", s->id);
   cJSON_AddStringToObject(o, "spec_hash", s->spec.hash_hex);
   cJSON_AddStringToObject(o, "linearised_at", "initial static equilibrium, drives locked");
-  cJSON_AddItemToObject(o, "frequencies_hz", cJSON_CreateDoubleArray(mc->freq, n));
+  cJSON_AddItemToObject(o, "frequencies_hz", cJSON_CreateDoubleArray(mc->ms.freq_hz, n));
   cJSON *a = cJSON_AddArrayToObject(o, "modes");
   for (int k = 0; k < n; k++) {
     cJSON *e = cJSON_CreateObject();
-    cJSON_AddNumberToObject(e, "frequency_hz", mc->freq[k]);
+    cJSON_AddNumberToObject(e, "frequency_hz", mc->ms.freq_hz[k]);
     cJSON *sh = cJSON_AddObjectToObject(e, "shape");
     for (int i = 0; i < n; i++)
-      cJSON_AddNumberToObject(sh, cd_model_coord_name(s->model, mc->coord[i]),
-                              mc->shapes[n * i + k]);
+      cJSON_AddNumberToObject(sh, cd_model_coord_name(s->model, mc->ms.coord[i]),
+                              mc->ms.shapes[n * i + k]);
     char url[192];
     snprintf(url, sizeof url, API "/simulations/%s/modes/%d.png", s->id, k + 1);
     cJSON_AddStringToObject(e, "picture", url);
@@ -163,14 +167,16 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
   modes_cache *mc = s->ext;
   const double t0 = cd_clock_s();
   if (!*r) *r = cd_render_new();
-  double full[CD_MAX_COORDS + 6];
+  double *full = malloc(sizeof(double) * (size_t)cd_model_nfull(s->model)); /* this job's */
   unsigned char *png = NULL;
   size_t len = 0;
   int rc = -3;
   cd_render_opts o = {size[0], size[1], NULL};
-  if (*r && cd_sim_need_result(s, 0) == 0 &&
-      cd_render_mode_shape_full(s->model, mc->nfree, mc->shapes, mc->coord, a->k, full) == 0)
-    rc = cd_render_mode_png(*r, s->model, s->res.q, full, mc->freq[a->k], a->k, &o, &png, &len);
+  if (*r && full && cd_sim_need_result(s, 0) == 0 &&
+      cd_render_mode_shape_full(s->model, mc->ms.nfree, mc->ms.shapes, mc->ms.coord, a->k, full) == 0)
+    rc = cd_render_mode_png(*r, s->model, s->res.q, full, mc->ms.freq_hz[a->k], a->k, &o, &png,
+                            &len);
+  free(full);
   pthread_mutex_lock(&s->mu);
   cd_png *g = &mc->png[a->k];
   if (rc == 0 && png) {
@@ -206,7 +212,7 @@ int cd_api_modes_wait(cd_req *rq, int *nfree, enum MHD_Result *ret) {
     *ret = modes_failed(rq, mc);
     return 0;
   }
-  *nfree = mc->nfree;
+  *nfree = mc->ms.nfree;
   return 1;
 }
 
@@ -215,13 +221,13 @@ int cd_api_modes_kept(cd_sim *s, int *nfree, double *freq, int k, const double *
                       const int **coord) {
   pthread_mutex_lock(&s->mu);
   modes_cache *mc = s->ext;
-  int ok = mc && mc->ended && mc->status == CD_OK && k >= 0 && k < mc->nfree;
+  int ok = mc && mc->ended && mc->status == CD_OK && k >= 0 && k < mc->ms.nfree;
   pthread_mutex_unlock(&s->mu);
   if (!ok) return -1;
-  *nfree = mc->nfree;
-  *freq = mc->freq[k];
-  *shapes = mc->shapes;
-  *coord = mc->coord;
+  *nfree = mc->ms.nfree;
+  *freq = mc->ms.freq_hz[k];
+  *shapes = mc->ms.shapes;
+  *coord = mc->ms.coord;
   return 0;
 }
 

@@ -31,22 +31,22 @@ static void report_free(void *p) {
 
 /* Report of one run, with its natural frequencies (computed here). */
 static int run_report(cd_renderer *r, cd_sim *t, int html, unsigned char **out, size_t *len) {
-  int nfree = 0, coord[CD_MAX_COORDS];
-  double freq[CD_MAX_COORDS], shapes[CD_MAX_COORDS * CD_MAX_COORDS];
+  cd_mode_set ms;
   cd_failure fail;
   memset(&fail, 0, sizeof fail);
-  if (cd_sim_need_result(t, 0) != 0) return -3;
+  if (cd_sim_need_result(t, 0) != 0 || cd_mode_set_alloc(t->model, &ms) != 0) return -3;
   cd_data *d = cd_data_new(t->model);
-  cd_report_modes md = {.status = d ? cd_modes(t->model, d, &nfree, freq, shapes, coord, &fail)
-                                    : CD_ENOMEM};
+  cd_report_modes md = {.status = d ? cd_modes_into(t->model, d, &ms, &fail) : CD_ENOMEM};
   cd_data_free(d);
-  md.nfree = nfree;
-  md.freq_hz = freq;
-  md.shapes = shapes;
-  md.coord = coord;
+  md.nfree = ms.nfree;
+  md.freq_hz = ms.freq_hz;
+  md.shapes = ms.shapes;
+  md.coord = ms.coord;
   md.message = fail.message;
-  return html ? cd_report_html(r, t->model, &t->res, &md, NULL, out, len)
-              : cd_report_pdf(r, t->model, &t->res, &md, NULL, out, len);
+  const int rc = html ? cd_report_html(r, t->model, &t->res, &md, NULL, out, len)
+                      : cd_report_pdf(r, t->model, &t->res, &md, NULL, out, len);
+  cd_mode_set_free(&ms);
+  return rc;
 }
 
 /* Report of a study run. */
@@ -117,7 +117,7 @@ static cd_sim *target_of(cd_req *rq, enum MHD_Result *ret) {
     free(text);
   } else {
     /* a spec: malformed JSON and broken rules answered as for simulations */
-    cd_spec_limits lim = {srv->cfg.max_steps};
+    cd_spec_limits lim = {srv->cfg.max_steps, srv->cfg.max_links};
     cd_spec spec;
     cd_errors errs;
     cd_errors_init(&errs);

@@ -97,10 +97,15 @@ enum MHD_Result cd_http_parse_problem(cd_req *rq, int code, const cd_errors *err
   if (code == 422) {
     /* a rule about a limit names this server's limit */
     char lim[64] = "";
-    int about_limit = 0;
-    for (int i = 0; i < errs->n; i++) about_limit |= strstr(errs->e[i].rule, "limit") != NULL;
-    if (about_limit && rq->srv->cfg.max_steps > 0)
+    int about_steps = 0, about_links = 0;
+    for (int i = 0; i < errs->n; i++) {
+      about_steps |= strstr(errs->e[i].rule, "more than the limit") != NULL;
+      about_links |= strstr(errs->e[i].rule, "links besides the base") != NULL;
+    }
+    if (about_steps && rq->srv->cfg.max_steps > 0)
       snprintf(lim, sizeof lim, " (this server's limit: --max-steps %.0f)", rq->srv->cfg.max_steps);
+    else if (about_links && rq->srv->cfg.max_links > 0)
+      snprintf(lim, sizeof lim, " (this server's limit: --max-links %d)", rq->srv->cfg.max_links);
     snprintf(d, sizeof d, "the %s breaks %d rule%s%s", what, errs->n, errs->n == 1 ? "" : "s", lim);
     int study = !strcmp(what, "study");
     return cd_http_problem(rq, 422, study ? "invalid-study" : "invalid-spec",

@@ -565,6 +565,7 @@ cd_sim *cd_study_submit(cd_req *rq, const char *json, size_t len, enum MHD_Resul
   ps->text[len] = 0;
   ps->len = len;
   ps->lim.max_steps = rq->srv->cfg.max_steps;
+  ps->lim.max_links = rq->srv->cfg.max_links;
   ps->status = CD_EJSON;
   cd_errors_init(&ps->errs);
   e->kind = CD_ENTRY_STUDY_PARSE;

@@ -7,6 +7,17 @@
 #include <math.h>
 #include <stdio.h>
 
+/* Room on the stack for the arrays of the tests' own cranes (at most 65
+ * links, 16 SDEs, 64 points and loads). The engine has no such bound: the
+ * tests of long chains and of many parts size theirs from the model. */
+enum {
+  T_MAX_LINKS = 128,
+  T_MAX_COORDS = 6 + T_MAX_LINKS,
+  T_MAX_SDES = 16,
+  T_MAX_POINTS = 64,
+  T_MAX_LOADS = 64
+};
+
 typedef void (*cd_test_fn)(void);
 void cd_test_register(const char *name, const char *file, cd_test_fn fn);
 void cd_test_fail(const char *file, int line, const char *fmt, ...)

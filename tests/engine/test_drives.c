@@ -115,8 +115,7 @@ TEST(drives_table_tabulated_equals_direct) {
 
 TEST(drives_jump_list) {
   cd_spec s;
-  cd_spec_defaults(&s);
-  s.nlink = 3;
+  CHECK(cd_spec_defaults(&s) == 0 && cd_spec_resize(&s, 3, 0, 0, 0) == 0);
   s.link[1].driven = 1;
   s.link[1].drive = (cd_profile){
       .kind = CD_PROFILE_TRAPEZOID, .from = 0, .to = 1, .t0 = 0, .t1 = 10, .ramp = 0.25};
@@ -132,4 +131,6 @@ TEST(drives_jump_list) {
   CHECK(n == 4);
   for (int i = 0; i < n && i < 4; i++) CHECK_NEAR(j[i], want[i], 0);
   free(j);
+  s.link[2].drive.kt = s.link[2].drive.kacc = NULL; /* the test's own */
+  cd_spec_free(&s);
 }

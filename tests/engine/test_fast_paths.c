@@ -93,7 +93,7 @@ TEST(kin_factored_frames_match_plain_products) {
     unsigned seed = 7;
     double err = 0;
     for (int trial = 0; trial < 20; trial++) {
-      double qf[CD_MAX_COORDS], B[CD_MAX_LINKS][12], P[CD_MAX_LINKS][16];
+      double qf[T_MAX_COORDS], B[T_MAX_LINKS][12], P[T_MAX_LINKS][16];
       random_pose(m, &seed, qf);
       cd_model_frames(m, qf, B);
       frames_plain(m, qf, P);
@@ -112,7 +112,7 @@ TEST(kin_factored_frames_match_plain_products) {
 static void frames_at(const cd_model *m, const double *q, const double *qd, const double *qdd,
                       double t, double (*B)[12]) {
   const int nq = cd_model_ncoord(m), nf = cd_model_nfull(m), nb = nf - nq;
-  double qt[CD_MAX_COORDS], qf[CD_MAX_COORDS];
+  double qt[T_MAX_COORDS], qf[T_MAX_COORDS];
   for (int i = 0; i < nq; i++) qt[i] = q[i] + t * qd[i] + 0.5 * t * t * qdd[i];
   for (int i = 0; i < nb; i++) qf[i] = cd_model_spec(m)->base_q0[i];
   memcpy(qf + nb, qt, sizeof(double) * nq);
@@ -128,19 +128,18 @@ TEST(kin_factored_rates_match_finite_differences) {
     unsigned seed = 11;
     double e1 = 0, e2 = 0;
     for (int trial = 0; trial < 10; trial++) {
-      double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
+      double q[T_MAX_COORDS], qd[T_MAX_COORDS], qdd[T_MAX_COORDS];
       random_pose(m, &seed, q);
       for (int i = 0; i < nq; i++) {
         qd[i] = (double)rand_r(&seed) / RAND_MAX - 0.5;
         qdd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
       }
-      cd_kin k;
-      cd_kin_init(&k);
+      TU_KIN(k, m);
       cd_kin_motion(m, q, qd, qdd, 0, &k);
       /* h = 1e-4 s: central differences err by h^2 |B'''| ~ 1e-8 and by
        * rounding 1e-16 |B| / h^2 ~ 1e-7 for B'' */
       const double h = 1e-4;
-      double Bp[CD_MAX_LINKS][12], Bm[CD_MAX_LINKS][12], B0[CD_MAX_LINKS][12];
+      double Bp[T_MAX_LINKS][12], Bm[T_MAX_LINKS][12], B0[T_MAX_LINKS][12];
       frames_at(m, q, qd, qdd, h, Bp);
       frames_at(m, q, qd, qdd, -h, Bm);
       frames_at(m, q, qd, qdd, 0, B0);
@@ -173,17 +172,16 @@ TEST(dyn_general_alpha_path_matches_quarter_path) {
   unsigned seed = 5;
   double et = 0, ea = 0, st = 0, sa = 0;
   for (int trial = 0; trial < 10; trial++) {
-    double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
+    double q[T_MAX_COORDS], qd[T_MAX_COORDS], qdd[T_MAX_COORDS];
     random_pose(ref, &seed, q);
     for (int i = 0; i < nq; i++) {
       qd[i] = (double)rand_r(&seed) / RAND_MAX - 0.5;
       qdd[i] = (double)rand_r(&seed) / RAND_MAX - 0.5;
     }
-    double t1[CD_MAX_COORDS] = {0}, t2[CD_MAX_COORDS] = {0};
-    double A1[CD_MAX_COORDS * CD_MAX_COORDS], A2[CD_MAX_COORDS * CD_MAX_COORDS];
-    cd_kin k1, k2;
-    cd_kin_init(&k1);
-    cd_kin_init(&k2);
+    double t1[T_MAX_COORDS] = {0}, t2[T_MAX_COORDS] = {0};
+    double A1[T_MAX_COORDS * T_MAX_COORDS], A2[T_MAX_COORDS * T_MAX_COORDS];
+    TU_KIN(k1, ref);
+    TU_KIN(k2, gen);
     cd_kin_motion(ref, q, qd, qdd, 1, &k1);
     cd_kin_motion(gen, q, qd, qdd, 1, &k2);
     cd_dyn_forces(ref, &k1, t1);
@@ -256,17 +254,16 @@ TEST(dyn_recursive_matches_kinetic_energy_trace) {
     const int nq = cd_model_ncoord(m);
     double et = 0, st = 0;
     for (int trial = 0; trial < 10; trial++) {
-      double qf[CD_MAX_COORDS] = {0}, q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS];
+      double qf[T_MAX_COORDS] = {0}, q[T_MAX_COORDS], qd[T_MAX_COORDS], qdd[T_MAX_COORDS];
       random_pose(m, &seed, qf);
       for (int i = 0; i < nq; i++) {
         q[i] = qf[m->rigid ? i + 6 : i];
         qd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
         qdd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
       }
-      double t1[CD_MAX_COORDS] = {0}, t2[CD_MAX_COORDS] = {0};
-      cd_kin k1, k2;
-      cd_kin_init(&k1);
-      cd_kin_init(&k2);
+      double t1[T_MAX_COORDS] = {0}, t2[T_MAX_COORDS] = {0};
+      TU_KIN(k1, m);
+      TU_KIN(k2, m);
       cd_kin_motion(m, q, qd, qdd, 1, &k1);
       cd_dyn_forces(m, &k1, t1);
       cd_dyn_recursive(m, q, qd, qdd, &k2, t2);

@@ -14,7 +14,7 @@
  * sum over links i >= p of m_i g dz_ci/dq (revolute: (u x (r_ci - o))_z,
  * prismatic: u_z, u the joint axis, o the joint origin). */
 static double gravity_moment(const cd_model *m, const double *q, int p, double *IO) {
-  double B[CD_MAX_LINKS][12];
+  double B[T_MAX_LINKS][12];
   pu_frames(m, q, B);
   const double u[3] = {B[p][F(0, 2)], B[p][F(1, 2)], B[p][F(2, 2)]};
   const double o[3] = {B[p][F(0, 3)], B[p][F(1, 3)], B[p][F(2, 3)]};
@@ -60,7 +60,7 @@ static void luffing(double T, double *dev, double *scale, double *IOmax, int *nd
   *IOmax = 0;
   for (int k = 0; k < r.ndrive; k++) dev[k] = scale[k] = 0;
   for (int j = 0; j < r.n; j++) {
-    double q[CD_MAX_COORDS], IO;
+    double q[T_MAX_COORDS], IO;
     pu_from_full(m, r.q + (size_t)j * r.nfull, q);
     for (int k = 0; k < r.ndrive; k++) {
       const double Mg = gravity_moment(m, q, r.drive_link[k], &IO);
@@ -77,7 +77,7 @@ static void luffing(double T, double *dev, double *scale, double *IOmax, int *nd
 
 TEST(physics_quasi_static_drive) {
   static const char *const name[4] = {"column", "boom", "arm", "telescope"};
-  double dev[2][CD_MAX_LINKS], sc[2][CD_MAX_LINKS], IO[2];
+  double dev[2][T_MAX_LINKS], sc[2][T_MAX_LINKS], IO[2];
   int nd = 0;
   const double T[2] = {40, 80};
   double D[2][101 * 4];

@@ -42,7 +42,7 @@ static cd_model *free_crane(double dt, const char *initial) {
 
 /* Mechanical energy T + V of sample j of r (independent evaluation). */
 static double mech_energy(const cd_model *m, const cd_result *r, int j) {
-  double q[CD_MAX_COORDS], qd[CD_MAX_COORDS];
+  double q[T_MAX_COORDS], qd[T_MAX_COORDS];
   pu_from_full(m, r->q + (size_t)j * r->nfull, q);
   pu_from_full(m, r->qd + (size_t)j * r->nfull, qd);
   return pu_kinetic_H(m, q, qd) + pu_gravity(m, q) + pu_springs(m, q);
@@ -78,7 +78,7 @@ TEST(physics_energy_conservation_free_undamped) {
   cd_data *d = cd_data_new(me);
   cd_result r;
   CHECK(cd_simulate(me, d, &r, NULL) == CD_OK);
-  double q[CD_MAX_COORDS];
+  double q[T_MAX_COORDS];
   pu_from_full(me, r.q, q);
   const double Veq = pu_gravity(me, q) + pu_springs(me, q);
   cd_result_free(&r);
@@ -140,7 +140,7 @@ static void balance(double dt, double *own, double *eng, double *Wmax, double *D
   const double jumps[3] = {2.5, 7.5, 10};
   *own = *eng = *Wmax = 0;
   for (int j = 0; j < r.n; j++) {
-    double q[CD_MAX_COORDS], qd[CD_MAX_COORDS];
+    double q[T_MAX_COORDS], qd[T_MAX_COORDS];
     pu_from_full(m, r.q + (size_t)j * r.nfull, q);
     pu_from_full(m, r.qd + (size_t)j * r.nfull, qd);
     double pw = 0;

@@ -36,14 +36,14 @@ static void cross(const double *a, const double *b, double *c) {
 
 TEST(physics_equilibrium_forces_and_moments) {
   cJSON *root = pu_ref_json();
-  double qf[CD_MAX_COORDS], f[CD_MAX_SDES * 3], q[CD_MAX_COORDS];
+  double qf[T_MAX_COORDS], f[T_MAX_SDES * 3], q[T_MAX_COORDS];
   cd_model *m = equilibrium(root, qf, f);
   cJSON_Delete(root);
   if (!m) return;
   const cd_spec *s = cd_model_spec(m);
   pu_from_full(m, qf, q);
   const double W = pu_total_mass(m) * s->gravity;
-  double B[CD_MAX_LINKS][12], F[3] = {0}, Mo[3] = {0}, L = 0, fdev = 0;
+  double B[T_MAX_LINKS][12], F[3] = {0}, Mo[3] = {0}, L = 0, fdev = 0;
   pu_frames(m, q, B);
   for (int k = 0; k < s->nsde; k++)
     for (int a = 0; a < 3; a++) {
@@ -93,7 +93,7 @@ TEST(physics_equilibrium_forces_and_moments) {
   unsigned long long rs = 12345;
   double kmin = INFINITY;
   for (int dir = 0; dir < m->nfree + 10; dir++) {
-    double u[CD_MAX_COORDS] = {0}, qp[CD_MAX_COORDS], qm[CD_MAX_COORDS], nrm = 0;
+    double u[T_MAX_COORDS] = {0}, qp[T_MAX_COORDS], qm[T_MAX_COORDS], nrm = 0;
     if (dir < m->nfree)
       u[m->free_q[dir]] = 1;
     else
@@ -129,7 +129,7 @@ static void pose_diff(const cd_model *m, const double *a, const double *b, doubl
 
 TEST(physics_equilibrium_stable_branch) {
   cJSON *root = pu_ref_json();
-  double q0[CD_MAX_COORDS];
+  double q0[T_MAX_COORDS];
   cd_model *m0 = equilibrium(root, q0, NULL);
   cJSON_Delete(root);
   if (!m0) return;
@@ -139,13 +139,13 @@ TEST(physics_equilibrium_stable_branch) {
   for (int k = 0; k < 3; k++) {
     root = pu_ref_json();
     pu_set_num(cJSON_GetObjectItem(pu_link(root, "hanger"), "initial"), "q", start[k]);
-    double q[CD_MAX_COORDS], dp, da;
+    double q[T_MAX_COORDS], dp, da;
     cd_model *m = equilibrium(root, q, NULL);
     cJSON_Delete(root);
     if (!m) continue;
     pose_diff(m, q, q0, &dp, &da);
     /* the hanging grab: its centre of mass below the hanger's joint */
-    double qg[CD_MAX_COORDS], B[CD_MAX_LINKS][12], rc[3], mg;
+    double qg[T_MAX_COORDS], B[T_MAX_LINKS][12], rc[3], mg;
     pu_from_full(m, q, qg);
     pu_frames(m, qg, B);
     pu_link_com_world(m, qg, 6, rc, &mg);
@@ -166,7 +166,7 @@ TEST(physics_equilibrium_stable_branch) {
    * own potential (second differences as in the test above) */
   root = pu_ref_json();
   pu_set_num(cJSON_GetObjectItem(pu_link(root, "grab"), "initial"), "q", 180);
-  double q[CD_MAX_COORDS], qg[CD_MAX_COORDS];
+  double q[T_MAX_COORDS], qg[T_MAX_COORDS];
   cd_model *m = equilibrium(root, q, NULL);
   cJSON_Delete(root);
   if (m) {
@@ -196,7 +196,7 @@ TEST(physics_equilibrium_stable_branch) {
 TEST(physics_equilibrium_neutral_direction) {
   /* the load on the grab's axis (P1): the grab's turn is neutral; the
    * other coordinates do not depend on it */
-  double qa[CD_MAX_COORDS], qb[CD_MAX_COORDS];
+  double qa[T_MAX_COORDS], qb[T_MAX_COORDS];
   const double given[2] = {0, 37};
   cd_model *m[2] = {0};
   for (int k = 0; k < 2; k++) {

@@ -88,7 +88,7 @@ static double lagrange_force(const cd_model *m, int parts, const double *q, cons
    * over S DT, one over DQ) errs by ~1e-12 T / 1e-3 ~ 1e-5 N for T ~ 1e4 J */
   const double DT = 1e-3, DQ = 1e-3, S = 1;
   static const double w[5] = {1, -8, 0, 8, -1};
-  double qs[CD_MAX_COORDS], vs[CD_MAX_COORDS];
+  double qs[T_MAX_COORDS], vs[T_MAX_COORDS];
   double ddt = 0, dq = 0;
   for (int k = 0; k < 5; k++) {
     if (k == 2) continue;
@@ -122,8 +122,7 @@ static double lagrange_force(const cd_model *m, int parts, const double *q, cons
 /* Engine's tau at (q, q', q''): inertia (+ gravity + supports for ALL). */
 static void engine_force(const cd_model *m, int parts, const double *q, const double *qd,
                          const double *qdd, double *tau) {
-  cd_kin k;
-  cd_kin_init(&k);
+  TU_KIN(k, m);
   memset(tau, 0, sizeof(double) * m->nq);
   cd_kin_motion(m, q, qd, qdd, parts == ALL, &k);
   cd_dyn_forces(m, &k, tau);
@@ -147,8 +146,8 @@ TEST(physics_lagrange_equations_of_motion) {
     unsigned long long rs = 0x9e3779b97f4a7c15ULL + v;
     double worst[3] = {0}; /* all, inertia, velocity terms: relative */
     for (int trial = 0; trial < 3; trial++) {
-      double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS], zero[CD_MAX_COORDS] = {0};
-      double te[CD_MAX_COORDS], tl[CD_MAX_COORDS], sc, d;
+      double q[T_MAX_COORDS], qd[T_MAX_COORDS], qdd[T_MAX_COORDS], zero[T_MAX_COORDS] = {0};
+      double te[T_MAX_COORDS], tl[T_MAX_COORDS], sc, d;
       random_state(m, &rs, q, qd, qdd);
       /* the whole equation: scale ~1e5..1e6 N, N m (gravity moments); the
        * differences are good to ~1e-5 N, 1e-10 of it (steps above); 1e-8
@@ -182,7 +181,7 @@ TEST(physics_lagrange_equations_of_motion) {
 /* Cholesky pivots of a symmetric n x n matrix (own code); returns the
  * smallest pivot divided by the largest diagonal entry (<= 0: not PD). */
 static double min_pivot_ratio(const double *A, int n) {
-  double L[CD_MAX_COORDS * CD_MAX_COORDS], dmax = 0, pmin = INFINITY;
+  double L[T_MAX_COORDS * T_MAX_COORDS], dmax = 0, pmin = INFINITY;
   memcpy(L, A, sizeof(double) * n * n);
   for (int i = 0; i < n; i++) dmax = fmax(dmax, A[n * i + i]);
   for (int j = 0; j < n; j++) {
@@ -210,11 +209,10 @@ TEST(physics_mass_matrix_spd_and_hessian) {
     unsigned long long rs = 0x2545f4914f6cdd1dULL + v;
     double worst = 0, worst_sym = 0, worst_cl = 0, piv = INFINITY;
     for (int trial = 0; trial < 5; trial++) {
-      double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS], v2[CD_MAX_COORDS];
-      double A[CD_MAX_COORDS * CD_MAX_COORDS], amax = 0, d = 0, asym = 0;
+      double q[T_MAX_COORDS], qd[T_MAX_COORDS], qdd[T_MAX_COORDS], v2[T_MAX_COORDS];
+      double A[T_MAX_COORDS * T_MAX_COORDS], amax = 0, d = 0, asym = 0;
       random_state(m, &rs, q, qd, qdd);
-      cd_kin k;
-      cd_kin_init(&k);
+      TU_KIN(k, m);
       cd_kin_motion(m, q, qd, qdd, 0, &k);
       cd_dyn_mass(m, &k, A);
       for (int i = 0; i < n * n; i++) amax = fmax(amax, fabs(A[i]));

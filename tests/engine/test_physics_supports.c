@@ -69,14 +69,14 @@ TEST(physics_base_frequencies) {
   analytic(w2);
   const double zc = (MB * ZB + MC * ZC) / (MB + MC);
   /* equilibrium state (t = 0 of the run) */
-  double qe[CD_MAX_COORDS];
+  double qe[T_MAX_COORDS];
   pu_from_full(m, r.q, qe);
   cd_result_free(&r);
 
   /* eigenproblem at the equilibrium, drives locked: three zeros (x, y,
    * psi) and the three modes; K by central differences (1e-10 relative) */
-  double K[CD_MAX_COORDS * CD_MAX_COORDS], M[CD_MAX_COORDS * CD_MAX_COORDS];
-  double w[CD_MAX_COORDS], V[CD_MAX_COORDS * CD_MAX_COORDS];
+  double K[T_MAX_COORDS * T_MAX_COORDS], M[T_MAX_COORDS * T_MAX_COORDS];
+  double w[T_MAX_COORDS], V[T_MAX_COORDS * T_MAX_COORDS];
   cd_equilibrium_matrices(m, d, qe, K, M);
   CHECK(m->nfree == 6);
   CHECK(cd_gen_eig(K, M, m->nfree, w, V, d->eig) == 0);
@@ -90,7 +90,7 @@ TEST(physics_base_frequencies) {
    * theta; the base's x, y rates cancel the com's drift (w x z_com) */
   const double vz = 0.01, vphi = 0.01, vth = 0.01, h = 1e-3;
   memcpy(d->q, qe, sizeof(double) * m->nq);
-  memset(d->qd, 0, sizeof d->qd);
+  memset(d->qd, 0, sizeof(double) * m->nq);
   d->qd[2] = vz, d->qd[5] = vphi, d->qd[4] = vth;
   d->qd[1] = vphi * zc, d->qd[0] = -vth * zc;
   d->t = 0;

@@ -99,14 +99,14 @@ void pu_from_full(const cd_model *m, const double *qf, double *q) {
 
 /* Frames at generalised q into a caller's kin. */
 static void frames(const cd_model *m, const double *q, cd_kin *k) {
-  double qf[CD_MAX_COORDS];
+  double *qf = k->qf;
   cd_model_full_pose(m, q, qf);
   cd_kin_init(k); /* no cached sines: every evaluation from scratch */
   cd_kin_frames(m, qf, k);
 }
 
 void pu_frames(const cd_model *m, const double *q, double (*B)[12]) {
-  cd_kin k;
+  TU_KIN(k, m);
   frames(m, q, &k);
   memcpy(B, k.B, sizeof(double) * 12 * m->nlink);
 }
@@ -164,8 +164,8 @@ static void apply(const double *B, const double *c, double *r) {
 static void frames_rate(const cd_model *m, const double *q, const double *qd, cd_kin *k,
                         double (*Bd)[12]) {
   static const double w[5] = {1, -8, 0, 8, -1};
-  double qs[CD_MAX_COORDS];
-  cd_kin ks;
+  double qs[T_MAX_COORDS];
+  TU_KIN(ks, m);
   memset(Bd, 0, sizeof(double) * 12 * m->nlink);
   for (int j = 0; j < 5; j++) {
     if (j == 2) continue;
@@ -178,9 +178,9 @@ static void frames_rate(const cd_model *m, const double *q, const double *qd, cd
 }
 
 double pu_kinetic_H(const cd_model *m, const double *q, const double *qd) {
-  body b[CD_MAX_LINKS + CD_MAX_LOADS];
+  body b[T_MAX_LINKS + T_MAX_LOADS];
   const int nb = bodies(m, b);
-  double H[CD_MAX_LINKS][16];
+  double H[T_MAX_LINKS][16];
   memset(H, 0, sizeof H);
   for (int i = 0; i < nb; i++) {
     /* H = [J m c; m c^T m], J = int r r^T dm = m c c^T + tr(I)/2 E - I */
@@ -194,8 +194,8 @@ double pu_kinetic_H(const cd_model *m, const double *q, const double *qd) {
     }
     h[15] += b[i].mass;
   }
-  cd_kin k;
-  double Bd[CD_MAX_LINKS][12];
+  TU_KIN(k, m);
+  double Bd[T_MAX_LINKS][12];
   frames_rate(m, q, qd, &k, Bd);
   double T = 0;
   for (int p = 0; p < m->nlink; p++)
@@ -206,10 +206,10 @@ double pu_kinetic_H(const cd_model *m, const double *q, const double *qd) {
 }
 
 double pu_kinetic_classic(const cd_model *m, const double *q, const double *qd) {
-  body b[CD_MAX_LINKS + CD_MAX_LOADS];
+  body b[T_MAX_LINKS + T_MAX_LOADS];
   const int nb = bodies(m, b);
-  cd_kin k;
-  double Bd[CD_MAX_LINKS][12];
+  TU_KIN(k, m);
+  double Bd[T_MAX_LINKS][12];
   frames_rate(m, q, qd, &k, Bd);
   double T = 0;
   for (int i = 0; i < nb; i++) {
@@ -233,9 +233,9 @@ double pu_kinetic_classic(const cd_model *m, const double *q, const double *qd) 
 }
 
 double pu_gravity(const cd_model *m, const double *q) {
-  body b[CD_MAX_LINKS + CD_MAX_LOADS];
+  body b[T_MAX_LINKS + T_MAX_LOADS];
   const int nb = bodies(m, b);
-  cd_kin k;
+  TU_KIN(k, m);
   frames(m, q, &k);
   double V = 0;
   for (int i = 0; i < nb; i++) {
@@ -247,7 +247,7 @@ double pu_gravity(const cd_model *m, const double *q) {
 }
 
 double pu_total_mass(const cd_model *m) {
-  body b[CD_MAX_LINKS + CD_MAX_LOADS];
+  body b[T_MAX_LINKS + T_MAX_LOADS];
   const int nb = bodies(m, b);
   double M = 0;
   for (int i = 0; i < nb; i++) M += b[i].mass;
@@ -255,9 +255,9 @@ double pu_total_mass(const cd_model *m) {
 }
 
 void pu_link_com_world(const cd_model *m, const double *q, int p, double r[3], double *mass) {
-  body b[CD_MAX_LINKS + CD_MAX_LOADS];
+  body b[T_MAX_LINKS + T_MAX_LOADS];
   const int nb = bodies(m, b);
-  cd_kin k;
+  TU_KIN(k, m);
   frames(m, q, &k);
   double mt = 0, s[3] = {0};
   for (int i = 0; i < nb; i++) {
@@ -273,10 +273,9 @@ void pu_link_com_world(const cd_model *m, const double *q, int p, double r[3], d
 
 /* Base frame at the spec's initial base pose. */
 static void initial_base(const cd_model *m, double *B0) {
-  double qf[CD_MAX_COORDS] = {0};
+  double qf[T_MAX_COORDS] = {0};
   memcpy(qf, cd_model_spec(m)->base_q0, 6 * sizeof(double));
-  cd_kin k;
-  cd_kin_init(&k);
+  TU_KIN(k, m);
   cd_kin_frames(m, qf, &k);
   memcpy(B0, k.B[0], 12 * sizeof(double));
 }
@@ -285,7 +284,7 @@ double pu_sde_deformation(const cd_model *m, const double *q, int k, int a) {
   const cd_spec *s = cd_model_spec(m);
   if (m->rigid) return 0;
   double B0[12], p[3], r[3], r0[3];
-  cd_kin kq;
+  TU_KIN(kq, m);
   initial_base(m, B0);
   frames(m, q, &kq);
   for (int i = 0; i < 3; i++) p[i] = s->sde[k].at[i] + s->sde[k].e[a].point[i];
@@ -299,7 +298,7 @@ double pu_springs(const cd_model *m, const double *q) {
   double V = 0;
   if (!m->rigid) {
     double B0[12];
-    cd_kin k;
+    TU_KIN(k, m);
     initial_base(m, B0);
     frames(m, q, &k);
     for (int e = 0; e < s->nsde; e++)
@@ -326,8 +325,8 @@ double pu_dissipation(const cd_model *m, const double *q, const double *qd) {
   double D = 0;
   if (!m->rigid) {
     /* d' = e_a . (R' p + r_o'), with the base frame's rate */
-    cd_kin k;
-    double Bd[CD_MAX_LINKS][12];
+    TU_KIN(k, m);
+    double Bd[T_MAX_LINKS][12];
     frames_rate(m, q, qd, &k, Bd);
     for (int e = 0; e < s->nsde; e++)
       for (int a = 0; a < 3; a++) {

@@ -8,6 +8,7 @@
 #include <cJSON.h>
 
 #include "model.h"
+#include "util.h"
 
 #define PU_DEG (M_PI / 180)
 

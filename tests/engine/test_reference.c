@@ -90,7 +90,7 @@ TEST(reference_natural_frequencies) {
   cd_data *d = cd_data_new(m);
   const double want[8] = {0.24600, 0.36584, 0.83137, 0.86556, 1.14431, 1.16261, 2.01516, 3.34632};
   int n = 0;
-  double f[CD_MAX_COORDS];
+  double f[T_MAX_COORDS];
   cd_failure fail = {0};
   CHECK(cd_modes(m, d, &n, f, NULL, NULL, &fail) == CD_OK);
   CHECK(n == 8);

@@ -149,11 +149,12 @@ static const char *MINIMAL =
 
 TEST(spec_defaults) {
   cd_spec d;
-  cd_spec_defaults(&d);
+  CHECK(cd_spec_defaults(&d) == 0);
   CHECK(d.gravity == 9.81 && d.support == CD_SUPPORT_FLEXIBLE && d.angles == CD_ANGLES_LARGE &&
         d.initial_state == CD_INIT_EQUILIBRIUM && d.method == CD_METHOD_NEWMARK && d.beta == 0.25 &&
         d.gamma == 0.5 && d.tol == 1e-10 && d.max_iter == 50 && d.nlink == 1 &&
         !strcmp(d.link[0].name, "base") && d.base_q0[3] == 0);
+  cd_spec_free(&d);
   char txt[1024];
   snprintf(txt, sizeof txt, MINIMAL, "");
   cd_spec s;
@@ -382,7 +383,7 @@ static const bad_case BAD[] = {
     {"links/4/spring", "{\"c\": -1}", "links[4].spring.c", "must be >= 0", 1},
     {"links/2/name", "\"column\"", "links[2].name", "name \"column\" used twice", 1},
     {"links/0/name", "\"x\"", "links[0].name", "\"x\" is reserved", 1},
-    {"links/0/name", "\"bad,name\"", "links[0].name", "must be 1 to 47 characters", 1},
+    {"links/0/name", "\"bad,name\"", "links[0].name", "must be at least 1 character", 1},
     {"links/0/name", "\" column\"", "links[0].name", "no space at either end", 1},
     {"links/0/name", "\"arm\xc3\"", "links[0].name", "must be valid UTF-8", 1},
     {"links/0/name", "\"\xed\xa0\x80x\"", "links[0].name", "must be valid UTF-8", 1},
@@ -540,7 +541,7 @@ TEST(spec_too_many_errors_capped) {
 }
 
 TEST(spec_step_limit_from_caller) {
-  cd_spec_limits lim = {1000};
+  cd_spec_limits lim = {1000, 0};
   cd_spec s;
   cd_errors err;
   /* reference: 12 s / 1 ms = 12000 steps */
@@ -772,56 +773,71 @@ TEST(spec_random_byte_edits_never_crash) {
 }
 
 TEST(spec_count_limits) {
+  /* no count is limited by the engine: 200 more links, 40 SDEs, 300 points
+   * and 300 loads, names of 300 bytes; only the caller's max_links limits */
   cJSON *root = cJSON_Parse(cd_reference_spec_json());
   cJSON *links = cJSON_GetObjectItem(root, "links");
   cJSON *sdes = cJSON_GetObjectItem(cJSON_GetObjectItem(root, "base"), "sdes");
   cJSON *points = cJSON_GetObjectItem(root, "points");
-  /* 6 + (CD_MAX_LINKS - 6) = CD_MAX_LINKS chain links (one too many), 17
-   * SDEs, 65 points */
-  for (int i = 0; i < CD_MAX_LINKS - 6; i++) {
+  cJSON *loads = cJSON_GetObjectItem(root, "loads");
+  char longname[301];
+  memset(longname, 'n', 300);
+  longname[300] = 0;
+  for (int i = 0; i < 200; i++) {
     cJSON *l = cJSON_Duplicate(cJSON_GetArrayItem(links, 5), 1);
     char name[24];
     snprintf(name, sizeof name, "extra%d", i);
-    cJSON_ReplaceItemInObject(l, "name", cJSON_CreateString(name));
+    cJSON_ReplaceItemInObject(l, "name", cJSON_CreateString(i == 199 ? longname : name));
     cJSON_AddItemToArray(links, l);
   }
-  for (int i = 0; i < 13; i++) {
+  for (int i = 0; i < 36; i++) {
     cJSON *e = cJSON_Duplicate(cJSON_GetArrayItem(sdes, 0), 1);
     cJSON_DeleteItemFromObject(e, "name");
     cJSON_AddItemToArray(sdes, e);
   }
-  for (int i = 0; i < 60; i++) {
+  for (int i = 0; i < 295; i++) {
     cJSON *p = cJSON_Duplicate(cJSON_GetArrayItem(points, 0), 1);
     char name[24];
     snprintf(name, sizeof name, "Q%d", i);
     cJSON_ReplaceItemInObject(p, "name", cJSON_CreateString(name));
     cJSON_AddItemToArray(points, p);
   }
+  const int nload0 = cJSON_GetArraySize(loads);
+  for (int i = nload0; i < 300; i++) {
+    cJSON *l = cJSON_Duplicate(cJSON_GetArrayItem(loads, 0), 1);
+    cJSON_DeleteItemFromObject(l, "name");
+    cJSON_ReplaceItemInObject(l, "mass", cJSON_CreateNumber(1));
+    cJSON_AddItemToArray(loads, l);
+  }
   char *txt = cJSON_PrintUnformatted(root);
   cd_spec s;
   cd_errors err;
-  CHECK(parse(txt, &s, &err, NULL) == CD_ESPEC);
-  char most[64];
-  snprintf(most, sizeof most, "at most %d links", CD_MAX_LINKS - 1);
-  CHECK(find_error(&err, "links", most) >= 0);
-  CHECK(find_error(&err, "base.sdes", "at most 16 SDEs") >= 0);
-  CHECK(find_error(&err, "points", "at most 64 points") >= 0);
-  /* the unnamed SDE copies are named E5, E6, ... by position: no clash */
-  CHECK(err.n == 3);
-  if (err.n != 3) dump(&err);
-  cd_errors_free(&err);
-  /* exactly at the limits: accepted */
-  cJSON_DeleteItemFromArray(links, CD_MAX_LINKS - 1);
-  cJSON_DeleteItemFromArray(sdes, 16);
-  cJSON_DeleteItemFromArray(points, 64);
-  cJSON_free(txt);
-  txt = cJSON_PrintUnformatted(root);
   cd_status st = parse(txt, &s, &err, NULL);
   CHECK(st == CD_OK);
-  if (st != CD_OK)
+  if (st != CD_OK) {
     dump(&err);
-  else
-    CHECK(s.nlink == CD_MAX_LINKS && s.nsde == CD_MAX_SDES && s.npoint == CD_MAX_POINTS);
+  } else {
+    CHECK(s.nlink == 207 && s.nsde == 40 && s.npoint == 300 && s.nload == 300);
+    CHECK(!strcmp(s.link[206].name, longname) && !strcmp(s.sde[39].name, "E40") &&
+          !strcmp(s.load[299].name, "load300"));
+    /* the deep copy keeps it all */
+    cd_spec c;
+    CHECK(cd_spec_copy(&c, &s) == 0);
+    CHECK(c.nlink == 207 && !strcmp(c.link[206].name, longname) && c.link[206].name != s.link[206].name &&
+          !strcmp(c.point[299].name, "Q294"));
+    cd_spec_free(&c);
+    cd_spec_free(&s);
+  }
+  cd_errors_free(&err);
+  /* the caller's limit: the rule names it, nothing else is reported */
+  cd_spec_limits lim = {0, 100};
+  CHECK(parse(txt, &s, &err, &lim) == CD_ESPEC);
+  CHECK(find_error(&err, "links", "at most 100 links besides the base") >= 0);
+  CHECK(err.n == 1);
+  if (err.n != 1) dump(&err);
+  cd_errors_free(&err);
+  lim.max_links = 206;
+  CHECK(parse(txt, &s, &err, &lim) == CD_OK);
   cd_spec_free(&s);
   cd_errors_free(&err);
   cJSON_free(txt);

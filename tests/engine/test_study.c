@@ -288,7 +288,7 @@ TEST(study_bounded_runs_equal_whole_runs) {
   CHECK(it[0].m && it[0].r->n == res[0].n);
   for (int i = 1; i < 8; i++) CHECK(!it[i].m && it[i].r && it[i].r->n == 0 && it[i].summary_json);
   for (int i = 0; i < 6; i++) {
-    double per[CD_MAX_POINTS];
+    double per[T_MAX_POINTS];
     const double dev = cd_result_deviation(&res[i], &res[6 + st.v[i].twin], per);
     CHECK(it[i].deviation_json && it[i].deviation == dev);
     for (int k = 0; k < res[i].npoint; k++) CHECK(it[i].deviation_point[k] == per[k]);

@@ -5,6 +5,14 @@
 #include "cranedyn.h"
 #include "model.h"
 
+#include <stdlib.h>
+
+/* A kinematic state named name sized for model m on the stack, freed when
+ * it goes out of scope. */
+#define TU_KIN(name, m)                                                                            \
+  __attribute__((cleanup(cd_kin_free))) cd_kin name;                                               \
+  if (cd_kin_alloc((m), &name) != 0) abort()
+
 /* Reads a whole file (NUL-terminated, malloc'd) or NULL. */
 char *tu_read_file(const char *path, size_t *len);
 /* Parses JSON text into a model (asserting success). */

@@ -42,8 +42,7 @@ SEMANTIC = [
     ("must be valid UTF-8", "text encoding, below the JSON data model a schema sees"),
     ("must be finite", "1e999 reads as infinity; JSON Schema numbers have no finiteness keyword"),
     ("duplicate key", "a JSON object with a key twice: the data model a schema sees has one"),
-    ("longer than", "a byte length: the schema's maxLength counts characters (differs for non-ASCII)"),
-    ("must be 1 to 47 characters", "the same byte count, for non-ASCII names"),
+    ("links besides the base", "the number of links against a limit the caller sets (a server setting)"),
     ("malformed JSON", "a lone surrogate escape (\\ud800): RFC 8259 leaves it undefined; cJSON refuses it, Python's reader takes it"),
     ("too many errors", "the cap on the error list, not a rule of the spec"),
 ]

@@ -36,7 +36,8 @@ static void simulate_all(void) {
     if (fx_reference_spec(&s)) continue;
     if (k == 1) {
       s.support = CD_SUPPORT_RIGID;
-      snprintf(s.name, sizeof s.name, "Grab crane on rigid supports (reference)");
+      free(s.name);
+      s.name = strdup("Grab crane on rigid supports (reference)");
     }
     runs[k].m = cd_model_new(&s, NULL);
     cd_spec_free(&s);

@@ -92,7 +92,8 @@ TEST(chart_known_curve_at_mapped_pixels) {
   snprintf(f.p[0].ylabel, sizeof f.p[0].ylabel, "y [m]");
   f.p[0].count = 1;
   /* no label: no legend, whose red sample line would share columns */
-  f.s[0] = (cd_series){x, y, N, 1, 1, 1.0, {0.9, 0.0, 0.0}, 0, ""};
+  cd_series one = {x, y, N, 1, 1, 1.0, {0.9, 0.0, 0.0}, 0, ""};
+  f.s = &one;
   f.ns = 1;
   int W = 900, H = 600;
   cairo_surface_t *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, H);
@@ -159,6 +160,7 @@ TEST(chart_colours_match_the_3d_paths) {
   }
   CHECK(k == sp->npoint);
   cd_scene_free(&s);
+  cd_figure_free(&f);
 }
 
 TEST(chart_names_codes_and_vector_formats) {
@@ -235,4 +237,5 @@ TEST(chart_compare_runs) {
         CD_RENDER_EUNKNOWN);
   CHECK(cd_render_compare_png(NULL, models, results, labels, 9, "z", NULL, &png, &len) ==
         CD_RENDER_EUNKNOWN);
+  cd_figure_free(&f);
 }

@@ -86,7 +86,7 @@ static void quat_matrix(const double q[4], double R[9]) {
 static void check_frames(const glb_doc *d, const cd_model *m, const cd_result *res,
                          const double *qs, const int idx[3], const char *what) {
   const cd_spec *sp = cd_model_spec(m);
-  double B[CD_MAX_LINKS][12];
+  double B[T_MAX_LINKS][12];
   double worst_t = 0, worst_r = 0;
   for (int k = 0; k < sp->nlink; k++) {
     int node = node_named(d, k == 0 ? "base" : sp->link[k].name), in = -1;

@@ -48,8 +48,8 @@ TEST(mode_shape_maps_onto_the_full_pose) {
   const fx_run *runs[2] = {flex, rigid};
   for (int v = 0; v < 2; v++) {
     const cd_model *m = runs[v]->m;
-    int n = 0, coord[CD_MAX_COORDS];
-    double f[CD_MAX_COORDS], sh[CD_MAX_COORDS * CD_MAX_COORDS], full[6 + CD_MAX_LINKS];
+    int n = 0, coord[T_MAX_COORDS];
+    double f[T_MAX_COORDS], sh[T_MAX_COORDS * T_MAX_COORDS], full[6 + T_MAX_LINKS];
     CHECK(modes_of(m, &n, f, sh, coord) == 0);
     const int nfull = cd_model_nfull(m), off = nfull - cd_model_ncoord(m);
     CHECK(off == (v == 0 ? 0 : 6)); /* a rigid base keeps its 6 slots */
@@ -76,8 +76,8 @@ TEST(mode_scene_scales_to_a_visible_amplitude) {
   if (!run) return;
   const cd_model *m = run->m;
   const cd_spec *sp = cd_model_spec(m);
-  int n = 0, coord[CD_MAX_COORDS];
-  double f[CD_MAX_COORDS], sh[CD_MAX_COORDS * CD_MAX_COORDS], full[6 + CD_MAX_LINKS];
+  int n = 0, coord[T_MAX_COORDS];
+  double f[T_MAX_COORDS], sh[T_MAX_COORDS * T_MAX_COORDS], full[6 + T_MAX_LINKS];
   CHECK(modes_of(m, &n, f, sh, coord) == 0);
   cd_mode_view v = {sp, cd_model_nfull(m), frames_cb, point_cb, name_cb, m};
   cd_scene s;
@@ -97,7 +97,7 @@ TEST(mode_scene_scales_to_a_visible_amplitude) {
     CHECK(ghost > 0 && solid > 0 && ghost == solid); /* the same crane twice */
     /* the deformed crane moves by a visible share of its size: more than
      * 1% and less than the 12% aimed at plus the non-linear part (x2) */
-    double q[6 + CD_MAX_LINKS], B0[CD_MAX_LINKS][12], B1[CD_MAX_LINKS][12], big = 0;
+    double q[6 + T_MAX_LINKS], B0[T_MAX_LINKS][12], B1[T_MAX_LINKS][12], big = 0;
     for (int i = 0; i < v.nfull; i++) q[i] = run->res.q[i] + scale * full[i];
     cd_model_frames(m, run->res.q, B0);
     cd_model_frames(m, q, B1);
@@ -118,7 +118,7 @@ TEST(mode_scene_scales_to_a_visible_amplitude) {
     CHECK_MSG(big > 0.01 * size && big < 0.24 * size, "mode %d moves %g of %g", k + 1, big, size);
     CHECK(strstr(s.title, "Mode") && strstr(s.title, "Hz"));
   }
-  double zero[6 + CD_MAX_LINKS] = {0}, bad[6 + CD_MAX_LINKS];
+  double zero[6 + T_MAX_LINKS] = {0}, bad[6 + T_MAX_LINKS];
   CHECK(cd_scene_build_mode(&s, &v, run->res.q, zero, f[0], 0, 640, 480, "iso", NULL) == -3);
   memcpy(bad, run->res.q, sizeof(double) * (size_t)v.nfull);
   bad[7] = NAN;
@@ -133,8 +133,8 @@ TEST(mode_png_decodes_and_modes_differ) {
   cd_renderer *r = cd_render_new();
   CHECK(r != NULL);
   if (!r) return;
-  int n = 0, coord[CD_MAX_COORDS];
-  double f[CD_MAX_COORDS], sh[CD_MAX_COORDS * CD_MAX_COORDS], full[6 + CD_MAX_LINKS];
+  int n = 0, coord[T_MAX_COORDS];
+  double f[T_MAX_COORDS], sh[T_MAX_COORDS * T_MAX_COORDS], full[6 + T_MAX_LINKS];
   CHECK(modes_of(run->m, &n, f, sh, coord) == 0);
   unsigned char *png[2] = {NULL, NULL};
   size_t len[2] = {0, 0};

@@ -120,7 +120,7 @@ static void expect_part(const shot *s, const double p[3], int want, const char *
  * in the picture s. */
 static void check_crane(const shot *s, const fx_run *run, int i, const char *view) {
   const cd_spec *sp = cd_model_spec(run->m);
-  double F[CD_MAX_LINKS][12], p[3];
+  double F[T_MAX_LINKS][12], p[3];
   fx_frames(sp, run->res.q + (size_t)i * run->res.nfull, F);
   char what[96];
   /* column: half way up between the base origin and its own origin */
@@ -166,7 +166,7 @@ TEST(scene_parts_where_the_model_puts_them) {
     /* the arm joint's pin is drawn dark at the arm origin (side view
      * looks along its axis) */
     if (v == 0) {
-      double F[CD_MAX_LINKS][12];
+      double F[T_MAX_LINKS][12];
       fx_frames(cd_model_spec(run->m), run->res.q, F);
       double o[3] = {F[3][3], F[3][7], F[3][11]};
       const unsigned char *px = pixel(&s, o);
@@ -215,7 +215,7 @@ TEST(scene_initial_and_final_differ_where_the_crane_moved) {
   /* the camera frames the whole motion, so it is the same in both */
   CHECK(memcmp(&a.scene.cam, &b.scene.cam, sizeof a.scene.cam) == 0);
   const cd_spec *sp = cd_model_spec(run->m);
-  double F0[CD_MAX_LINKS][12], F1[CD_MAX_LINKS][12], p[3];
+  double F0[T_MAX_LINKS][12], F1[T_MAX_LINKS][12], p[3];
   fx_frames(sp, run->res.q, F0);
   fx_frames(sp, run->res.q + (size_t)(run->res.n - 1) * run->res.nfull, F1);
   /* where the boom was at t = 0 there is no boom at t_end */

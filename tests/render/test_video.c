@@ -406,7 +406,7 @@ TEST(video_exaggeration_draws_a_known_base_tilt_k_times_larger) {
   if (f_small && f_exag && f_large && f_zero) {
     dump_rgb("video-exaggerated.png", f_exag, 640, 480);
     /* the column's axis (z of link 1) as the side view sees it (right +x, up +z) */
-    double B[CD_MAX_LINKS][12], want[2];
+    double B[T_MAX_LINKS][12], want[2];
     for (int j = 0; j < 2; j++) {
       cd_model_frames(run->m, (j ? &large : &small)->q, B);
       want[j] = atan2(B[1][2], B[1][10]);
@@ -463,8 +463,8 @@ TEST(video_webm_is_vp9_and_mode_clips_loop) {
   /* the lowest mode: 50 frames of one period, the first and the frame
    * half a period later mirror each other about the equilibrium */
   cd_data *d = cd_data_new(run->m);
-  int nfree = 0, coord[CD_MAX_COORDS];
-  double freq[CD_MAX_COORDS], shapes[CD_MAX_COORDS * CD_MAX_COORDS], full[CD_MAX_COORDS + 6];
+  int nfree = 0, coord[T_MAX_COORDS];
+  double freq[T_MAX_COORDS], shapes[T_MAX_COORDS * T_MAX_COORDS], full[T_MAX_COORDS + 6];
   cd_failure fail = {0};
   CHECK(d && cd_modes(run->m, d, &nfree, freq, shapes, coord, &fail) == CD_OK);
   cd_data_free(d);
