@@ -4,6 +4,7 @@
 #include "sha256.h"
 #include "spec_read.h"
 #include "test.h"
+#include "util.h"
 
 #include <cJSON.h>
 #include <math.h>
@@ -775,41 +776,12 @@ TEST(spec_random_byte_edits_never_crash) {
 TEST(spec_count_limits) {
   /* no count is limited by the engine: 200 more links, 40 SDEs, 300 points
    * and 300 loads, names of 300 bytes; only the caller's max_links limits */
-  cJSON *root = cJSON_Parse(cd_reference_spec_json());
-  cJSON *links = cJSON_GetObjectItem(root, "links");
-  cJSON *sdes = cJSON_GetObjectItem(cJSON_GetObjectItem(root, "base"), "sdes");
-  cJSON *points = cJSON_GetObjectItem(root, "points");
-  cJSON *loads = cJSON_GetObjectItem(root, "loads");
   char longname[301];
   memset(longname, 'n', 300);
   longname[300] = 0;
-  for (int i = 0; i < 200; i++) {
-    cJSON *l = cJSON_Duplicate(cJSON_GetArrayItem(links, 5), 1);
-    char name[24];
-    snprintf(name, sizeof name, "extra%d", i);
-    cJSON_ReplaceItemInObject(l, "name", cJSON_CreateString(i == 199 ? longname : name));
-    cJSON_AddItemToArray(links, l);
-  }
-  for (int i = 0; i < 36; i++) {
-    cJSON *e = cJSON_Duplicate(cJSON_GetArrayItem(sdes, 0), 1);
-    cJSON_DeleteItemFromObject(e, "name");
-    cJSON_AddItemToArray(sdes, e);
-  }
-  for (int i = 0; i < 295; i++) {
-    cJSON *p = cJSON_Duplicate(cJSON_GetArrayItem(points, 0), 1);
-    char name[24];
-    snprintf(name, sizeof name, "Q%d", i);
-    cJSON_ReplaceItemInObject(p, "name", cJSON_CreateString(name));
-    cJSON_AddItemToArray(points, p);
-  }
-  const int nload0 = cJSON_GetArraySize(loads);
-  for (int i = nload0; i < 300; i++) {
-    cJSON *l = cJSON_Duplicate(cJSON_GetArrayItem(loads, 0), 1);
-    cJSON_DeleteItemFromObject(l, "name");
-    cJSON_ReplaceItemInObject(l, "mass", cJSON_CreateNumber(1));
-    cJSON_AddItemToArray(loads, l);
-  }
-  char *txt = cJSON_PrintUnformatted(root);
+  char *txt = tu_many_parts_json(206, 40, 300, 300, longname);
+  CHECK(txt != NULL);
+  if (!txt) return;
   cd_spec s;
   cd_errors err;
   cd_status st = parse(txt, &s, &err, NULL);
@@ -818,13 +790,14 @@ TEST(spec_count_limits) {
     dump(&err);
   } else {
     CHECK(s.nlink == 207 && s.nsde == 40 && s.npoint == 300 && s.nload == 300);
-    CHECK(!strcmp(s.link[206].name, longname) && !strcmp(s.sde[39].name, "E40") &&
-          !strcmp(s.load[299].name, "load300"));
-    /* the deep copy keeps it all */
+    CHECK(!strcmp(s.link[206].name, longname) && !strcmp(s.sde[39].name, longname) &&
+          !strcmp(s.sde[38].name, "E39") && !strcmp(s.point[299].name, longname) &&
+          !strcmp(s.load[299].name, longname) && !strcmp(s.load[298].name, "load299"));
+    /* the deep copy keeps it all, in its own storage */
     cd_spec c;
     CHECK(cd_spec_copy(&c, &s) == 0);
-    CHECK(c.nlink == 207 && !strcmp(c.link[206].name, longname) && c.link[206].name != s.link[206].name &&
-          !strcmp(c.point[299].name, "Q294"));
+    CHECK(c.nlink == 207 && c.nload == 300 && !strcmp(c.link[206].name, longname) &&
+          c.link[206].name != s.link[206].name && !strcmp(c.point[298].name, "Q298"));
     cd_spec_free(&c);
     cd_spec_free(&s);
   }
@@ -840,6 +813,5 @@ TEST(spec_count_limits) {
   CHECK(parse(txt, &s, &err, &lim) == CD_OK);
   cd_spec_free(&s);
   cd_errors_free(&err);
-  cJSON_free(txt);
-  cJSON_Delete(root);
+  free(txt);
 }

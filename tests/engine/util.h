@@ -19,4 +19,9 @@ char *tu_read_file(const char *path, size_t *len);
 cd_model *tu_model_from_json(const char *json);
 /* Reference crane model (data/paper-crane.json). */
 cd_model *tu_reference_model(void);
+/* The built-in reference crane grown to nlink chain links (copies of its
+ * last), nsde SDEs, npoint points and nload loads (copies of the first;
+ * the added loads of 1 kg), the last added of each named name (unless
+ * NULL), the others numbered. malloc'd JSON text. */
+char *tu_many_parts_json(int nlink, int nsde, int npoint, int nload, const char *name);
 #endif
