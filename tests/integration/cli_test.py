@@ -102,4 +102,20 @@ libs = subprocess.run(["ldd", BIN], capture_output=True, text=True).stdout
 check("cranesim does not link the renderer's libraries",
       "libOSMesa" not in libs and "libcairo" not in libs and "libcjson" in libs, libs)
 
+# no compiled-in size: many parts, long names, a chain of 200 links
+from server_lib import many_parts_spec  # noqa: E402
+name = "p" * 300
+mp = os.path.join(tmp, "many.json")
+json.dump(many_parts_spec(name=name, t_end=1.0), open(mp, "w"))
+p = run("run", mp, "-o", os.path.join(tmp, "many.out.json"))
+mr = json.load(open(os.path.join(tmp, "many.out.json"))) if p.returncode == 0 else {}
+check("run: 40 SDEs, 300 points, 300 loads, 300-byte names",
+      p.returncode == 0 and len(mr["points"]) == 300 and name in mr["points"] and len(mr["sdes"]) == 40 and name in mr["sdes"],
+      p.stderr[:300])
+p = run("validate", "tests/engine/chain-200.json")
+check("validate: a chain of 200 links is valid", p.returncode == 0, p.stderr[:300])
+p = run("run", "tests/engine/chain-200.json", "-o", os.path.join(tmp, "chain.json"))
+cr = json.load(open(os.path.join(tmp, "chain.json"))) if p.returncode == 0 else {}
+check("run: a chain of 200 links", p.returncode == 0 and "L200" in cr.get("q", {}), p.stderr[:300])
+
 checks.finish()

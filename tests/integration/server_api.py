@@ -2,6 +2,7 @@
 inputs (each followed by a health check), static files, CORS, token,
 metrics and the OpenAPI document against what the server answers."""
 import base64
+import copy
 import json
 import os
 import re
@@ -11,7 +12,7 @@ import time
 import traceback
 
 import openapi_check
-from server_lib import BIN, OUT, Checks, Server, reference_spec, short_spec
+from server_lib import BIN, OUT, ROOT, Checks, Server, many_parts_spec, reference_spec, short_spec
 
 T = Checks()
 ok = T.check
@@ -43,6 +44,7 @@ def main_server():
     try:
         routes(srv)
         simulations(srv)
+        sizes(srv)
         bad_inputs(srv)
         static_files(srv)
         openapi(srv)
@@ -372,6 +374,36 @@ def cors_and_token():
     finally:
         rc, _ = srv.stop()
         ok(rc == 0, "cors/token server exits 0")
+
+
+def sizes(srv):
+    """No compiled-in size: a crane of 40 SDEs, 300 points, 300 loads and
+    300-byte names and a chain of 200 links run; only --max-links limits."""
+    name = "p" * 300
+    st, _, b = srv.post_json("/api/v1/simulations", many_parts_spec(name=name, t_end=1.0))
+    j = json.loads(b) if st == 201 else {}
+    res = j.get("result", {})
+    ok(st == 201 and len(res.get("points", {})) == 300 and name in res["points"]
+       and len(res.get("sdes", {})) == 40 and name in res["sdes"],
+       "many parts and long names run: %s %s" % (st, b[:300]))
+    chain = json.load(open(os.path.join(ROOT, "tests", "engine", "chain-200.json")))
+    st, _, b = srv.post_json("/api/v1/simulations", chain)
+    j = json.loads(b) if st == 201 else {}
+    ok(st == 201 and len(j.get("result", {}).get("q", {})) == 206 and "L200" in j["result"]["q"],
+       "a chain of 200 links runs: %s %s" % (st, b[:300]))
+    over = copy.deepcopy(chain)
+    while len(over["links"]) <= 1000:
+        over["links"].append(dict(over["links"][0], name="M%d" % len(over["links"])))
+    st, _, b = srv.post_json("/api/v1/validate", over)
+    v = json.loads(b) if st == 200 else {}
+    ok(st == 200 and v.get("valid") is False and [e["path"] for e in v.get("errors", [])] == ["links"],
+       "validate: a chain over --max-links is not valid, at links: %s %s" % (st, b[:300]))
+    st, _, b = srv.post_json("/api/v1/simulations", over)
+    p = problem(b)
+    errs = p.get("errors", [])
+    ok(st == 422 and "--max-links 1000" in p.get("detail", "") and len(errs) == 1
+       and errs[0].get("path") == "links" and "at most 1000 links besides the base" in errs[0].get("rule", ""),
+       "--max-links: 422 at links naming the limit: %s %s" % (st, b[:400]))
 
 
 def limits():

@@ -151,6 +151,28 @@ def reference_spec():
         return json.load(f)
 
 
+def many_parts_spec(nsde=40, npoint=300, nload=300, name="p" * 300, t_end=None):
+    """The reference crane with nsde SDEs, npoint tracked points and nload
+    loads (copies of the first; the added loads of 1 kg), the last added of
+    each and the crane itself named name: the engine sizes all of it from
+    the spec (no compiled-in limit)."""
+    s = reference_spec()
+    s["name"] = name
+    sdes = s["base"]["sdes"]
+    for i in range(len(sdes), nsde):
+        e = dict(sdes[0], name=name if i == nsde - 1 else "S%d" % i)
+        sdes.append(e)
+    pts = s["points"]
+    for i in range(len(pts), npoint):
+        pts.append(dict(pts[0], name=name if i == npoint - 1 else "Q%d" % i))
+    loads = s["loads"]
+    for i in range(len(loads), nload):
+        loads.append(dict(loads[0], name=name if i == nload - 1 else "W%d" % i, mass=1.0))
+    if t_end is not None:
+        s["simulation"]["t_end"] = t_end
+    return s
+
+
 def short_spec(t_end=0.3):
     """The reference crane over a short time (the test is not about the run)."""
     s = reference_spec()
