@@ -54,6 +54,12 @@ char *cd_buf_take(cd_buf *b, size_t *len) {
   if (!b->oom && !b->p) cd_buf_room(b, 0); /* an empty text is "" */
   char *p = b->oom ? NULL : b->p;
   if (p) p[b->n] = 0; /* the room always has a byte beyond n */
+  /* give back the doubling's spare room (up to half of it): a text that is
+   * kept (a study keeps one summary per run) costs its size, not 2x */
+  if (p && b->cap - (b->n + 1) > 256) {
+    char *q = realloc(p, b->n + 1);
+    if (q) p = q;
+  }
   if (len) *len = p ? b->n : 0;
   *b = (cd_buf){0};
   return p;

@@ -34,8 +34,9 @@ static inline void cd_buf_putc(cd_buf *b, char c) {
 }
 /* Appends printf-formatted text. */
 void cd_buf_printf(cd_buf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-/* The bytes (NUL-terminated, malloc'd; the caller frees them) and their
- * count in *len (may be NULL); NULL when out of memory. b is left empty. */
+/* The bytes (NUL-terminated, malloc'd to their size; the caller frees
+ * them) and their count in *len (may be NULL); NULL when out of memory. b
+ * is left empty. */
 char *cd_buf_take(cd_buf *b, size_t *len);
 /* Frees the bytes; b is left empty. */
 void cd_buf_free(cd_buf *b);

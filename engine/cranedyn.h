@@ -296,13 +296,16 @@ typedef struct {
   int max_events;     /* room in event */
   cd_event *event;    /* (max_events) the first max_events of them */
   int nevent_dropped; /* those beyond */
-  void *block;        /* the allocation of drive_link, event and the summary's arrays */
+  void *block;        /* the allocation of drive_link and the summary's arrays */
 } cd_result;
 
 /* Empties r and sizes it for ndrive drives, nsde SDEs and npoint points:
  * the summary's arrays and room for max_events events (no series; ranges
  * start empty: min +inf, max -inf). 0 ok, -1 out of memory. */
 int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_events);
+/* Gives back the room of the events beyond nevent (max_events = nevent);
+ * cd_simulate does it when the run ends, never during it. */
+void cd_result_trim_events(cd_result *r);
 void cd_result_free(cd_result *r);
 /* Frees only the time series (n becomes 0): the summary and counts stay. */
 void cd_result_free_series(cd_result *r);

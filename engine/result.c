@@ -34,17 +34,24 @@ void cd_result_free_series(cd_result *r) {
   r->n = 0;
 }
 
-/* One block: the summary's peaks and ranges (doubles), the events, then
- * the drive links (ints) last. */
+/* One block: the summary's peaks and ranges (doubles), then the drive links
+ * (ints); the events apart (cd_result_trim_events gives back their unused
+ * room when a run ends). */
 int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_events) {
   memset(r, 0, sizeof *r);
   r->failure.coord = -1;
   const size_t nd = (size_t)(ndrive > 0 ? ndrive : 0), ns = (size_t)(nsde > 0 ? nsde : 0);
   const size_t np = (size_t)(npoint > 0 ? npoint : 0), ne = (size_t)(max_events > 0 ? max_events : 0);
   const size_t bytes = 2 * nd * sizeof(cd_peak) + 2 * ns * sizeof(cd_range[3]) +
-                       (np + 2 * ns) * sizeof(double) + ne * sizeof(cd_event) + nd * sizeof(int);
+                       (np + 2 * ns) * sizeof(double) + nd * sizeof(int);
   char *p = r->block = calloc(1, bytes ? bytes : 1);
-  if (!p) return -1;
+  r->event = ne ? calloc(ne, sizeof *r->event) : NULL;
+  if (!p || (ne && !r->event)) {
+    free(p);
+    free(r->event);
+    r->block = NULL, r->event = NULL;
+    return -1;
+  }
   cd_summary *s = &r->summary;
   s->drive = (cd_peak *)p, p += nd * sizeof(cd_peak);
   s->drive_step = (cd_peak *)p, p += nd * sizeof(cd_peak);
@@ -53,7 +60,6 @@ int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_event
   s->point_excursion = (double *)p, p += np * sizeof(double);
   s->sde_min_ratio = (double *)p, p += ns * sizeof(double);
   s->t_sde_min_ratio = (double *)p, p += ns * sizeof(double);
-  r->event = (cd_event *)p, p += ne * sizeof(cd_event);
   r->drive_link = (int *)p;
   r->max_events = (int)ne;
   for (size_t k = 0; k < ns; k++)
@@ -65,8 +71,22 @@ int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_event
 }
 
 /* Frees the series and the summary and leaves r empty (safe to call twice). */
+void cd_result_trim_events(cd_result *r) {
+  if (r->nevent == r->max_events) return;
+  if (r->nevent == 0) {
+    free(r->event);
+    r->event = NULL;
+  } else {
+    cd_event *e = realloc(r->event, sizeof *e * (size_t)r->nevent);
+    if (!e) return; /* keeps the larger room */
+    r->event = e;
+  }
+  r->max_events = r->nevent;
+}
+
 void cd_result_free(cd_result *r) {
   cd_result_free_series(r);
+  free(r->event);
   free(r->block);
   memset(r, 0, sizeof *r);
   r->failure.coord = -1;

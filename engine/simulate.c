@@ -170,6 +170,7 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
     scale = fmax(scale, e[CD_E_KINETIC] + fabs(e[CD_E_WORK]) + e[CD_E_DISSIPATED]);
   }
   sm->energy_scale = scale;
+  cd_result_trim_events(r); /* a result that is kept costs its events, not their room */
   sm->engine_ms = now_ms() - t_start;
   if (st == CD_OK && opt && opt->progress) opt->progress(opt->ctx, 1.0);
   return st;
