@@ -23,7 +23,7 @@ typedef struct {
   cd_result r;
   cd_status status;
   int ran; /* r holds a run (maybe failed) */
-  char message[400];
+  char *message;  /* malloc'd when there is one (most runs have none) */
   char *summary; /* result without series */
   char hash[65];
   char *devjson;
@@ -102,6 +102,7 @@ void cd_study_runs_free(cd_study_runs *rs) {
     cd_result_free(&s->r);
     cd_model_free(s->m);
     free(s->summary);
+    free(s->message);
     free(s->devjson);
     free(s->devp);
   }
@@ -115,6 +116,13 @@ void cd_study_runs_free(cd_study_runs *rs) {
 
 int cd_study_runs_count(const cd_study_runs *rs) { return rs->n; }
 int cd_study_runs_order(const cd_study_runs *rs, int k) { return rs->order[k]; }
+
+/* The slot's message: a copy of text, none when it is empty (or out of
+ * memory: the status still says what happened). */
+static void set_message(slot *s, const char *text) {
+  free(s->message);
+  s->message = text && *text ? strdup(text) : NULL;
+}
 
 /* Compiles and runs run i (cd_study_run_item) into *m, *r, *ran (r holds
  * a run, maybe failed) and message; returns the item's status. */
@@ -198,7 +206,9 @@ cd_status cd_study_runs_run(cd_study_runs *rs, int i) { return cd_study_runs_run
 
 cd_status cd_study_runs_run_with(cd_study_runs *rs, int i, const cd_run_opts *o) {
   slot *s = &rs->slot[i];
-  const cd_status st = compile_run(rs, i, o, &s->m, &s->r, &s->ran, s->message, sizeof s->message);
+  char message[400];
+  const cd_status st = compile_run(rs, i, o, &s->m, &s->r, &s->ran, message, sizeof message);
+  set_message(s, message);
   s->status = st;
   if (s->m) {
     snprintf(s->hash, sizeof s->hash, "%s", cd_model_spec(s->m)->hash_hex);
@@ -214,7 +224,7 @@ cd_status cd_study_runs_run_with(cd_study_runs *rs, int i, const cd_run_opts *o)
 cd_status cd_study_runs_skip(cd_study_runs *rs, int i, cd_status status, const char *message) {
   slot *s = &rs->slot[i];
   s->status = status;
-  snprintf(s->message, sizeof s->message, "%s", message ? message : "");
+  set_message(s, message);
   reduce(rs, i, status);
   return status;
 }
@@ -260,7 +270,7 @@ const cd_study_item *cd_study_runs_items(cd_study_runs *rs) {
     rs->items[i] = (cd_study_item){.m = s->m,
                                    .r = s->ran ? &s->r : NULL,
                                    .status = s->status,
-                                   .message = s->message,
+                                   .message = s->message ? s->message : "",
                                    .summary_json = s->summary,
                                    .hash_hex = s->m || s->hash[0] ? s->hash : NULL,
                                    .deviation_json = s->devjson,
