@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark of a large study with cranesim study: a grid of support
+# Benchmark of a large study with cranesim study (and crane-server): a grid of support
 # stiffness x load mass over the reference crane (N x N variants, N twins),
 # run on 1 core and on every core; prints runs per second, the speed-up and
 # the peak resident memory (ru_maxrss of the process).
@@ -47,3 +47,9 @@ awk -v n="$n1" -v a="$t1" -v b="$t2" -v c="$CORES" -v m1="$m1" -v m2="$m2" 'BEGI
 read -r n3 t3 m3 < <(measure "$OUT/study_big.json" "$CORES")
 awk -v n="$n3" -v t="$t3" -v c="$CORES" -v m="$m3" 'BEGIN {
   printf "study of %d runs on %d cores: %.1f s, %.1f runs/s, peak resident memory %.0f MB\n", n, c, t, n / t, m }'
+# the same study through the service (its comparison is held in memory too)
+if [ -x build/crane-server ]; then
+  read -r n4 t4 m4 < <(python3 bench/study_server_bench.py "$OUT/study_big.json" "$CORES")
+  awk -v n="$n4" -v t="$t4" -v c="$CORES" -v m="$m4" 'BEGIN {
+    printf "study of %d runs through crane-server (%d workers): %.1f s, %.1f runs/s, peak resident memory %.0f MB\n", n, c, t, n / t, m }'
+fi

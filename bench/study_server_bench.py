@@ -1,7 +1,8 @@
 """A large study through the service: POST /api/v1/studies of a study file
 on a crane-server with --workers CORES, polled until it ends; prints
 "<runs> <seconds> <peak RSS MB>" (VmHWM of the server process, which holds
-the study's comparison as well as its runs).
+the study's comparison as well as its runs); fails unless every run ended
+well.
 Usage: python3 bench/study_server_bench.py STUDY.json [workers]"""
 import json, os, sys, time
 
@@ -30,6 +31,8 @@ try:
         for line in f:
             if line.startswith("VmHWM:"):
                 hwm = int(line.split()[1]) / 1024
+    if doc["status"] != "done" or doc.get("runs_failed"):
+        raise SystemExit("the study ended %s with %s failed runs" % (doc["status"], doc.get("runs_failed")))
     print(doc["runs_total"], "%.1f" % dt, "%.0f" % hwm)
 finally:
     srv.stop()

@@ -326,7 +326,7 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
 
 /* Natural frequencies of the free coordinates, linearised at the initial
  * static equilibrium with the drives locked: K v = w^2 A v. nfree values
- * ascending into freq_hz (CD_MAX_COORDS room); shapes (nfree x nfree,
+ * ascending into freq_hz (cd_model_ncoord values of room: cd_mode_set_alloc); shapes (nfree x nfree,
  * column k = mode k, largest entry 1) and coord (coordinate index of each
  * row) may be NULL. */
 cd_status cd_modes(const cd_model *m, cd_data *d, int *nfree, double *freq_hz, double *shapes,
@@ -422,10 +422,15 @@ void cd_study_run_free(cd_study_run *run);
  * dropped; only the first keep_series variants that ran keep theirs (for
  * overlaid charts). Runs are started in the order cd_study_runs_order
  * gives (each twin just before its variants), from any number of threads.
- * Memory: about 16 KB a run plus keep_series + (threads + 1) x 2 whole runs. */
+ * Memory: about 7 KB a run for the reference crane (its summary text and
+ * result struct, sized from the model) plus keep_series + (threads + 1) x 2
+ * whole runs; the study itself holds each variant's spec text (~3 KB). */
 typedef struct cd_study_runs cd_study_runs;
 cd_study_runs *cd_study_runs_new(const cd_study *st, int keep_series, const cd_run_opts *o);
 void cd_study_runs_free(cd_study_runs *rs);
+/* Bytes of the series the runs hold now (those not yet dropped: kept for
+ * the charts, or waiting for their twin); thread-safe. */
+size_t cd_study_runs_held_bytes(cd_study_runs *rs);
 /* Number of runs (variants, then twins) and the k-th to start. */
 int cd_study_runs_count(const cd_study_runs *rs);
 int cd_study_runs_order(const cd_study_runs *rs, int k);

@@ -27,6 +27,7 @@ typedef struct {
   char *summary; /* result without series */
   char hash[65];
   char *devjson;
+  size_t held; /* bytes of series it holds (mu) */
   double dev;
   double *devp;
   int done;        /* (mu) */
@@ -44,6 +45,7 @@ struct cd_study_runs {
   int *order;
   int *kept; /* (keep) sorted variant indices holding their series (mu) */
   int nkept;
+  size_t held; /* bytes of series held by all runs (mu) */
   cd_study_item *items;
 };
 
@@ -141,9 +143,27 @@ static cd_status compile_run(const cd_study_runs *rs, int i, const cd_run_opts *
  * counts) stays until cd_study_runs_free. */
 static void drop(cd_study_runs *rs, int i) {
   slot *s = &rs->slot[i];
+  pthread_mutex_lock(&rs->mu);
+  rs->held -= s->held;
+  s->held = 0;
+  pthread_mutex_unlock(&rs->mu);
   cd_result_free_series(&s->r);
   cd_model_free(s->m);
   s->m = NULL;
+}
+
+/* Bytes of the series of a result (its samples x every series). */
+static size_t series_bytes(const cd_result *r) {
+  const size_t per = 1 + 2 * (size_t)r->nfull + 3 * (size_t)r->npoint + (size_t)r->ndrive +
+                     3 * (size_t)r->nsde + CD_NENERGY;
+  return (size_t)r->n * per * sizeof(double);
+}
+
+size_t cd_study_runs_held_bytes(cd_study_runs *rs) {
+  pthread_mutex_lock(&rs->mu);
+  const size_t b = rs->held;
+  pthread_mutex_unlock(&rs->mu);
+  return b;
 }
 
 /* Deviation of variant v from twin t (both with series); the text names
@@ -210,6 +230,10 @@ cd_status cd_study_runs_run_with(cd_study_runs *rs, int i, const cd_run_opts *o)
   const cd_status st = compile_run(rs, i, o, &s->m, &s->r, &s->ran, message, sizeof message);
   set_message(s, message);
   s->status = st;
+  pthread_mutex_lock(&rs->mu);
+  s->held = series_bytes(&s->r);
+  rs->held += s->held;
+  pthread_mutex_unlock(&rs->mu);
   if (s->m) {
     snprintf(s->hash, sizeof s->hash, "%s", cd_model_spec(s->m)->hash_hex);
     if (s->ran) {

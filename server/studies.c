@@ -54,7 +54,7 @@ typedef struct {
   double max_wall;
   double max_result, max_study; /* bytes: --max-result-bytes, --max-study-bytes */
   double max_study_wall;        /* s of the whole study, 0 = none */
-  atomic_llong series_bytes;    /* held by the runs so far */
+  atomic_llong series_bytes;    /* reserved by the runs under way */
   atomic_int cut;               /* why the rest was not run: CUT_* */
   size_t doc_bytes;             /* of the cached variant documents (mu) */
   double t0, wall_s;
@@ -143,8 +143,10 @@ static void finish(cd_sim *s, study_run *sr) {
 }
 
 /* Is run i's result over --max-result-bytes, or would it take the study
- * over --max-study-bytes? Then it fails with the limit, unrun. */
-static int over_limits(study_run *sr, int i, char *msg, size_t msize) {
+ * over --max-study-bytes (the series the study holds, those of the runs
+ * under way and its own)? Then it fails with the limit, unrun; else its
+ * series are reserved in *reserved until it has run. */
+static int over_limits(study_run *sr, int i, char *msg, size_t msize, long long *reserved) {
   const char *json =
       i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
   cd_spec s;
@@ -165,7 +167,7 @@ static int over_limits(study_run *sr, int i, char *msg, size_t msize) {
   if (sr->max_study > 0) {
     long long add = (long long)series;
     long long was = atomic_fetch_add(&sr->series_bytes, add);
-    if ((double)was + series > sr->max_study) {
+    if ((double)was + (double)cd_study_runs_held_bytes(sr->rs) + series > sr->max_study) {
       atomic_fetch_sub(&sr->series_bytes, add);
       snprintf(msg, msize,
                "not run: its series (about %.0f bytes) would take the study's over this "
@@ -173,6 +175,7 @@ static int over_limits(study_run *sr, int i, char *msg, size_t msize) {
                series, sr->max_study);
       return 1;
     }
+    *reserved = add;
   }
   return 0;
 }
@@ -210,7 +213,9 @@ static cd_status run_one(study_run *sr, int i) {
   const int why = cut_now(sr);
   if (why) return mark_cut(sr, i, why);
   char msg[400];
-  if (over_limits(sr, i, msg, sizeof msg)) return cd_study_runs_skip(sr->rs, i, CD_ELIMIT, msg);
+  long long reserved = 0;
+  if (over_limits(sr, i, msg, sizeof msg, &reserved))
+    return cd_study_runs_skip(sr->rs, i, CD_ELIMIT, msg);
   double wall = sr->max_wall;
   if (sr->max_study_wall > 0) {
     double left = sr->max_study_wall - (cd_clock_s() - sr->t0);
@@ -218,7 +223,10 @@ static cd_status run_one(study_run *sr, int i) {
     if (!(wall > 0) || left < wall) wall = left;
   }
   cd_run_opts o = {NULL, NULL, wall, 0};
-  return cd_study_runs_run_with(sr->rs, i, &o);
+  const cd_status st = cd_study_runs_run_with(sr->rs, i, &o);
+  /* what it still holds is counted by cd_study_runs_held_bytes now */
+  atomic_fetch_sub(&sr->series_bytes, reserved);
+  return st;
 }
 
 /* Job: runs the next runs of the study; arg is the entry (one reference,

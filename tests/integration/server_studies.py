@@ -271,6 +271,34 @@ def metrics(srv):
     ok(m and int(m.group(1)) >= 3, "reports counted")
 
 
+def study_bytes():
+    """--max-study-bytes counts the series a study holds, not every run's
+    (the runs give theirs up once compared): 110 runs of ~15 KB of series
+    each fit in the room of 40; a limit below one run's series refuses
+    every run, naming the limit."""
+    one = 31 * (1 + 2 * 12 + 3 * 5 + 4 + 3 * 4 + 6) * 8  # 31 samples of the reference crane
+    grid = {"name": "10x10", "base": short_spec(0.3),
+            "vary": [{"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 10}},
+                     {"path": "loads[0].mass", "range": {"from": 100, "to": 1000, "n": 10}}]}
+    for limit, all_run in ((40 * one, True), (one // 2, False)):
+        srv = Server("--workers", "2", "--max-study-bytes", str(limit))
+        try:
+            st, h, b = srv.post_json("/api/v1/studies", grid)
+            doc = wait_study(srv, h["location"], []) if st == 202 else {}
+            res = doc.get("result", {})
+            runs = res.get("variants", []) + res.get("rigid_twins", [])
+            limited = [r for r in runs if r.get("status") == "limit"]
+            if all_run:
+                ok(len(runs) == 110 and not limited and doc.get("runs_failed") == 0,
+                   "--max-study-bytes of 40 runs' series: all 110 runs run (%d limited)" % len(limited))
+            else:
+                ok(len(runs) == 110 and len(limited) == 110
+                   and all("--max-study-bytes %d" % limit in r.get("message", "") for r in limited),
+                   "--max-study-bytes under one run's series: every run refused naming it (%d)" % len(limited))
+        finally:
+            srv.stop()
+
+
 def main():
     tmp = tempfile.mkdtemp(dir=OUT if os.path.isdir(OUT) else None)
     srv = Server("--workers", "2", "--max-variants", "4", "--queue", "64")
@@ -285,6 +313,7 @@ def main():
         sid, _ = modes(srv_big, tmp)
         reports(srv_big, tmp, sid, study_id)
         metrics(srv_big)
+        study_bytes()
         ok(srv.healthy() and srv_big.healthy(), "servers still healthy")
     finally:
         srv_one.stop()
