@@ -48,10 +48,19 @@ static int sample_count(const cd_spec *s, double eps) {
 /* The k-th multiple of a time step. A step that is 1/N s for a whole N
  * (1 ms, 10 ms, 0.04 s) gives k / N, the double nearest to the decimal
  * time, so that the result's times read 0.35 and not the k * step
- * product 0.35000000000000003; other steps give k * step. */
-static double step_time(long k, double step) {
+ * product 0.35000000000000003; other steps give k * step. A grid keeps
+ * the step and its N (0 for none), found once per run. */
+typedef struct {
+  double step, n;
+} time_grid;
+
+static time_grid grid_of(double step) {
   const double n = round(1.0 / step);
-  return n >= 1 && fabs(n * step - 1.0) <= 1e-12 ? (double)k / n : (double)k * step;
+  return (time_grid){step, n >= 1 && fabs(n * step - 1.0) <= 1e-12 ? n : 0};
+}
+
+static double step_time(long k, const time_grid *g) {
+  return g->n > 0 ? (double)k / g->n : (double)k * g->step;
 }
 
 cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_opts *opt) {
@@ -91,13 +100,15 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
   cd_summary_step(m, d, r);
   cd_sample_record(m, d, r, 0);
 
+  /* the next boundary of each kind: dt grid, output time, jump */
+  const time_grid grid = grid_of(s->dt), out = grid_of(s->output_dt);
   long kg = 0;
   int ij = 0, jo = 1;
+  double tg = step_time(1, &grid), to = n == 2 ? s->t_end : step_time(1, &out);
+  double tj = m->njump > 0 ? m->jump[0] : INFINITY;
   while (jo < n) {
-    const double tg = step_time(kg + 1, s->dt);
-    const double to = jo == n - 1 ? s->t_end : step_time(jo, s->output_dt);
-    const double tj = ij < m->njump ? m->jump[ij] : INFINITY;
-    double tn = fmin(tg, fmin(to, tj));
+    double tn = tg < to ? tg : to;
+    if (tj < tn) tn = tj;
     const int is_grid = tg <= tn + eps, is_out = to <= tn + eps, is_jump = tj <= tn + eps;
     if (is_jump)
       tn = tj;
@@ -119,13 +130,17 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
     cd_summary_step(m, d, r);
     d->e_diss += 0.5 * h * (pd0 + d->p_diss);
     d->e_work += 0.5 * h * (pw0 + d->p_work);
-    if (is_grid) kg++;
+    if (is_grid) tg = step_time(++kg + 1, &grid);
     if (is_jump) {
       ij++;
+      tj = ij < m->njump ? m->jump[ij] : INFINITY;
       cd_solve_acc(m, d, tn, +1);
       cd_summary_step(m, d, r);
     }
-    if (is_out) cd_sample_record(m, d, r, jo++);
+    if (is_out) {
+      cd_sample_record(m, d, r, jo++);
+      to = jo == n - 1 ? s->t_end : step_time(jo, &out);
+    }
     if ((d->steps & 255) == 0) {
       if (opt && opt->progress && opt->progress(opt->ctx, d->t / s->t_end)) {
         st = r->failure.status = CD_ECANCEL;
