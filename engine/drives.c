@@ -19,9 +19,13 @@ static void trapezoid_corners(const cd_profile *p, double c[4]) {
 
 /* Trapezoid: constant acceleration for ramp*T, coasting, constant
  * deceleration for ramp*T; a_max = (to - from) / (ramp T (T - ramp T)). */
-static void trapezoid(const cd_profile *p, double t, int side, double *q, double *qd, double *qdd) {
+static double trapezoid_peak(const cd_profile *p) {
   const double T = p->t1 - p->t0, ta = p->ramp * T;
-  const double a = (p->to - p->from) / (ta * (T - ta));
+  return (p->to - p->from) / (ta * (T - ta));
+}
+
+static void trapezoid(const cd_profile *p, double t, int side, double *q, double *qd, double *qdd) {
+  const double ta = p->ramp * (p->t1 - p->t0), a = trapezoid_peak(p);
   double c[4];
   trapezoid_corners(p, c);
   if (before(t, c[0], side)) {
@@ -137,6 +141,23 @@ void cd_profile_eval(const cd_profile *p, double t, int side, double *q, double 
   case CD_PROFILE_TABLE: table(p, t, side, q, qd, qdd); return;
   default: *q = p->from, *qd = 0, *qdd = 0; return;
   }
+}
+
+/* The acceleration alone (what a Newmark step prescribes): a trapezoid's
+ * from its corners without its position and rate, the others from
+ * cd_profile_eval. */
+double cd_profile_acc(const cd_profile *p, double t, int side) {
+  if (p->kind == CD_PROFILE_TRAPEZOID) {
+    double c[4];
+    trapezoid_corners(p, c);
+    if (before(t, c[0], side) || !before(t, c[3], side)) return 0;
+    const int rising = before(t, c[1], side);
+    if (!rising && before(t, c[2], side)) return 0;
+    return rising ? trapezoid_peak(p) : -trapezoid_peak(p);
+  }
+  double q, qd, qdd;
+  cd_profile_eval(p, t, side, &q, &qd, &qdd);
+  return qdd;
 }
 
 static int cmp_double(const void *a, const void *b) {

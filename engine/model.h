@@ -115,8 +115,8 @@ struct cd_data {
   double *A; /* mass matrix (nq x nq) */
   /* Newmark's iteration matrix J (Cholesky factor), its inverse (nfree x
    * nfree), the scratch of the inversion and the driven rows A_KF (ndrive
-   * x nfree) of the mass matrix it was formed with; only cd_newmark_step
-   * writes them */
+   * x nfree, stored by columns: A_KF(k, f) at [ndrive f + k]) of the mass
+   * matrix it was formed with; only cd_newmark_step writes them */
   double *J, *Jinv, *Jx, *AKF;
   /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
   double *Aff, *Akf;
@@ -197,6 +197,7 @@ void cd_supports_linear(const cd_model *m, double *K, double *C);
 
 /* drives.c */
 int cd_drives_jumps(const cd_spec *s, double t_end, double **jumps);
+double cd_profile_acc(const cd_profile *p, double t, int side);
 
 /* linalg.c */
 int cd_chol(double *a, int n, int lda);

@@ -89,11 +89,25 @@ static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, doub
       const int a = m->free_q[i], b = m->free_q[j];
       d->J[n * i + j] = d->A[nq * a + b] + gh * d->Csde[nq * a + b] + bh2 * d->Ksde[nq * a + b];
     }
-  for (int k = 0; k < m->ndrive; k++)
-    for (int j = 0; j < n; j++) d->AKF[n * k + j] = d->A[nq * m->drive_q[k] + m->free_q[j]];
+  for (int j = 0; j < n; j++)
+    for (int k = 0; k < m->ndrive; k++)
+      d->AKF[m->ndrive * j + k] = d->A[nq * m->drive_q[k] + m->free_q[j]];
   if (cd_chol(d->J, n, n) != 0) return -1;
   invert_J(d, n);
   return 0;
+}
+
+/* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces,
+ * with A_KF kept by columns (AKF[ndrive f + k]): the loop over the drives
+ * runs over contiguous memory, each P_k summed in the same order. */
+static void drive_forces(const cd_model *m, const double *tau, const double *restrict AKF,
+                         const double *restrict da, double *restrict P) {
+  const int nd = m->ndrive;
+  for (int k = 0; k < nd; k++) P[k] = tau[m->drive_q[k]];
+  for (int f = 0; f < m->nfree; f++) {
+    const double *col = AKF + nd * f, x = da[f];
+    for (int k = 0; k < nd; k++) P[k] += col[k] * x;
+  }
 }
 
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
@@ -127,8 +141,8 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
   predict(m, d, d->pred_order, a);
   for (int k = 0; k < m->ndrive; k++) {
-    double x, v;
-    cd_profile_eval(m->profile[m->drive_q[k]], t1, -1, &x, &v, &a[m->drive_q[k]]);
+    const int i = m->drive_q[k];
+    a[i] = cd_profile_acc(m->profile[i], t1, -1);
   }
   const double bh2 = beta * h * h, gh = gamma * h;
   /* the iteration matrix at the predicted state (the first iterate), kept
@@ -204,7 +218,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   }
   /* the driving forces (Lagrange multipliers) from the driven rows of the
    * last evaluation, which lacks the last correction */
-  cd_drive_forces(m, tau, d->AKF, corr, d->P);
+  drive_forces(m, tau, d->AKF, corr, d->P);
   d->pred_order = push_history(m, d, a, d->nhist);
   for (int i = 0; i < nq; i++) {
     d->q[i] = qs[i] + bh2 * a[i];
