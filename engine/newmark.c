@@ -14,7 +14,7 @@
 #include <string.h>
 
 #ifndef J_MAX_AGE
-#define J_MAX_AGE 16 /* steps an iteration matrix may be reused */
+#define J_MAX_AGE 24 /* steps an iteration matrix may be reused */
 #endif
 #ifndef J_MAX_ITER
 #define J_MAX_ITER 2 /* a step that needed more iterations refreshes it */
@@ -150,7 +150,11 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
    * an acceleration jump or a change of step size: a poorer first iterate,
    * and J depends on h), and after a step that needed many iterations
    * unless J is only a few steps old (then a fresh one would not help: the
-   * first iterate was poor, not J) */
+   * first iterate was poor, not J). A mass matrix costs about two
+   * evaluations of the equations of motion for the reference crane; a J
+   * older than about 24 steps costs second iterations (the predictor
+   * extrapolates the accepted accelerations' distance from the fixed
+   * point) */
   const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || (d->iter_last > J_MAX_ITER && d->J_age > 4) ||
                       d->nhist == 0;
   d->J_age++;
