@@ -132,7 +132,14 @@ void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r) {
   d->p_work = pw;
   d->p_diss = d->p_diss_eval;
   if (m->rigid) return;
-  for (int e = 0; e < m->nel; e++)
-    range_update(&s->sde_step[m->el[e].sde][m->el[e].axis], d->fel[e], d->t);
+  /* slot 3 k + axis of SDE k is sde_step[k][axis] */
+  const double t = d->t;
+  cd_range *g = &s->sde_step[0][0];
+  for (int sl = 0; sl < 3 * m->spec.nsde; sl++) {
+    const int e = m->slot_el[sl];
+    if (e < 0) continue;
+    const double v = d->fel[e];
+    if (v < g[sl].min || v > g[sl].max) range_update(&g[sl], v, t); /* seldom */
+  }
   cd_stability_step(m, d, r, d->fel);
 }

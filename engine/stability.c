@@ -14,19 +14,23 @@ static void support_xy(const cd_model *m, const cd_data *d, int k, double xy[2])
     xy[i] = d->q[i] + L[3 * i] * b[0] + L[3 * i + 1] * b[1] + L[3 * i + 2] * b[2];
 }
 
-/* Moment about the line through supports a and b of the reactions -F (F the
- * reported z forces, compression negative) of all the other supports. */
-static double restoring_moment(const double xy[][2], const double *Fz, int n, int a, int b) {
+/* Moments about the line through supports a and b of the reactions -F
+ * (F the reported z forces, compression negative) of all the other
+ * supports, for two sets of forces at once (the current Fz, the static
+ * Fz0: each support's distance from the line computed once): *M, *M0. */
+static void restoring_moments(const double xy[][2], const double *Fz, const double *Fz0, int n,
+                              int a, int b, double *M, double *M0) {
   const double ux = xy[b][0] - xy[a][0], uy = xy[b][1] - xy[a][1];
   const double len = sqrt(ux * ux + uy * uy);
-  double M = 0;
-  if (len == 0) return 0;
-  for (int k = 0; k < n; k++) {
-    if (k == a || k == b) continue;
-    const double dist = fabs((xy[k][0] - xy[a][0]) * uy - (xy[k][1] - xy[a][1]) * ux) / len;
-    M += (-Fz[k] > 0 ? -Fz[k] : 0) * dist;
-  }
-  return M;
+  double s = 0, s0 = 0;
+  if (len > 0)
+    for (int k = 0; k < n; k++) {
+      if (k == a || k == b) continue;
+      const double dist = fabs((xy[k][0] - xy[a][0]) * uy - (xy[k][1] - xy[a][1]) * ux) / len;
+      s += (-Fz[k] > 0 ? -Fz[k] : 0) * dist;
+      s0 += (-Fz0[k] > 0 ? -Fz0[k] : 0) * dist;
+    }
+  *M = s, *M0 = s0;
 }
 
 /* fel: the force of every support element and d->kin.L the base rotation,
@@ -67,9 +71,10 @@ void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double
       else if (b < 0 || Fz[k] < Fz[b])
         b = k;
     }
-    const double M0 = restoring_moment(xy, Fz0, n, a, b);
+    double M, M0;
+    restoring_moments(xy, Fz, Fz0, n, a, b, &M, &M0);
     if (M0 > 0) {
-      const double ratio = restoring_moment(xy, Fz, n, a, b) / M0;
+      const double ratio = M / M0;
       if (ratio < s->tipping_ratio) s->tipping_ratio = ratio, s->t_tipping_ratio = d->t;
     }
   }
