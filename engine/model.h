@@ -125,10 +125,10 @@ struct cd_data {
    * generalised eigenproblem's scratch (3 nq x nq) */
   double *eqK, *eqM, *eqV, *eig;
   double *block; /* the allocation the pointers above share */
-  /* backward differences nabla^l q''_F of the free accelerations at the
-   * current step, l = 0..nhist (nabla^0 = q''), for the predictor; one
-   * level more than the highest order, whose error it measures */
-  double nabla[CD_PRED_MAX + 2][CD_MAX_COORDS];
+  /* the predictions of the free accelerations of the next step by the
+   * polynomials of order l = 0..nhist through those of the last l + 1
+   * steps (newmark.c) */
+  double pred[CD_PRED_MAX + 1][CD_MAX_COORDS];
   int nhist;                     /* how many of them are valid (same step size) */
   int pred_order;                /* order of the next prediction, <= nhist */
   double h_last;                 /* s, size of the last step */

@@ -21,31 +21,32 @@
 #endif
 
 /* The first iterate of the free accelerations: the polynomial of order k
- * through those of the last k + 1 steps extrapolated one step ahead,
- * a_F = sum_{l<=k} nabla^l q''_F (Newton's backward differences). */
+ * through those of the last k + 1 steps extrapolated one step ahead, kept
+ * in the table (push_history). */
 static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
-  for (int f = 0; f < m->nfree; f++) {
-    double p = d->nabla[0][f];
-    for (int l = 1; l <= k; l++) p += d->nabla[l][f];
-    a[m->free_q[f]] = p;
-  }
+  for (int f = 0; f < m->nfree; f++) a[m->free_q[f]] = d->pred[k][f];
 }
 
-/* Appends the accelerations a of a new step to the difference table,
- * nabla^l_new = nabla^(l-1)_new - nabla^(l-1)_old, and returns the order
- * for the next prediction: the one that would have predicted a best (max
- * norm over the free coordinates), one higher if that was the highest
- * available (kmax). The error of order k is a - sum_{l<=k} nabla^l_old =
- * nabla^(k+1)_new, so the table update yields every order's error. */
+/* Takes the accelerations a of a new step into the table of predictions
+ * and returns the order for the next one: the order that would have
+ * predicted a best (max norm over the free coordinates), one higher if
+ * that was the highest available (kmax). The prediction of order l is
+ * sum_{j<=l} nabla^j q'' (Newton's backward differences), and the error of
+ * order j, e_j = a - (old prediction of order j), is nabla^(j+1) of the new
+ * step; so the new predictions are a + sum_{j<l} e_j, formed as the
+ * errors are measured. Orders 0..min(kmax + 1, CD_PRED_MAX) are valid
+ * after the step (order l needs the order l - 1 of the step before). */
 static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
-  double e[CD_PRED_MAX + 2] = {0}; /* one running max per order (those above kmax unused) */
+  const int top = kmax < CD_PRED_MAX ? kmax + 1 : CD_PRED_MAX;
+  double e[CD_PRED_MAX + 1] = {0};
   for (int f = 0; f < m->nfree; f++) {
-    double x = a[m->free_q[f]];
-    for (int l = 0; l <= CD_PRED_MAX + 1; l++) {
-      const double old = d->nabla[l][f];
-      d->nabla[l][f] = x;
-      x -= old;
-      const double ax = fabs(x);
+    const double x = a[m->free_q[f]];
+    double p = x;
+    for (int l = 0; l <= top; l++) {
+      const double el = x - d->pred[l][f];
+      d->pred[l][f] = p;
+      p += el;
+      const double ax = fabs(el);
       e[l] = ax > e[l] ? ax : e[l];
     }
   }
@@ -135,8 +136,8 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
    * same) */
   if (d->nhist == 0) {
     /* (re)start the history from the current accelerations */
-    memset(d->nabla, 0, sizeof d->nabla);
-    for (int f = 0; f < nf; f++) d->nabla[0][f] = d->qdd[m->free_q[f]];
+    memset(d->pred, 0, sizeof d->pred);
+    for (int f = 0; f < nf; f++) d->pred[0][f] = d->qdd[m->free_q[f]];
   }
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
   predict(m, d, d->pred_order, a);
