@@ -115,8 +115,8 @@ struct cd_data {
   double *A; /* mass matrix (nq x nq) */
   /* Newmark's iteration matrix J (Cholesky factor), its inverse (nfree x
    * nfree), the scratch of the inversion and the driven rows A_KF (ndrive
-   * x nfree, stored by columns: A_KF(k, f) at [ndrive f + k]) of the mass
-   * matrix it was formed with; only cd_newmark_step writes them */
+   * x nfree) of the mass matrix it was formed with; only cd_newmark_step
+   * writes them */
   double *J, *Jinv, *Jx, *AKF;
   /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
   double *Aff, *Akf;

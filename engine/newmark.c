@@ -90,25 +90,26 @@ static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, doub
       const int a = m->free_q[i], b = m->free_q[j];
       d->J[n * i + j] = d->A[nq * a + b] + gh * d->Csde[nq * a + b] + bh2 * d->Ksde[nq * a + b];
     }
-  for (int j = 0; j < n; j++)
-    for (int k = 0; k < m->ndrive; k++)
-      d->AKF[m->ndrive * j + k] = d->A[nq * m->drive_q[k] + m->free_q[j]];
+  for (int k = 0; k < m->ndrive; k++)
+    for (int j = 0; j < n; j++) d->AKF[n * k + j] = d->A[nq * m->drive_q[k] + m->free_q[j]];
   if (cd_chol(d->J, n, n) != 0) return -1;
   invert_J(d, n);
   return 0;
 }
 
-/* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces,
- * with A_KF kept by columns (AKF[ndrive f + k]): the loop over the drives
- * runs over contiguous memory, each P_k summed in the same order. */
-static void drive_forces(const cd_model *m, const double *tau, const double *restrict AKF,
-                         const double *restrict da, double *restrict P) {
-  const int nd = m->ndrive;
-  for (int k = 0; k < nd; k++) P[k] = tau[m->drive_q[k]];
-  for (int f = 0; f < m->nfree; f++) {
-    const double *col = AKF + nd * f, x = da[f];
-    for (int k = 0; k < nd; k++) P[k] += col[k] * x;
-  }
+/* The product of the rows x and y (n entries). */
+static double row_dot(const double *x, const double *y, int n) {
+  double s = 0;
+  for (int g = 0; g < n; g++) s += x[g] * y[g];
+  return s;
+}
+
+/* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces
+ * (A_KF by rows, ndrive x nfree). */
+static void drive_forces(const cd_model *m, const double *tau, const double *AKF,
+                         const double *da, double *P) {
+  const int nf = m->nfree;
+  for (int k = 0; k < m->ndrive; k++) P[k] = tau[m->drive_q[k]] + row_dot(AKF + nf * k, da, nf);
 }
 
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
