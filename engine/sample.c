@@ -53,16 +53,20 @@ static double base_tilt(const cd_model *m, const cd_kin *k) {
   return acos(fmin(1, fmax(-1, L[8] / n)));
 }
 
-/* Kinetic energy sum_p 1/2 tr(B'_p H_p B'_p^T) from the frame rates of k. */
+/* Kinetic energy sum_p 1/2 tr(B'_p H_p B'_p^T) from the frame rates of k:
+ * each row x of B'_p gives x H_p x^T, H_p symmetric (the diagonal and
+ * twice the upper triangle). */
 static double kinetic_energy(const cd_model *m, const cd_kin *k) {
   double T = 0;
   for (int p = 0; p < m->nlink; p++) {
     const double *X = k->Bd[p], *H = m->H[p];
     for (int a = 0; a < 3; a++) {
       const double *x = X + 4 * a;
-      for (int r = 0; r < 4; r++)
-        T += x[r] *
-             (H[4 * r] * x[0] + H[4 * r + 1] * x[1] + H[4 * r + 2] * x[2] + H[4 * r + 3] * x[3]);
+      const double diag = H[0] * x[0] * x[0] + H[5] * x[1] * x[1] + H[10] * x[2] * x[2] +
+                          H[15] * x[3] * x[3];
+      const double off = x[0] * (H[1] * x[1] + H[2] * x[2] + H[3] * x[3]) +
+                         x[1] * (H[6] * x[2] + H[7] * x[3]) + x[2] * H[11] * x[3];
+      T += diag + 2 * off;
     }
   }
   return 0.5 * T;
