@@ -143,20 +143,24 @@ void cd_profile_eval(const cd_profile *p, double t, int side, double *q, double 
   }
 }
 
-/* The acceleration alone (what a Newmark step prescribes): a trapezoid's
- * from its corners without its position and rate, the others from
- * cd_profile_eval. */
-double cd_profile_acc(const cd_profile *p, double t, int side) {
+/* The acceleration just before t (what a Newmark step ending at t
+ * prescribes) and the interval (*lo, *hi] of such times over which it is
+ * the same: a trapezoid's segment between its corners, taken without its
+ * position and rate; for the other profiles the acceleration from
+ * cd_profile_eval and the interval [t, t]. */
+double cd_profile_acc_before(const cd_profile *p, double t, double *lo, double *hi) {
   if (p->kind == CD_PROFILE_TRAPEZOID) {
     double c[4];
     trapezoid_corners(p, c);
-    if (before(t, c[0], side) || !before(t, c[3], side)) return 0;
-    const int rising = before(t, c[1], side);
-    if (!rising && before(t, c[2], side)) return 0;
-    return rising ? trapezoid_peak(p) : -trapezoid_peak(p);
+    int i = 0; /* segment (c[i-1], c[i]], with c[-1] = -inf and c[4] = inf */
+    while (i < 4 && t > c[i]) i++;
+    *lo = i > 0 ? c[i - 1] : -INFINITY;
+    *hi = i < 4 ? c[i] : INFINITY;
+    return i == 1 ? trapezoid_peak(p) : i == 3 ? -trapezoid_peak(p) : 0;
   }
   double q, qd, qdd;
-  cd_profile_eval(p, t, side, &q, &qd, &qdd);
+  cd_profile_eval(p, t, -1, &q, &qd, &qdd);
+  *lo = *hi = t;
   return qdd;
 }
 

@@ -134,6 +134,9 @@ struct cd_data {
   double h_last;                 /* s, size of the last step */
   int J_valid, J_age;            /* J formed in this run; steps since */
   int iter_last;                 /* iterations of the last step */
+  /* drive k's acceleration just before a time in (acc_lo, acc_hi]
+   * (cd_profile_acc_before; acc_hi = -inf: none yet) */
+  double acc[CD_MAX_LINKS], acc_lo[CD_MAX_LINKS], acc_hi[CD_MAX_LINKS];
   char contact[CD_MAX_SDES * 3]; /* unilateral element in contact */
   long iter_total, steps;
   int iter_max;
@@ -197,7 +200,7 @@ void cd_supports_linear(const cd_model *m, double *K, double *C);
 
 /* drives.c */
 int cd_drives_jumps(const cd_spec *s, double t_end, double **jumps);
-double cd_profile_acc(const cd_profile *p, double t, int side);
+double cd_profile_acc_before(const cd_profile *p, double t, double *lo, double *hi);
 
 /* linalg.c */
 int cd_chol(double *a, int n, int lda);

@@ -143,8 +143,9 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
   predict(m, d, d->pred_order, a);
   for (int k = 0; k < m->ndrive; k++) {
-    const int i = m->drive_q[k];
-    a[i] = cd_profile_acc(m->profile[i], t1, -1);
+    if (!(t1 > d->acc_lo[k] && t1 <= d->acc_hi[k]))
+      d->acc[k] = cd_profile_acc_before(m->profile[m->drive_q[k]], t1, &d->acc_lo[k], &d->acc_hi[k]);
+    a[m->drive_q[k]] = d->acc[k];
   }
   const double bh2 = beta * h * h, gh = gamma * h;
   /* the iteration matrix at the predicted state (the first iterate), kept
