@@ -35,14 +35,15 @@ static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
  * order j, e_j = a - (old prediction of order j), is nabla^(j+1) of the new
  * step; so the new predictions are a + sum_{j<l} e_j, formed as the
  * errors are measured. Orders 0..min(kmax + 1, CD_PRED_MAX) are valid
- * after the step (order l needs the order l - 1 of the step before). */
+ * after the step (order l needs the orders below l of the step before);
+ * every order is updated (a fixed count, unrolled), those not yet valid
+ * are not used. */
 static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
-  const int top = kmax < CD_PRED_MAX ? kmax + 1 : CD_PRED_MAX;
   double e[CD_PRED_MAX + 1] = {0};
   for (int f = 0; f < m->nfree; f++) {
     const double x = a[m->free_q[f]];
     double p = x;
-    for (int l = 0; l <= top; l++) {
+    for (int l = 0; l <= CD_PRED_MAX; l++) {
       const double el = x - d->pred[l][f];
       d->pred[l][f] = p;
       p += el;
