@@ -129,11 +129,11 @@ struct cd_data {
    * polynomials of order l = 0..nhist through those of the last l + 1
    * steps (newmark.c) */
   double pred[CD_PRED_MAX + 1][CD_MAX_COORDS];
-  int nhist;                     /* how many of them are valid (same step size) */
-  int pred_order;                /* order of the next prediction, <= nhist */
-  double h_last;                 /* s, size of the last step */
-  int J_valid, J_age;            /* J formed in this run; steps since */
-  int iter_last;                 /* iterations of the last step */
+  int nhist;          /* how many of them are valid (same step size) */
+  int pred_order;     /* order of the next prediction, <= nhist */
+  double h_last;      /* s, size of the last step */
+  int J_valid, J_age; /* J formed in this run; steps since */
+  int iter_last;      /* iterations of the last step */
   /* drive k's acceleration just before a time in (acc_lo, acc_hi]
    * (cd_profile_acc_before; acc_hi = -inf: none yet) */
   double acc[CD_MAX_LINKS], acc_lo[CD_MAX_LINKS], acc_hi[CD_MAX_LINKS];

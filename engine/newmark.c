@@ -82,8 +82,7 @@ static void invert_J(cd_data *d, int n) {
  * positions of d->kin, factorised and inverted; A_KF (driven rows) kept
  * for the driving forces. K and C are the supports' linearised
  * stiffness and damping: they only make the iteration converge faster. */
-static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, double gh,
-                            double bh2) {
+static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, double gh, double bh2) {
   const int n = m->nfree, nq = m->nq;
   cd_eval_mass(m, d, q);
   for (int i = 0; i < n; i++)
@@ -107,8 +106,8 @@ static double row_dot(const double *x, const double *y, int n) {
 
 /* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces
  * (A_KF by rows, ndrive x nfree). */
-static void drive_forces(const cd_model *m, const double *tau, const double *AKF,
-                         const double *da, double *P) {
+static void drive_forces(const cd_model *m, const double *tau, const double *AKF, const double *da,
+                         double *P) {
   const int nf = m->nfree;
   for (int k = 0; k < m->ndrive; k++) P[k] = tau[m->drive_q[k]] + row_dot(AKF + nf * k, da, nf);
 }
@@ -145,7 +144,8 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   predict(m, d, d->pred_order, a);
   for (int k = 0; k < m->ndrive; k++) {
     if (!(t1 > d->acc_lo[k] && t1 <= d->acc_hi[k]))
-      d->acc[k] = cd_profile_acc_before(m->profile[m->drive_q[k]], t1, &d->acc_lo[k], &d->acc_hi[k]);
+      d->acc[k] =
+          cd_profile_acc_before(m->profile[m->drive_q[k]], t1, &d->acc_lo[k], &d->acc_hi[k]);
     a[m->drive_q[k]] = d->acc[k];
   }
   const double bh2 = beta * h * h, gh = gamma * h;
@@ -159,8 +159,8 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
    * older than about 24 steps costs second iterations (the predictor
    * extrapolates the accepted accelerations' distance from the fixed
    * point) */
-  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || (d->iter_last > J_MAX_ITER && d->J_age > 4) ||
-                      d->nhist == 0;
+  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE ||
+                      (d->iter_last > J_MAX_ITER && d->J_age > 4) || d->nhist == 0;
   d->J_age++;
   double corr[CD_MAX_COORDS];
   int it, worst = -1;

@@ -41,7 +41,8 @@ static void range_update(cd_range *g, double v, double t) {
 /* The support element forces of the last evaluation (d->fel) into per-SDE
  * x/y/z slots (absent elements 0). */
 static void sde_slots(const cd_model *m, const cd_data *d, double *out) {
-  for (int s = 0; s < 3 * m->spec.nsde; s++) out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
+  for (int s = 0; s < 3 * m->spec.nsde; s++)
+    out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
 }
 
 /* Base tilt: angle between the base's z axis (third column of the base
@@ -62,8 +63,8 @@ static double kinetic_energy(const cd_model *m, const cd_kin *k) {
     const double *X = k->Bd[p], *H = m->H[p];
     for (int a = 0; a < 3; a++) {
       const double *x = X + 4 * a;
-      const double diag = H[0] * x[0] * x[0] + H[5] * x[1] * x[1] + H[10] * x[2] * x[2] +
-                          H[15] * x[3] * x[3];
+      const double diag =
+          H[0] * x[0] * x[0] + H[5] * x[1] * x[1] + H[10] * x[2] * x[2] + H[15] * x[3] * x[3];
       const double off = x[0] * (H[1] * x[1] + H[2] * x[2] + H[3] * x[3]) +
                          x[1] * (H[6] * x[2] + H[7] * x[3]) + x[2] * H[11] * x[3];
       T += diag + 2 * off;

@@ -22,8 +22,8 @@ cd_data *cd_data_new(const cd_model *m) {
     free(d);
     return NULL;
   }
-  double **sq[] = {&d->A, &d->J, &d->Jinv, &d->Jx, &d->Aff, &d->Ksde, &d->Csde, &d->eqK, &d->eqM,
-                   &d->eqV};
+  double **sq[] = {&d->A,    &d->J,    &d->Jinv, &d->Jx,  &d->Aff,
+                   &d->Ksde, &d->Csde, &d->eqK,  &d->eqM, &d->eqV};
   for (size_t i = 0; i < sizeof sq / sizeof *sq; i++, p += n2) *sq[i] = p;
   d->eig = p, p += 3 * n2;
   d->AKF = p, p += kf;
