@@ -19,9 +19,13 @@ static void trapezoid_corners(const cd_profile *p, double c[4]) {
 
 /* Trapezoid: constant acceleration for ramp*T, coasting, constant
  * deceleration for ramp*T; a_max = (to - from) / (ramp T (T - ramp T)). */
-static void trapezoid(const cd_profile *p, double t, int side, double *q, double *qd, double *qdd) {
+static double trapezoid_peak(const cd_profile *p) {
   const double T = p->t1 - p->t0, ta = p->ramp * T;
-  const double a = (p->to - p->from) / (ta * (T - ta));
+  return (p->to - p->from) / (ta * (T - ta));
+}
+
+static void trapezoid(const cd_profile *p, double t, int side, double *q, double *qd, double *qdd) {
+  const double ta = p->ramp * (p->t1 - p->t0), a = trapezoid_peak(p);
   double c[4];
   trapezoid_corners(p, c);
   if (before(t, c[0], side)) {
@@ -137,6 +141,27 @@ void cd_profile_eval(const cd_profile *p, double t, int side, double *q, double 
   case CD_PROFILE_TABLE: table(p, t, side, q, qd, qdd); return;
   default: *q = p->from, *qd = 0, *qdd = 0; return;
   }
+}
+
+/* The acceleration just before t (what a Newmark step ending at t
+ * prescribes) and the interval (*lo, *hi] of such times over which it is
+ * the same: a trapezoid's segment between its corners, taken without its
+ * position and rate; for the other profiles the acceleration from
+ * cd_profile_eval and the interval [t, t]. */
+double cd_profile_acc_before(const cd_profile *p, double t, double *lo, double *hi) {
+  if (p->kind == CD_PROFILE_TRAPEZOID) {
+    double c[4];
+    trapezoid_corners(p, c);
+    int i = 0; /* segment (c[i-1], c[i]], with c[-1] = -inf and c[4] = inf */
+    while (i < 4 && t > c[i]) i++;
+    *lo = i > 0 ? c[i - 1] : -INFINITY;
+    *hi = i < 4 ? c[i] : INFINITY;
+    return i == 1 ? trapezoid_peak(p) : i == 3 ? -trapezoid_peak(p) : 0;
+  }
+  double q, qd, qdd;
+  cd_profile_eval(p, t, -1, &q, &qd, &qdd);
+  *lo = *hi = t;
+  return qdd;
 }
 
 static int cmp_double(const void *a, const void *b) {

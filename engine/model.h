@@ -160,16 +160,19 @@ struct cd_data {
    * generalised eigenproblem's scratch (3 nq x nq) */
   double *eqK, *eqM, *eqV, *eig;
   double *block; /* the allocation the pointers above share */
-  /* backward differences nabla^l q''_F of the free accelerations at the
-   * current step, l = 0..nhist (nabla^0 = q''), for the predictor; one
-   * level more than the highest order, whose error it measures */
-  double *nabla[CD_PRED_MAX + 2]; /* (nq each) */
+  /* the predictions of the free accelerations of the next step by the
+   * polynomials of order l = 0..nhist through those of the last l + 1
+   * steps (newmark.c) */
+  double *pred[CD_PRED_MAX + 1]; /* (nq each) */
   int nhist;                     /* how many of them are valid (same step size) */
   int pred_order;                /* order of the next prediction, <= nhist */
   double h_last;                 /* s, size of the last step */
   int J_valid, J_age;            /* J formed in this run; steps since */
   int iter_last;                 /* iterations of the last step */
-  char *contact; /* (3 nsde) unilateral element in contact */
+  /* drive k's acceleration just before a time in (acc_lo, acc_hi]
+   * (cd_profile_acc_before; acc_hi = -inf: none yet) */
+  double *acc, *acc_lo, *acc_hi; /* (ndrive each) */
+  char *contact;                 /* (3 nsde) unilateral element in contact */
   long iter_total, steps;
   int iter_max;
   double e_diss, e_work; /* J, accumulated */
@@ -238,6 +241,7 @@ void cd_supports_linear(const cd_model *m, double *K, double *C);
 
 /* drives.c */
 int cd_drives_jumps(const cd_spec *s, double t_end, double **jumps);
+double cd_profile_acc_before(const cd_profile *p, double t, double *lo, double *hi);
 
 /* linalg.c */
 int cd_chol(double *a, int n, int lda);

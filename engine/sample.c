@@ -37,7 +37,8 @@ static void range_update(cd_range *g, double v, double t) {
 /* The support element forces of the last evaluation (d->fel) into per-SDE
  * x/y/z slots (absent elements 0). */
 static void sde_slots(const cd_model *m, const cd_data *d, double *out) {
-  for (int s = 0; s < 3 * m->spec.nsde; s++) out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
+  for (int s = 0; s < 3 * m->spec.nsde; s++)
+    out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
 }
 
 /* Base tilt: angle between the base's z axis (third column of the base
@@ -49,16 +50,20 @@ static double base_tilt(const cd_model *m, const cd_kin *k) {
   return acos(fmin(1, fmax(-1, L[8] / n)));
 }
 
-/* Kinetic energy sum_p 1/2 tr(B'_p H_p B'_p^T) from the frame rates of k. */
+/* Kinetic energy sum_p 1/2 tr(B'_p H_p B'_p^T) from the frame rates of k:
+ * each row x of B'_p gives x H_p x^T, H_p symmetric (the diagonal and
+ * twice the upper triangle). */
 static double kinetic_energy(const cd_model *m, const cd_kin *k) {
   double T = 0;
   for (int p = 0; p < m->nlink; p++) {
     const double *X = k->Bd[p], *H = m->H[p];
     for (int a = 0; a < 3; a++) {
       const double *x = X + 4 * a;
-      for (int r = 0; r < 4; r++)
-        T += x[r] *
-             (H[4 * r] * x[0] + H[4 * r + 1] * x[1] + H[4 * r + 2] * x[2] + H[4 * r + 3] * x[3]);
+      const double diag =
+          H[0] * x[0] * x[0] + H[5] * x[1] * x[1] + H[10] * x[2] * x[2] + H[15] * x[3] * x[3];
+      const double off = x[0] * (H[1] * x[1] + H[2] * x[2] + H[3] * x[3]) +
+                         x[1] * (H[6] * x[2] + H[7] * x[3]) + x[2] * H[11] * x[3];
+      T += diag + 2 * off;
     }
   }
   return 0.5 * T;
@@ -129,7 +134,14 @@ void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r) {
   d->p_work = pw;
   d->p_diss = d->p_diss_eval;
   if (m->rigid) return;
-  for (int e = 0; e < m->nel; e++)
-    range_update(&s->sde_step[m->el[e].sde][m->el[e].axis], d->fel[e], d->t);
+  /* slot 3 k + axis of SDE k is sde_step[k][axis] */
+  const double t = d->t;
+  cd_range *g = &s->sde_step[0][0];
+  for (int sl = 0; sl < 3 * m->spec.nsde; sl++) {
+    const int e = m->slot_el[sl];
+    if (e < 0) continue;
+    const double v = d->fel[e];
+    if (v < g[sl].min || v > g[sl].max) range_update(&g[sl], v, t); /* seldom */
+  }
   cd_stability_step(m, d, r, d->fel);
 }
