@@ -22,10 +22,11 @@ void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *q
   if (m->small) {
     cd_kin_motion(m, q, qd, qdd, 1, &d->kin);
     cd_dyn_forces(m, &d->kin, tau);
+    cd_supports_forces(m, q, qd, &d->kin, tau, d->fel, &d->v_spring, &d->p_diss_eval);
   } else {
     cd_dyn_recursive(m, q, qd, qdd, &d->kin, tau);
+    cd_supports_rotation(m, q, qd, &d->kin, tau, d->fel, &d->v_spring, &d->p_diss_eval);
   }
-  cd_supports_forces(m, q, qd, &d->kin, tau, d->fel, &d->v_spring, &d->p_diss_eval);
 }
 
 /* The mass matrix A(q) into d->A (the frames at q, then cd_dyn_mass). */

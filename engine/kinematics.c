@@ -17,24 +17,6 @@ static void skew_mul(const double u[3], const double *X, double *out) {
 
 void cd_kin_init(cd_kin *k) { memset(&k->trig, 0, sizeof k->trig); }
 
-/* sin and cos of angle x of coordinate i, from the cached values of a nearby
- * angle when there is one (angle-sum formula): with |e| < 0.05 the series
- * of sin e to e^7 and cos e to e^8 err by less than e^9/9! < 6e-18, below
- * the rounding of sincos. */
-static void trig(cd_trig *t, int i, double x, double *s, double *c) {
-  const double e = x - t->x[i];
-  if (t->ok[i] && fabs(e) < 0.05) {
-    const double e2 = e * e;
-    const double ce = 1 - e2 * (1.0 / 2 - e2 * (1.0 / 24 - e2 * (1.0 / 720 - e2 * (1.0 / 40320))));
-    const double se = e * (1 - e2 * (1.0 / 6 - e2 * (1.0 / 120 - e2 * (1.0 / 5040))));
-    *s = t->s[i] * ce + t->c[i] * se;
-    *c = t->c[i] * ce - t->s[i] * se;
-    return;
-  }
-  sincos(x, s, c);
-  t->x[i] = x, t->s[i] = *s, t->c[i] = *c, t->ok[i] = 1;
-}
-
 /* Rotation L and its partial derivatives from the sines and cosines sc of
  * psi, theta, phi (large angles) or the angles a themselves (small). */
 static void base_rotation_sc(int small, const double a[3], const double sc[3][2], double L[9],
@@ -161,29 +143,23 @@ static inline void compose_local3(const cd_model *m, const cd_kin *k, int p, con
 #undef THRICE
 }
 
-/* Base rotation k->L, its partials k->Lk (not for a rigid base) and k->sc
- * at the base angles a (psi, theta, phi), sines and cosines from the cache
- * of k (eq. 5.1/5.2). */
-void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k) {
+/* Base rotation k->L, its partials k->Lk (when partials is set, not for a
+ * rigid base) and k->sc at the base angles a (psi, theta, phi), sines and
+ * cosines from the cache of k (eq. 5.1/5.2). */
+void cd_kin_base(const cd_model *m, const double a[3], int partials, cd_kin *k) {
   if (!m->small)
-    for (int i = 0; i < 3; i++) trig(&k->trig, 3 + i, a[i], &k->sc[i][0], &k->sc[i][1]);
-  base_rotation_sc(m->small, a, (const double(*)[2])k->sc, k->L, m->rigid ? NULL : k->Lk);
+    for (int i = 0; i < 3; i++) cd_trig_sc(&k->trig, 3 + i, a[i], &k->sc[i][0], &k->sc[i][1]);
+  base_rotation_sc(m->small, a, (const double(*)[2])k->sc, k->L,
+                   m->rigid || !partials ? NULL : k->Lk);
 }
 
 /* The base frame B_0 = [L, (x, y, z)] at the full pose qf (eq. 5.1/5.2). */
 static void base_frame(const cd_model *m, const double *qf, cd_kin *k) {
-  cd_kin_base(m, qf + 3, k);
+  cd_kin_base(m, qf + 3, 1, k);
   for (int r = 0; r < 3; r++) {
     for (int c = 0; c < 3; c++) k->B[0][F(r, c)] = k->L[3 * r + c];
     k->B[0][F(r, 3)] = qf[r];
   }
-}
-
-/* sin, cos of theta and d of the local transform B~_p at joint value qj. */
-void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
-  double *sct = k->sct[p];
-  trig(&k->trig, 5 + p, m->theta0[p] + (m->prismatic[p] ? 0 : qj), &sct[0], &sct[1]);
-  sct[2] = m->d0[p] + (m->prismatic[p] ? qj : 0);
 }
 
 /* Frames of all links at the full pose qf (positions only). */

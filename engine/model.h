@@ -10,6 +10,8 @@
 
 #include "cranedyn.h"
 
+#include <math.h>
+
 #define F(r, c) ((r)*4 + (c))
 
 /* Highest order of the polynomial extrapolation that predicts the
@@ -94,7 +96,8 @@ typedef struct {
   cd_trig trig;
   double sc[3][2];                 /* sin, cos of psi, theta, phi */
   double L[9];                     /* base rotation (or its linearisation), row-major */
-  double Lk[3][9];                 /* dL/d(psi, theta, phi) */
+  double Lk[3][9];                 /* dL/d(psi, theta, phi) (not made by recursive.c) */
+  double w0[3];                    /* world angular velocity of the base (recursive.c) */
   double B[CD_MAX_LINKS][12];      /* frames in {O} */
   double Bd[CD_MAX_LINKS][12];     /* time derivatives */
   double Bdd[CD_MAX_LINKS][12];    /* second time derivatives (+ gravity) */
@@ -165,15 +168,49 @@ static inline void cd_rotx_col(int quarter, double ca, double sa, double v1, dou
   cd_rotx_row(quarter < 0 ? -1 : (4 - quarter) % 4, ca, -sa, v1, v2, z1, z2);
 }
 
+/* sin and cos of angle x of coordinate i, from the cached values of a nearby
+ * angle when there is one (angle-sum formula): with |e| < 0.05 the series
+ * of sin e to e^7 and cos e to e^8 err by less than e^9/9! < 6e-18, below
+ * the rounding of sincos. */
+static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c) {
+  const double e = x - t->x[i];
+  if (t->ok[i] && fabs(e) < 0.05) {
+    const double e2 = e * e;
+    const double ce = 1 - e2 * (1.0 / 2 - e2 * (1.0 / 24 - e2 * (1.0 / 720 - e2 * (1.0 / 40320))));
+    const double se = e * (1 - e2 * (1.0 / 6 - e2 * (1.0 / 120 - e2 * (1.0 / 5040))));
+    *s = t->s[i] * ce + t->c[i] * se;
+    *c = t->c[i] * ce - t->s[i] * se;
+    return;
+  }
+  sincos(x, s, c);
+  t->x[i] = x, t->s[i] = *s, t->c[i] = *c, t->ok[i] = 1;
+}
+
+/* sin, cos of theta and d of the local transform B~_p at joint value qj
+ * (a prismatic joint's constant theta from the cache as it is). */
+static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
+  double *sct = k->sct[p];
+  const int i = 5 + p;
+  if (m->prismatic[p]) {
+    if (k->trig.ok[i] && k->trig.x[i] == m->theta0[p])
+      sct[0] = k->trig.s[i], sct[1] = k->trig.c[i];
+    else
+      cd_trig_sc(&k->trig, i, m->theta0[p], &sct[0], &sct[1]);
+    sct[2] = m->d0[p] + qj;
+  } else {
+    cd_trig_sc(&k->trig, i, m->theta0[p] + qj, &sct[0], &sct[1]);
+    sct[2] = m->d0[p];
+  }
+}
+
 /* model.c */
 void cd_model_full_pose(const cd_model *m, const double *q, double *qf);
 
 /* kinematics.c */
 void cd_base_rotation(int small, const double a[3], double L[9], double Lk[3][9]);
 void cd_kin_init(cd_kin *k);
-void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
+void cd_kin_base(const cd_model *m, const double a[3], int partials, cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);
-void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj);
 void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k);
 /* World angular velocity w of the base and the part al of its angular
  * acceleration not linear in a'' (large angles; from k->sc). */
@@ -193,6 +230,8 @@ double cd_dyn_gravity_energy(const cd_model *m, const cd_kin *k);
 /* supports.c */
 void cd_supports_forces(const cd_model *m, const double *q, const double *qd, const cd_kin *k,
                         double *tau, double *fel, double *energy, double *pdiss);
+void cd_supports_rotation(const cd_model *m, const double *q, const double *qd, const cd_kin *k,
+                          double *tau, double *fel, double *energy, double *pdiss);
 void cd_supports_linear(const cd_model *m, double *K, double *C);
 
 /* drives.c */

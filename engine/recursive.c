@@ -20,7 +20,9 @@ static inline __attribute__((always_inline)) void cross(const double a[3], const
 /* The local rotation R~ = RotX(alpha) RotZ(theta) of link p and the
  * origin r = RotX(alpha) (a, 0, d) of link p in the frame of link p-1, for
  * a fixed quarter turn qt of alpha (one copy per case, as in
- * kinematics.c). */
+ * kinematics.c). For a quarter turn RotX(alpha) e3 is +-e2 or +-e3, so
+ * r[1] = 0 (qt even) or r[2] = 0 (qt odd): cross_r and r_cross skip those
+ * products (the same numbers as the full cross product). */
 typedef struct {
   double ca, sa, s, c, r[3];
 } local_rot;
@@ -30,6 +32,40 @@ static inline __attribute__((always_inline)) local_rot local(int qt, const cd_mo
   local_rot t = {m->ca[p], m->sa[p], k->sct[p][0], k->sct[p][1], {m->dh_a[p], 0, 0}};
   cd_rotx_col(qt, t.ca, t.sa, 0, k->sct[p][2], &t.r[1], &t.r[2]);
   return t;
+}
+
+/* o = w x r (r the origin of a link_rot of quarter turn qt). */
+static inline __attribute__((always_inline)) void cross_r(int qt, const double *w,
+                                                          const double *r, double *o) {
+  if (qt == 0 || qt == 2) { /* r[1] = 0 */
+    o[0] = w[1] * r[2];
+    o[1] = w[2] * r[0] - w[0] * r[2];
+    o[2] = -(w[1] * r[0]);
+  } else if (qt == 1 || qt == 3) { /* r[2] = 0 */
+    o[0] = -(w[2] * r[1]);
+    o[1] = w[2] * r[0];
+    o[2] = w[0] * r[1] - w[1] * r[0];
+  } else {
+    cross(w, r, o);
+  }
+}
+
+/* o += r x f (r as in cross_r). */
+static inline __attribute__((always_inline)) void add_r_cross(int qt, const double *r,
+                                                              const double *f, double *o) {
+  if (qt == 0 || qt == 2) {
+    o[0] -= r[2] * f[1];
+    o[1] += r[2] * f[0] - r[0] * f[2];
+    o[2] += r[0] * f[1];
+  } else if (qt == 1 || qt == 3) {
+    o[0] += r[1] * f[2];
+    o[1] -= r[0] * f[2];
+    o[2] += r[0] * f[1] - r[1] * f[0];
+  } else {
+    double t[3];
+    cross(r, f, t);
+    for (int i = 0; i < 3; i++) o[i] += t[i];
+  }
 }
 
 /* y = R~^T x = RotZ(theta)^T RotX(alpha)^T x: a vector of frame p-1 in the
@@ -61,8 +97,8 @@ static inline __attribute__((always_inline)) void link_out(int qt, const cd_mode
                                                            cd_link_motion *b) {
   const local_rot t = local(qt, m, k, p);
   double t1[3], t2[3], t3[3], acc[3];
-  cross(a->wd, t.r, t1);
-  cross(a->w, t.r, t2);
+  cross_r(qt, a->wd, t.r, t1);
+  cross_r(qt, a->w, t.r, t2);
   cross(a->w, t2, t3);
   for (int i = 0; i < 3; i++) acc[i] = a->ao[i] + t1[i] + t3[i];
   to_child(qt, &t, acc, b->ao);
@@ -86,11 +122,11 @@ static inline __attribute__((always_inline)) void link_in(int qt, const cd_model
                                                           const cd_kin *k, int p, const double *f,
                                                           const double *n, double *F, double *N) {
   const local_rot t = local(qt, m, k, p);
-  double fc[3], nc[3], rf[3];
+  double fc[3], nc[3];
   to_parent(qt, &t, f, fc);
   to_parent(qt, &t, n, nc);
-  cross(t.r, fc, rf);
-  for (int i = 0; i < 3; i++) F[i] += fc[i], N[i] += nc[i] + rf[i];
+  for (int i = 0; i < 3; i++) F[i] += fc[i], N[i] += nc[i];
+  add_r_cross(qt, t.r, fc, N);
 }
 
 /* x = L^T y (a world vector in the base frame) and y = L x. */
@@ -103,14 +139,13 @@ static void base_out(const double *L, const double *x, double *y) {
 
 void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
                       cd_kin *k, double *tau) {
-  const int nl = m->nlink;
-  double qf[CD_MAX_COORDS];
+  const int nl = m->nlink, nb = m->nb;
   cd_link_motion *lm = k->lm;
-  cd_model_full_pose(m, q, qf);
-  cd_kin_base(m, qf + 3, k);
+  cd_kin_base(m, m->rigid ? m->qf0 + 3 : q + 3, 0, k);
   /* the base: w = sum_k u_k a'_k, angular acceleration sum_k u_k a''_k + al
    * (world), origin acceleration x'' + g e3; in the base frame */
-  double w[3] = {0}, wd[3] = {0}, ao[3] = {0, 0, m->g};
+  double *w = k->w0, wd[3] = {0}, ao[3] = {0, 0, m->g};
+  w[0] = w[1] = w[2] = 0;
   if (!m->rigid) {
     double al[3];
     const double *add = qdd + 3, *L = k->L;
@@ -127,8 +162,8 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
   base_in(k->L, ao, lm[0].ao);
   /* out along the chain (link_out) */
   for (int p = 1; p < nl; p++) {
-    const int j = m->nb + p - 1;
-    cd_kin_joint(m, k, p, qf[5 + p]);
+    const int j = nb + p - 1;
+    cd_kin_joint(m, k, p, q[j]);
     switch (m->quarter[p]) {
     case 0: link_out(0, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
     case 1: link_out(1, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;

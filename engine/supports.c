@@ -23,42 +23,65 @@ static void element_state(const cd_sde_el *e, const double *q, const double *qd,
   *dd = rd;
 }
 
-/* tau += forces of the supports; fel[e] = c d + b d' of every element (the
- * reported force, > 0 when the point moved in +axis); *energy = spring
- * potential; *pdiss = dissipated power. fel, energy, pdiss may be NULL.
- * Element e at base point p along axis a of {O}: d = q_a + L_a p - r0,
- * d' = q'_a + L'_a p with L' = sum_k L_k a'_k; its generalised force
- * f dd/dq is summed over the elements as the force sum f e_a on the
- * translations and sum_k tr(L_k^T S) on angle k, S = sum f e_a p^T. */
+/* The SDE elements at base rotation L and its rate Ld = L': fel[e] = c d
+ * + b d' of every element (the reported force, > 0 when the point moved in
+ * +axis; fel may be NULL), their sum ft[a] = sum f along each axis a of
+ * {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power.
+ * Element e at base point p along axis a: d = q_a + L_a p - r0, d' = q'_a +
+ * L'_a p. */
+static void elements(const cd_model *m, const double *q, const double *qd, const double *L,
+                     const double *Ld, double *ft, double *S, double *fel, double *V,
+                     double *Pd) {
+  double v = 0, pd = 0;
+  for (int i = 0; i < m->nel; i++) {
+    const cd_sde_el *e = &m->el[i];
+    const int a = e->axis;
+    const double p0 = e->p[0], p1 = e->p[1], p2 = e->p[2];
+    const double d = q[a] + L[3 * a] * p0 + L[3 * a + 1] * p1 + L[3 * a + 2] * p2 - e->r0;
+    const double dd = qd[a] + Ld[3 * a] * p0 + Ld[3 * a + 1] * p1 + Ld[3 * a + 2] * p2;
+    double fs = e->c * d, f = fs + e->b * dd;
+    if (e->unilateral) {
+      /* compression only: no contact when the point is above its rest */
+      if (d >= 0)
+        f = 0, fs = 0;
+      else if (f > 0)
+        f = 0;
+    }
+    ft[a] += f;
+    S[3 * a] += f * p0, S[3 * a + 1] += f * p1, S[3 * a + 2] += f * p2;
+    if (fel) fel[i] = f;
+    v += fs * d;
+    pd += (f - fs) * dd;
+  }
+  *V += 0.5 * v;
+  *Pd += pd;
+}
+
+/* The joint springs c (q - q0) + b q': tau, *V, *Pd as above. */
+static void joint_springs(const cd_model *m, const double *q, const double *qd, double *tau,
+                          double *V, double *Pd) {
+  for (int s = 0; s < m->nspring; s++) {
+    const int j = m->spring_q[s];
+    const double x = q[j] - m->spring_q0[s];
+    tau[j] += m->spring_c[s] * x + m->spring_b[s] * qd[j];
+    *V += 0.5 * m->spring_c[s] * x * x;
+    *Pd += m->spring_b[s] * qd[j] * qd[j];
+  }
+}
+
+/* tau += forces of the supports; fel[e] = c d + b d' of every element;
+ * *energy = spring potential; *pdiss = dissipated power. fel, energy, pdiss
+ * may be NULL. L' = sum_k L_k a'_k; the elements' generalised forces f
+ * dd/dq are summed as the force sum f e_a on the translations and sum_k
+ * tr(L_k^T S) on angle k (any L: the small-angle base too). */
 void cd_supports_forces(const cd_model *m, const double *q, const double *qd, const cd_kin *k,
                         double *tau, double *fel, double *energy, double *pdiss) {
   double V = 0, Pd = 0;
   if (!m->rigid) {
     double Ld[9], S[9] = {0}, ft[3] = {0};
-    const double *L = k->L;
     for (int e = 0; e < 9; e++)
       Ld[e] = k->Lk[0][e] * qd[3] + k->Lk[1][e] * qd[4] + k->Lk[2][e] * qd[5];
-    for (int i = 0; i < m->nel; i++) {
-      const cd_sde_el *e = &m->el[i];
-      const int a = e->axis;
-      const double p0 = e->p[0], p1 = e->p[1], p2 = e->p[2];
-      const double d = q[a] + L[3 * a] * p0 + L[3 * a + 1] * p1 + L[3 * a + 2] * p2 - e->r0;
-      const double dd = qd[a] + Ld[3 * a] * p0 + Ld[3 * a + 1] * p1 + Ld[3 * a + 2] * p2;
-      double fs = e->c * d, f = fs + e->b * dd;
-      if (e->unilateral) {
-        /* compression only: no contact when the point is above its rest */
-        if (d >= 0)
-          f = 0, fs = 0;
-        else if (f > 0)
-          f = 0;
-      }
-      ft[a] += f;
-      S[3 * a] += f * p0, S[3 * a + 1] += f * p1, S[3 * a + 2] += f * p2;
-      if (fel) fel[i] = f;
-      V += fs * d;
-      Pd += (f - fs) * dd;
-    }
-    V *= 0.5;
+    elements(m, q, qd, k->L, Ld, ft, S, fel, &V, &Pd);
     for (int j = 0; j < 3; j++) {
       double t = 0;
       for (int e = 0; e < 9; e++) t += k->Lk[j][e] * S[e];
@@ -66,13 +89,42 @@ void cd_supports_forces(const cd_model *m, const double *q, const double *qd, co
       tau[3 + j] += t;
     }
   }
-  for (int s = 0; s < m->nspring; s++) {
-    const int j = m->spring_q[s];
-    const double x = q[j] - m->spring_q0[s];
-    tau[j] += m->spring_c[s] * x + m->spring_b[s] * qd[j];
-    V += 0.5 * m->spring_c[s] * x * x;
-    Pd += m->spring_b[s] * qd[j] * qd[j];
+  joint_springs(m, q, qd, tau, &V, &Pd);
+  if (energy) *energy = V;
+  if (pdiss) *pdiss = Pd;
+}
+
+/* cd_supports_forces for an orthogonal L (large angles; what
+ * cd_dyn_recursive leaves in k: L, the sines and cosines of the angles and
+ * the world angular velocity w0), without the partials L_k: L' = [w]x L,
+ * and the elements' forces f e_a at the world points s = L p act on the
+ * angles as their moment about the base origin, M = sum s x f e_a =
+ * vee(G - G^T) with G = sum f e_a s^T = S L^T, projected on the rotation
+ * axes (dd/da_k = e_a . [u_k]x L p = u_k . (s x e_a)), as recursive.c
+ * projects the base's own moment. */
+void cd_supports_rotation(const cd_model *m, const double *q, const double *qd, const cd_kin *k,
+                          double *tau, double *fel, double *energy, double *pdiss) {
+  double V = 0, Pd = 0;
+  if (!m->rigid) {
+    const double *L = k->L, *w = k->w0;
+    double Ld[9], S[9] = {0}, ft[3] = {0};
+    for (int c = 0; c < 3; c++) {
+      Ld[c] = w[1] * L[6 + c] - w[2] * L[3 + c];
+      Ld[3 + c] = w[2] * L[c] - w[0] * L[6 + c];
+      Ld[6 + c] = w[0] * L[3 + c] - w[1] * L[c];
+    }
+    elements(m, q, qd, L, Ld, ft, S, fel, &V, &Pd);
+    /* G_ij = S_i . L_j (rows) */
+#define G(i, j) (S[3 * (i)] * L[3 * (j)] + S[3 * (i) + 1] * L[3 * (j) + 1] + S[3 * (i) + 2] * L[3 * (j) + 2])
+    const double M0 = G(2, 1) - G(1, 2), M1 = G(0, 2) - G(2, 0), M2 = G(1, 0) - G(0, 1);
+#undef G
+    const double sps = k->sc[0][0], cps = k->sc[0][1];
+    for (int j = 0; j < 3; j++) tau[j] += ft[j];
+    tau[3] += M2;
+    tau[4] += -sps * M0 + cps * M1;
+    tau[5] += L[0] * M0 + L[3] * M1 + L[6] * M2;
   }
+  joint_springs(m, q, qd, tau, &V, &Pd);
   if (energy) *energy = V;
   if (pdiss) *pdiss = Pd;
 }

@@ -280,3 +280,62 @@ TEST(dyn_recursive_matches_kinetic_energy_trace) {
     cd_model_free(m);
   }
 }
+
+/* The supports' forces for an orthogonal base rotation (cd_supports_rotation:
+ * L' = [w]x L, the elements' moment about the base origin projected on the
+ * rotation axes, after cd_dyn_recursive) against the trace form with the
+ * partials L_k (cd_supports_forces after cd_kin_motion) at random states:
+ * the same generalised forces, element forces, potential and dissipated
+ * power to 1e-12 of the largest, for the reference crane (dampers added),
+ * its tipping twin (unilateral elements) and the random flexible cranes of
+ * the regression data. */
+TEST(supports_rotation_matches_trace_form) {
+  static const char *const files[] = {
+      "tests/engine/regression/reference.json", "tests/engine/regression/tipping.json",
+      "tests/engine/regression/random-03.json", "tests/engine/regression/random-06.json",
+      "tests/engine/regression/random-13.json", "tests/engine/regression/random-19.json"};
+  unsigned seed = 5;
+  for (size_t f = 0; f < sizeof files / sizeof *files; f++) {
+    char *json = tu_read_file(files[f], NULL);
+    CHECK(json != NULL);
+    if (!json) continue;
+    cd_model *m = tu_model_from_json(json);
+    free(json);
+    if (!m) continue;
+    CHECK(!m->small && !m->rigid);
+    /* dampers on every element, so that d' counts */
+    for (int i = 0; i < m->nel; i++)
+      if (m->el[i].b == 0) m->el[i].b = 0.05 * m->el[i].c;
+    const int nq = cd_model_ncoord(m);
+    double et = 0, st = 0, ef = 0, sf = 0, ev = 0, sv = 0;
+    for (int trial = 0; trial < 20; trial++) {
+      double q[CD_MAX_COORDS], qd[CD_MAX_COORDS], qdd[CD_MAX_COORDS] = {0};
+      random_pose(m, &seed, q);
+      /* small base motion about the given pose, so that some unilateral
+       * elements are in contact and some are not */
+      for (int i = 0; i < 6; i++) q[i] = m->qf0[i] + 0.02 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
+      for (int i = 0; i < nq; i++) qd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
+      double t1[CD_MAX_COORDS] = {0}, t2[CD_MAX_COORDS] = {0}, f1[CD_MAX_SDES * 3],
+             f2[CD_MAX_SDES * 3], v1, v2, p1, p2;
+      cd_kin k1, k2;
+      cd_kin_init(&k1);
+      cd_kin_init(&k2);
+      cd_kin_motion(m, q, qd, qdd, 1, &k1);
+      cd_supports_forces(m, q, qd, &k1, t1, f1, &v1, &p1);
+      cd_dyn_recursive(m, q, qd, qdd, &k2, t2);
+      for (int i = 0; i < nq; i++) t2[i] = 0;
+      cd_supports_rotation(m, q, qd, &k2, t2, f2, &v2, &p2);
+      for (int i = 0; i < nq; i++) et = fmax(et, fabs(t1[i] - t2[i])), st = fmax(st, fabs(t1[i]));
+      for (int i = 0; i < m->nel; i++) ef = fmax(ef, fabs(f1[i] - f2[i])), sf = fmax(sf, fabs(f1[i]));
+      ev = fmax(ev, fmax(fabs(v1 - v2), fabs(p1 - p2)));
+      sv = fmax(sv, fmax(fabs(v1), fabs(p1)));
+    }
+    CHECK(st > 0 && sf > 0);
+    CHECK_MSG(et <= 1e-12 * st, "crane %zu: |tau difference| %.3g of %.3g", f, et, st);
+    CHECK_MSG(ef <= 1e-12 * sf, "crane %zu: |element force difference| %.3g of %.3g", f, ef, sf);
+    CHECK_MSG(ev <= 1e-12 * sv, "crane %zu: |energy or power difference| %.3g of %.3g", f, ev, sv);
+    printf("    crane %zu: largest differences %.2g of %.3g (tau), %.2g of %.3g (elements)\n", f,
+           et, st, ef, sf);
+    cd_model_free(m);
+  }
+}
