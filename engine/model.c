@@ -167,6 +167,15 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
         for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
         if (el->unilateral) m->uni_el[m->nuni++] = m->nel - 1;
       }
+    int n = 0;
+    for (int a = 0; a < 3; a++) {
+      for (int u = 0; u < 2; u++) {
+        for (int i = 0; i < m->nel; i++)
+          if (m->el[i].axis == a && m->el[i].unilateral == u) m->el_order[n++] = i;
+        if (u == 0) m->el_bi[a] = n;
+      }
+      m->el_uni[a] = n;
+    }
     for (int k = 0; k < s->nsde; k++)
       for (int i = 0; i < 3; i++)
         m->sde_z[k][i] = s->sde[k].at[i] + (s->sde[k].e[2].present ? s->sde[k].e[2].point[i] : 0);

@@ -23,35 +23,52 @@ static void element_state(const cd_sde_el *e, const double *q, const double *qd,
   *dd = rd;
 }
 
+/* Element i along axis a (row l of L, row ld of L'): d = q_a + l p - r0,
+ * d' = q'_a + ld p, f = c d + b d' (unilateral: compression only, nothing
+ * when the point is above its rest); f, f p, the potential c d^2 and the
+ * dissipated power (f - c d) d' added to the sums. */
+static inline __attribute__((always_inline)) void element(int uni, const cd_sde_el *e, double qa,
+                                                          double qda, const double *l,
+                                                          const double *ld, double *fi,
+                                                          double sum[6]) {
+  const double p0 = e->p[0], p1 = e->p[1], p2 = e->p[2];
+  const double d = qa + l[0] * p0 + l[1] * p1 + l[2] * p2 - e->r0;
+  const double dd = qda + ld[0] * p0 + ld[1] * p1 + ld[2] * p2;
+  double fs = e->c * d, f = fs + e->b * dd;
+  if (uni) {
+    if (d >= 0)
+      f = 0, fs = 0;
+    else if (f > 0)
+      f = 0;
+  }
+  sum[0] += f, sum[1] += f * p0, sum[2] += f * p1, sum[3] += f * p2;
+  sum[4] += fs * d, sum[5] += (f - fs) * dd;
+  *fi = f;
+}
+
 /* The SDE elements at base rotation L and its rate Ld = L': fel[e] = c d
  * + b d' of every element (the reported force, > 0 when the point moved in
  * +axis; fel may be NULL), their sum ft[a] = sum f along each axis a of
  * {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power.
- * Element e at base point p along axis a: d = q_a + L_a p - r0, d' = q'_a +
- * L'_a p. */
+ * Axis by axis (m->el_order), the bilateral elements first. */
 static void elements(const cd_model *m, const double *q, const double *qd, const double *L,
                      const double *Ld, double *ft, double *S, double *fel, double *V,
                      double *Pd) {
-  double v = 0, pd = 0;
-  for (int i = 0; i < m->nel; i++) {
-    const cd_sde_el *e = &m->el[i];
-    const int a = e->axis;
-    const double p0 = e->p[0], p1 = e->p[1], p2 = e->p[2];
-    const double d = q[a] + L[3 * a] * p0 + L[3 * a + 1] * p1 + L[3 * a + 2] * p2 - e->r0;
-    const double dd = qd[a] + Ld[3 * a] * p0 + Ld[3 * a + 1] * p1 + Ld[3 * a + 2] * p2;
-    double fs = e->c * d, f = fs + e->b * dd;
-    if (e->unilateral) {
-      /* compression only: no contact when the point is above its rest */
-      if (d >= 0)
-        f = 0, fs = 0;
-      else if (f > 0)
-        f = 0;
+  double v = 0, pd = 0, dummy;
+  int n = 0;
+  for (int a = 0; a < 3; a++) {
+    double sum[6] = {0};
+    const double *l = L + 3 * a, *ld = Ld + 3 * a;
+    for (; n < m->el_bi[a]; n++) {
+      const int i = m->el_order[n];
+      element(0, &m->el[i], q[a], qd[a], l, ld, fel ? &fel[i] : &dummy, sum);
     }
-    ft[a] += f;
-    S[3 * a] += f * p0, S[3 * a + 1] += f * p1, S[3 * a + 2] += f * p2;
-    if (fel) fel[i] = f;
-    v += fs * d;
-    pd += (f - fs) * dd;
+    for (; n < m->el_uni[a]; n++) {
+      const int i = m->el_order[n];
+      element(1, &m->el[i], q[a], qd[a], l, ld, fel ? &fel[i] : &dummy, sum);
+    }
+    ft[a] += sum[0], S[3 * a] += sum[1], S[3 * a + 1] += sum[2], S[3 * a + 2] += sum[3];
+    v += sum[4], pd += sum[5];
   }
   *V += 0.5 * v;
   *Pd += pd;
