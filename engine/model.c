@@ -92,6 +92,7 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     const double *H = m->H[p], trJ = H[0] + H[5] + H[10];
     for (int r = 0; r < 3; r++)
       for (int c = 0; c < 3; c++) m->Io[p][3 * r + c] = (r == c ? trJ : 0) - H[4 * r + c];
+    m->io_diag[p] = m->Io[p][1] == 0 && m->Io[p][2] == 0 && m->Io[p][5] == 0;
     if (p == 0) continue;
     /* alpha a whole multiple of 90 degrees (within rounding of the degree
      * conversion): cos and sin exactly 0 or +-1, RotX a signed permutation */

@@ -185,11 +185,14 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
     cross(b->wd, h, t1);
     cross(b->w, h, t2);
     cross(b->w, t2, t3);
-    for (int i = 0; i < 3; i++) {
-      F[i] = mass * b->ao[i] + t1[i] + t3[i];
-      Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
-      Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
-    }
+    for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i] + t1[i] + t3[i];
+    if (m->io_diag[p]) /* the zero products left out: the same sums */
+      for (int i = 0; i < 3; i++) Iw[i] = Io[4 * i] * b->w[i], Iwd[i] = Io[4 * i] * b->wd[i];
+    else
+      for (int i = 0; i < 3; i++) {
+        Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
+        Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
+      }
     cross(b->w, Iw, t1);
     cross(h, b->ao, t2);
     for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
