@@ -93,6 +93,10 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     for (int r = 0; r < 3; r++)
       for (int c = 0; c < 3; c++) m->Io[p][3 * r + c] = (r == c ? trJ : 0) - H[4 * r + c];
     m->io_diag[p] = m->Io[p][1] == 0 && m->Io[p][2] == 0 && m->Io[p][5] == 0;
+    m->h_axis[p] = -1;
+    for (int a = 0; a < 3; a++)
+      if (H[4 * a + 3] != 0 && H[4 * ((a + 1) % 3) + 3] == 0 && H[4 * ((a + 2) % 3) + 3] == 0)
+        m->h_axis[p] = a;
     if (p == 0) continue;
     /* alpha a whole multiple of 90 degrees (within rounding of the degree
      * conversion): cos and sin exactly 0 or +-1, RotX a signed permutation */

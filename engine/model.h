@@ -40,6 +40,7 @@ struct cd_model {
   double H[CD_MAX_LINKS][16];  /* pseudo-inertia, link frame, with loads */
   double Io[CD_MAX_LINKS][9];  /* inertia tensor about the link origin, tr(J) E - J */
   int io_diag[CD_MAX_LINKS];   /* Io diagonal (axes of the link principal at its origin) */
+  int h_axis[CD_MAX_LINKS];    /* centre of mass on this axis of the link frame, or -1 */
   double mass[CD_MAX_LINKS];   /* kg, with loads */
   double com[CD_MAX_LINKS][3]; /* m, link frame, with loads */
   double Fx[CD_MAX_LINKS][12]; /* RotX(alpha) TransX(a) of chain link p */

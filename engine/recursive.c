@@ -129,6 +129,53 @@ static inline __attribute__((always_inline)) void link_in(int qt, const cd_model
   add_r_cross(qt, t.r, fc, N);
 }
 
+/* o = a x h and o = h x a for the first moment h of a link whose centre of
+ * mass lies on axis hx of its frame (h has one nonzero component; hx < 0:
+ * any h). The same numbers as the full cross products. */
+static inline __attribute__((always_inline)) void cross_h(int hx, const double *a,
+                                                          const double *h, double *o) {
+  switch (hx) {
+  case 0: o[0] = 0, o[1] = a[2] * h[0], o[2] = -(a[1] * h[0]); break;
+  case 1: o[0] = -(a[2] * h[1]), o[1] = 0, o[2] = a[0] * h[1]; break;
+  case 2: o[0] = a[1] * h[2], o[1] = -(a[0] * h[2]), o[2] = 0; break;
+  default: cross(a, h, o); break;
+  }
+}
+static inline __attribute__((always_inline)) void h_cross(int hx, const double *h,
+                                                          const double *a, double *o) {
+  switch (hx) {
+  case 0: o[0] = 0, o[1] = -(h[0] * a[2]), o[2] = h[0] * a[1]; break;
+  case 1: o[0] = h[1] * a[2], o[1] = 0, o[2] = -(h[1] * a[0]); break;
+  case 2: o[0] = -(h[2] * a[1]), o[1] = h[2] * a[0], o[2] = 0; break;
+  default: cross(h, a, o); break;
+  }
+}
+
+/* Link p's d'Alembert force F = m ao + wd x h + w x (w x h) and moment
+ * about its origin N = Io wd + w x (Io w) + h x ao (h = m c the first
+ * moment; hx as in cross_h). */
+static inline __attribute__((always_inline)) void link_load(int hx, const cd_model *m, int p,
+                                                            const cd_link_motion *b, double *F,
+                                                            double *N) {
+  const double *H = m->H[p], *Io = m->Io[p];
+  const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
+  double t1[3], t2[3], t3[3], Iw[3], Iwd[3];
+  cross_h(hx, b->wd, h, t1);
+  cross_h(hx, b->w, h, t2);
+  cross(b->w, t2, t3);
+    for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i] + t1[i] + t3[i];
+    if (m->io_diag[p]) /* the zero products left out: the same sums */
+      for (int i = 0; i < 3; i++) Iw[i] = Io[4 * i] * b->w[i], Iwd[i] = Io[4 * i] * b->wd[i];
+    else
+      for (int i = 0; i < 3; i++) {
+        Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
+        Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
+      }
+    cross(b->w, Iw, t1);
+    h_cross(hx, h, b->ao, t2);
+    for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
+}
+
 /* x = L^T y (a world vector in the base frame) and y = L x. */
 static void base_in(const double *L, const double *y, double *x) {
   for (int i = 0; i < 3; i++) x[i] = L[i] * y[0] + L[3 + i] * y[1] + L[6 + i] * y[2];
@@ -178,24 +225,13 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
    * e3 . f (prismatic) */
   double f[3] = {0}, n[3] = {0};
   for (int p = nl - 1; p >= 0; p--) {
-    const cd_link_motion *b = &lm[p];
-    const double *H = m->H[p], *Io = m->Io[p];
-    const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
-    double t1[3], t2[3], t3[3], Iw[3], Iwd[3], F[3], N[3];
-    cross(b->wd, h, t1);
-    cross(b->w, h, t2);
-    cross(b->w, t2, t3);
-    for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i] + t1[i] + t3[i];
-    if (m->io_diag[p]) /* the zero products left out: the same sums */
-      for (int i = 0; i < 3; i++) Iw[i] = Io[4 * i] * b->w[i], Iwd[i] = Io[4 * i] * b->wd[i];
-    else
-      for (int i = 0; i < 3; i++) {
-        Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
-        Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
-      }
-    cross(b->w, Iw, t1);
-    cross(h, b->ao, t2);
-    for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
+    double F[3], N[3];
+    switch (m->h_axis[p]) {
+    case 0: link_load(0, m, p, &lm[p], F, N); break;
+    case 1: link_load(1, m, p, &lm[p], F, N); break;
+    case 2: link_load(2, m, p, &lm[p], F, N); break;
+    default: link_load(-1, m, p, &lm[p], F, N); break;
+    }
     if (p + 1 < nl) switch (m->quarter[p + 1]) {
       case 0: link_in(0, m, k, p + 1, f, n, F, N); break;
       case 1: link_in(1, m, k, p + 1, f, n, F, N); break;
