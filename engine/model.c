@@ -159,28 +159,33 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
   if (!m->rigid) {
     double L[9];
     cd_base_rotation(m->small, s->base_q0 + 3, L, NULL);
-    for (int k = 0; k < s->nsde; k++)
-      for (int a = 0; a < 3; a++) {
-        const cd_sde_elem *e = &s->sde[k].e[a];
-        if (!e->present || (e->c == 0 && e->b == 0)) continue;
-        m->slot_el[3 * k + a] = m->nel;
-        cd_sde_el *el = &m->el[m->nel++];
-        el->sde = k, el->axis = a, el->c = e->c, el->b = e->b;
-        el->unilateral = e->unilateral;
-        for (int i = 0; i < 3; i++) el->p[i] = s->sde[k].at[i] + e->point[i];
-        el->r0 = s->base_q0[a];
-        for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
-        if (el->unilateral) m->uni_el[m->nuni++] = m->nel - 1;
-      }
-    int n = 0;
+    /* grouped by axis, the bilateral elements of each axis first (supports.c
+     * runs through them so), in the order of the SDEs within a group */
     for (int a = 0; a < 3; a++) {
       for (int u = 0; u < 2; u++) {
-        for (int i = 0; i < m->nel; i++)
-          if (m->el[i].axis == a && m->el[i].unilateral == u) m->el_order[n++] = i;
-        if (u == 0) m->el_bi[a] = n;
+        for (int k = 0; k < s->nsde; k++) {
+          const cd_sde_elem *e = &s->sde[k].e[a];
+          if (!e->present || (e->c == 0 && e->b == 0) || !e->unilateral != !u) continue;
+          const int n = m->nel++;
+          m->slot_el[3 * k + a] = n;
+          cd_sde_el *el = &m->el[n];
+          el->sde = k, el->axis = a, el->c = e->c, el->b = e->b;
+          el->unilateral = e->unilateral;
+          for (int i = 0; i < 3; i++) el->p[i] = s->sde[k].at[i] + e->point[i];
+          el->r0 = s->base_q0[a];
+          for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
+          for (int i = 0; i < 3; i++) m->el_p[i][n] = el->p[i];
+          m->el_r0[n] = el->r0, m->el_c[n] = el->c, m->el_b[n] = el->b;
+        }
+        if (u == 0) m->el_bi[a] = m->nel;
       }
-      m->el_uni[a] = n;
+      m->el_uni[a] = m->nel;
     }
+    /* the unilateral elements in the order of the SDEs (their events) */
+    for (int k = 0; k < s->nsde; k++)
+      for (int a = 0; a < 3; a++)
+        if (m->slot_el[3 * k + a] >= 0 && m->el[m->slot_el[3 * k + a]].unilateral)
+          m->uni_el[m->nuni++] = m->slot_el[3 * k + a];
     for (int k = 0; k < s->nsde; k++)
       for (int i = 0; i < 3; i++)
         m->sde_z[k][i] = s->sde[k].at[i] + (s->sde[k].e[2].present ? s->sde[k].e[2].point[i] : 0);

@@ -59,14 +59,17 @@ struct cd_model {
   double qdf0[CD_MAX_COORDS];
   /* supports */
   int nel;
-  cd_sde_el el[CD_MAX_SDES * 3];
+  cd_sde_el el[CD_MAX_SDES * 3];     /* grouped by axis: el_bi, el_uni below */
   int slot_el[CD_MAX_SDES * 3];      /* element of slot 3 k + axis of SDE k, or -1 */
   double sde_z[CD_MAX_SDES][3];      /* base point of SDE k's z element (or its location) */
   int nuni, uni_el[CD_MAX_SDES * 3]; /* the unilateral elements */
-  /* the elements grouped by axis (x, y, z), the bilateral ones of each axis
-   * first: el_order[el_uni[a - 1] .. el_bi[a]) bilateral along a (el_uni[-1]
-   * read as 0), then unilateral up to el_uni[a] (supports.c) */
-  int el_order[CD_MAX_SDES * 3], el_bi[3], el_uni[3];
+  /* el is grouped by axis (x, y, z), the bilateral elements of each axis
+   * first: el[el_uni[a - 1] .. el_bi[a]) bilateral along a (el_uni[-1] read
+   * as 0), then unilateral up to el_uni[a]; their points, r0, c and b also
+   * one array each (contiguous, for the two-wide loop of supports.c) */
+  int el_bi[3], el_uni[3];
+  double el_p[3][CD_MAX_SDES * 3], el_r0[CD_MAX_SDES * 3], el_c[CD_MAX_SDES * 3],
+      el_b[CD_MAX_SDES * 3];
   /* joint springs on free joints: coordinate, c, b, q0 */
   int nspring;
   int spring_q[CD_MAX_LINKS];

@@ -46,27 +46,53 @@ static inline __attribute__((always_inline)) void element(int uni, const cd_sde_
   *fi = f;
 }
 
+/* Two doubles at once (SSE2 on x86-64, GCC/clang vector extension). */
+typedef double v2d __attribute__((vector_size(16)));
+static inline v2d load2(const double *x) {
+  v2d v;
+  memcpy(&v, x, sizeof v);
+  return v;
+}
+
+/* The bilateral elements n0 .. n1 along one axis (row l of L, row ld of L',
+ * q_a, q'_a), two at a time: element() for uni = 0 on the model's
+ * contiguous copies of p, r0, c, b; f of each into f[n]. */
+static void bilateral2(const cd_model *m, int n0, int n1, double qa, double qda, const double *l,
+                       const double *ld, double *f, double sum[6]) {
+  v2d s[6] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}};
+  const v2d l0 = {l[0], l[0]}, l1 = {l[1], l[1]}, l2 = {l[2], l[2]};
+  const v2d d0 = {ld[0], ld[0]}, d1 = {ld[1], ld[1]}, d2 = {ld[2], ld[2]};
+  const v2d q2 = {qa, qa}, qd2 = {qda, qda};
+  int n = n0;
+  for (; n + 2 <= n1; n += 2) {
+    const v2d p0 = load2(&m->el_p[0][n]), p1 = load2(&m->el_p[1][n]), p2 = load2(&m->el_p[2][n]);
+    const v2d d = q2 + l0 * p0 + l1 * p1 + l2 * p2 - load2(&m->el_r0[n]);
+    const v2d dd = qd2 + d0 * p0 + d1 * p1 + d2 * p2;
+    const v2d fs = load2(&m->el_c[n]) * d, fv = fs + load2(&m->el_b[n]) * dd;
+    s[0] += fv, s[1] += fv * p0, s[2] += fv * p1, s[3] += fv * p2;
+    s[4] += fs * d, s[5] += (fv - fs) * dd;
+    memcpy(&f[n], &fv, sizeof fv);
+  }
+  for (int i = 0; i < 6; i++) sum[i] += s[i][0] + s[i][1];
+  for (; n < n1; n++) element(0, &m->el[n], qa, qda, l, ld, &f[n], sum);
+}
+
 /* The SDE elements at base rotation L and its rate Ld = L': fel[e] = c d
  * + b d' of every element (the reported force, > 0 when the point moved in
  * +axis; fel may be NULL), their sum ft[a] = sum f along each axis a of
  * {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power.
- * Axis by axis (m->el_order), the bilateral elements first. */
+ * Axis by axis (the model's order), the bilateral elements first. */
 static void elements(const cd_model *m, const double *q, const double *qd, const double *L,
                      const double *Ld, double *ft, double *S, double *fel, double *V,
                      double *Pd) {
-  double v = 0, pd = 0, dummy;
+  double v = 0, pd = 0, buf[CD_MAX_SDES * 3], *f = fel ? fel : buf;
   int n = 0;
   for (int a = 0; a < 3; a++) {
     double sum[6] = {0};
     const double *l = L + 3 * a, *ld = Ld + 3 * a;
-    for (; n < m->el_bi[a]; n++) {
-      const int i = m->el_order[n];
-      element(0, &m->el[i], q[a], qd[a], l, ld, fel ? &fel[i] : &dummy, sum);
-    }
-    for (; n < m->el_uni[a]; n++) {
-      const int i = m->el_order[n];
-      element(1, &m->el[i], q[a], qd[a], l, ld, fel ? &fel[i] : &dummy, sum);
-    }
+    bilateral2(m, n, m->el_bi[a], q[a], qd[a], l, ld, f, sum);
+    for (n = m->el_bi[a]; n < m->el_uni[a]; n++)
+      element(1, &m->el[n], q[a], qd[a], l, ld, &f[n], sum);
     ft[a] += sum[0], S[3 * a] += sum[1], S[3 * a + 1] += sum[2], S[3 * a + 2] += sum[3];
     v += sum[4], pd += sum[5];
   }
