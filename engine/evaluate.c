@@ -29,8 +29,14 @@ void cd_eval_tau(const cd_model *m, cd_data *d, const double *q, const double *q
   }
 }
 
-/* The mass matrix A(q) into d->A (the frames at q, then cd_dyn_mass). */
+/* The mass matrix A(q) into d->A: composite bodies for an orthogonal base
+ * rotation (cd_dyn_mass_recursive), else the frames at q, then the trace
+ * form (cd_dyn_mass). */
 void cd_eval_mass(const cd_model *m, cd_data *d, const double *q) {
+  if (!m->small) {
+    cd_dyn_mass_recursive(m, q, &d->kin, d->A);
+    return;
+  }
   double qf[CD_MAX_COORDS];
   cd_model_full_pose(m, q, qf);
   cd_kin_frames(m, qf, &d->kin);

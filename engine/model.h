@@ -233,6 +233,7 @@ void cd_dyn_forces(const cd_model *m, const cd_kin *k, double *tau);
 /* recursive.c */
 void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
                       cd_kin *k, double *tau);
+void cd_dyn_mass_recursive(const cd_model *m, const double *q, cd_kin *k, double *A);
 void cd_dyn_mass(const cd_model *m, const cd_kin *k, double *A);
 double cd_dyn_gravity_energy(const cd_model *m, const cd_kin *k);
 

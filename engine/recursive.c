@@ -35,8 +35,8 @@ static inline __attribute__((always_inline)) local_rot local(int qt, const cd_mo
 }
 
 /* o = w x r (r the origin of a link_rot of quarter turn qt). */
-static inline __attribute__((always_inline)) void cross_r(int qt, const double *w,
-                                                          const double *r, double *o) {
+static inline __attribute__((always_inline)) void cross_r(int qt, const double *w, const double *r,
+                                                          double *o) {
   if (qt == 0 || qt == 2) { /* r[1] = 0 */
     o[0] = w[1] * r[2];
     o[1] = w[2] * r[0] - w[0] * r[2];
@@ -132,8 +132,8 @@ static inline __attribute__((always_inline)) void link_in(int qt, const cd_model
 /* o = a x h and o = h x a for the first moment h of a link whose centre of
  * mass lies on axis hx of its frame (h has one nonzero component; hx < 0:
  * any h). The same numbers as the full cross products. */
-static inline __attribute__((always_inline)) void cross_h(int hx, const double *a,
-                                                          const double *h, double *o) {
+static inline __attribute__((always_inline)) void cross_h(int hx, const double *a, const double *h,
+                                                          double *o) {
   switch (hx) {
   case 0: o[0] = 0, o[1] = a[2] * h[0], o[2] = -(a[1] * h[0]); break;
   case 1: o[0] = -(a[2] * h[1]), o[1] = 0, o[2] = a[0] * h[1]; break;
@@ -141,8 +141,8 @@ static inline __attribute__((always_inline)) void cross_h(int hx, const double *
   default: cross(a, h, o); break;
   }
 }
-static inline __attribute__((always_inline)) void h_cross(int hx, const double *h,
-                                                          const double *a, double *o) {
+static inline __attribute__((always_inline)) void h_cross(int hx, const double *h, const double *a,
+                                                          double *o) {
   switch (hx) {
   case 0: o[0] = 0, o[1] = -(h[0] * a[2]), o[2] = h[0] * a[1]; break;
   case 1: o[0] = h[1] * a[2], o[1] = 0, o[2] = -(h[1] * a[0]); break;
@@ -154,26 +154,25 @@ static inline __attribute__((always_inline)) void h_cross(int hx, const double *
 /* Link p's d'Alembert force F = m ao + wd x h + w x (w x h) and moment
  * about its origin N = Io wd + w x (Io w) + h x ao (h = m c the first
  * moment; hx as in cross_h). */
-static inline __attribute__((always_inline)) void link_load(int hx, const cd_model *m, int p,
-                                                            const cd_link_motion *b, double *F,
-                                                            double *N) {
+static inline __attribute__((always_inline)) void
+link_load(int hx, const cd_model *m, int p, const cd_link_motion *b, double *F, double *N) {
   const double *H = m->H[p], *Io = m->Io[p];
   const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
   double t1[3], t2[3], t3[3], Iw[3], Iwd[3];
   cross_h(hx, b->wd, h, t1);
   cross_h(hx, b->w, h, t2);
   cross(b->w, t2, t3);
-    for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i] + t1[i] + t3[i];
-    if (m->io_diag[p]) /* the zero products left out: the same sums */
-      for (int i = 0; i < 3; i++) Iw[i] = Io[4 * i] * b->w[i], Iwd[i] = Io[4 * i] * b->wd[i];
-    else
-      for (int i = 0; i < 3; i++) {
-        Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
-        Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
-      }
-    cross(b->w, Iw, t1);
-    h_cross(hx, h, b->ao, t2);
-    for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
+  for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i] + t1[i] + t3[i];
+  if (m->io_diag[p]) /* the zero products left out: the same sums */
+    for (int i = 0; i < 3; i++) Iw[i] = Io[4 * i] * b->w[i], Iwd[i] = Io[4 * i] * b->wd[i];
+  else
+    for (int i = 0; i < 3; i++) {
+      Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
+      Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
+    }
+  cross(b->w, Iw, t1);
+  h_cross(hx, h, b->ao, t2);
+  for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
 }
 
 /* x = L^T y (a world vector in the base frame) and y = L x. */
@@ -182,6 +181,21 @@ static void base_in(const double *L, const double *y, double *x) {
 }
 static void base_out(const double *L, const double *x, double *y) {
   for (int i = 0; i < 3; i++) y[i] = L[3 * i] * x[0] + L[3 * i + 1] * x[1] + L[3 * i + 2] * x[2];
+}
+
+/* The generalised force of a force f and moment n (about the base origin,
+ * in the base frame) on the base coordinates: the world force on the
+ * translations, u_k . (world moment) on angle k . */
+static inline __attribute__((always_inline)) void base_project(const cd_kin *k, const double *f,
+                                                               const double *n, double *out) {
+  double fw[3], nw[3];
+  base_out(k->L, f, fw);
+  base_out(k->L, n, nw);
+  const double sps = k->sc[0][0], cps = k->sc[0][1], *L = k->L;
+  for (int i = 0; i < 3; i++) out[i] = fw[i];
+  out[3] = nw[2];
+  out[4] = -sps * nw[0] + cps * nw[1];
+  out[5] = L[0] * nw[0] + L[3] * nw[1] + L[6] * nw[2];
 }
 
 void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
@@ -242,15 +256,126 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
     for (int i = 0; i < 3; i++) f[i] = F[i], n[i] = N[i];
     if (p > 0) tau[m->nb + p - 1] = m->prismatic[p] ? f[2] : n[2];
   }
-  if (m->rigid) return;
-  /* the base: the world force on the translations, u_k . (world moment
-   * about the base origin) on angle k */
-  double fw[3], nw[3];
-  base_out(k->L, f, fw);
-  base_out(k->L, n, nw);
-  const double sps = k->sc[0][0], cps = k->sc[0][1], *L = k->L;
-  for (int i = 0; i < 3; i++) tau[i] = fw[i];
-  tau[3] = nw[2];
-  tau[4] = -sps * nw[0] + cps * nw[1];
-  tau[5] = L[0] * nw[0] + L[3] * nw[1] + L[6] * nw[2];
+  if (!m->rigid) base_project(k, f, n, tau);
+}
+
+/* Composite body of links p..n (mass cm, first moment ch, inertia tensor cI
+ * about the origin, all in frame p) moved into the frame of link p-1 and
+ * added to the composite there: with g = R~ ch, h += g + cm r and
+ * I += R~ cI R~^T + cm (|r|^2 E - r r^T) + 2 (r . g) E - g r^T - r g^T. */
+static inline __attribute__((always_inline)) void composite_in(int qt, const cd_model *m,
+                                                               const cd_kin *k, int p, double cm,
+                                                               const double *ch, const double *cI,
+                                                               double *h, double *I) {
+  const local_rot t = local(qt, m, k, p);
+  double X[9], col[3], y[3], g[3];
+  /* X = R~ cI (column by column), then R~ cI R~^T row i = R~ (row i of X) */
+  for (int c = 0; c < 3; c++) {
+    const double x[3] = {cI[c], cI[3 + c], cI[6 + c]};
+    to_parent(qt, &t, x, col);
+    for (int r = 0; r < 3; r++) X[3 * r + c] = col[r];
+  }
+  const double *r = t.r;
+  to_parent(qt, &t, ch, g);
+  const double rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+  const double rg = r[0] * g[0] + r[1] * g[1] + r[2] * g[2];
+  for (int i = 0; i < 3; i++) {
+    to_parent(qt, &t, X + 3 * i, y);
+    for (int j = 0; j < 3; j++)
+      I[3 * i + j] += y[j] + cm * ((i == j ? rr : 0) - r[i] * r[j]) + (i == j ? 2 * rg : 0) -
+                      g[i] * r[j] - r[i] * g[j];
+    h[i] += g[i] + cm * r[i];
+  }
+}
+
+/* The mass matrix A(q) (nq x nq) for an orthogonal base rotation by the
+ * composite-rigid-body form of the same mechanics: column j is the
+ * generalised force of the momentum rate that a unit acceleration of
+ * coordinate j gives the composite body of the links it moves (links
+ * o(j)..n, o(j) its owner link; f = cm e3, n = ch x e3 for a prismatic
+ * joint, f = e3 x ch, n = cI e3 for a revolute one; for the base the
+ * whole crane under a unit acceleration along a world axis or about a
+ * rotation axis u_k), carried in to the base as cd_dyn_recursive carries
+ * the d'Alembert forces, A_ij = its force on coordinate i at every link
+ * passed (o(i) <= o(j)). tests/engine/test_fast_paths.c compares it with
+ * cd_dyn_mass (the trace form); engine/README.md derives it. */
+void cd_dyn_mass_recursive(const cd_model *m, const double *q, cd_kin *k, double *A) {
+  const int nl = m->nlink, nb = m->nb, n = m->nq;
+  double cm[CD_MAX_LINKS], ch[CD_MAX_LINKS][3], cI[CD_MAX_LINKS][9];
+  cd_kin_base(m, m->rigid ? m->qf0 + 3 : q + 3, 0, k);
+  for (int p = 1; p < nl; p++) cd_kin_joint(m, k, p, q[nb + p - 1]);
+  for (int p = nl - 1; p >= 0; p--) {
+    const double *H = m->H[p];
+    cm[p] = H[15], ch[p][0] = H[3], ch[p][1] = H[7], ch[p][2] = H[11];
+    for (int e = 0; e < 9; e++) cI[p][e] = m->Io[p][e];
+    if (p + 1 < nl) {
+      cm[p] += cm[p + 1];
+      switch (m->quarter[p + 1]) {
+      case 0: composite_in(0, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
+      case 1: composite_in(1, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
+      case 2: composite_in(2, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
+      case 3: composite_in(3, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
+      default: composite_in(-1, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
+      }
+    }
+  }
+  /* the joints' columns */
+  for (int o = 1; o < nl; o++) {
+    const int j = nb + o - 1;
+    const double *c = ch[o], *I = cI[o];
+    double f[3], nn[3];
+    if (m->prismatic[o]) {
+      f[0] = 0, f[1] = 0, f[2] = cm[o];
+      nn[0] = c[1], nn[1] = -c[0], nn[2] = 0;
+    } else {
+      f[0] = -c[1], f[1] = c[0], f[2] = 0;
+      nn[0] = I[2], nn[1] = I[5], nn[2] = I[8];
+    }
+    A[n * j + j] = m->prismatic[o] ? f[2] : nn[2];
+    for (int p = o; p >= 1; p--) {
+      double F[3] = {0}, N[3] = {0};
+      switch (m->quarter[p]) {
+      case 0: link_in(0, m, k, p, f, nn, F, N); break;
+      case 1: link_in(1, m, k, p, f, nn, F, N); break;
+      case 2: link_in(2, m, k, p, f, nn, F, N); break;
+      case 3: link_in(3, m, k, p, f, nn, F, N); break;
+      default: link_in(-1, m, k, p, f, nn, F, N); break;
+      }
+      for (int i = 0; i < 3; i++) f[i] = F[i], nn[i] = N[i];
+      if (p > 1) {
+        const int i = nb + p - 2;
+        A[n * i + j] = A[n * j + i] = m->prismatic[p - 1] ? f[2] : nn[2];
+      }
+    }
+    if (nb) {
+      double t[6];
+      base_project(k, f, nn, t);
+      for (int i = 0; i < 6; i++) A[n * i + j] = A[n * j + i] = t[i];
+    }
+  }
+  if (!nb) return;
+  /* the base's columns: the whole crane (composite of link 0) under a unit
+   * acceleration along world axis j (v = L^T e_j in the base frame) or
+   * about rotation axis u_k (w = L^T u_k: e_z, (-sin psi, cos psi, 0), L e_x) */
+  const double *L = k->L, *c = ch[0], *I = cI[0], sps = k->sc[0][0], cps = k->sc[0][1];
+  for (int j = 0; j < 6; j++) {
+    double v[3], f[3], nn[3], t[6];
+    if (j < 3) {
+      for (int i = 0; i < 3; i++) v[i] = L[3 * j + i];
+      for (int i = 0; i < 3; i++) f[i] = cm[0] * v[i];
+      cross(c, v, nn);
+    } else {
+      if (j == 3)
+        for (int i = 0; i < 3; i++) v[i] = L[6 + i];
+      else if (j == 4)
+        for (int i = 0; i < 3; i++) v[i] = -sps * L[i] + cps * L[3 + i];
+      else
+        v[0] = 1, v[1] = 0, v[2] = 0;
+      cross(v, c, f);
+      for (int i = 0; i < 3; i++)
+        nn[i] = I[3 * i] * v[0] + I[3 * i + 1] * v[1] + I[3 * i + 2] * v[2];
+    }
+    base_project(k, f, nn, t);
+    for (int i = 0; i <= j; i++) A[n * i + j] = A[n * j + i] = t[i];
+  }
 }

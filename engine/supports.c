@@ -83,8 +83,7 @@ static void bilateral2(const cd_model *m, int n0, int n1, double qa, double qda,
  * {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power.
  * Axis by axis (the model's order), the bilateral elements first. */
 static void elements(const cd_model *m, const double *q, const double *qd, const double *L,
-                     const double *Ld, double *ft, double *S, double *fel, double *V,
-                     double *Pd) {
+                     const double *Ld, double *ft, double *S, double *fel, double *V, double *Pd) {
   double v = 0, pd = 0, buf[CD_MAX_SDES * 3], *f = fel ? fel : buf;
   int n = 0;
   for (int a = 0; a < 3; a++) {
@@ -158,7 +157,8 @@ void cd_supports_rotation(const cd_model *m, const double *q, const double *qd, 
     }
     elements(m, q, qd, L, Ld, ft, S, fel, &V, &Pd);
     /* G_ij = S_i . L_j (rows) */
-#define G(i, j) (S[3 * (i)] * L[3 * (j)] + S[3 * (i) + 1] * L[3 * (j) + 1] + S[3 * (i) + 2] * L[3 * (j) + 2])
+#define G(i, j)                                                                                    \
+  (S[3 * (i)] * L[3 * (j)] + S[3 * (i) + 1] * L[3 * (j) + 1] + S[3 * (i) + 2] * L[3 * (j) + 2])
     const double M0 = G(2, 1) - G(1, 2), M1 = G(0, 2) - G(2, 0), M2 = G(1, 0) - G(0, 1);
 #undef G
     const double sps = k->sc[0][0], cps = k->sc[0][1];

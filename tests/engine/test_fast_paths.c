@@ -227,6 +227,26 @@ TEST(newmark_predictor_needs_one_iteration_per_step) {
   cd_model_free(m);
 }
 
+/* The cranes of the fast paths' tests against the trace form: the
+ * reference crane, its rigid twin and random chains of the regression data
+ * with prismatic joints (f < NFAST - 1), then the reference crane with
+ * general DH angles. */
+static const char *const fast_files[] = {
+    "tests/engine/regression/reference.json", "tests/engine/regression/rigid.json",
+    "tests/engine/regression/random-02.json", "tests/engine/regression/random-03.json",
+    "tests/engine/regression/random-19.json", "tests/engine/regression/random-23.json"};
+#define NFAST (sizeof fast_files / sizeof *fast_files + 1)
+
+static cd_model *fast_crane(size_t f) {
+  if (f + 1 == NFAST) return crane_with_alpha(mixed_alpha);
+  char *json = tu_read_file(fast_files[f], NULL);
+  CHECK(json != NULL);
+  if (!json) return NULL;
+  cd_model *m = tu_model_from_json(json);
+  free(json);
+  return m;
+}
+
 /* The recursive Newton-Euler evaluation (recursive.c) against the kinetic
  * energy trace (cd_kin_motion + cd_dyn_forces) at random states: the same
  * generalised forces (inertia, velocity terms, gravity) to rounding, for
@@ -235,22 +255,9 @@ TEST(newmark_predictor_needs_one_iteration_per_step) {
  * joints. Tolerance: 1e-12 of the largest force (both sums round at
  * ~1e-16 relative of terms up to ~1e3 times the result). */
 TEST(dyn_recursive_matches_kinetic_energy_trace) {
-  static const char *const files[] = {
-      "tests/engine/regression/reference.json", "tests/engine/regression/rigid.json",
-      "tests/engine/regression/random-02.json", "tests/engine/regression/random-03.json",
-      "tests/engine/regression/random-19.json", "tests/engine/regression/random-23.json"};
   unsigned seed = 11;
-  for (size_t f = 0; f < sizeof files / sizeof *files + 1; f++) {
-    cd_model *m = NULL;
-    if (f < sizeof files / sizeof *files) {
-      char *json = tu_read_file(files[f], NULL);
-      CHECK(json != NULL);
-      if (!json) continue;
-      m = tu_model_from_json(json);
-      free(json);
-    } else {
-      m = crane_with_alpha(mixed_alpha);
-    }
+  for (size_t f = 0; f < NFAST; f++) {
+    cd_model *m = fast_crane(f);
     if (!m) continue;
     CHECK(!m->small);
     const int nq = cd_model_ncoord(m);
@@ -313,7 +320,8 @@ TEST(supports_rotation_matches_trace_form) {
       random_pose(m, &seed, q);
       /* small base motion about the given pose, so that some unilateral
        * elements are in contact and some are not */
-      for (int i = 0; i < 6; i++) q[i] = m->qf0[i] + 0.02 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
+      for (int i = 0; i < 6; i++)
+        q[i] = m->qf0[i] + 0.02 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
       for (int i = 0; i < nq; i++) qd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
       double t1[CD_MAX_COORDS] = {0}, t2[CD_MAX_COORDS] = {0}, f1[CD_MAX_SDES * 3],
              f2[CD_MAX_SDES * 3], v1, v2, p1, p2;
@@ -326,7 +334,8 @@ TEST(supports_rotation_matches_trace_form) {
       for (int i = 0; i < nq; i++) t2[i] = 0;
       cd_supports_rotation(m, q, qd, &k2, t2, f2, &v2, &p2);
       for (int i = 0; i < nq; i++) et = fmax(et, fabs(t1[i] - t2[i])), st = fmax(st, fabs(t1[i]));
-      for (int i = 0; i < m->nel; i++) ef = fmax(ef, fabs(f1[i] - f2[i])), sf = fmax(sf, fabs(f1[i]));
+      for (int i = 0; i < m->nel; i++)
+        ef = fmax(ef, fabs(f1[i] - f2[i])), sf = fmax(sf, fabs(f1[i]));
       ev = fmax(ev, fmax(fabs(v1 - v2), fabs(p1 - p2)));
       sv = fmax(sv, fmax(fabs(v1), fabs(p1)));
     }
@@ -336,6 +345,42 @@ TEST(supports_rotation_matches_trace_form) {
     CHECK_MSG(ev <= 1e-12 * sv, "crane %zu: |energy or power difference| %.3g of %.3g", f, ev, sv);
     printf("    crane %zu: largest differences %.2g of %.3g (tau), %.2g of %.3g (elements)\n", f,
            et, st, ef, sf);
+    cd_model_free(m);
+  }
+}
+
+/* The mass matrix by composite bodies (cd_dyn_mass_recursive) against the
+ * trace form A_ij = tr(D_i Hc D_j^T) (cd_kin_frames + cd_dyn_mass) at
+ * random poses: every entry to 1e-12 of the largest, for the cranes of the
+ * recursive evaluation's test (quarter-turn and general DH angles, rigid
+ * and flexible bases, prismatic joints). */
+TEST(dyn_mass_recursive_matches_trace_form) {
+  unsigned seed = 17;
+  for (size_t f = 0; f < NFAST; f++) {
+    cd_model *m = fast_crane(f);
+    if (!m) continue;
+    CHECK(!m->small);
+    const int nq = cd_model_ncoord(m);
+    double *A1 = calloc((size_t)nq * nq, sizeof *A1), *A2 = calloc((size_t)nq * nq, sizeof *A2);
+    double e = 0, s = 0;
+    for (int trial = 0; trial < 10 && A1 && A2; trial++) {
+      double qf[CD_MAX_COORDS] = {0}, q[CD_MAX_COORDS];
+      random_pose(m, &seed, qf);
+      if (m->rigid) memcpy(qf, m->qf0, 6 * sizeof(double));
+      for (int i = 0; i < nq; i++) q[i] = qf[m->rigid ? i + 6 : i];
+      cd_kin k1, k2;
+      cd_kin_init(&k1);
+      cd_kin_init(&k2);
+      cd_kin_frames(m, qf, &k1);
+      cd_dyn_mass(m, &k1, A1);
+      cd_dyn_mass_recursive(m, q, &k2, A2);
+      for (int i = 0; i < nq * nq; i++) e = fmax(e, fabs(A1[i] - A2[i])), s = fmax(s, fabs(A1[i]));
+    }
+    CHECK(s > 0);
+    CHECK_MSG(e <= 1e-12 * s, "crane %zu: |A difference| %.3g of %.3g", f, e, s);
+    printf("    crane %zu: largest difference %.2g of %.3g\n", f, e, s);
+    free(A1);
+    free(A2);
     cd_model_free(m);
   }
 }
