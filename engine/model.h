@@ -212,6 +212,18 @@ static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) 
   }
 }
 
+/* The hot stages of the evaluation are also compiled for AVX2 and the
+ * clone is chosen when the engine is loaded (GCC/clang target_clones, an
+ * ifunc): the same IEEE operations in the same order (no FMA: AVX2 does not
+ * include it, and ISO C mode does not contract), so bitwise the same results
+ * as the default SSE2 code, in fewer instructions (three-operand forms
+ * instead of register copies). CD_NO_CLONES turns it off. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(CD_NO_CLONES)
+#define CD_HOT __attribute__((target_clones("avx2", "default")))
+#else
+#define CD_HOT
+#endif
+
 /* model.c */
 void cd_model_full_pose(const cd_model *m, const double *q, double *qf);
 

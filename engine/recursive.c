@@ -96,24 +96,27 @@ static inline __attribute__((always_inline)) void link_out(int qt, const cd_mode
                                                            double u, const cd_link_motion *a,
                                                            cd_link_motion *b) {
   const local_rot t = local(qt, m, k, p);
+  const cd_link_motion x = *a; /* copies: b may alias any memory */
+  cd_link_motion y;
   double t1[3], t2[3], t3[3], acc[3];
-  cross_r(qt, a->wd, t.r, t1);
-  cross_r(qt, a->w, t.r, t2);
-  cross(a->w, t2, t3);
-  for (int i = 0; i < 3; i++) acc[i] = a->ao[i] + t1[i] + t3[i];
-  to_child(qt, &t, acc, b->ao);
-  to_child(qt, &t, a->w, b->w);
-  to_child(qt, &t, a->wd, b->wd);
+  cross_r(qt, x.wd, t.r, t1);
+  cross_r(qt, x.w, t.r, t2);
+  cross(x.w, t2, t3);
+  for (int i = 0; i < 3; i++) acc[i] = x.ao[i] + t1[i] + t3[i];
+  to_child(qt, &t, acc, y.ao);
+  to_child(qt, &t, x.w, y.w);
+  to_child(qt, &t, x.wd, y.wd);
   if (m->prismatic[p]) {
-    b->ao[0] += 2 * v * b->w[1];
-    b->ao[1] -= 2 * v * b->w[0];
-    b->ao[2] += u;
+    y.ao[0] += 2 * v * y.w[1];
+    y.ao[1] -= 2 * v * y.w[0];
+    y.ao[2] += u;
   } else {
-    b->wd[0] += v * b->w[1];
-    b->wd[1] -= v * b->w[0];
-    b->wd[2] += u;
-    b->w[2] += v;
+    y.wd[0] += v * y.w[1];
+    y.wd[1] -= v * y.w[0];
+    y.wd[2] += u;
+    y.w[2] += v;
   }
+  *b = y;
 }
 
 /* F += R~ f, N += R~ n + r x R~ f: the force f and moment n (about its
@@ -198,8 +201,8 @@ static inline __attribute__((always_inline)) void base_project(const cd_kin *k, 
   out[5] = L[0] * nw[0] + L[3] * nw[1] + L[6] * nw[2];
 }
 
-void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
-                      cd_kin *k, double *tau) {
+CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd,
+                             const double *qdd, cd_kin *k, double *tau) {
   const int nl = m->nlink, nb = m->nb;
   cd_link_motion *lm = k->lm;
   cd_kin_base(m, m->rigid ? m->qf0 + 3 : q + 3, 0, k);
@@ -299,7 +302,7 @@ static inline __attribute__((always_inline)) void composite_in(int qt, const cd_
  * the d'Alembert forces, A_ij = its force on coordinate i at every link
  * passed (o(i) <= o(j)). tests/engine/test_fast_paths.c compares it with
  * cd_dyn_mass (the trace form); engine/README.md derives it. */
-void cd_dyn_mass_recursive(const cd_model *m, const double *q, cd_kin *k, double *A) {
+CD_HOT void cd_dyn_mass_recursive(const cd_model *m, const double *q, cd_kin *k, double *A) {
   const int nl = m->nlink, nb = m->nb, n = m->nq;
   double cm[CD_MAX_LINKS], ch[CD_MAX_LINKS][3], cI[CD_MAX_LINKS][9];
   cd_kin_base(m, m->rigid ? m->qf0 + 3 : q + 3, 0, k);
