@@ -96,8 +96,8 @@ static inline __attribute__((always_inline)) void link_out(int qt, const cd_mode
                                                            double u, const cd_link_motion *a,
                                                            cd_link_motion *b) {
   const local_rot t = local(qt, m, k, p);
-  const cd_link_motion x = *a; /* copies: b may alias any memory */
-  cd_link_motion y;
+  const cd_link_motion x = *a;        /* copies: b may alias any memory */
+  cd_link_motion y = {{0}, {0}, {0}}; /* all written by to_child below */
   double t1[3], t2[3], t3[3], acc[3];
   cross_r(qt, x.wd, t.r, t1);
   cross_r(qt, x.w, t.r, t2);
@@ -291,6 +291,25 @@ static inline __attribute__((always_inline)) void composite_in(int qt, const cd_
   }
 }
 
+/* The composite body of links p..n in frame p: link p's own (H_p, I_o)
+ * plus the composite of p+1.. moved in by composite_in. */
+static inline __attribute__((always_inline)) void
+composite(const cd_model *m, const cd_kin *k, int p, double *cm, double (*ch)[3], double (*cI)[9]) {
+  const double *H = m->H[p];
+  cm[p] = H[15], ch[p][0] = H[3], ch[p][1] = H[7], ch[p][2] = H[11];
+  for (int e = 0; e < 9; e++) cI[p][e] = m->Io[p][e];
+  if (p + 1 >= m->nlink) return;
+  const int c = p + 1;
+  cm[p] += cm[c];
+  switch (m->quarter[c]) {
+  case 0: composite_in(0, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  case 1: composite_in(1, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  case 2: composite_in(2, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  case 3: composite_in(3, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  default: composite_in(-1, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  }
+}
+
 /* The mass matrix A(q) (nq x nq) for an orthogonal base rotation by the
  * composite-rigid-body form of the same mechanics: column j is the
  * generalised force of the momentum rate that a unit acceleration of
@@ -307,21 +326,8 @@ CD_HOT void cd_dyn_mass_recursive(const cd_model *m, const double *q, cd_kin *k,
   double cm[CD_MAX_LINKS], ch[CD_MAX_LINKS][3], cI[CD_MAX_LINKS][9];
   cd_kin_base(m, m->rigid ? m->qf0 + 3 : q + 3, 0, k);
   for (int p = 1; p < nl; p++) cd_kin_joint(m, k, p, q[nb + p - 1]);
-  for (int p = nl - 1; p >= 0; p--) {
-    const double *H = m->H[p];
-    cm[p] = H[15], ch[p][0] = H[3], ch[p][1] = H[7], ch[p][2] = H[11];
-    for (int e = 0; e < 9; e++) cI[p][e] = m->Io[p][e];
-    if (p + 1 < nl) {
-      cm[p] += cm[p + 1];
-      switch (m->quarter[p + 1]) {
-      case 0: composite_in(0, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
-      case 1: composite_in(1, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
-      case 2: composite_in(2, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
-      case 3: composite_in(3, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
-      default: composite_in(-1, m, k, p + 1, cm[p + 1], ch[p + 1], cI[p + 1], ch[p], cI[p]); break;
-      }
-    }
-  }
+  for (int p = nl - 1; p >= 1; p--) composite(m, k, p, cm, ch, cI);
+  composite(m, k, 0, cm, ch, cI);
   /* the joints' columns */
   for (int o = 1; o < nl; o++) {
     const int j = nb + o - 1;
