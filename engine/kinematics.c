@@ -49,17 +49,8 @@ static void base_rotation_sc(int small, const double a[3], const double sc[3][2]
     }
     return;
   }
+  cd_rotation_zyx(sc, L);
   const double sps = sc[0][0], cps = sc[0][1], sth = sc[1][0], cth = sc[1][1];
-  const double sph = sc[2][0], cph = sc[2][1];
-  L[0] = cps * cth;
-  L[1] = cps * sth * sph - sps * cph;
-  L[2] = cps * sth * cph + sps * sph;
-  L[3] = sps * cth;
-  L[4] = sps * sth * sph + cps * cph;
-  L[5] = sps * sth * cph - cps * sph;
-  L[6] = -sth;
-  L[7] = cth * sph;
-  L[8] = cth * cph;
   if (Lk) {
     /* [u_k]x L with u_psi = e_z, u_theta = (-sin psi, cos psi, 0) (the
      * zeros of u spelled out: rows of L moved and scaled) and u_phi = the
@@ -143,19 +134,18 @@ static inline void compose_local3(const cd_model *m, const cd_kin *k, int p, con
 #undef THRICE
 }
 
-/* Base rotation k->L, its partials k->Lk (when partials is set, not for a
- * rigid base) and k->sc at the base angles a (psi, theta, phi), sines and
- * cosines from the cache of k (eq. 5.1/5.2). */
-void cd_kin_base(const cd_model *m, const double a[3], int partials, cd_kin *k) {
+/* Base rotation k->L, its partials k->Lk (not for a rigid base) and k->sc
+ * at the base angles a (psi, theta, phi), sines and cosines from the cache
+ * of k (eq. 5.1/5.2). */
+void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k) {
   if (!m->small)
     for (int i = 0; i < 3; i++) cd_trig_sc(&k->trig, 3 + i, a[i], &k->sc[i][0], &k->sc[i][1]);
-  base_rotation_sc(m->small, a, (const double(*)[2])k->sc, k->L,
-                   m->rigid || !partials ? NULL : k->Lk);
+  base_rotation_sc(m->small, a, (const double(*)[2])k->sc, k->L, m->rigid ? NULL : k->Lk);
 }
 
 /* The base frame B_0 = [L, (x, y, z)] at the full pose qf (eq. 5.1/5.2). */
 static void base_frame(const cd_model *m, const double *qf, cd_kin *k) {
-  cd_kin_base(m, qf + 3, 1, k);
+  cd_kin_base(m, qf + 3, k);
   for (int r = 0; r < 3; r++) {
     for (int c = 0; c < 3; c++) k->B[0][F(r, c)] = k->L[3 * r + c];
     k->B[0][F(r, 3)] = qf[r];
@@ -173,21 +163,8 @@ void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
 
 /* Time derivatives of the base frame: B'_0 = [L', x'], B''_0 = [L'', x'']
  * (+ g e3 e4^T). L' = sum_k L_k a'_k; for large angles L'' = sum_k L_k a''_k
- * + ([alpha']x + [w]x [w]x) L with the world angular velocity
- * w = psi' e_z + theta' u_theta + phi' u_phi and alpha' = d u_theta/dt
- * theta' + d u_phi/dt phi' (the part of the angular acceleration not
- * linear in a''); for small angles L is linear in a, L'' = sum_k L_k a''_k. */
-void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]) {
-  const double sps = k->sc[0][0], cps = k->sc[0][1], sth = k->sc[1][0], cth = k->sc[1][1];
-  const double dps = ad[0], dth = ad[1], dph = ad[2];
-  w[0] = -sps * dth + cps * cth * dph;
-  w[1] = cps * dth + sps * cth * dph;
-  w[2] = dps - sth * dph;
-  al[0] = -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph;
-  al[1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph;
-  al[2] = -cth * dth * dph;
-}
-
+ * + ([alpha']x + [w]x [w]x) L (cd_base_rates); for small angles L is linear
+ * in a, L'' = sum_k L_k a''_k. */
 static void base_motion(const cd_model *m, const double *qd, const double *qdd, cd_kin *k) {
   double *Bd0 = k->Bd[0], *Bdd0 = k->Bdd[0];
   if (m->rigid) {

@@ -224,18 +224,45 @@ static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) 
 #define CD_HOT
 #endif
 
+/* The base rotation L = Rz(psi) Ry(theta) Rx(phi) (eq. 5.1) from the sines
+ * and cosines sc of psi, theta, phi. */
+static inline void cd_rotation_zyx(const double sc[3][2], double L[9]) {
+  const double sps = sc[0][0], cps = sc[0][1], sth = sc[1][0], cth = sc[1][1];
+  const double sph = sc[2][0], cph = sc[2][1];
+  L[0] = cps * cth;
+  L[1] = cps * sth * sph - sps * cph;
+  L[2] = cps * sth * cph + sps * sph;
+  L[3] = sps * cth;
+  L[4] = sps * sth * sph + cps * cph;
+  L[5] = sps * sth * cph - cps * sph;
+  L[6] = -sth;
+  L[7] = cth * sph;
+  L[8] = cth * cph;
+}
+
+/* World angular velocity w = psi' e_z + theta' u_theta + phi' u_phi of the
+ * base and the part al = d u_theta/dt theta' + d u_phi/dt phi' of its
+ * angular acceleration not linear in a'' (large angles; from k->sc). */
+static inline void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]) {
+  const double sps = k->sc[0][0], cps = k->sc[0][1], sth = k->sc[1][0], cth = k->sc[1][1];
+  const double dps = ad[0], dth = ad[1], dph = ad[2];
+  w[0] = -sps * dth + cps * cth * dph;
+  w[1] = cps * dth + sps * cth * dph;
+  w[2] = dps - sth * dph;
+  al[0] = -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph;
+  al[1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph;
+  al[2] = -cth * dth * dph;
+}
+
 /* model.c */
 void cd_model_full_pose(const cd_model *m, const double *q, double *qf);
 
 /* kinematics.c */
 void cd_base_rotation(int small, const double a[3], double L[9], double Lk[3][9]);
 void cd_kin_init(cd_kin *k);
-void cd_kin_base(const cd_model *m, const double a[3], int partials, cd_kin *k);
+void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);
 void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k);
-/* World angular velocity w of the base and the part al of its angular
- * acceleration not linear in a'' (large angles; from k->sc). */
-void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]);
 void cd_kin_local(const cd_model *m, const cd_kin *k, int p, double *T);
 void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const double *qdd,
                    int with_gravity, cd_kin *k);

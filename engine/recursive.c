@@ -178,6 +178,15 @@ link_load(int hx, const cd_model *m, int p, const cd_link_motion *b, double *F, 
   for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
 }
 
+/* k->L and k->sc at the base angles of q (the given ones for a rigid base):
+ * what cd_kin_base gives for large angles, without the partials L_k. */
+static inline __attribute__((always_inline)) void base_rotation(const cd_model *m, const double *q,
+                                                                cd_kin *k) {
+  const double *a = m->rigid ? m->qf0 + 3 : q + 3;
+  for (int i = 0; i < 3; i++) cd_trig_sc(&k->trig, 3 + i, a[i], &k->sc[i][0], &k->sc[i][1]);
+  cd_rotation_zyx((const double(*)[2])k->sc, k->L);
+}
+
 /* x = L^T y (a world vector in the base frame) and y = L x. */
 static void base_in(const double *L, const double *y, double *x) {
   for (int i = 0; i < 3; i++) x[i] = L[i] * y[0] + L[3 + i] * y[1] + L[6 + i] * y[2];
@@ -205,7 +214,7 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
                              const double *qdd, cd_kin *k, double *tau) {
   const int nl = m->nlink, nb = m->nb;
   cd_link_motion *lm = k->lm;
-  cd_kin_base(m, m->rigid ? m->qf0 + 3 : q + 3, 0, k);
+  base_rotation(m, q, k);
   /* the base: w = sum_k u_k a'_k, angular acceleration sum_k u_k a''_k + al
    * (world), origin acceleration x'' + g e3; in the base frame */
   double *w = k->w0, wd[3] = {0}, ao[3] = {0, 0, m->g};
@@ -324,7 +333,7 @@ composite(const cd_model *m, const cd_kin *k, int p, double *cm, double (*ch)[3]
 CD_HOT void cd_dyn_mass_recursive(const cd_model *m, const double *q, cd_kin *k, double *A) {
   const int nl = m->nlink, nb = m->nb, n = m->nq;
   double cm[CD_MAX_LINKS], ch[CD_MAX_LINKS][3], cI[CD_MAX_LINKS][9];
-  cd_kin_base(m, m->rigid ? m->qf0 + 3 : q + 3, 0, k);
+  base_rotation(m, q, k);
   for (int p = 1; p < nl; p++) cd_kin_joint(m, k, p, q[nb + p - 1]);
   for (int p = nl - 1; p >= 1; p--) composite(m, k, p, cm, ch, cI);
   composite(m, k, 0, cm, ch, cI);
