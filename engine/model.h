@@ -184,11 +184,21 @@ static inline void cd_rotx_col(int quarter, double ca, double sa, double v1, dou
 static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c) {
   const double e = x - t->x[i];
   if (t->ok[i] && fabs(e) < 0.05) {
+    /* ce = 1 - e2 (1/2 - e2 (1/24 - e2 (1/720 - e2/40320))) and se = e (1 -
+     * e2 (1/6 - e2 (1/120 - e2/5040))) side by side (the same operations
+     * in the same order), then s = s0 ce + c0 se, c = c0 ce - s0 se */
+    typedef double v2 __attribute__((vector_size(16)));
     const double e2 = e * e;
-    const double ce = 1 - e2 * (1.0 / 2 - e2 * (1.0 / 24 - e2 * (1.0 / 720 - e2 * (1.0 / 40320))));
-    const double se = e * (1 - e2 * (1.0 / 6 - e2 * (1.0 / 120 - e2 * (1.0 / 5040))));
-    *s = t->s[i] * ce + t->c[i] * se;
-    *c = t->c[i] * ce - t->s[i] * se;
+    const v2 ee = {e2, e2};
+    v2 h = {1.0 / 40320, 1.0 / 5040};
+    h = (v2){1.0 / 720, 1.0 / 120} - ee * h;
+    h = (v2){1.0 / 24, 1.0 / 6} - ee * h;
+    h = (v2){1.0 / 2, 1} - ee * h;
+    h = (v2){1, 0} - (v2){e2, -e} * h; /* (ce, se) */
+    const double s0 = t->s[i], c0 = t->c[i];
+    const v2 a = (v2){s0, c0} * h[0], b = (v2){c0, s0} * h[1];
+    *s = a[0] + b[0];
+    *c = a[1] - b[1];
     return;
   }
   sincos(x, s, c);
