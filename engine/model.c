@@ -69,6 +69,8 @@ static size_t layout(cd_model *m, char *base) {
   size_t at = 0;
   m->H = cd_take(base, &at, nl, sizeof *m->H);
   m->Io = cd_take(base, &at, nl, sizeof *m->Io);
+  m->io_diag = cd_take(base, &at, nl, sizeof *m->io_diag);
+  m->h_axis = cd_take(base, &at, nl, sizeof *m->h_axis);
   m->mass = cd_take(base, &at, nl, sizeof *m->mass);
   m->com = cd_take(base, &at, nl, sizeof *m->com);
   m->Fx = cd_take(base, &at, nl, sizeof *m->Fx);
@@ -90,6 +92,10 @@ static size_t layout(cd_model *m, char *base) {
   m->slot_el = cd_take(base, &at, ne, sizeof *m->slot_el);
   m->sde_z = cd_take(base, &at, ne / 3, sizeof *m->sde_z);
   m->uni_el = cd_take(base, &at, ne, sizeof *m->uni_el);
+  for (int a = 0; a < 3; a++) m->el_p[a] = cd_take(base, &at, ne, sizeof(double));
+  m->el_r0 = cd_take(base, &at, ne, sizeof(double));
+  m->el_c = cd_take(base, &at, ne, sizeof(double));
+  m->el_b = cd_take(base, &at, ne, sizeof(double));
   m->spring_q = cd_take(base, &at, nl, sizeof *m->spring_q);
   m->spring_c = cd_take(base, &at, nl, sizeof *m->spring_c);
   m->spring_b = cd_take(base, &at, nl, sizeof *m->spring_b);
@@ -139,6 +145,11 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     const double *H = m->H[p], trJ = H[0] + H[5] + H[10];
     for (int r = 0; r < 3; r++)
       for (int c = 0; c < 3; c++) m->Io[p][3 * r + c] = (r == c ? trJ : 0) - H[4 * r + c];
+    m->io_diag[p] = m->Io[p][1] == 0 && m->Io[p][2] == 0 && m->Io[p][5] == 0;
+    m->h_axis[p] = -1;
+    for (int a = 0; a < 3; a++)
+      if (H[4 * a + 3] != 0 && H[4 * ((a + 1) % 3) + 3] == 0 && H[4 * ((a + 2) % 3) + 3] == 0)
+        m->h_axis[p] = a;
     if (p == 0) continue;
     /* alpha a whole multiple of 90 degrees (within rounding of the degree
      * conversion): cos and sin exactly 0 or +-1, RotX a signed permutation */
@@ -201,19 +212,33 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
   if (!m->rigid) {
     double L[9];
     cd_base_rotation(m->small, s->base_q0 + 3, L, NULL);
-    for (int k = 0; k < s->nsde; k++)
-      for (int a = 0; a < 3; a++) {
-        const cd_sde_elem *e = &s->sde[k].e[a];
-        if (!e->present || (e->c == 0 && e->b == 0)) continue;
-        m->slot_el[3 * k + a] = m->nel;
-        cd_sde_el *el = &m->el[m->nel++];
-        el->sde = k, el->axis = a, el->c = e->c, el->b = e->b;
-        el->unilateral = e->unilateral;
-        for (int i = 0; i < 3; i++) el->p[i] = s->sde[k].at[i] + e->point[i];
-        el->r0 = s->base_q0[a];
-        for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
-        if (el->unilateral) m->uni_el[m->nuni++] = m->nel - 1;
+    /* grouped by axis, the bilateral elements of each axis first (supports.c
+     * runs through them so), in the order of the SDEs within a group */
+    for (int a = 0; a < 3; a++) {
+      for (int u = 0; u < 2; u++) {
+        for (int k = 0; k < s->nsde; k++) {
+          const cd_sde_elem *e = &s->sde[k].e[a];
+          if (!e->present || (e->c == 0 && e->b == 0) || !e->unilateral != !u) continue;
+          const int n = m->nel++;
+          m->slot_el[3 * k + a] = n;
+          cd_sde_el *el = &m->el[n];
+          el->sde = k, el->axis = a, el->c = e->c, el->b = e->b;
+          el->unilateral = e->unilateral;
+          for (int i = 0; i < 3; i++) el->p[i] = s->sde[k].at[i] + e->point[i];
+          el->r0 = s->base_q0[a];
+          for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
+          for (int i = 0; i < 3; i++) m->el_p[i][n] = el->p[i];
+          m->el_r0[n] = el->r0, m->el_c[n] = el->c, m->el_b[n] = el->b;
+        }
+        if (u == 0) m->el_bi[a] = m->nel;
       }
+      m->el_uni[a] = m->nel;
+    }
+    /* the unilateral elements in the order of the SDEs (their events) */
+    for (int k = 0; k < s->nsde; k++)
+      for (int a = 0; a < 3; a++)
+        if (m->slot_el[3 * k + a] >= 0 && m->el[m->slot_el[3 * k + a]].unilateral)
+          m->uni_el[m->nuni++] = m->slot_el[3 * k + a];
     for (int k = 0; k < s->nsde; k++)
       for (int i = 0; i < 3; i++)
         m->sde_z[k][i] = s->sde[k].at[i] + (s->sde[k].e[2].present ? s->sde[k].e[2].point[i] : 0);

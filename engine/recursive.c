@@ -20,7 +20,9 @@ static inline __attribute__((always_inline)) void cross(const double a[3], const
 /* The local rotation R~ = RotX(alpha) RotZ(theta) of link p and the
  * origin r = RotX(alpha) (a, 0, d) of link p in the frame of link p-1, for
  * a fixed quarter turn qt of alpha (one copy per case, as in
- * kinematics.c). */
+ * kinematics.c). For a quarter turn RotX(alpha) e3 is +-e2 or +-e3, so
+ * r[1] = 0 (qt even) or r[2] = 0 (qt odd): cross_r and r_cross skip those
+ * products (the same numbers as the full cross product). */
 typedef struct {
   double ca, sa, s, c, r[3];
 } local_rot;
@@ -30,6 +32,40 @@ static inline __attribute__((always_inline)) local_rot local(int qt, const cd_mo
   local_rot t = {m->ca[p], m->sa[p], k->sct[p][0], k->sct[p][1], {m->dh_a[p], 0, 0}};
   cd_rotx_col(qt, t.ca, t.sa, 0, k->sct[p][2], &t.r[1], &t.r[2]);
   return t;
+}
+
+/* o = w x r (r the origin of a link_rot of quarter turn qt). */
+static inline __attribute__((always_inline)) void cross_r(int qt, const double *w, const double *r,
+                                                          double *o) {
+  if (qt == 0 || qt == 2) { /* r[1] = 0 */
+    o[0] = w[1] * r[2];
+    o[1] = w[2] * r[0] - w[0] * r[2];
+    o[2] = -(w[1] * r[0]);
+  } else if (qt == 1 || qt == 3) { /* r[2] = 0 */
+    o[0] = -(w[2] * r[1]);
+    o[1] = w[2] * r[0];
+    o[2] = w[0] * r[1] - w[1] * r[0];
+  } else {
+    cross(w, r, o);
+  }
+}
+
+/* o += r x f (r as in cross_r). */
+static inline __attribute__((always_inline)) void add_r_cross(int qt, const double *r,
+                                                              const double *f, double *o) {
+  if (qt == 0 || qt == 2) {
+    o[0] -= r[2] * f[1];
+    o[1] += r[2] * f[0] - r[0] * f[2];
+    o[2] += r[0] * f[1];
+  } else if (qt == 1 || qt == 3) {
+    o[0] += r[1] * f[2];
+    o[1] -= r[0] * f[2];
+    o[2] += r[0] * f[1] - r[1] * f[0];
+  } else {
+    double t[3];
+    cross(r, f, t);
+    for (int i = 0; i < 3; i++) o[i] += t[i];
+  }
 }
 
 /* y = R~^T x = RotZ(theta)^T RotX(alpha)^T x: a vector of frame p-1 in the
@@ -60,24 +96,27 @@ static inline __attribute__((always_inline)) void link_out(int qt, const cd_mode
                                                            double u, const cd_link_motion *a,
                                                            cd_link_motion *b) {
   const local_rot t = local(qt, m, k, p);
+  const cd_link_motion x = *a;        /* copies: b may alias any memory */
+  cd_link_motion y = {{0}, {0}, {0}}; /* all written by to_child below */
   double t1[3], t2[3], t3[3], acc[3];
-  cross(a->wd, t.r, t1);
-  cross(a->w, t.r, t2);
-  cross(a->w, t2, t3);
-  for (int i = 0; i < 3; i++) acc[i] = a->ao[i] + t1[i] + t3[i];
-  to_child(qt, &t, acc, b->ao);
-  to_child(qt, &t, a->w, b->w);
-  to_child(qt, &t, a->wd, b->wd);
+  cross_r(qt, x.wd, t.r, t1);
+  cross_r(qt, x.w, t.r, t2);
+  cross(x.w, t2, t3);
+  for (int i = 0; i < 3; i++) acc[i] = x.ao[i] + t1[i] + t3[i];
+  to_child(qt, &t, acc, y.ao);
+  to_child(qt, &t, x.w, y.w);
+  to_child(qt, &t, x.wd, y.wd);
   if (m->prismatic[p]) {
-    b->ao[0] += 2 * v * b->w[1];
-    b->ao[1] -= 2 * v * b->w[0];
-    b->ao[2] += u;
+    y.ao[0] += 2 * v * y.w[1];
+    y.ao[1] -= 2 * v * y.w[0];
+    y.ao[2] += u;
   } else {
-    b->wd[0] += v * b->w[1];
-    b->wd[1] -= v * b->w[0];
-    b->wd[2] += u;
-    b->w[2] += v;
+    y.wd[0] += v * y.w[1];
+    y.wd[1] -= v * y.w[0];
+    y.wd[2] += u;
+    y.w[2] += v;
   }
+  *b = y;
 }
 
 /* F += R~ f, N += R~ n + r x R~ f: the force f and moment n (about its
@@ -86,11 +125,66 @@ static inline __attribute__((always_inline)) void link_in(int qt, const cd_model
                                                           const cd_kin *k, int p, const double *f,
                                                           const double *n, double *F, double *N) {
   const local_rot t = local(qt, m, k, p);
-  double fc[3], nc[3], rf[3];
+  double fc[3], nc[3];
   to_parent(qt, &t, f, fc);
   to_parent(qt, &t, n, nc);
-  cross(t.r, fc, rf);
-  for (int i = 0; i < 3; i++) F[i] += fc[i], N[i] += nc[i] + rf[i];
+  for (int i = 0; i < 3; i++) F[i] += fc[i], N[i] += nc[i];
+  add_r_cross(qt, t.r, fc, N);
+}
+
+/* o = a x h and o = h x a for the first moment h of a link whose centre of
+ * mass lies on axis hx of its frame (h has one nonzero component; hx < 0:
+ * any h). The same numbers as the full cross products. */
+static inline __attribute__((always_inline)) void cross_h(int hx, const double *a, const double *h,
+                                                          double *o) {
+  switch (hx) {
+  case 0: o[0] = 0, o[1] = a[2] * h[0], o[2] = -(a[1] * h[0]); break;
+  case 1: o[0] = -(a[2] * h[1]), o[1] = 0, o[2] = a[0] * h[1]; break;
+  case 2: o[0] = a[1] * h[2], o[1] = -(a[0] * h[2]), o[2] = 0; break;
+  default: cross(a, h, o); break;
+  }
+}
+static inline __attribute__((always_inline)) void h_cross(int hx, const double *h, const double *a,
+                                                          double *o) {
+  switch (hx) {
+  case 0: o[0] = 0, o[1] = -(h[0] * a[2]), o[2] = h[0] * a[1]; break;
+  case 1: o[0] = h[1] * a[2], o[1] = 0, o[2] = -(h[1] * a[0]); break;
+  case 2: o[0] = -(h[2] * a[1]), o[1] = h[2] * a[0], o[2] = 0; break;
+  default: cross(h, a, o); break;
+  }
+}
+
+/* Link p's d'Alembert force F = m ao + wd x h + w x (w x h) and moment
+ * about its origin N = Io wd + w x (Io w) + h x ao (h = m c the first
+ * moment; hx as in cross_h). */
+static inline __attribute__((always_inline)) void
+link_load(int hx, const cd_model *m, int p, const cd_link_motion *b, double *F, double *N) {
+  const double *H = m->H[p], *Io = m->Io[p];
+  const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
+  double t1[3], t2[3], t3[3], Iw[3], Iwd[3];
+  cross_h(hx, b->wd, h, t1);
+  cross_h(hx, b->w, h, t2);
+  cross(b->w, t2, t3);
+  for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i] + t1[i] + t3[i];
+  if (m->io_diag[p]) /* the zero products left out: the same sums */
+    for (int i = 0; i < 3; i++) Iw[i] = Io[4 * i] * b->w[i], Iwd[i] = Io[4 * i] * b->wd[i];
+  else
+    for (int i = 0; i < 3; i++) {
+      Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
+      Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
+    }
+  cross(b->w, Iw, t1);
+  h_cross(hx, h, b->ao, t2);
+  for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
+}
+
+/* k->L and k->sc at the base angles of q (the given ones for a rigid base):
+ * what cd_kin_base gives for large angles, without the partials L_k. */
+static inline __attribute__((always_inline)) void base_rotation(const cd_model *m, const double *q,
+                                                                cd_kin *k) {
+  const double *a = m->rigid ? m->qf0 + 3 : q + 3;
+  for (int i = 0; i < 3; i++) cd_trig_sc(&k->trig, 3 + i, a[i], &k->sc[i][0], &k->sc[i][1]);
+  cd_rotation_zyx((const double(*)[2])k->sc, k->L);
 }
 
 /* x = L^T y (a world vector in the base frame) and y = L x. */
@@ -101,16 +195,30 @@ static void base_out(const double *L, const double *x, double *y) {
   for (int i = 0; i < 3; i++) y[i] = L[3 * i] * x[0] + L[3 * i + 1] * x[1] + L[3 * i + 2] * x[2];
 }
 
-void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, const double *qdd,
-                      cd_kin *k, double *tau) {
-  const int nl = m->nlink;
-  double *qf = k->qf;
+/* The generalised force of a force f and moment n (about the base origin,
+ * in the base frame) on the base coordinates: the world force on the
+ * translations, u_k . (world moment) on angle k . */
+static inline __attribute__((always_inline)) void base_project(const cd_kin *k, const double *f,
+                                                               const double *n, double *out) {
+  double fw[3], nw[3];
+  base_out(k->L, f, fw);
+  base_out(k->L, n, nw);
+  const double sps = k->sc[0][0], cps = k->sc[0][1], *L = k->L;
+  for (int i = 0; i < 3; i++) out[i] = fw[i];
+  out[3] = nw[2];
+  out[4] = -sps * nw[0] + cps * nw[1];
+  out[5] = L[0] * nw[0] + L[3] * nw[1] + L[6] * nw[2];
+}
+
+CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd,
+                             const double *qdd, cd_kin *k, double *tau) {
+  const int nl = m->nlink, nb = m->nb;
   cd_link_motion *lm = k->lm;
-  cd_model_full_pose(m, q, qf);
-  cd_kin_base(m, qf + 3, k);
+  base_rotation(m, q, k);
   /* the base: w = sum_k u_k a'_k, angular acceleration sum_k u_k a''_k + al
    * (world), origin acceleration x'' + g e3; in the base frame */
-  double w[3] = {0}, wd[3] = {0}, ao[3] = {0, 0, m->g};
+  double *w = k->w0, wd[3] = {0}, ao[3] = {0, 0, m->g};
+  w[0] = w[1] = w[2] = 0;
   if (!m->rigid) {
     double al[3];
     const double *add = qdd + 3, *L = k->L;
@@ -127,8 +235,8 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
   base_in(k->L, ao, lm[0].ao);
   /* out along the chain (link_out) */
   for (int p = 1; p < nl; p++) {
-    const int j = m->nb + p - 1;
-    cd_kin_joint(m, k, p, qf[5 + p]);
+    const int j = nb + p - 1;
+    cd_kin_joint(m, k, p, q[j]);
     switch (m->quarter[p]) {
     case 0: link_out(0, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
     case 1: link_out(1, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
@@ -143,21 +251,13 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
    * e3 . f (prismatic) */
   double f[3] = {0}, n[3] = {0};
   for (int p = nl - 1; p >= 0; p--) {
-    const cd_link_motion *b = &lm[p];
-    const double *H = m->H[p], *Io = m->Io[p];
-    const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
-    double t1[3], t2[3], t3[3], Iw[3], Iwd[3], F[3], N[3];
-    cross(b->wd, h, t1);
-    cross(b->w, h, t2);
-    cross(b->w, t2, t3);
-    for (int i = 0; i < 3; i++) {
-      F[i] = mass * b->ao[i] + t1[i] + t3[i];
-      Iw[i] = Io[3 * i] * b->w[0] + Io[3 * i + 1] * b->w[1] + Io[3 * i + 2] * b->w[2];
-      Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
+    double F[3], N[3];
+    switch (m->h_axis[p]) {
+    case 0: link_load(0, m, p, &lm[p], F, N); break;
+    case 1: link_load(1, m, p, &lm[p], F, N); break;
+    case 2: link_load(2, m, p, &lm[p], F, N); break;
+    default: link_load(-1, m, p, &lm[p], F, N); break;
     }
-    cross(b->w, Iw, t1);
-    cross(h, b->ao, t2);
-    for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
     if (p + 1 < nl) switch (m->quarter[p + 1]) {
       case 0: link_in(0, m, k, p + 1, f, n, F, N); break;
       case 1: link_in(1, m, k, p + 1, f, n, F, N); break;
@@ -168,15 +268,132 @@ void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd, cons
     for (int i = 0; i < 3; i++) f[i] = F[i], n[i] = N[i];
     if (p > 0) tau[m->nb + p - 1] = m->prismatic[p] ? f[2] : n[2];
   }
-  if (m->rigid) return;
-  /* the base: the world force on the translations, u_k . (world moment
-   * about the base origin) on angle k */
-  double fw[3], nw[3];
-  base_out(k->L, f, fw);
-  base_out(k->L, n, nw);
-  const double sps = k->sc[0][0], cps = k->sc[0][1], *L = k->L;
-  for (int i = 0; i < 3; i++) tau[i] = fw[i];
-  tau[3] = nw[2];
-  tau[4] = -sps * nw[0] + cps * nw[1];
-  tau[5] = L[0] * nw[0] + L[3] * nw[1] + L[6] * nw[2];
+  if (!m->rigid) base_project(k, f, n, tau);
+}
+
+/* Composite body of links p..n (mass cm, first moment ch, inertia tensor cI
+ * about the origin, all in frame p) moved into the frame of link p-1 and
+ * added to the composite there: with g = R~ ch, h += g + cm r and
+ * I += R~ cI R~^T + cm (|r|^2 E - r r^T) + 2 (r . g) E - g r^T - r g^T. */
+static inline __attribute__((always_inline)) void composite_in(int qt, const cd_model *m,
+                                                               const cd_kin *k, int p, double cm,
+                                                               const double *ch, const double *cI,
+                                                               double *h, double *I) {
+  const local_rot t = local(qt, m, k, p);
+  double X[9], col[3], y[3], g[3];
+  /* X = R~ cI (column by column), then R~ cI R~^T row i = R~ (row i of X) */
+  for (int c = 0; c < 3; c++) {
+    const double x[3] = {cI[c], cI[3 + c], cI[6 + c]};
+    to_parent(qt, &t, x, col);
+    for (int r = 0; r < 3; r++) X[3 * r + c] = col[r];
+  }
+  const double *r = t.r;
+  to_parent(qt, &t, ch, g);
+  const double rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+  const double rg = r[0] * g[0] + r[1] * g[1] + r[2] * g[2];
+  for (int i = 0; i < 3; i++) {
+    to_parent(qt, &t, X + 3 * i, y);
+    for (int j = 0; j < 3; j++)
+      I[3 * i + j] += y[j] + cm * ((i == j ? rr : 0) - r[i] * r[j]) + (i == j ? 2 * rg : 0) -
+                      g[i] * r[j] - r[i] * g[j];
+    h[i] += g[i] + cm * r[i];
+  }
+}
+
+/* The composite body of links p..n in frame p: link p's own (H_p, I_o)
+ * plus the composite of p+1.. moved in by composite_in. */
+static inline __attribute__((always_inline)) void
+composite(const cd_model *m, const cd_kin *k, int p, double *cm, double (*ch)[3], double (*cI)[9]) {
+  const double *H = m->H[p];
+  cm[p] = H[15], ch[p][0] = H[3], ch[p][1] = H[7], ch[p][2] = H[11];
+  for (int e = 0; e < 9; e++) cI[p][e] = m->Io[p][e];
+  if (p + 1 >= m->nlink) return;
+  const int c = p + 1;
+  cm[p] += cm[c];
+  switch (m->quarter[c]) {
+  case 0: composite_in(0, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  case 1: composite_in(1, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  case 2: composite_in(2, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  case 3: composite_in(3, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  default: composite_in(-1, m, k, c, cm[c], ch[c], cI[c], ch[p], cI[p]); break;
+  }
+}
+
+/* The mass matrix A(q) (nq x nq) for an orthogonal base rotation by the
+ * composite-rigid-body form of the same mechanics: column j is the
+ * generalised force of the momentum rate that a unit acceleration of
+ * coordinate j gives the composite body of the links it moves (links
+ * o(j)..n, o(j) its owner link; f = cm e3, n = ch x e3 for a prismatic
+ * joint, f = e3 x ch, n = cI e3 for a revolute one; for the base the
+ * whole crane under a unit acceleration along a world axis or about a
+ * rotation axis u_k), carried in to the base as cd_dyn_recursive carries
+ * the d'Alembert forces, A_ij = its force on coordinate i at every link
+ * passed (o(i) <= o(j)). tests/engine/test_fast_paths.c compares it with
+ * cd_dyn_mass (the trace form); engine/README.md derives it. */
+CD_HOT void cd_dyn_mass_recursive(const cd_model *m, const double *q, cd_kin *k, double *A) {
+  const int nl = m->nlink, nb = m->nb, n = m->nq;
+  double *cm = k->cm, (*ch)[3] = k->ch, (*cI)[9] = k->cI;
+  base_rotation(m, q, k);
+  for (int p = 1; p < nl; p++) cd_kin_joint(m, k, p, q[nb + p - 1]);
+  for (int p = nl - 1; p >= 1; p--) composite(m, k, p, cm, ch, cI);
+  composite(m, k, 0, cm, ch, cI);
+  /* the joints' columns */
+  for (int o = 1; o < nl; o++) {
+    const int j = nb + o - 1;
+    const double *c = ch[o], *I = cI[o];
+    double f[3], nn[3];
+    if (m->prismatic[o]) {
+      f[0] = 0, f[1] = 0, f[2] = cm[o];
+      nn[0] = c[1], nn[1] = -c[0], nn[2] = 0;
+    } else {
+      f[0] = -c[1], f[1] = c[0], f[2] = 0;
+      nn[0] = I[2], nn[1] = I[5], nn[2] = I[8];
+    }
+    A[n * j + j] = m->prismatic[o] ? f[2] : nn[2];
+    for (int p = o; p >= 1; p--) {
+      double F[3] = {0}, N[3] = {0};
+      switch (m->quarter[p]) {
+      case 0: link_in(0, m, k, p, f, nn, F, N); break;
+      case 1: link_in(1, m, k, p, f, nn, F, N); break;
+      case 2: link_in(2, m, k, p, f, nn, F, N); break;
+      case 3: link_in(3, m, k, p, f, nn, F, N); break;
+      default: link_in(-1, m, k, p, f, nn, F, N); break;
+      }
+      for (int i = 0; i < 3; i++) f[i] = F[i], nn[i] = N[i];
+      if (p > 1) {
+        const int i = nb + p - 2;
+        A[n * i + j] = A[n * j + i] = m->prismatic[p - 1] ? f[2] : nn[2];
+      }
+    }
+    if (nb) {
+      double t[6];
+      base_project(k, f, nn, t);
+      for (int i = 0; i < 6; i++) A[n * i + j] = A[n * j + i] = t[i];
+    }
+  }
+  if (!nb) return;
+  /* the base's columns: the whole crane (composite of link 0) under a unit
+   * acceleration along world axis j (v = L^T e_j in the base frame) or
+   * about rotation axis u_k (w = L^T u_k: e_z, (-sin psi, cos psi, 0), L e_x) */
+  const double *L = k->L, *c = ch[0], *I = cI[0], sps = k->sc[0][0], cps = k->sc[0][1];
+  for (int j = 0; j < 6; j++) {
+    double v[3], f[3], nn[3], t[6];
+    if (j < 3) {
+      for (int i = 0; i < 3; i++) v[i] = L[3 * j + i];
+      for (int i = 0; i < 3; i++) f[i] = cm[0] * v[i];
+      cross(c, v, nn);
+    } else {
+      if (j == 3)
+        for (int i = 0; i < 3; i++) v[i] = L[6 + i];
+      else if (j == 4)
+        for (int i = 0; i < 3; i++) v[i] = -sps * L[i] + cps * L[3 + i];
+      else
+        v[0] = 1, v[1] = 0, v[2] = 0;
+      cross(v, c, f);
+      for (int i = 0; i < 3; i++)
+        nn[i] = I[3 * i] * v[0] + I[3 * i + 1] * v[1] + I[3 * i + 2] * v[2];
+    }
+    base_project(k, f, nn, t);
+    for (int i = 0; i <= j; i++) A[n * i + j] = A[n * j + i] = t[i];
+  }
 }
