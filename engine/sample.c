@@ -6,15 +6,22 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Sizes r for m (cd_result_init) and allocates every series for n samples
- * (r->n stays 0 until filled); 0 ok, -1 out of memory. */
-int cd_result_alloc_series(const cd_model *m, cd_result *r, int n, int max_events) {
-  if (cd_result_init(r, m->ndrive, m->spec.nsde, m->npoint, max_events) != 0) return -1;
+/* Sets the counts of r's series (columns of the pose, points, drives,
+ * SDEs) and its drive links to m's; r is sized for m's drives
+ * (cd_result_init); allocates nothing. */
+void cd_result_shape(const cd_model *m, cd_result *r) {
   r->nfull = m->nfull;
   r->npoint = m->npoint;
   r->ndrive = m->ndrive;
   r->nsde = m->rigid ? 0 : m->spec.nsde;
   for (int k = 0; k < m->ndrive; k++) r->drive_link[k] = m->drive_link[k];
+}
+
+/* Sizes r for m (cd_result_init) and allocates every series for n samples
+ * (r->n stays 0 until filled); 0 ok, -1 out of memory. */
+int cd_result_alloc_series(const cd_model *m, cd_result *r, int n, int max_events) {
+  if (cd_result_init(r, m->ndrive, m->spec.nsde, m->npoint, max_events) != 0) return -1;
+  cd_result_shape(m, r);
   r->t = calloc(n, sizeof(double));
   r->q = calloc((size_t)n * m->nfull, sizeof(double));
   r->qd = calloc((size_t)n * m->nfull, sizeof(double));
