@@ -1,6 +1,7 @@
 /* Render benchmark: per-picture milliseconds for the reference crane.
  * Usage: render_bench [reps] [width height]
  *        render_bench --png   (zlib level x filter table for the choice)
+ *        render_bench --split [reps]   (each picture's stages: wall and CPU ms)
  *        render_bench --video | --video-webm   (the reference run's video)
  * Prints the renderer's set-up (GL context + shader warm-up), the first
  * picture of a fresh renderer, then min and median over reps of each of the
@@ -156,6 +157,104 @@ static int video_bench(const cd_model *m, const cd_result *res, int webm) {
   return 0;
 }
 
+/* Thread CPU ms of the calling thread. */
+static double thread_cpu_ms(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
+}
+
+/* A stage's wall, calling-thread CPU and process CPU (llvmpipe's raster
+ * threads included), summed over the repeats. */
+typedef struct {
+  double wall, tcpu, pcpu;
+} stage_t;
+typedef struct {
+  double w, t, p;
+} mark_t;
+static mark_t mark(void) { return (mark_t){now_ms(), thread_cpu_ms(), cpu_s() * 1e3}; }
+static void stage_add(stage_t *s, mark_t a) {
+  mark_t b = mark();
+  s->wall += b.w - a.w, s->tcpu += b.t - a.t, s->pcpu += b.p - a.p;
+}
+
+/* Each picture's cost split into its stages (scene or figure, GL draw,
+ * texts, PNG), mean ms over reps: wall, this thread's CPU and the
+ * process's CPU; for the 3D pictures also the GL draw without MSAA. */
+static int split_table(const cd_model *m, const cd_result *res, int reps) {
+  cd_renderer *r = cd_render_new();
+  if (!r) return 1;
+  int n;
+  const char *const *names = cd_render_names(&n);
+  cd_run_view v;
+  cd_render_run_view(m, res, &v);
+  const cd_spec *sp = cd_model_spec(m);
+  printf("mean of %d; ms wall / thread CPU / process CPU (llvmpipe threads included)\n", reps);
+  printf("%-15s %-18s %-18s %-18s %-18s %-18s\n", "picture", "scene|figure", "GL draw", "texts",
+         "PNG", "GL draw no MSAA");
+  for (int i = 0; i < n; i++) {
+    stage_t st[5];
+    memset(st, 0, sizeof st);
+    size_t len = 0;
+    for (int k = 0; k < reps; k++) {
+      unsigned char *png = NULL;
+      if (cd_render_is_3d(names[i])) {
+        mark_t a = mark();
+        if (cd_scene_build_run(&r->scene, &v, names[i], 1280, 960, "iso")) return 1;
+        stage_add(&st[0], a);
+        const unsigned char *rgba;
+        a = mark();
+        if (cd_gl_draw(r->gl, &r->scene, &rgba)) return 1;
+        stage_add(&st[1], a);
+        a = mark();
+        r->pic = cd_overlay_scene(&r->scene, rgba, r->pic);
+        stage_add(&st[2], a);
+        a = mark();
+        cd_png_encode_bgrx(cairo_image_surface_get_data(r->pic), 1280, 960,
+                           cairo_image_surface_get_stride(r->pic), CD_PNG_LEVEL, CD_PNG_FILTERS,
+                           &png, &len);
+        stage_add(&st[3], a);
+        r->scene.fast = 1;
+        a = mark();
+        if (cd_gl_draw(r->gl, &r->scene, &rgba)) return 1;
+        stage_add(&st[4], a);
+        r->scene.fast = 0;
+      } else {
+        cd_figure *f = malloc(sizeof *f);
+        double *scratch = NULL;
+        mark_t a = mark();
+        if (!f || cd_figure_build(f, names[i], &sp, &res, NULL, 1, &scratch)) return 1;
+        stage_add(&st[0], a);
+        a = mark();
+        cairo_surface_t *pic = cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1200, 800);
+        cairo_t *cr = cairo_create(pic);
+        cd_chart_draw(cr, f, 1200, 800, NULL);
+        cairo_destroy(cr);
+        cairo_surface_flush(pic);
+        stage_add(&st[2], a);
+        a = mark();
+        cd_png_encode_bgrx(cairo_image_surface_get_data(pic), 1200, 800,
+                           cairo_image_surface_get_stride(pic), CD_PNG_LEVEL, CD_PNG_FILTERS, &png,
+                           &len);
+        stage_add(&st[3], a);
+        cairo_surface_destroy(pic);
+        free(scratch);
+        free(f);
+      }
+      free(png);
+    }
+    printf("%-15s", names[i]);
+    for (int j = 0; j < 5; j++)
+      if (j == 1 || j == 4 ? cd_render_is_3d(names[i]) == 1 : 1)
+        printf(" %5.1f/%5.1f/%5.1f  ", st[j].wall / reps, st[j].tcpu / reps, st[j].pcpu / reps);
+      else
+        printf(" %-18s", "-");
+    printf(" %zu B\n", len);
+  }
+  cd_render_free(r);
+  return 0;
+}
+
 /* Simulates the reference crane, then times its pictures. */
 int main(int argc, char **argv) {
   int png_mode = argc > 1 && !strcmp(argv[1], "--png");
@@ -181,6 +280,8 @@ int main(int argc, char **argv) {
     return 1;
   }
   if (png_mode) return png_table(m, &res);
+  if (argc > 1 && !strcmp(argv[1], "--split"))
+    return split_table(m, &res, argc > 2 && atoi(argv[2]) > 0 ? atoi(argv[2]) : 7);
   if (argc > 1 && !strncmp(argv[1], "--video", 7))
     return video_bench(m, &res, !strcmp(argv[1], "--video-webm"));
   double t0 = now_ms();
