@@ -17,6 +17,9 @@
 enum { AA_SAMPLES = 4 };
 /* Tile of the multisampled framebuffer: the default 3D picture in one. */
 enum { TILE_W = 1280, TILE_H = 960 };
+/* Rows of a band of the resolve: llvmpipe's tile height, and a divisor of
+ * TILE_H so that tiles start on a band. */
+enum { BAND = 64, NBAND_MAX = (CD_RENDER_MAX_SIZE + BAND - 1) / BAND };
 
 struct cd_gl {
   OSMesaContext ctx;
@@ -324,10 +327,38 @@ static void set_lights(void) {
   glEnable(GL_NORMALIZE);
 }
 
+/* Resolves (or, plain, copies) the tile's pixels x0.., y0.. (tw x th) of
+ * framebuffer fbo into OSMesa's buffer. Only the spans of each band, where
+ * the scene has something: the resolve costs ~10 ms a full picture in
+ * llvmpipe (render/README.md), and the rest is the background, the clear
+ * colour, which a plain clear writes for ~0.3 ms; the same bytes as a
+ * whole resolve (tested). */
+static void resolve(GLuint fbo, int x0, int y0, int tw, int th, const int *sx0, const int *sx1) {
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+  if (!sx0) {
+    glBlitFramebuffer(0, 0, tw, th, x0, y0, x0 + tw, y0 + th, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    return;
+  }
+  glEnable(GL_SCISSOR_TEST);
+  glScissor(x0, y0, tw, th);
+  glClear(GL_COLOR_BUFFER_BIT);
+  glDisable(GL_SCISSOR_TEST); /* the scissor would cut the blits too */
+  for (int b = y0 / BAND; b * BAND < y0 + th; b++) {
+    const int r0 = b * BAND > y0 ? b * BAND : y0,
+              r1 = (b + 1) * BAND < y0 + th ? (b + 1) * BAND : y0 + th;
+    const int a = sx0[b] > x0 ? sx0[b] : x0, z = sx1[b] < x0 + tw ? sx1[b] : x0 + tw;
+    if (a < z)
+      glBlitFramebuffer(a - x0, r0 - y0, z - x0, r1 - y0, a, r0, z, r1, GL_COLOR_BUFFER_BIT,
+                        GL_NEAREST);
+  }
+}
+
 /* Draws one tile (pixels x0.., y0.. from the bottom left, tw x th) of the
  * scene into the framebuffer's corner: opaque shapes, then ghosts blended
- * over them. */
-static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int th) {
+ * over them; then resolves it (spans sx0..sx1 per band, or all if NULL). */
+static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int th, const int *sx0,
+                      const int *sx1) {
   const GLuint fbo = g->fbo[s->fast ? 1 : 0];
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glViewport(0, 0, tw, th);
@@ -368,19 +399,20 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
   glDisableClientState(GL_NORMAL_ARRAY);
   glDisableClientState(GL_VERTEX_ARRAY);
   /* resolve the samples into the tile's place in OSMesa's buffer */
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
-  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
-  glBlitFramebuffer(0, 0, tw, th, x0, y0, x0 + tw, y0 + th, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  resolve(fbo, x0, y0, tw, th, sx0, sx1);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
 /* Draws the scene tile by tile (one tile up to 1280 x 960). */
 int cd_gl_draw(cd_gl *g, const cd_scene *s, const unsigned char **rgba) {
-  int w = s->cam.width, h = s->cam.height;
-  if (bind(g, w, h, s->fast)) return -1;
+  int w = s->cam.width, h = s->cam.height, sx0[NBAND_MAX], sx1[NBAND_MAX];
+  const int nb = (h + BAND - 1) / BAND;
+  if (bind(g, w, h, s->fast) || nb > NBAND_MAX) return -1;
+  if (!s->whole) cd_scene_spans(s, BAND, nb, sx0, sx1);
   for (int y0 = 0; y0 < h; y0 += TILE_H)
     for (int x0 = 0; x0 < w; x0 += TILE_W)
-      draw_tile(g, s, x0, y0, w - x0 < TILE_W ? w - x0 : TILE_W, h - y0 < TILE_H ? h - y0 : TILE_H);
+      draw_tile(g, s, x0, y0, w - x0 < TILE_W ? w - x0 : TILE_W, h - y0 < TILE_H ? h - y0 : TILE_H,
+                s->whole ? NULL : sx0, s->whole ? NULL : sx1);
   glFinish();
   if (glGetError() != GL_NO_ERROR) return -1;
   *rgba = g->buf;

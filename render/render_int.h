@@ -98,6 +98,7 @@ typedef struct {
   char title[160], subtitle[200], corner[64];
   int legend; /* draw a legend of the labelled paths */
   int fast;   /* drawn without anti-aliasing (the frames of videos) */
+  int whole;  /* resolve every pixel, not only the spans (tests compare) */
   int body;   /* body of the shapes being added (CD_BODY_*) */
   int oom;    /* an allocation failed */
 } cd_scene;
@@ -145,6 +146,11 @@ typedef struct {
 /* Appends the corners of every shape of s (finite ones) to the cloud. */
 void cd_scene_cloud(const cd_scene *s, cd_cloud *c);
 void cd_cloud_add(cd_cloud *c, const double w[3]);
+/* Pixel columns x0[b] .. x1[b] the solids of s may cover in each band b of
+ * bh rows counted from the bottom of the picture (nb bands; an empty band
+ * has x0 >= x1): conservative, 2 px of margin. The GL draw resolves only
+ * these. */
+void cd_scene_spans(const cd_scene *s, int bh, int nb, int *x0, int *x1);
 /* Camera of a view framing the points of a cloud. */
 void cd_camera_fit_cloud(cd_camera *c, const double f[3], const double u[3], const double *pts,
                          int n, int width, int height);

@@ -555,31 +555,91 @@ static void grow(double lo[3], double hi[3], const double w[3]) {
   }
 }
 
+/* The 8 corners (in {O}) of the local bounding box of solid h, grown by
+ * pad on every side; 0 for a polyline. */
+static int solid_corners(const cd_shape *h, double pad, double w[8][3]) {
+  double e[3], c[3] = {0, 0, 0};
+  switch (h->kind) {
+  case CD_SH_BOX: e[0] = h->size[0] / 2, e[1] = h->size[1] / 2, e[2] = h->size[2] / 2; break;
+  case CD_SH_CYLINDER:
+  case CD_SH_CONE:
+  case CD_SH_SPRING: e[0] = e[1] = h->size[0], e[2] = h->size[1] / 2, c[2] = h->size[1] / 2; break;
+  case CD_SH_SPHERE: e[0] = e[1] = e[2] = h->size[0]; break;
+  case CD_SH_GROUND: e[0] = h->size[0], e[1] = h->size[1], e[2] = 0; break;
+  default: return 0; /* polyline */
+  }
+  for (int i = 0; i < 3; i++) e[i] += pad;
+  for (int corner = 0; corner < 8; corner++) {
+    double l[3] = {c[0] + ((corner & 1) ? e[0] : -e[0]), c[1] + ((corner & 2) ? e[1] : -e[1]),
+                   c[2] + ((corner & 4) ? e[2] : -e[2])};
+    xform(h->M, l, w[corner]);
+  }
+  return 8;
+}
+
 /* Calls emit for every corner of every shape (ground included): 8 for a
  * solid (of its local bounding box), each vertex of a polyline. */
 static void corners(const cd_scene *s, void (*emit)(void *, const double *), void *ctx) {
   for (int k = 0; k < s->nsh; k++) {
     const cd_shape *h = &s->sh[k];
-    double e[3], c[3] = {0, 0, 0};
-    switch (h->kind) {
-    case CD_SH_BOX: e[0] = h->size[0] / 2, e[1] = h->size[1] / 2, e[2] = h->size[2] / 2; break;
-    case CD_SH_CYLINDER:
-    case CD_SH_CONE:
-    case CD_SH_SPRING:
-      e[0] = e[1] = h->size[0], e[2] = h->size[1] / 2, c[2] = h->size[1] / 2;
-      break;
-    case CD_SH_SPHERE: e[0] = e[1] = e[2] = h->size[0]; break;
-    case CD_SH_GROUND: e[0] = h->size[0], e[1] = h->size[1], e[2] = 0; break;
-    default: /* polyline */
+    double w[8][3];
+    int n = solid_corners(h, 0, w);
+    for (int i = 0; i < n; i++) emit(ctx, w[i]);
+    if (n == 0)
       for (int i = 0; i < h->count; i++) emit(ctx, s->pts + 3 * (h->first + i));
-      continue;
+  }
+}
+
+/* Pixel columns x0[b] .. x1[b] that the solids of s may cover in band b
+ * (rows b bh .. (b + 1) bh counted from the bottom of the picture, as GL
+ * counts them), for nb bands; an empty band gets x0 >= x1. Conservative:
+ * each solid counts as the convex hull of its bounding box's corners
+ * (springs with their wire, the ground with its thickness), grown by 2 px;
+ * a corner that is not finite makes every band whole. */
+void cd_scene_spans(const cd_scene *s, int bh, int nb, int *x0, int *x1) {
+  const cd_camera *c = &s->cam;
+  const double m = 2;
+  for (int b = 0; b < nb; b++) x0[b] = c->width, x1[b] = 0;
+  for (int k = 0; k < s->nsh; k++) {
+    const cd_shape *h = &s->sh[k];
+    double w[8][3], px[8], py[8], ylo = INFINITY, yhi = -INFINITY;
+    /* the spring's wire lies outside its helix radius; the ground's slab
+     * goes 1 mm under its plane */
+    int n = solid_corners(h,
+                          h->kind == CD_SH_SPRING   ? h->width
+                          : h->kind == CD_SH_GROUND ? 1e-3
+                                                    : 0,
+                          w);
+    for (int i = 0; i < n; i++) {
+      cd_camera_project(c, w[i], &px[i], &py[i], NULL);
+      py[i] = c->height - py[i]; /* from the bottom */
+      if (!isfinite(px[i]) || !isfinite(py[i])) {
+        for (int b = 0; b < nb; b++) x0[b] = 0, x1[b] = c->width;
+        return;
+      }
+      ylo = fmin(ylo, py[i]), yhi = fmax(yhi, py[i]);
     }
-    for (int corner = 0; corner < 8; corner++) {
-      double l[3] = {c[0] + ((corner & 1) ? e[0] : -e[0]), c[1] + ((corner & 2) ? e[1] : -e[1]),
-                     c[2] + ((corner & 4) ? e[2] : -e[2])},
-             w[3];
-      xform(h->M, l, w);
-      emit(ctx, w);
+    if (n == 0) continue;
+    int b0 = (int)fmax(0, floor((ylo - m) / bh)), b1 = (int)fmin(nb - 1, floor((yhi + m) / bh));
+    for (int b = b0; b <= b1; b++) {
+      /* the hull's extent in the band: corners inside it and the
+       * crossings of every pair of corners with its edges */
+      const double ya = b * bh - m, yb = (b + 1) * bh + m;
+      double lo = INFINITY, hi = -INFINITY;
+      for (int i = 0; i < n; i++) {
+        if (py[i] >= ya && py[i] <= yb) lo = fmin(lo, px[i]), hi = fmax(hi, px[i]);
+        for (int j = i + 1; j < n; j++)
+          for (int e = 0; e < 2; e++) {
+            const double y = e ? yb : ya;
+            if ((py[i] - y) * (py[j] - y) >= 0 || py[i] == py[j]) continue;
+            const double x = px[i] + (px[j] - px[i]) * (y - py[i]) / (py[j] - py[i]);
+            lo = fmin(lo, x), hi = fmax(hi, x);
+          }
+      }
+      if (lo > hi) continue;
+      const int a = (int)fmax(0, floor(lo - m)), z = (int)fmin(c->width, ceil(hi + m));
+      if (a < x0[b]) x0[b] = a;
+      if (z > x1[b]) x1[b] = z;
     }
   }
 }

@@ -364,3 +364,82 @@ TEST(scene_visual_hints_and_supports) {
   CHECK(count(&s, CD_PART_SUPPORT, CD_SH_CYLINDER) == 8); /* a pad and a leg each */
   cd_scene_free(&s);
 }
+
+/* Draws s twice with g, resolving every pixel and then only the spans, and
+ * counts the bytes that differ (-1 if a draw failed). */
+static long spans_vs_whole(cd_gl *g, cd_scene *s) {
+  const size_t n = (size_t)s->cam.width * s->cam.height * 4;
+  const unsigned char *px;
+  s->whole = 1;
+  unsigned char *a = cd_gl_draw(g, s, &px) == 0 ? malloc(n) : NULL;
+  if (!a) return -1;
+  memcpy(a, px, n);
+  s->whole = 0;
+  long d = -1;
+  if (cd_gl_draw(g, s, &px) == 0) {
+    d = 0;
+    for (size_t i = 0; i < n; i++) d += a[i] != px[i];
+  }
+  free(a);
+  return d;
+}
+
+TEST(scene_resolving_only_the_spans_gives_the_same_pixels) {
+  const fx_run *run = fx_reference_run();
+  if (!run) return;
+  cd_gl *g = cd_gl_new();
+  CHECK(g != NULL);
+  if (!g) return;
+  cd_scene s;
+  cd_scene_init(&s);
+  cd_run_view v;
+  cd_render_run_view(run->m, &run->res, &v);
+  /* every 3D picture, views whose ground is a slanted parallelogram or a
+   * rectangle, one tile and 2 x 2 tiles (spans cut at the tile borders),
+   * with and without MSAA */
+  static const char *names[4] = {"initial", "final", "configurations", "trajectory"};
+  static const char *views[3] = {"iso", "top", "side"};
+  static const int size[2][2] = {{1280, 960}, {1700, 1300}};
+  for (int i = 0; i < 4; i++)
+    for (int k = 0; k < 3; k++)
+      for (int z = 0; z < 2; z++) {
+        if (z && k) continue; /* the large picture once, in iso */
+        CHECK(cd_scene_build_run(&s, &v, names[i], size[z][0], size[z][1], views[k]) == 0);
+        for (int fast = 0; fast < 2; fast++) {
+          s.fast = fast;
+          long d = spans_vs_whole(g, &s);
+          CHECK_MSG(d == 0, "%s %s %dx%d fast %d: %ld bytes differ", names[i], views[k], size[z][0],
+                    size[z][1], fast, d);
+        }
+      }
+  /* the spans leave out a good part of the reference picture (the point of
+   * them), and a band with nothing in it is empty */
+  CHECK(cd_scene_build_run(&s, &v, "configurations", 1280, 960, "iso") == 0);
+  int x0[15], x1[15];
+  long area = 0;
+  cd_scene_spans(&s, 64, 15, x0, x1);
+  for (int b = 0; b < 15; b++) area += x1[b] > x0[b] ? 64L * (x1[b] - x0[b]) : 0;
+  CHECK_MSG(area < 0.9 * 1280 * 960 && area > 0.2 * 1280 * 960, "spans cover %ld px", area);
+  cd_scene_clear(&s);
+  s.cam.width = 100, s.cam.height = 100;
+  cd_scene_spans(&s, 64, 2, x0, x1);
+  CHECK(x0[0] >= x1[0] && x0[1] >= x1[1]);
+  /* a video frame: springs, force arrows (cones), trails */
+  v.exaggerate = 20;
+  double f[3], u[3];
+  cd_view_dirs("iso", f, u);
+  cd_anim_view av = {960, 720, {f[0], f[1], f[2]}, {u[0], u[1], u[2]}, "iso", 0, 1, 1, 1};
+  cd_anim a;
+  CHECK(cd_anim_init(&a, &s, &v, &av) == 0);
+  for (int j = 0; j < 3; j++) {
+    CHECK(cd_anim_frame(&a, &s, a.t0 + j * (a.t1 - a.t0) / 2) == 0);
+    for (int fast = 0; fast < 2; fast++) {
+      s.fast = fast;
+      long d = spans_vs_whole(g, &s);
+      CHECK_MSG(d == 0, "video frame %d fast %d: %ld bytes differ", j, fast, d);
+    }
+  }
+  cd_anim_free(&a);
+  cd_scene_free(&s);
+  cd_gl_free(g);
+}
