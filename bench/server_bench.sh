@@ -25,20 +25,28 @@ URL="http://127.0.0.1:$PORT/api/v1/simulations?images=inline"
 # warm-up: the first frame of each worker's GL context pays the shader JIT
 for _ in $(seq "$CORES"); do curl -s -o /dev/null -H 'Content-Type: application/json' --data-binary @"$SPEC" "$URL"; done
 echo "crane-server on $CORES cores, $(basename "$SPEC"), POST with all nine images inline, $DUR s per run"
-for C in 1 $((2 * CORES)); do
-  echo "== wrk -t1 -c$C -d${DUR}s"
-  SPEC="$SPEC" wrk -t1 -c"$C" -d"${DUR}s" --timeout 30s -s bench/server_post.lua "$URL" | grep -E "^(requests|req/s|Non-2xx)"
-done
-echo "== without images (simulate + JSON result only), wrk -t1 -c1 -d${DUR}s (one request alone)"
-T0=$(awk '{print $14 + $15}' /proc/"$PID"/stat)
-L=$(SPEC="$SPEC" wrk -t1 -c1 -d"${DUR}s" --timeout 30s -s bench/server_post.lua \
-  "http://127.0.0.1:$PORT/api/v1/simulations" | grep -E "^(requests|req/s|Non-2xx)")
-T1=$(awk '{print $14 + $15}' /proc/"$PID"/stat)
-echo "$L"
 # the server's CPU time (user + system, all threads) per request: steadier
 # than latency on a machine that others share
-echo "$L" | awk -v t="$((T1 - T0))" -v hz="$(getconf CLK_TCK)" '/^requests/ {
-  n = $2 + 0; if (n > 0) printf "server CPU per request without images: %.1f ms\n", 1e3 * t / hz / n }'
+cpu_per_request() { # ticks before, ticks after, wrk's lines, what
+  echo "$3" | awk -v t="$(($2 - $1))" -v hz="$(getconf CLK_TCK)" -v what="$4" '/^requests/ {
+    n = $2 + 0; if (n > 0) printf "server CPU per request %s: %.1f ms\n", what, 1e3 * t / hz / n }'
+}
+ticks() { awk '{print $14 + $15}' /proc/"$PID"/stat; }
+for C in 1 $((2 * CORES)); do
+  echo "== wrk -t1 -c$C -d${DUR}s (load average before: $(cut -d' ' -f1-3 /proc/loadavg))"
+  T0=$(ticks)
+  L=$(SPEC="$SPEC" wrk -t1 -c"$C" -d"${DUR}s" --timeout 30s -s bench/server_post.lua "$URL" | grep -E "^(requests|req/s|Non-2xx)")
+  T1=$(ticks)
+  echo "$L"
+  cpu_per_request "$T0" "$T1" "$L" "with the nine images"
+done
+echo "== without images (simulate + JSON result only), wrk -t1 -c1 -d${DUR}s (one request alone)"
+T0=$(ticks)
+L=$(SPEC="$SPEC" wrk -t1 -c1 -d"${DUR}s" --timeout 30s -s bench/server_post.lua \
+  "http://127.0.0.1:$PORT/api/v1/simulations" | grep -E "^(requests|req/s|Non-2xx)")
+T1=$(ticks)
+echo "$L"
+cpu_per_request "$T0" "$T1" "$L" "without images"
 echo "== without images (simulate + JSON result only), wrk -t1 -c$((2 * CORES)) -d${DUR}s"
 SPEC="$SPEC" wrk -t1 -c$((2 * CORES)) -d"${DUR}s" --timeout 30s -s bench/server_post.lua \
   "http://127.0.0.1:$PORT/api/v1/simulations" | grep -E "^(requests|req/s|Non-2xx)"
@@ -50,5 +58,6 @@ echo "$M" | awk '
   /^cranedyn_render_seconds_total/ {r=$2}
   /^cranedyn_renders_total/ {k=$2}
   END { if (n > 0) printf "per run (server side, mean of %d runs): engine %.1f ms, JSON writer %.1f ms; per picture (mean of %d): render %.1f ms\n", n, 1e3*e/n, 1e3*j/n, k, (k > 0 ? 1e3*r/k : 0) }'
+echo "load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)"
 RSS=$(awk '/VmRSS/ {print $2, $3}' /proc/"$PID"/status)
 echo "server resident memory at the end: $RSS"

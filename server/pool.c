@@ -134,13 +134,18 @@ static int submit_render(cd_pool *p, cd_sim *s, int k);
 
 /* Renders every owed picture of s: all but the first go to the pool, so
  * that idle workers draw them in parallel; the first, and any the queue has
- * no room for, this worker draws itself. */
+ * no room for, this worker draws itself, then it takes the queue's next
+ * jobs. They are queued in the names' order, the 3D pictures (~20 ms of
+ * CPU each) before the charts (~10 ms): the longest first, so that no
+ * worker is left with a long picture while the others idle. */
 static void render_all(cd_pool *p, cd_sim *s, cd_renderer **r, const int size[2]) {
-  int n = 0;
+  int n = 0, mine[CD_SIM_MAX_IMAGES], nmine = 0;
   cd_render_names(&n);
   if (n > CD_SIM_MAX_IMAGES) n = CD_SIM_MAX_IMAGES;
-  for (int k = n - 1; k >= 0; k--) {
-    if (k > 0 && submit_render(p, s, k) == 0) continue;
+  for (int k = 0; k < n; k++)
+    if (k == 0 || submit_render(p, s, k) != 0) mine[nmine++] = k;
+  for (int i = 0; i < nmine; i++) {
+    const int k = mine[i];
     double t0 = cd_clock_s();
     cd_job_render(s, r, k, size);
     if (p->metrics) cd_metrics_render(p->metrics, cd_clock_s() - t0);
