@@ -26,7 +26,7 @@ ifdef FUZZ
 endif
 
 PKG_ENGINE := libcjson
-PKG_RENDER := osmesa libpng cairo freetype2 libavcodec libavformat libavutil libswscale
+PKG_RENDER := osmesa libdeflate libpng cairo freetype2 libavcodec libavformat libavutil libswscale
 PKG_SERVER := libmicrohttpd sqlite3 libpq
 pc = $(shell pkg-config --cflags $(1) 2>/dev/null)
 pl = $(shell pkg-config --libs $(1) 2>/dev/null)
@@ -78,7 +78,7 @@ all: $(CLI) $(CLI_FULL) $(if $(wildcard server/main.c),$(SERVERBIN))
 # Each layer is compiled with its own include paths and pkg-config flags
 # only, so that a wrong include fails the build: the engine sees libc, libm
 # and cJSON; the renderer also the engine's public headers, OSMesa, cairo
-# and libpng; the service also the renderer's public header and
+# and libdeflate (libpng for the tests' decoding); the service also the renderer's public header and
 # libmicrohttpd; the CLI the engine's and the renderer's public headers.
 # A layer sees another's public headers only, through $(B)/include/<layer>/
 # (links to them alone). Tests and benches see their layer's internals.

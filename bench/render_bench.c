@@ -31,8 +31,15 @@ static void frames(const void *ctx, const double *q, double (*B)[12]) {
   cd_model_frames(ctx, q, B);
 }
 
+/* Thread CPU ms of the calling thread. */
+static double thread_cpu_ms(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
+}
+
 /* Encodes one 3D picture and one chart with several zlib levels and
- * filters; prints ms (median of 5) and bytes of each. */
+ * filters; prints ms of CPU (median of 5) and bytes of each. */
 static int png_table(const cd_model *m, const cd_result *res) {
   cd_renderer *r = cd_render_new(); /* warm GL and fonts */
   cd_gl *g = cd_gl_new();
@@ -54,31 +61,29 @@ static int png_table(const cd_model *m, const cd_result *res) {
   cd_chart_draw(cr, f, 1200, 800, NULL);
   cairo_destroy(cr);
   cairo_surface_flush(pic[1]);
-  static const struct {
-    const char *name;
-    int mask;
-  } flt[] = {{"NONE", 0x08}, {"SUB", 0x10}, {"UP", 0x20}, {"PAETH", 0x80}, {"ALL", 0xf8}};
-  static const int levels[] = {1, 3, 6, 9};
-  printf("%-28s %-6s %5s %9s %9s\n", "picture", "filter", "level", "ms", "bytes");
+  static const char *flt[] = {"NONE", "SUB", "UP"};
+  static const int levels[] = {1, 2, 3, 4, 6, 9};
+  printf("%-28s %-6s %5s %9s %9s  (libdeflate level, encoder kept)\n", "picture", "filter", "level",
+         "CPU ms", "bytes");
   for (int k = 0; k < 2; k++)
-    for (int i = 0; i < 5; i++)
-      for (int l = 0; l < 4; l++) {
+    for (int i = 0; i < 3; i++)
+      for (int l = 0; l < 6; l++) {
         double t[5];
         size_t len = 0;
         for (int rep = 0; rep < 5; rep++) {
           unsigned char *png;
-          double t0 = now_ms();
-          cd_png_encode_bgrx(
-              cairo_image_surface_get_data(pic[k]), cairo_image_surface_get_width(pic[k]),
-              cairo_image_surface_get_height(pic[k]), cairo_image_surface_get_stride(pic[k]),
-              levels[l], flt[i].mask, &png, &len);
-          t[rep] = now_ms() - t0;
+          double t0 = thread_cpu_ms();
+          cd_png_encode_bgrx(&r->png, cairo_image_surface_get_data(pic[k]),
+                             cairo_image_surface_get_width(pic[k]),
+                             cairo_image_surface_get_height(pic[k]),
+                             cairo_image_surface_get_stride(pic[k]), levels[l], i, &png, &len);
+          t[rep] = thread_cpu_ms() - t0;
           free(png);
         }
         qsort(t, 5, sizeof t[0], cmp);
         printf("%-28s %-6s %5d %9.1f %9zu\n",
-               k ? "supports (chart 1200x800)" : "configurations (3D 1280x960)", flt[i].name,
-               levels[l], t[2], len);
+               k ? "supports (chart 1200x800)" : "configurations (3D 1280x960)", flt[i], levels[l],
+               t[2], len);
       }
   cairo_surface_destroy(pic[0]);
   cairo_surface_destroy(pic[1]);
@@ -157,13 +162,6 @@ static int video_bench(const cd_model *m, const cd_result *res, int webm) {
   return 0;
 }
 
-/* Thread CPU ms of the calling thread. */
-static double thread_cpu_ms(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
-}
-
 /* A stage's wall, calling-thread CPU and process CPU (llvmpipe's raster
  * threads included), summed over the repeats. */
 typedef struct {
@@ -210,8 +208,8 @@ static int split_table(const cd_model *m, const cd_result *res, int reps) {
         r->pic = cd_overlay_scene(&r->scene, rgba, r->pic);
         stage_add(&st[2], a);
         a = mark();
-        cd_png_encode_bgrx(cairo_image_surface_get_data(r->pic), 1280, 960,
-                           cairo_image_surface_get_stride(r->pic), CD_PNG_LEVEL, CD_PNG_FILTERS,
+        cd_png_encode_bgrx(&r->png, cairo_image_surface_get_data(r->pic), 1280, 960,
+                           cairo_image_surface_get_stride(r->pic), CD_PNG_LEVEL, CD_PNG_FILTER,
                            &png, &len);
         stage_add(&st[3], a);
         r->scene.fast = 1;
@@ -233,8 +231,8 @@ static int split_table(const cd_model *m, const cd_result *res, int reps) {
         cairo_surface_flush(pic);
         stage_add(&st[2], a);
         a = mark();
-        cd_png_encode_bgrx(cairo_image_surface_get_data(pic), 1200, 800,
-                           cairo_image_surface_get_stride(pic), CD_PNG_LEVEL, CD_PNG_FILTERS, &png,
+        cd_png_encode_bgrx(&r->png, cairo_image_surface_get_data(pic), 1200, 800,
+                           cairo_image_surface_get_stride(pic), CD_PNG_LEVEL, CD_PNG_FILTER, &png,
                            &len);
         stage_add(&st[3], a);
         cairo_surface_destroy(pic);

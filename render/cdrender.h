@@ -2,7 +2,7 @@
  *
  * Turns a model and its result into pictures with no window and no display:
  * 3D scenes through OSMesa (OpenGL in memory), charts and all text with
- * cairo, PNG bytes with libpng. No global mutable state: every thread that
+ * cairo, PNG bytes with libdeflate. No global mutable state: every thread that
  * renders 3D pictures owns its cd_renderer (its GL context and buffers).
  * The same input gives the same bytes.
  */
@@ -38,7 +38,7 @@ enum {
   CD_RENDER_OK = 0,
   CD_RENDER_EUNKNOWN = -1, /* unknown picture name, view or format */
   CD_RENDER_ESIZE = -2,    /* width or height outside 64..4096 */
-  CD_RENDER_EFAIL = -3     /* GL, cairo or libpng failed (or no memory) */
+  CD_RENDER_EFAIL = -3     /* GL, cairo or the PNG encoder failed (or no memory) */
 };
 
 /* Names of the pictures of one run, in order: "initial", "final",

@@ -294,8 +294,8 @@ int cd_chart_draw(void *crv, const cd_figure *f, int width, int height, cd_panel
 }
 
 /* Figure as PNG bytes, via an opaque RGB24 cairo picture. */
-int cd_chart_png(const cd_figure *f, int width, int height, unsigned char **png, size_t *len,
-                 cd_panel_map *maps) {
+int cd_chart_png(const cd_figure *f, int width, int height, cd_png_enc *enc, unsigned char **png,
+                 size_t *len, cd_panel_map *maps) {
   cairo_surface_t *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height);
   if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
     cairo_surface_destroy(s);
@@ -306,8 +306,8 @@ int cd_chart_png(const cd_figure *f, int width, int height, unsigned char **png,
   cairo_destroy(cr);
   cairo_surface_flush(s);
   if (rc == 0)
-    rc = cd_png_encode_bgrx(cairo_image_surface_get_data(s), width, height,
-                            cairo_image_surface_get_stride(s), CD_PNG_LEVEL, CD_PNG_FILTERS, png,
+    rc = cd_png_encode_bgrx(enc, cairo_image_surface_get_data(s), width, height,
+                            cairo_image_surface_get_stride(s), CD_PNG_LEVEL, CD_PNG_FILTER, png,
                             len);
   else
     rc = CD_RENDER_EFAIL;

@@ -51,6 +51,7 @@ cd_renderer *cd_render_new(void) {
 void cd_render_free(cd_renderer *r) {
   if (!r) return;
   if (r->pic) cairo_surface_destroy(r->pic);
+  cd_png_enc_free(&r->png);
   cd_gl_free(r->gl);
   cd_scene_free(&r->scene);
   free(r);
@@ -96,13 +97,14 @@ int cd_render_scene_pic(cd_renderer *r, const cd_scene *s) {
 /* Draws a scene, writes its texts and encodes it. */
 static int scene_png(cd_renderer *r, const cd_scene *s, unsigned char **png, size_t *len) {
   if (cd_render_scene_pic(r, s)) return CD_RENDER_EFAIL;
-  int rc = cd_png_encode_bgrx(cairo_image_surface_get_data(r->pic), s->cam.width, s->cam.height,
-                              cairo_image_surface_get_stride(r->pic), CD_PNG_LEVEL, CD_PNG_FILTERS,
-                              png, len);
+  int rc = cd_png_encode_bgrx(&r->png, cairo_image_surface_get_data(r->pic), s->cam.width,
+                              s->cam.height, cairo_image_surface_get_stride(r->pic), CD_PNG_LEVEL,
+                              CD_PNG_FILTER, png, len);
   if ((long)s->cam.width * s->cam.height > 2 * 1280L * 960) { /* keep no big buffers */
     cairo_surface_destroy(r->pic);
     r->pic = NULL;
     cd_gl_trim(r->gl);
+    cd_png_enc_free(&r->png);
   }
   return rc;
 }
@@ -137,7 +139,7 @@ static int warm_up(cd_renderer *r) {
 /* Chart of nruns runs to PNG (vec = 0) or SVG/PDF (vec = 1, 2). */
 static int chart_out(const cd_model *const *models, const cd_result *const *results,
                      const char *const *labels, int nruns, const char *name, int w, int h, int vec,
-                     unsigned char **out, size_t *len) {
+                     cd_png_enc *enc, unsigned char **out, size_t *len) {
   const cd_spec *specs[8];
   for (int i = 0; i < nruns; i++) {
     if (!models[i] || !result_ok(models[i], results[i])) return CD_RENDER_EFAIL;
@@ -148,7 +150,8 @@ static int chart_out(const cd_model *const *models, const cd_result *const *resu
   double *scratch = NULL;
   int rc = cd_figure_build(f, name, specs, results, labels, nruns, &scratch);
   if (rc == 0)
-    rc = vec ? cd_chart_vector(f, w, h, vec == 2, out, len) : cd_chart_png(f, w, h, out, len, NULL);
+    rc = vec ? cd_chart_vector(f, w, h, vec == 2, out, len)
+             : cd_chart_png(f, w, h, enc, out, len, NULL);
   else
     rc = rc == -1 ? CD_RENDER_EUNKNOWN : CD_RENDER_EFAIL;
   free(scratch);
@@ -165,7 +168,7 @@ int cd_render_png(cd_renderer *r, const cd_model *m, const cd_result *res, const
   if (is3d < 0 || !view_ok(opts)) return CD_RENDER_EUNKNOWN;
   if (size_of(opts, is3d, &w, &h)) return CD_RENDER_ESIZE;
   if (!m || !result_ok(m, res)) return CD_RENDER_EFAIL;
-  if (!is3d) return chart_out(&m, &res, NULL, 1, name, w, h, 0, png, len);
+  if (!is3d) return chart_out(&m, &res, NULL, 1, name, w, h, 0, r ? &r->png : NULL, png, len);
   if (!r) return CD_RENDER_EFAIL;
   cd_run_view v = {cd_model_spec(m), res, model_frames, m, NULL, 0};
   int rc = cd_scene_build_run(&r->scene, &v, name, w, h, opts ? opts->view : NULL);
@@ -184,7 +187,7 @@ int cd_render_chart_vector(const cd_model *m, const cd_result *res, const char *
     return CD_RENDER_EUNKNOWN;
   if (size_of(opts, 0, &w, &h)) return CD_RENDER_ESIZE;
   if (!m || !result_ok(m, res)) return CD_RENDER_EFAIL;
-  return chart_out(&m, &res, NULL, 1, name, w, h, strcmp(format, "pdf") ? 1 : 2, out, len);
+  return chart_out(&m, &res, NULL, 1, name, w, h, strcmp(format, "pdf") ? 1 : 2, NULL, out, len);
 }
 
 /* Chart `name` overlaying several runs, as PNG bytes. */
@@ -193,13 +196,13 @@ int cd_render_compare_png(cd_renderer *r, const cd_model *const *models,
                           const char *name, const cd_render_opts *opts, unsigned char **png,
                           size_t *len) {
   int w, h;
-  (void)r; /* charts need no GL context */
+  /* charts need no GL context; a renderer lends its PNG encoder */
   *png = NULL;
   *len = 0;
   if (cd_render_is_3d(name) != 0 || nruns < 1 || nruns > 8) return CD_RENDER_EUNKNOWN;
   if (size_of(opts, 0, &w, &h)) return CD_RENDER_ESIZE;
   if (!models || !results) return CD_RENDER_EFAIL;
-  return chart_out(models, results, labels, nruns, name, w, h, 0, png, len);
+  return chart_out(models, results, labels, nruns, name, w, h, 0, r ? &r->png : NULL, png, len);
 }
 
 /* cd_model_point with the signature the mode scene takes. */

@@ -6,7 +6,7 @@
  * ticks.c      round axis ticks
  * chart.c      a generic figure of panels and series, drawn with cairo
  * figures.c    the charts of a run (z, drives, ...) as figures
- * png.c        libpng writing to memory
+ * png.c        PNG writing to memory (libdeflate)
  * render.c     the public API
  * Matrices are row-major; frames are 3x4 (rotation | origin) as the engine's.
  */
@@ -18,6 +18,15 @@
 
 #include "cdrender.h"
 #include "cdutil.h"
+
+/* A PNG encoder's memory kept from picture to picture (one per renderer:
+ * the deflate state and the filtered rows, ~4 MB a picture, cost ~8 ms of
+ * page faults when made anew each time). Zero-initialised is empty. */
+typedef struct {
+  void *c;   /* struct libdeflate_compressor * */
+  int level; /* of c */
+  cd_buf raw, out;
+} cd_png_enc;
 
 /* cairo write callback of every vector output: appends to the cd_buf
  * closure, or discards with a NULL one (chart.c). */
@@ -350,9 +359,9 @@ typedef struct {
 /* Lays out and draws f on a cairo context (cairo_t *) of width x height.
  * maps (may be NULL) receives each panel's mapping. 0 ok. */
 int cd_chart_draw(void *cr, const cd_figure *f, int width, int height, cd_panel_map *maps);
-/* Figure to PNG bytes (0 ok, -3 failure). */
-int cd_chart_png(const cd_figure *f, int width, int height, unsigned char **png, size_t *len,
-                 cd_panel_map *maps);
+/* Figure to PNG bytes with encoder enc (may be NULL; 0 ok, -3 failure). */
+int cd_chart_png(const cd_figure *f, int width, int height, cd_png_enc *enc, unsigned char **png,
+                 size_t *len, cd_panel_map *maps);
 /* Figure to SVG or PDF bytes. */
 int cd_chart_vector(const cd_figure *f, int width, int height, int pdf, unsigned char **out,
                     size_t *len);
@@ -376,6 +385,7 @@ struct cd_renderer {
   cd_gl *gl;
   cd_scene scene; /* storage reused from picture to picture */
   void *pic;      /* cairo_surface_t: the last 3D picture with its texts, reused */
+  cd_png_enc png; /* the PNG encoder's memory */
 };
 
 /* Views of a model and run for the scene builders (render.c). */
@@ -405,13 +415,14 @@ void cd_video_abort(cd_video *v);
 #define CD_VIDEO_X264_PRESET "veryfast"
 
 /* ---------------------------------------------------------------- png */
+void cd_png_enc_free(cd_png_enc *e);
 /* Encodes a cairo RGB24 picture (B,G,R,X bytes, stride) as RGB PNG with a
- * zlib level and a libpng filter mask (PNG_FILTER_NONE = 0x08, SUB 0x10,
- * UP 0x20, AVG 0x40, PAETH 0x80). */
-int cd_png_encode_bgrx(const unsigned char *data, int width, int height, int stride, int level,
-                       int filters, unsigned char **png, size_t *len);
-/* zlib level and filters of all pictures, chosen by measurement
+ * libdeflate level (1..12) and one PNG filter type for all rows (0 none,
+ * 1 sub, 2 up); e may be NULL (a one-off encoder). */
+int cd_png_encode_bgrx(cd_png_enc *e, const unsigned char *data, int width, int height, int stride,
+                       int level, int filter, unsigned char **png, size_t *len);
+/* Level and filter of all pictures, chosen by measurement
  * (render/README.md, `render_bench --png`). */
-enum { CD_PNG_LEVEL = 3, CD_PNG_FILTERS = 0x08 };
+enum { CD_PNG_LEVEL = 2, CD_PNG_FILTER = 0 };
 
 #endif

@@ -235,3 +235,53 @@ TEST(render_extreme_sizes) {
     }
   cd_render_free(r);
 }
+
+TEST(render_png_encoder_round_trips_every_filter_and_level) {
+  /* a picture with flat parts, gradients and noise, odd sizes; one encoder
+   * kept across calls (its level changes) and a one-off one */
+  enum { W = 37, H = 23, STRIDE = 4 * W + 12 };
+  unsigned char *bgrx = calloc(STRIDE * H, 1);
+  CHECK(bgrx != NULL);
+  if (!bgrx) return;
+  unsigned seed = 12345;
+  for (int y = 0; y < H; y++)
+    for (int x = 0; x < W; x++) {
+      unsigned char *p = bgrx + (size_t)y * STRIDE + 4 * x;
+      seed = seed * 1103515245u + 12345u;
+      p[0] = (unsigned char)(x < 10 ? 255 : 7 * x);
+      p[1] = (unsigned char)(y * 11);
+      p[2] = (unsigned char)(x > 25 ? seed >> 16 : 200);
+      p[3] = 0xee; /* cairo's unused byte: not written */
+    }
+  cd_png_enc e = {0};
+  static const int levels[3] = {1, CD_PNG_LEVEL, 9};
+  for (int f = 0; f < 3; f++)
+    for (int l = 0; l < 3; l++)
+      for (int kept = 0; kept < 2; kept++) {
+        unsigned char *png = NULL, *rgb = NULL;
+        size_t len = 0;
+        int w = 0, h = 0;
+        CHECK(cd_png_encode_bgrx(kept ? &e : NULL, bgrx, W, H, STRIDE, levels[l], f, &png, &len) ==
+              0);
+        CHECK(png && fx_png_decode(png, len, &rgb, &w, &h) == 0);
+        CHECK(w == W && h == H);
+        int bad = 0;
+        for (int y = 0; rgb && y < H; y++)
+          for (int x = 0; x < W; x++) {
+            const unsigned char *p = bgrx + (size_t)y * STRIDE + 4 * x,
+                                *q = rgb + 3 * ((size_t)y * W + x);
+            bad += q[0] != p[2] || q[1] != p[1] || q[2] != p[0];
+          }
+        CHECK_MSG(bad == 0, "filter %d level %d: %d pixels differ", f, levels[l], bad);
+        free(png);
+        free(rgb);
+      }
+  /* bad arguments fail cleanly */
+  unsigned char *png = (unsigned char *)bgrx;
+  size_t len = 1;
+  CHECK(cd_png_encode_bgrx(&e, bgrx, W, H, STRIDE, 13, 0, &png, &len) == CD_RENDER_EFAIL);
+  CHECK(png == NULL && len == 0);
+  CHECK(cd_png_encode_bgrx(&e, bgrx, W, H, STRIDE, 2, 3, &png, &len) == CD_RENDER_EFAIL);
+  cd_png_enc_free(&e);
+  free(bgrx);
+}

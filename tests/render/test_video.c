@@ -63,7 +63,7 @@ static void dump_rgb(const char *name, const unsigned char *rgb, int w, int h) {
     bgrx[4 * i + 2] = rgb[3 * i];
     bgrx[4 * i + 3] = 255;
   }
-  if (cd_png_encode_bgrx(bgrx, w, h, w * 4, CD_PNG_LEVEL, CD_PNG_FILTERS, &png, &len) == 0)
+  if (cd_png_encode_bgrx(NULL, bgrx, w, h, w * 4, CD_PNG_LEVEL, CD_PNG_FILTER, &png, &len) == 0)
     fx_write(name, png, len);
   free(png);
   free(bgrx);
