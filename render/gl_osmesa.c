@@ -29,6 +29,13 @@ struct cd_gl {
   int samples;
   cd_mesh cube, cyl, sph, cone;
   cd_buf scratch; /* floats of the spring tubes and grid lines */
+  /* the solids the framebuffer holds after the last draw, when it drew no
+   * ghosts over them and was one tile: a next scene with the same solids
+   * and camera (`configurations` after `final`) draws only its ghosts */
+  cd_buf kept; /* cd_shape[nkept] */
+  int nkept;   /* -1: nothing reusable */
+  cd_camera kept_cam;
+  int kept_fast;
 };
 
 /* Scratch floats of at least n, grown geometrically. */
@@ -147,6 +154,7 @@ cd_gl *cd_gl_new(void) {
   if (!g) return NULL;
   g->ctx = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL); /* depth lives in the FBO */
   g->samples = AA_SAMPLES;
+  g->nkept = -1;
   if (!g->ctx || cd_mesh_cube(&g->cube) || cd_mesh_cylinder(&g->cyl) || cd_mesh_sphere(&g->sph) ||
       cd_mesh_cone(&g->cone)) {
     cd_gl_free(g);
@@ -173,6 +181,7 @@ void cd_gl_free(cd_gl *g) {
   free(g->sph.v);
   free(g->cone.v);
   cd_buf_free(&g->scratch);
+  cd_buf_free(&g->kept);
   free(g);
 }
 
@@ -354,20 +363,53 @@ static void resolve(GLuint fbo, int x0, int y0, int tw, int th, const int *sx0, 
   }
 }
 
+/* Is shape h drawn in the solid pass? */
+static int solid(const cd_shape *h) { return h->color[3] >= 1 && h->kind != CD_SH_POLYLINE; }
+
+/* Does the framebuffer hold exactly the solid pass of s (same camera, same
+ * solids in the same order, bit for bit)? */
+static int holds_solids(const cd_gl *g, const cd_scene *s) {
+  if (g->nkept < 0 || g->kept_fast != s->fast || memcmp(&g->kept_cam, &s->cam, sizeof s->cam))
+    return 0;
+  const cd_shape *k = (const cd_shape *)(const void *)g->kept.p;
+  int j = 0;
+  for (int i = 0; i < s->nsh; i++)
+    if (solid(&s->sh[i]) && (j >= g->nkept || memcmp(&k[j++], &s->sh[i], sizeof *k))) return 0;
+  return j == g->nkept;
+}
+
+/* Remembers the solids of s as what the framebuffer holds, or nothing
+ * (ghosts drawn over them, several tiles, no memory). */
+static void keep_solids(cd_gl *g, const cd_scene *s, int reusable) {
+  g->nkept = -1;
+  g->kept.oom = 0;
+  if (!reusable || !cd_buf_room(&g->kept, sizeof(cd_shape) * (size_t)s->nsh)) return;
+  cd_shape *k = (cd_shape *)(void *)g->kept.p;
+  int n = 0;
+  for (int i = 0; i < s->nsh; i++)
+    if (solid(&s->sh[i])) k[n++] = s->sh[i];
+  g->nkept = n;
+  g->kept_cam = s->cam;
+  g->kept_fast = s->fast;
+}
+
 /* Draws one tile (pixels x0.., y0.. from the bottom left, tw x th) of the
- * scene into the framebuffer's corner: opaque shapes, then ghosts blended
- * over them; then resolves it (spans sx0..sx1 per band, or all if NULL). */
+ * scene into the framebuffer's corner: opaque shapes (unless `held`: the
+ * framebuffer holds them already), then ghosts blended over them; then
+ * resolves it (spans sx0..sx1 per band, or all if NULL). */
 static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int th, const int *sx0,
-                      const int *sx1) {
+                      const int *sx1, int held) {
   const GLuint fbo = g->fbo[s->fast ? 1 : 0];
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glViewport(0, 0, tw, th);
   glClearColor(1, 1, 1, 1);
   glClearDepth(1.0);
-  glEnable(GL_SCISSOR_TEST); /* clear only the tile's corner of the framebuffer */
-  glScissor(0, 0, tw, th);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  glDisable(GL_SCISSOR_TEST);
+  if (!held) {
+    glEnable(GL_SCISSOR_TEST); /* clear only the tile's corner of the framebuffer */
+    glScissor(0, 0, tw, th);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glDisable(GL_SCISSOR_TEST);
+  }
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LEQUAL);
   glEnable(GL_CULL_FACE); /* every mesh is closed and wound counter-clockwise outward */
@@ -383,8 +425,8 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
   set_lights();
   glEnableClientState(GL_VERTEX_ARRAY);
   glEnableClientState(GL_NORMAL_ARRAY);
-  for (int k = 0; k < s->nsh; k++) /* solids; paths are the overlay's */
-    if (s->sh[k].color[3] >= 1 && s->sh[k].kind != CD_SH_POLYLINE) draw_shape(g, &s->sh[k]);
+  for (int k = 0; k < s->nsh && !held; k++) /* solids; paths are the overlay's */
+    if (solid(&s->sh[k])) draw_shape(g, &s->sh[k]);
   int any_ghost = 0;
   for (int k = 0; k < s->nsh; k++) any_ghost |= s->sh[k].color[3] < 1;
   if (any_ghost) { /* ghosts: blended over everything, not hiding each other */
@@ -407,14 +449,24 @@ static void draw_tile(cd_gl *g, const cd_scene *s, int x0, int y0, int tw, int t
 int cd_gl_draw(cd_gl *g, const cd_scene *s, const unsigned char **rgba) {
   int w = s->cam.width, h = s->cam.height, sx0[NBAND_MAX], sx1[NBAND_MAX];
   const int nb = (h + BAND - 1) / BAND;
-  if (bind(g, w, h, s->fast) || nb > NBAND_MAX) return -1;
+  if (bind(g, w, h, s->fast) || nb > NBAND_MAX) {
+    g->nkept = -1;
+    return -1;
+  }
   if (!s->whole) cd_scene_spans(s, BAND, nb, sx0, sx1);
+  const int one_tile = w <= TILE_W && h <= TILE_H, held = one_tile && holds_solids(g, s);
+  int ghosts = 0;
+  for (int k = 0; k < s->nsh; k++) ghosts |= s->sh[k].color[3] < 1;
   for (int y0 = 0; y0 < h; y0 += TILE_H)
     for (int x0 = 0; x0 < w; x0 += TILE_W)
       draw_tile(g, s, x0, y0, w - x0 < TILE_W ? w - x0 : TILE_W, h - y0 < TILE_H ? h - y0 : TILE_H,
-                s->whole ? NULL : sx0, s->whole ? NULL : sx1);
+                s->whole ? NULL : sx0, s->whole ? NULL : sx1, held);
+  keep_solids(g, s, one_tile && !ghosts);
   glFinish();
-  if (glGetError() != GL_NO_ERROR) return -1;
+  if (glGetError() != GL_NO_ERROR) {
+    g->nkept = -1;
+    return -1;
+  }
   *rgba = g->buf;
   return 0;
 }

@@ -443,3 +443,47 @@ TEST(scene_resolving_only_the_spans_gives_the_same_pixels) {
   cd_scene_free(&s);
   cd_gl_free(g);
 }
+
+TEST(scene_solids_kept_from_the_last_picture_give_the_same_pixels) {
+  /* `configurations` holds the solids of `final` (the crane at the end and
+   * the ground) with the initial crane ghosted over them: after `final`
+   * the framebuffer is reused. Every order gives the bytes of a fresh
+   * context. */
+  const fx_run *run = fx_reference_run();
+  if (!run) return;
+  cd_run_view v;
+  cd_render_run_view(run->m, &run->res, &v);
+  cd_scene s;
+  cd_scene_init(&s);
+  const size_t n = 1280 * 960 * 4;
+  unsigned char *fresh[4] = {0};
+  static const char *names[4] = {"initial", "final", "configurations", "trajectory"};
+  for (int i = 0; i < 4; i++) {
+    cd_gl *g = cd_gl_new();
+    const unsigned char *px;
+    CHECK(g && cd_scene_build_run(&s, &v, names[i], 1280, 960, "iso") == 0);
+    if (g && cd_gl_draw(g, &s, &px) == 0 && (fresh[i] = malloc(n))) memcpy(fresh[i], px, n);
+    cd_gl_free(g);
+    CHECK(fresh[i] != NULL);
+  }
+  static const int order[][5] = {{1, 2, 2, 1, 2}, {0, 1, 2, 3, 2}, {3, 1, 0, 2, 1}};
+  cd_gl *g = cd_gl_new();
+  CHECK(g != NULL);
+  for (int o = 0; g && o < 3; o++)
+    for (int j = 0; j < 5; j++) {
+      const int i = order[o][j];
+      const unsigned char *px;
+      CHECK(cd_scene_build_run(&s, &v, names[i], 1280, 960, "iso") == 0);
+      s.fast = o == 2 && j == 2; /* a frame without MSAA between */
+      if (s.fast) {
+        CHECK(cd_gl_draw(g, &s, &px) == 0);
+        s.fast = 0;
+      }
+      CHECK(cd_gl_draw(g, &s, &px) == 0);
+      CHECK_MSG(fresh[i] && memcmp(px, fresh[i], n) == 0, "order %d step %d (%s) differs", o, j,
+                names[i]);
+    }
+  cd_gl_free(g);
+  for (int i = 0; i < 4; i++) free(fresh[i]);
+  cd_scene_free(&s);
+}
