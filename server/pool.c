@@ -13,6 +13,7 @@ typedef struct {
   int image;
   cd_job_fn fn; /* a function job when set (sim is then NULL) */
   void *arg;
+  int then; /* a render job's second picture, drawn right after image (-1: none) */
 } job;
 
 struct cd_pool {
@@ -130,28 +131,48 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   cd_sim_notify(s);
 }
 
-static int submit_render(cd_pool *p, cd_sim *s, int k);
+static int submit_render(cd_pool *p, cd_sim *s, int k, int then);
+
+/* Draws picture k of s with the worker's renderer, counts it, keeps it
+ * and wakes the waiters. */
+static void draw_one(cd_pool *p, cd_sim *s, cd_renderer **r, int k, const int size[2]) {
+  double t0 = cd_clock_s();
+  cd_job_render(s, r, k, size);
+  if (p->metrics) cd_metrics_render(p->metrics, cd_clock_s() - t0);
+  cd_persist_png(p->opts.persist, s, k);
+  cd_sim_notify(s);
+}
+
+/* Index of picture `name` (-1 if none). */
+static int image_index(const char *name) {
+  int n = 0;
+  const char *const *names = cd_render_names(&n);
+  for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++)
+    if (!strcmp(names[k], name)) return k;
+  return -1;
+}
 
 /* Renders every owed picture of s: all but the first go to the pool, so
  * that idle workers draw them in parallel; the first, and any the queue has
  * no room for, this worker draws itself, then it takes the queue's next
  * jobs. They are queued in the names' order, the 3D pictures (~20 ms of
  * CPU each) before the charts (~10 ms): the longest first, so that no
- * worker is left with a long picture while the others idle. */
+ * worker is left with a long picture while the others idle. `final` and
+ * `configurations` are one job: drawn one after the other by one renderer,
+ * the second reuses the first's solids (render/README.md). */
 static void render_all(cd_pool *p, cd_sim *s, cd_renderer **r, const int size[2]) {
   int n = 0, mine[CD_SIM_MAX_IMAGES], nmine = 0;
   cd_render_names(&n);
   if (n > CD_SIM_MAX_IMAGES) n = CD_SIM_MAX_IMAGES;
-  for (int k = 0; k < n; k++)
-    if (k == 0 || submit_render(p, s, k) != 0) mine[nmine++] = k;
-  for (int i = 0; i < nmine; i++) {
-    const int k = mine[i];
-    double t0 = cd_clock_s();
-    cd_job_render(s, r, k, size);
-    if (p->metrics) cd_metrics_render(p->metrics, cd_clock_s() - t0);
-    cd_persist_png(p->opts.persist, s, k);
-    cd_sim_notify(s);
+  const int fin = image_index("final"), conf = image_index("configurations");
+  for (int k = 0; k < n; k++) {
+    if (k == conf && fin >= 0) continue; /* drawn with final */
+    const int then = k == fin ? conf : -1;
+    if (k > 0 && submit_render(p, s, k, then) == 0) continue;
+    mine[nmine++] = k;
+    if (then >= 0) mine[nmine++] = then;
   }
+  for (int i = 0; i < nmine; i++) draw_one(p, s, r, mine[i], size);
 }
 
 /* Worker: takes jobs until the pool closes and the queue is empty. */
@@ -180,11 +201,8 @@ static void *worker(void *arg) {
       if (p->metrics && j.sim->status == CD_ENOMEM) cd_metrics_oom(p->metrics, 1);
       if (j.sim->state == CD_SIM_DONE && j.sim->render_all) render_all(p, j.sim, &r, size);
     } else {
-      double t0 = cd_clock_s();
-      cd_job_render(j.sim, &r, j.image, size);
-      if (p->metrics) cd_metrics_render(p->metrics, cd_clock_s() - t0);
-      cd_persist_png(p->opts.persist, j.sim, j.image);
-      cd_sim_notify(j.sim);
+      draw_one(p, j.sim, &r, j.image, size);
+      if (j.then >= 0) draw_one(p, j.sim, &r, j.then, size);
     }
     cd_sim_unref(j.sim);
     pthread_mutex_lock(&p->mu);
@@ -227,14 +245,14 @@ cd_pool *cd_pool_new(int workers, int queue, const cd_pool_opts *o, cd_metrics *
 /* Queues a render job of an owed picture (its pending flag already set);
  * unlike cd_pool_submit, it is accepted while the pool drains, since the
  * workers run the queue dry before they stop. */
-static int submit_render(cd_pool *p, cd_sim *s, int k) {
+static int submit_render(cd_pool *p, cd_sim *s, int k, int then) {
   pthread_mutex_lock(&p->mu);
   if (p->count >= p->cap) {
     pthread_mutex_unlock(&p->mu);
     return -1;
   }
   cd_sim_ref(s);
-  p->ring[(p->head + p->count) % p->cap] = (job){CD_JOB_RENDER, s, k, NULL, NULL};
+  p->ring[(p->head + p->count) % p->cap] = (job){CD_JOB_RENDER, s, k, NULL, NULL, then};
   p->count++;
   pthread_cond_signal(&p->more);
   pthread_mutex_unlock(&p->mu);
@@ -249,7 +267,7 @@ int cd_pool_submit(cd_pool *p, cd_job_kind kind, cd_sim *s, int image) {
     return -1;
   }
   cd_sim_ref(s);
-  p->ring[(p->head + p->count) % p->cap] = (job){kind, s, image, NULL, NULL};
+  p->ring[(p->head + p->count) % p->cap] = (job){kind, s, image, NULL, NULL, -1};
   p->count++;
   if (kind == CD_JOB_SIMULATE) p->accepted++;
   pthread_cond_signal(&p->more);
@@ -264,7 +282,7 @@ int cd_pool_call(cd_pool *p, cd_job_fn fn, void *arg) {
     pthread_mutex_unlock(&p->mu);
     return -1;
   }
-  p->ring[(p->head + p->count) % p->cap] = (job){CD_JOB_RENDER, NULL, -1, fn, arg};
+  p->ring[(p->head + p->count) % p->cap] = (job){CD_JOB_RENDER, NULL, -1, fn, arg, -1};
   p->count++;
   pthread_cond_signal(&p->more);
   pthread_mutex_unlock(&p->mu);
