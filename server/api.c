@@ -177,12 +177,20 @@ static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_im
     for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++) {
       char *b64 = NULL;
       if (inline_images) {
+        /* the quoted base64 as a raw value: cJSON would scan ~1 MB of it
+         * for characters to escape, and base64 has none */
+        cd_buf q = {0};
         pthread_mutex_lock(&s->mu);
-        if (s->png[k].buf) b64 = cd_base64(s->png[k].buf, s->png[k].len, NULL);
+        if (s->png[k].buf) {
+          cd_buf_putc(&q, '"');
+          cd_base64_put(&q, s->png[k].buf, s->png[k].len);
+          cd_buf_putc(&q, '"');
+          b64 = cd_buf_take(&q, NULL);
+        }
         pthread_mutex_unlock(&s->mu);
       }
       if (b64) {
-        cJSON_AddStringToObject(im, names[k], b64);
+        cJSON_AddRawToObject(im, names[k], b64);
         free(b64);
       } else {
         snprintf(url, sizeof url, "%s/images/%s.png", base, names[k]);
