@@ -366,15 +366,37 @@ static void resolve(GLuint fbo, int x0, int y0, int tw, int th, const int *sx0, 
 /* Is shape h drawn in the solid pass? */
 static int solid(const cd_shape *h) { return h->color[3] >= 1 && h->kind != CD_SH_POLYLINE; }
 
+/* Are n bytes the same (numbers compared bit for bit: -0 is not 0, a NaN
+ * is itself)? */
+static int same_bits(const void *a, const void *b, size_t n) { return memcmp(a, b, n) == 0; }
+
+/* Are two shapes the same, bit for bit (the padding aside)? */
+static int same_shape(const cd_shape *a, const cd_shape *b) {
+  return a->kind == b->kind && a->part == b->part && a->body == b->body && a->first == b->first &&
+         a->count == b->count && same_bits(a->M, b->M, sizeof a->M) &&
+         same_bits(a->size, b->size, sizeof a->size) &&
+         same_bits(&a->width, &b->width, sizeof a->width) &&
+         same_bits(a->color, b->color, sizeof a->color);
+}
+
+/* Are two cameras the same, bit for bit? */
+static int same_camera(const cd_camera *a, const cd_camera *b) {
+  return a->width == b->width && a->height == b->height && same_bits(a->c, b->c, sizeof a->c) &&
+         same_bits(a->r, b->r, sizeof a->r) && same_bits(a->u, b->u, sizeof a->u) &&
+         same_bits(a->f, b->f, sizeof a->f) && same_bits(&a->hw, &b->hw, sizeof a->hw) &&
+         same_bits(&a->hh, &b->hh, sizeof a->hh) &&
+         same_bits(&a->dnear, &b->dnear, sizeof a->dnear) &&
+         same_bits(&a->dfar, &b->dfar, sizeof a->dfar);
+}
+
 /* Does the framebuffer hold exactly the solid pass of s (same camera, same
  * solids in the same order, bit for bit)? */
 static int holds_solids(const cd_gl *g, const cd_scene *s) {
-  if (g->nkept < 0 || g->kept_fast != s->fast || memcmp(&g->kept_cam, &s->cam, sizeof s->cam))
-    return 0;
+  if (g->nkept < 0 || g->kept_fast != s->fast || !same_camera(&g->kept_cam, &s->cam)) return 0;
   const cd_shape *k = (const cd_shape *)(const void *)g->kept.p;
   int j = 0;
   for (int i = 0; i < s->nsh; i++)
-    if (solid(&s->sh[i]) && (j >= g->nkept || memcmp(&k[j++], &s->sh[i], sizeof *k))) return 0;
+    if (solid(&s->sh[i]) && (j >= g->nkept || !same_shape(&k[j++], &s->sh[i]))) return 0;
   return j == g->nkept;
 }
 

@@ -24,6 +24,11 @@ static void be32(unsigned char *p, uint32_t v) {
   p[2] = (unsigned char)(v >> 8), p[3] = (unsigned char)v;
 }
 
+/* A chunk's 4-byte type at p. */
+static void tag(unsigned char *p, const char t[4]) {
+  for (int i = 0; i < 4; i++) p[i] = (unsigned char)t[i];
+}
+
 /* Finishes the chunk whose 4-byte length and type start at p, with n bytes
  * of data after them: length, then the CRC of type and data after the data. */
 static void close_chunk(unsigned char *p, size_t n) {
@@ -82,16 +87,16 @@ int cd_png_encode_bgrx(cd_png_enc *e, const unsigned char *data, int width, int 
   size_t z = libdeflate_zlib_compress(e->c, e->raw.p, nraw, b + head, bound);
   if (z == 0 || z > 0x7fffffff) goto out;
   memcpy(b, sig, 8);
-  memcpy(b + 8 + 4, "IHDR", 4);
+  tag(b + 8 + 4, "IHDR");
   be32(b + 16, (uint32_t)width);
   be32(b + 20, (uint32_t)height);
   /* 8 bits, colour type 2 (RGB), deflate, adaptive filtering, no interlace */
-  memcpy(b + 24, "\x08\x02\x00\x00\x00", 5);
+  b[24] = 8, b[25] = 2, b[26] = b[27] = b[28] = 0;
   close_chunk(b + 8, 13);
-  memcpy(b + 33 + 4, "IDAT", 4);
+  tag(b + 33 + 4, "IDAT");
   close_chunk(b + 33, z);
   unsigned char *end = b + head + z + 4;
-  memcpy(end + 4, "IEND", 4);
+  tag(end + 4, "IEND");
   close_chunk(end, 0);
   *len = head + z + 4 + 12;
   *png = malloc(*len);
