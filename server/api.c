@@ -18,19 +18,22 @@
 /* GET /api/v1/health */
 static enum MHD_Result health(cd_req *rq) {
   cd_server *s = rq->srv;
+  cJSON *st = cJSON_CreateObject();
+  cJSON_AddNumberToObject(st, "entries", cd_store_count(s->store));
+  cJSON_AddNumberToObject(st, "capacity", s->cfg.store);
+  cJSON_AddNumberToObject(st, "cache_bytes", (double)cd_store_bytes(s->store));
+  /* degraded too while the durable store does not answer (new jobs: 503) */
+  const int store_ok = cd_persist_health(s->persist, st) == 0;
   cJSON *o = cJSON_CreateObject();
-  cJSON_AddStringToObject(o, "status", cd_metrics_degraded(s->metrics) ? "degraded" : "ok");
+  cJSON_AddStringToObject(o, "status",
+                          cd_metrics_degraded(s->metrics) || !store_ok ? "degraded" : "ok");
   cJSON_AddStringToObject(o, "version", CD_VERSION);
   cJSON_AddNumberToObject(o, "workers", cd_pool_workers(s->pool));
   cJSON *q = cJSON_AddObjectToObject(o, "queue");
   cJSON_AddNumberToObject(q, "length", cd_pool_queued(s->pool));
   cJSON_AddNumberToObject(q, "capacity", cd_pool_capacity(s->pool));
   cJSON_AddNumberToObject(q, "running", cd_pool_running(s->pool));
-  cJSON *st = cJSON_AddObjectToObject(o, "store");
-  cJSON_AddNumberToObject(st, "entries", cd_store_count(s->store));
-  cJSON_AddNumberToObject(st, "capacity", s->cfg.store);
-  cJSON_AddNumberToObject(st, "cache_bytes", (double)cd_store_bytes(s->store));
-  cd_persist_health(s->persist, st);
+  cJSON_AddItemToObject(o, "store", st);
   return cd_http_json(rq, 200, o);
 }
 

@@ -193,7 +193,7 @@ void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void 
 /* Bytes kept and jobs queued or running in the store; 0 ok. */
 int cd_persist_stats(cd_persist *p, long long *bytes, long *unfinished);
 /* The health document's store part (a cJSON object) and the metrics text. */
-void cd_persist_health(cd_persist *p, void *cjson_obj);
+int cd_persist_health(cd_persist *p, void *cjson_obj); /* 0, or -1: unreachable */
 char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len);
 /* The simulation {id} (a new reference), from the cache or the store, or
  * NULL with the 404 / 410 Gone / 503 queued in *ret. */

@@ -103,6 +103,12 @@ typedef struct cd_db_ops {
    * (their ids, up to max, in ids: *nids), or wake_fd readable. */
   int (*wait)(cd_db *db, double timeout_s, int wake_fd, int *work, char (*ids)[33], int max,
               int *nids);
+  /* Records how far n running jobs got (fractions[i] of job ids[i]), in
+   * one transaction; each write is fenced on its attempt (a job ended, or
+   * run by a newer attempt, is left alone) and only raises a job's
+   * progress (a retried job shows the furthest any attempt got). */
+  int (*progress)(cd_db *db, int n, const char (*ids)[33], const int *attempts,
+                  const double *fractions);
 } cd_db_ops;
 
 struct cd_db {

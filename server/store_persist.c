@@ -1,7 +1,8 @@
 /* The durable store's glue: between the routes, the worker pool and the
  * in-memory cache on one side and a cd_db backend on the other. It
  * commits a job before its 201/202, records every start (the attempt is
- * the lease the end is fenced on) and end with the result's bytes, keeps
+ * the lease the end is fenced on), the progress of a running simulation
+ * (throttled: write_progress) and the end with the result's bytes, keeps
  * the pictures once drawn, loads what the cache no longer holds, takes the
  * unfinished jobs up again at start (failing those that used up
  * --max-attempts), and removes old results (--keep-days, --keep-bytes)
@@ -16,6 +17,20 @@
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+
+/* A simulation this process runs, with the progress last written of it. */
+typedef struct {
+  cd_sim *s; /* a reference */
+  double saved;
+} live_job;
+
+/* How often and how much: the janitor writes the progress of the running
+ * simulations at most every PROGRESS_EVERY s; on a shared queue every
+ * change (other instances read it), on a store of one process each 5 %
+ * (what a restart shows: cheap, as each write is a commit on disk). */
+#define PROGRESS_EVERY 0.25
+#define PROGRESS_STEP_SHARED 0.001
+#define PROGRESS_STEP_LOCAL 0.05
 
 struct cd_persist {
   cd_db *db;
@@ -36,7 +51,10 @@ struct cd_persist {
   int stopping;
   cd_sim **pending; /* taken up at start, waiting for room in the queue */
   int npending;
-  atomic_long attempts, recovered, given_up, write_errors, stale, removed, hits;
+  live_job *live; /* the simulations this process runs (mu) */
+  int nlive, live_cap;
+  double progress_at; /* cd_clock_s of the last progress write (janitor) */
+  atomic_long attempts, recovered, given_up, write_errors, stale, removed, hits, progress_writes;
 };
 
 /* The durable store of the flags (NULL with err[0] == 0 when there is none). */
@@ -118,18 +136,96 @@ int cd_persist_submit(cd_persist *p, cd_pool *pool, cd_sim *s) {
   return 0;
 }
 
-void cd_persist_started(cd_persist *p, cd_sim *s) {
-  if (!p || !s->persist || s->claimed) return; /* a claim is the start */
-  int a = 0, rc = p->db->ops->job_start(p->db, s->id, &a);
-  atomic_fetch_add(&p->attempts, 1);
-  if (rc == CD_DB_OK)
-    s->attempt = a;
-  else if (rc == CD_DB_STALE)
-    atomic_fetch_add(&p->stale, 1);
-  else {
-    s->start_unsaved = 1;
-    write_failed(p, "start", s->id, rc);
+/* Lists a simulation this process runs, for the janitor's progress writes. */
+static void track(cd_persist *p, cd_sim *s) {
+  pthread_mutex_lock(&p->mu);
+  if (p->nlive == p->live_cap) {
+    int cap = p->live_cap ? 2 * p->live_cap : 16;
+    live_job *g = realloc(p->live, (size_t)cap * sizeof *g);
+    if (g) {
+      p->live = g;
+      p->live_cap = cap;
+    }
   }
+  if (p->nlive < p->live_cap) {
+    cd_sim_ref(s);
+    p->live[p->nlive].s = s;
+    p->live[p->nlive++].saved = atomic_load(&s->progress);
+  }
+  pthread_mutex_unlock(&p->mu);
+}
+
+/* Unlists it (at its end). */
+static void untrack(cd_persist *p, cd_sim *s) {
+  cd_sim *found = NULL;
+  pthread_mutex_lock(&p->mu);
+  for (int i = 0; i < p->nlive; i++)
+    if (p->live[i].s == s) {
+      found = s;
+      p->live[i] = p->live[--p->nlive];
+      break;
+    }
+  pthread_mutex_unlock(&p->mu);
+  if (found) cd_sim_unref(found);
+}
+
+/* Writes the progress of the running simulations that moved a step since
+ * their last write (the janitor, every PROGRESS_EVERY s at most), or only
+ * that of `only` if it moved at all (its end). */
+static void write_progress(cd_persist *p, const cd_sim *only) {
+  const double step = p->shared ? PROGRESS_STEP_SHARED : PROGRESS_STEP_LOCAL;
+  pthread_mutex_lock(&p->mu);
+  int n = 0, cap = p->nlive;
+  char(*ids)[33] = cap ? malloc((size_t)cap * sizeof *ids) : NULL;
+  int *att = cap ? malloc((size_t)cap * sizeof *att) : NULL;
+  double *f = cap ? malloc((size_t)cap * sizeof *f) : NULL;
+  cd_sim **who = cap ? malloc((size_t)cap * sizeof *who) : NULL;
+  for (int i = 0; who && f && att && ids && i < p->nlive; i++) {
+    live_job *l = &p->live[i];
+    const double now = atomic_load(&l->s->progress);
+    const int due = only        ? l->s == only && now > l->saved
+                    : p->shared ? now - l->saved >= step
+                                : (int)(now / step) > (int)(l->saved / step);
+    if (!due) continue;
+    memcpy(ids[n], l->s->id, sizeof ids[n]);
+    att[n] = l->s->attempt;
+    f[n] = now;
+    who[n++] = l->s;
+  }
+  pthread_mutex_unlock(&p->mu);
+  if (n > 0 && p->db->ops->progress(p->db, n, (const char(*)[33])ids, att, f) == CD_DB_OK) {
+    atomic_fetch_add(&p->progress_writes, n);
+    pthread_mutex_lock(&p->mu); /* written: the next write is due a step further */
+    for (int k = 0; k < n; k++)
+      for (int i = 0; i < p->nlive; i++)
+        if (p->live[i].s == who[k] && p->live[i].saved < f[k]) p->live[i].saved = f[k];
+    pthread_mutex_unlock(&p->mu);
+  }
+  /* a failed write (the database restarting) is tried again on the next
+   * tick, and not logged: the job's end is, and it matters more */
+  free(ids);
+  free(att);
+  free(f);
+  free(who);
+}
+
+void cd_persist_started(cd_persist *p, cd_sim *s) {
+  if (!p || !s->persist) return;
+  if (!s->claimed) { /* a claim is the start */
+    int a = 0, rc = p->db->ops->job_start(p->db, s->id, &a);
+    atomic_fetch_add(&p->attempts, 1);
+    if (rc == CD_DB_OK) {
+      s->attempt = a;
+    } else if (rc == CD_DB_STALE) {
+      atomic_fetch_add(&p->stale, 1);
+      return;
+    } else {
+      s->start_unsaved = 1;
+      write_failed(p, "start", s->id, rc);
+      return;
+    }
+  }
+  if (s->kind == CD_ENTRY_SIM) track(p, s);
 }
 
 /* The meta blob: timings, sample count and the failure, as JSON. */
@@ -182,6 +278,10 @@ void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const
 
 void cd_persist_ended(cd_persist *p, cd_sim *s) {
   if (!p || !s->persist) return;
+  /* a failed run keeps the fraction it reached: written first, so that
+   * every instance shows the one this one does */
+  if (s->state != CD_SIM_DONE) write_progress(p, s);
+  untrack(p, s);
   char *meta = meta_json(s);
   cd_db_blob b[3] = {{"result", s->json, s->json_len},
                      {"csv", s->csv, s->csv_len},
@@ -294,7 +394,9 @@ static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t why
   s->state = j->state == CD_DB_DONE     ? CD_SIM_DONE
              : j->state == CD_DB_FAILED ? CD_SIM_FAILED
                                         : CD_SIM_QUEUED;
-  atomic_store(&s->progress, j->state == CD_DB_DONE ? 1.0 : 0.0);
+  /* an unfinished job shows how far it got (also when it is queued again
+   * after a restart) */
+  atomic_store(&s->progress, j->state == CD_DB_DONE ? 1.0 : j->progress);
   if (j->state == CD_DB_DONE || j->state == CD_DB_FAILED) load_ended(p, s, j);
   return s;
 }
@@ -303,6 +405,11 @@ static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t why
 static cd_sim *load(cd_persist *p, const cd_db_job *j, char *why, size_t whylen) {
   if (j->kind == CD_DB_SIM) return load_sim(p, j, why, whylen);
   return cd_study_from_store(p, j, p->pool, p->metrics, &p->cfg, why, whylen);
+}
+
+/* Raises the progress of s to f (a fraction never goes back). */
+static void raise_progress(cd_sim *s, double f) {
+  if (f > atomic_load(&s->progress)) atomic_store(&s->progress, f);
 }
 
 /* Brings an entry of a shared queue that runs elsewhere up to date: its
@@ -330,6 +437,7 @@ static void refresh(cd_persist *p, cd_sim *s) {
       s->state = s->json && j.state == CD_DB_DONE ? CD_SIM_DONE : CD_SIM_FAILED;
       pthread_mutex_unlock(&s->mu);
     } else if (todo && j.state == CD_DB_RUNNING) {
+      raise_progress(s, j.progress);
       pthread_mutex_lock(&s->mu);
       s->state = CD_SIM_RUNNING;
       pthread_mutex_unlock(&s->mu);
@@ -367,7 +475,10 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
   cd_db_job_free(&j);
   if (!s) return NULL;
   atomic_fetch_add(&p->hits, 1);
-  if (p->shared && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED) s->remote = 1;
+  if (p->shared && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED) {
+    s->remote = 1; /* running elsewhere, as the store says */
+    if (j.state == CD_DB_RUNNING && s->kind == CD_ENTRY_SIM) s->state = CD_SIM_RUNNING;
+  }
   cd_sim *again = cd_store_get(cache, id); /* loaded meanwhile by another request */
   if (again) {
     cd_sim_unref(s);
@@ -378,7 +489,7 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
 }
 
 static cd_sim *cd_persist_lookup(cd_persist *p, cd_store *cache, const char *id, int *status,
-                          cd_db_job *gone) {
+                                 cd_db_job *gone) {
   return lookup_kind(p, CD_DB_SIM, cache, id, status, gone);
 }
 
@@ -483,15 +594,19 @@ static void retain(cd_persist *p) {
 }
 
 /* The janitor: feeds the jobs taken up at start as the queue makes room,
- * and applies retention every 2 s. */
+ * writes the progress of the running simulations (write_progress) and
+ * applies retention every 2 s. */
 static void *janitor(void *arg) {
   cd_persist *p = arg;
-  int tick = 0;
+  double retained = cd_clock_s();
   pthread_mutex_lock(&p->mu);
   while (!p->stopping) {
+    /* 200 ms, or less when a progress write is due sooner */
+    double wait = 0.2, due = p->progress_at + PROGRESS_EVERY - cd_clock_s();
+    if (p->nlive > 0 && due < wait) wait = due > 0.01 ? due : 0.01;
     struct timespec t;
     clock_gettime(CLOCK_REALTIME, &t);
-    t.tv_nsec += 200 * 1000000L;
+    t.tv_nsec += (long)(wait * 1e9);
     if (t.tv_nsec >= 1000000000L) {
       t.tv_sec++;
       t.tv_nsec -= 1000000000L;
@@ -502,7 +617,15 @@ static void *janitor(void *arg) {
       cd_sim_unref(p->pending[0]);
       memmove(p->pending, p->pending + 1, (size_t)--p->npending * sizeof *p->pending);
     }
-    if (++tick % 10 == 0) {
+    const double now = cd_clock_s();
+    if (p->nlive > 0 && now - p->progress_at >= PROGRESS_EVERY) {
+      p->progress_at = now;
+      pthread_mutex_unlock(&p->mu);
+      write_progress(p, NULL);
+      pthread_mutex_lock(&p->mu);
+    }
+    if (now - retained >= 2.0) {
+      retained = now;
       pthread_mutex_unlock(&p->mu);
       retain(p);
       pthread_mutex_lock(&p->mu);
@@ -532,6 +655,7 @@ static void claim_work(cd_persist *p) {
     else if (!(s = cd_store_get(cache, j.id)) && (s = load(p, &j, why, sizeof why)))
       cd_store_put(cache, s);
     if (s) {
+      raise_progress(s, j.progress); /* as far as an earlier attempt got */
       pthread_mutex_lock(&s->mu);
       s->remote = 0;
       s->claimed = 1;
@@ -634,6 +758,8 @@ void cd_persist_close(cd_persist *p) {
   cd_persist_quiesce(p);
   for (int i = 0; i < p->npending; i++) cd_sim_unref(p->pending[i]);
   free(p->pending);
+  for (int i = 0; i < p->nlive; i++) cd_sim_unref(p->live[i].s);
+  free(p->live);
   p->db->ops->close(p->db);
   for (int i = 0; i < 2; i++)
     if (p->wake_fd[i] >= 0) close(p->wake_fd[i]);
@@ -660,19 +786,21 @@ int cd_persist_stats(cd_persist *p, long long *bytes, long *unfinished) {
   return p->db->ops->stats(p->db, bytes, unfinished);
 }
 
-/* The store's part of the health document. */
-void cd_persist_health(cd_persist *p, void *cjson_obj) {
+/* The store's part of the health document; -1 when the database did not
+ * answer. */
+int cd_persist_health(cd_persist *p, void *cjson_obj) {
   cJSON *st = cjson_obj;
   cJSON_AddStringToObject(st, "backend", cd_persist_backend(p));
   if (!p) {
     cJSON_AddBoolToObject(st, "durable", 0);
-    return;
+    return 0;
   }
   cJSON_AddBoolToObject(st, "durable", 1);
   cJSON_AddStringToObject(st, "where", p->db->where);
   int ok = p->db->ops->ping(p->db) == CD_DB_OK;
   cJSON_AddBoolToObject(st, "reachable", ok);
   if (!ok) cJSON_AddStringToObject(st, "error", p->db->err);
+  return ok ? 0 : -1;
 }
 
 /* The store's metrics in the Prometheus text format (malloc'd). */
@@ -710,10 +838,14 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
             "# HELP cranedyn_store_removed_total Finished jobs removed by retention.\n"
             "# TYPE cranedyn_store_removed_total counter\ncranedyn_store_removed_total %ld\n"
             "# HELP cranedyn_store_loads_total Entries loaded from the store into the cache.\n"
-            "# TYPE cranedyn_store_loads_total counter\ncranedyn_store_loads_total %ld\n",
+            "# TYPE cranedyn_store_loads_total counter\ncranedyn_store_loads_total %ld\n"
+            "# HELP cranedyn_store_progress_writes_total Progress records of running "
+            "simulations written to the store (throttled).\n"
+            "# TYPE cranedyn_store_progress_writes_total counter\n"
+            "cranedyn_store_progress_writes_total %ld\n",
             bytes, unfinished, atomic_load(&p->attempts), atomic_load(&p->recovered),
             atomic_load(&p->given_up), atomic_load(&p->write_errors), atomic_load(&p->stale),
-            atomic_load(&p->removed), atomic_load(&p->hits));
+            atomic_load(&p->removed), atomic_load(&p->hits), atomic_load(&p->progress_writes));
   fclose(f);
   *len = n;
   return t;

@@ -443,6 +443,34 @@ static int pg_renew(cd_db *db, double lease) {
   return run(g, "UPDATE jobs SET lease_until = " NOW " + $2 WHERE owner = $1 AND state = 1", &p);
 }
 
+static int pg_progress(cd_db *db, int n, const char (*ids)[33], const int *attempts,
+                       const double *fractions) {
+  if (n <= 0) return CD_DB_OK;
+  /* three arrays as text ({a,b,...}): one statement, one round trip */
+  char *arr[3] = {malloc((size_t)n * 34 + 3), malloc((size_t)n * 13 + 3),
+                  malloc((size_t)n * 26 + 3)};
+  int rc = CD_DB_ERROR;
+  if (arr[0] && arr[1] && arr[2]) {
+    size_t at[3] = {0, 0, 0};
+    for (int i = 0; i < n; i++) {
+      const char *sep = i ? "," : "{";
+      at[0] += (size_t)sprintf(arr[0] + at[0], "%s%.32s", sep, ids[i]);
+      at[1] += (size_t)sprintf(arr[1] + at[1], "%s%d", sep, attempts[i]);
+      at[2] += (size_t)sprintf(arr[2] + at[2], "%s%.17g", sep, fractions[i]);
+    }
+    for (int k = 0; k < 3; k++) strcpy(arr[k] + at[k], "}");
+    params p = {0};
+    for (int k = 0; k < 3; k++) ptext(&p, arr[k]);
+    rc = run((pg *)db,
+             "UPDATE jobs SET progress = v.f FROM unnest($1::text[], $2::int[],"
+             " $3::float8[]) AS v(id, attempt, f) WHERE jobs.id = v.id AND jobs.attempts ="
+             " v.attempt AND jobs.state = 1 AND jobs.progress < v.f",
+             &p);
+  }
+  for (int k = 0; k < 3; k++) free(arr[k]);
+  return rc;
+}
+
 /* (Re)opens the LISTEN connection; 0 ok. */
 static int listen_open(pg *g) {
   if (g->listen && PQstatus(g->listen) == CONNECTION_OK) return 0;
@@ -496,9 +524,9 @@ static int pg_wait(cd_db *db, double timeout_s, int wake_fd, int *work, char (*i
 }
 
 static const cd_db_ops pg_ops = {
-    "postgresql", pg_close,   pg_job_add,  pg_job_drop,   pg_job_start, pg_job_end,
-    pg_job_fail,  pg_job_get, pg_job_find, pg_unfinished, pg_blob_put,  pg_blob_get,
-    pg_retain,    pg_stats,   pg_ping,     pg_claim,      pg_renew,     pg_wait,
+    "postgresql", pg_close,    pg_job_add,    pg_job_drop, pg_job_start, pg_job_end, pg_job_fail,
+    pg_job_get,   pg_job_find, pg_unfinished, pg_blob_put, pg_blob_get,  pg_retain,  pg_stats,
+    pg_ping,      pg_claim,    pg_renew,      pg_wait,     pg_progress,
 };
 
 /* The URL without its password, for messages. */

@@ -478,11 +478,36 @@ static int lite_ping(cd_db *db) {
   return rc;
 }
 
+static int lite_progress(cd_db *db, int n, const char (*ids)[33], const int *attempts,
+                         const double *fractions) {
+  lite *l = (lite *)db;
+  if (n <= 0) return CD_DB_OK;
+  pthread_mutex_lock(&l->mu);
+  int rc = exec(l, "BEGIN IMMEDIATE");
+  if (rc == CD_DB_OK) {
+    sqlite3_stmt *st = prep(l, "UPDATE jobs SET progress = ?1 WHERE id = ?2 AND attempts = ?3"
+                               " AND state = 1 AND progress < ?1");
+    if (!st) rc = CD_DB_ERROR;
+    for (int i = 0; rc == CD_DB_OK && i < n; i++) {
+      sqlite3_bind_double(st, 1, fractions[i]);
+      text(st, 2, ids[i]);
+      sqlite3_bind_int(st, 3, attempts[i]);
+      int s = sqlite3_step(st);
+      if (s != SQLITE_DONE) rc = fail(l, s);
+      sqlite3_reset(st);
+    }
+    sqlite3_finalize(st);
+    rc = finish_tx(l, rc);
+  }
+  pthread_mutex_unlock(&l->mu);
+  return rc;
+}
+
 static const cd_db_ops lite_ops = {
     "sqlite",      lite_close,    lite_job_add, lite_job_drop, lite_job_start,
     lite_job_end,  lite_job_fail, lite_job_get, lite_job_find, lite_unfinished,
     lite_blob_put, lite_blob_get, lite_retain,  lite_stats,    lite_ping,
-    NULL,          NULL,          NULL,
+    NULL,          NULL,          NULL,         lite_progress,
 };
 
 /* One integer PRAGMA; -1 when the file cannot be read as a database. */

@@ -6,7 +6,7 @@ the crash are served the same after it. Content addressing (a repeated
 spec is answered from the store unless ?fresh=1), retention (410 Gone with
 when and why, 404 for an id that never existed), --max-attempts, a
 truncated, foreign or newer database refused at start with a clear
-message, and a full disk: 507 to new jobs, none of the accepted lost."""
+message, a long run's progress kept across kill -9, and a full disk: 507 to new jobs, none of the accepted lost."""
 import json
 import os
 import shutil
@@ -172,6 +172,50 @@ def max_attempts(d, some_id):
     srv.stop()
 
 
+def progress_restart():
+    """A long run's progress is written to the store each 5 % (not once a
+    step): killed -9 in the middle, the restarted server shows it queued
+    again (or running) with at least the progress the store had, then
+    runs it to the end."""
+    d = folder("progress")
+    flags = ("--data", d, "--workers", "1", "--max-steps", "1e7", "--max-wall", "600")
+    srv = Server(*flags)
+    spec = short_spec(4000)  # 4e6 steps of 1 ms: seconds of work
+    spec["simulation"]["output_dt"] = 1.0
+    st, _, body = srv.post_json(API + "/simulations?async=1", spec)
+    ok(st == 202, "a long run accepted (%d)" % st)
+    jid = json.loads(body)["id"]
+    db = sqlite3.connect(os.path.join(d, "cranedyn.db"))
+    stored, deadline = 0.0, time.time() + 300
+    while time.time() < deadline and not stored > 0.1:
+        row = db.execute("SELECT state, progress FROM jobs WHERE id = ?", (jid,)).fetchone()
+        stored = row[1] if row and row[0] == 1 else 0.0
+        time.sleep(0.05)
+    seen = json.loads(srv.get(API + "/simulations/" + jid)[2])
+    writes = next((float(l.split()[1]) for l in srv.get("/metrics")[2].decode().splitlines()
+                   if l.startswith("cranedyn_store_progress_writes_total ")), -1)
+    ok(seen["status"] == "running" and stored <= seen["progress"] < 1,
+       "running: the store has its progress (%.3f; the server shows %.3f)" % (stored,
+                                                                             seen["progress"]))
+    ok(1 <= writes <= seen["progress"] / 0.05 + 1,
+       "written once each 5 %% at most (%d writes at %.3f), not once a step" % (writes,
+                                                                               seen["progress"]))
+    srv.proc.send_signal(signal.SIGKILL)
+    srv.stop()
+    stored = db.execute("SELECT progress FROM jobs WHERE id = ?", (jid,)).fetchone()[0]
+    db.close()
+    srv = Server(*flags)
+    doc = json.loads(srv.get(API + "/simulations/" + jid)[2])
+    ok(doc["status"] in ("queued", "running") and doc["progress"] >= stored > 0,
+       "after kill -9 and a restart: %s again, at progress %.3f (the store had %.3f)" % (
+           doc["status"], doc["progress"], stored))
+    docs = wait_done(srv, [jid], timeout=600)
+    ok(docs.get(jid, {}).get("status") == "done" and docs[jid]["progress"] == 1,
+       "then run to the end (%r)" % docs.get(jid, {}).get("status"))
+    rc, _ = srv.stop()
+    ok(rc == 0, "clean stop (%d)" % rc)
+
+
 def retention():
     d = folder("keep")
     srv = Server("--data", d, "--keep-bytes", "200000")
@@ -279,6 +323,7 @@ def full_disk():
 
 d, some = crash_and_restart()
 max_attempts(d, some)
+progress_restart()
 retention()
 refused_files()
 full_disk()

@@ -4,10 +4,12 @@ round-robin while one instance is kill -9ed in the middle: every accepted
 id finishes, and a GET of each from each surviving instance gives the same
 bytes; the work is shared (each instance's /metrics counts the runs its own
 workers did, and they add up); the database restarted under load: the
-instances reconnect and nothing accepted is lost; a study posted to one
+instances reconnect and nothing accepted is lost; the database stopped:
+health says so and new jobs get 503; a study posted to one
 instance is served the same by all; a `cranesim worker` started during a
-backlog takes a share and stops when the queue is empty; a database of a
-newer schema is refused."""
+backlog takes a share and stops when the queue is empty; a long run's
+progress, read from the store, grows on an instance that does not run it;
+a database of a newer schema is refused."""
 import json
 import os
 import signal
@@ -157,6 +159,27 @@ def db_restart(pg, srv):
     ok(all(x["backend"] == "postgresql" and x["reachable"] for x in h), "both reconnected: %r" % h)
 
 
+def unreachable(pg, srv):
+    """The database stopped: health says so (degraded, not reachable, why),
+    new jobs get 503; started again: reachable again, jobs accepted."""
+    pg.stop()
+    h = json.loads(srv[0].get(API + "/health")[2])
+    ok(h["status"] == "degraded" and h["store"]["reachable"] is False and h["store"].get("error"),
+       "the database stopped: health degraded, not reachable, with the reason: %r" % h)
+    st = srv[1].post_json(API + "/simulations?async=1", short_spec(0.2))[0]
+    ok(st == 503, "a new job meanwhile: 503 (%d)" % st)
+    pg.start()
+    deadline = time.time() + 60
+    while time.time() < deadline and not json.loads(srv[0].get(API + "/health")[2])["store"][
+            "reachable"]:
+        time.sleep(0.1)
+    h = json.loads(srv[0].get(API + "/health")[2])
+    ok(h["status"] == "ok" and h["store"]["reachable"] is True, "started again: reachable: %r" % h)
+    st, _, body = srv[1].post_json(API + "/simulations?async=1", short_spec(0.21))
+    seen = wait_all(srv, [json.loads(body)["id"]] if st == 202 else [])
+    ok(st == 202 and len(seen) == 1, "and jobs accepted and run again (%d)" % st)
+
+
 def stale_worker(pg, srv):
     """A paused instance (SIGSTOP) loses its lease; another takes the job
     over (a new attempt); resumed, its late end is fenced: it changes
@@ -235,11 +258,69 @@ def worker(pg, srv):
                                                                            len(ids)))
 
 
+def progress(pg):
+    """A long run posted to instance A and run there: while it runs, a GET
+    from instance B (which reads the store) shows it running with a
+    progress strictly between 0 and 1 that grows from poll to poll; after
+    the end, the same bytes from both. The progress is written throttled
+    (at most every 0.25 s), not once per step."""
+    flags = ("--database", pg.url, "--workers", "1", "--max-steps", "1e7", "--max-wall", "600")
+    a = Server(*flags)
+    spec = short_spec(4000)  # 4e6 steps of 1 ms: seconds of work
+    spec["simulation"]["output_dt"] = 1.0
+    t0 = time.time()
+    st, _, body = a.post_json(API + "/simulations?async=1&fresh=1", spec)
+    ok(st == 202, "a long run accepted by A (%d)" % st)
+    jid = json.loads(body)["id"]
+    deadline = time.time() + 60
+    while time.time() < deadline and pg.psql(
+            "SELECT owner LIKE '%%:%d:%%' FROM jobs WHERE id = '%s'" % (a.proc.pid, jid)) != "t":
+        time.sleep(0.05)
+    b = Server(*flags)  # started once A runs it: B only reads it
+    seen_a, seen_b, doc = [], [], {}
+    deadline = time.time() + 600
+    while time.time() < deadline:
+        for srv, seen in ((a, seen_a), (b, seen_b)):
+            doc = json.loads(srv.get(API + "/simulations/" + jid)[2])
+            seen.append((time.time(), doc["status"], doc["progress"]))
+        if doc["status"] in ("done", "failed"):
+            break
+        time.sleep(0.2)
+    elapsed = time.time() - t0
+    running = [p for _, st, p in seen_b if st == "running"]
+    inside = [p for p in running if 0 < p < 1]
+    ok(len(set(inside)) >= 2, "B shows the run on A running, its progress strictly between 0 and "
+       "1, at %d different values (%d polls while running: %r)" % (len(set(inside)), len(running),
+                                                                  running[:12]))
+    ok(all(x <= y for x, y in zip(running, running[1:])) and running and running[0] < running[-1],
+       "the progress B shows grows from poll to poll (%r ... %r)" % (running[:3], running[-3:]))
+    ok(all(st in ("queued", "running", "done") for _, st, _ in seen_b),
+       "B never shows another state: %r" % sorted(set(st for _, st, _ in seen_b)))
+    # how stale B's figure was: since when A had shown more than it
+    lags = [t - min(ta for ta, _, pa in seen_a if pa > p) for t, st, p in seen_b
+            if st == "running" and any(pa > p for _, _, pa in seen_a)]
+    da, db = (srv.get(API + "/simulations/" + jid)[2] for srv in (a, b))
+    ok(da == db and json.loads(da)["status"] == "done" and json.loads(da)["progress"] == 1,
+       "after the end: done, the same bytes from A and B")
+    writes = metric(a, "cranedyn_store_progress_writes_total")
+    ok(2 <= writes <= elapsed / 0.25 + 2, "A wrote the progress %d times in %.1f s (at most every "
+       "0.25 s), not once a step" % (writes, elapsed))
+    ok(metric(b, "cranedyn_store_progress_writes_total") == 0, "B, which ran nothing, wrote none")
+    print("progress: %d polls of B while running, B behind A by at most %.2f s (median %.2f s), "
+          "%d progress writes in %.1f s" % (
+              len(running), max(lags) if lags else 0,
+              sorted(lags)[len(lags) // 2] if lags else 0, writes, elapsed))
+    for srv in (a, b):
+        rc, _ = srv.stop()
+        ok(rc == 0, "clean stop (%d)" % rc)
+
+
 with Cluster("fleet") as pg:
     t0 = time.time()
     alive = fleet(pg)
     t1 = time.time()
     db_restart(pg, alive)
+    unreachable(pg, alive)
     t2 = time.time()
     worker(pg, alive)
     stale_worker(pg, alive)
@@ -250,6 +331,7 @@ with Cluster("fleet") as pg:
     for s in alive:
         rc, _ = s.stop()
         ok(rc == 0, "clean stop (%d)" % rc)
+    progress(pg)
     pg.psql("UPDATE cranedyn_schema SET version = 99")
     r = subprocess.run([os.path.join(ROOT, os.environ.get("CD_SERVER_BIN", "build/crane-server")),
                         "--port", "0", "--database", pg.url], capture_output=True, timeout=60)
