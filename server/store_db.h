@@ -88,8 +88,9 @@ typedef struct cd_db_ops {
    * (0 = no limit); never an unfinished job. Their ids go to *ids
    * (malloc'd, 33 bytes each) for the caller's cache. */
   int (*retain)(cd_db *db, double before, long long keep_bytes, char (**ids)[33], int *n);
-  /* Bytes of spec text and blobs kept, and jobs queued or running. */
-  int (*stats)(cd_db *db, long long *bytes, long *unfinished);
+  /* Bytes of spec text and blobs kept, jobs queued or running, and of
+   * them those running. */
+  int (*stats)(cd_db *db, long long *bytes, long *unfinished, long *running);
   /* Is the database reachable? CD_DB_OK or an error. */
   int (*ping)(cd_db *db);
   /* A shared queue (NULL for a backend of one process, whose jobs run where

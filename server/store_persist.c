@@ -783,7 +783,8 @@ void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void 
 
 /* Bytes kept and jobs queued or running in the store; 0 ok. */
 int cd_persist_stats(cd_persist *p, long long *bytes, long *unfinished) {
-  return p->db->ops->stats(p->db, bytes, unfinished);
+  long running = 0;
+  return p->db->ops->stats(p->db, bytes, unfinished, &running);
 }
 
 /* The store's part of the health document; -1 when the database did not
@@ -806,8 +807,8 @@ int cd_persist_health(cd_persist *p, void *cjson_obj) {
 /* The store's metrics in the Prometheus text format (malloc'd). */
 char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
   long long bytes = 0;
-  long unfinished = 0;
-  if (p) p->db->ops->stats(p->db, &bytes, &unfinished);
+  long unfinished = 0, running = 0;
+  if (p) p->db->ops->stats(p->db, &bytes, &unfinished, &running);
   char *t = NULL;
   size_t n = 0;
   FILE *f = open_memstream(&t, &n);
@@ -820,8 +821,12 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
     fprintf(f,
             "# HELP cranedyn_store_bytes Bytes of spec texts and results in the durable store.\n"
             "# TYPE cranedyn_store_bytes gauge\ncranedyn_store_bytes %lld\n"
-            "# HELP cranedyn_store_queue_depth Jobs queued or running in the durable store.\n"
+            "# HELP cranedyn_store_queue_depth Jobs waiting for a worker in the durable store "
+            "(of every instance sharing it).\n"
             "# TYPE cranedyn_store_queue_depth gauge\ncranedyn_store_queue_depth %ld\n"
+            "# HELP cranedyn_store_jobs_running Jobs marked running in the durable store (a "
+            "dead worker's too, until they are taken up again).\n"
+            "# TYPE cranedyn_store_jobs_running gauge\ncranedyn_store_jobs_running %ld\n"
             "# HELP cranedyn_job_attempts_total Job starts (a retried job counts again).\n"
             "# TYPE cranedyn_job_attempts_total counter\ncranedyn_job_attempts_total %ld\n"
             "# HELP cranedyn_lease_expiries_total Jobs found running with their worker gone.\n"
@@ -843,9 +848,10 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
             "simulations written to the store (throttled).\n"
             "# TYPE cranedyn_store_progress_writes_total counter\n"
             "cranedyn_store_progress_writes_total %ld\n",
-            bytes, unfinished, atomic_load(&p->attempts), atomic_load(&p->recovered),
-            atomic_load(&p->given_up), atomic_load(&p->write_errors), atomic_load(&p->stale),
-            atomic_load(&p->removed), atomic_load(&p->hits), atomic_load(&p->progress_writes));
+            bytes, unfinished - running, running, atomic_load(&p->attempts),
+            atomic_load(&p->recovered), atomic_load(&p->given_up), atomic_load(&p->write_errors),
+            atomic_load(&p->stale), atomic_load(&p->removed), atomic_load(&p->hits),
+            atomic_load(&p->progress_writes));
   fclose(f);
   *len = n;
   return t;

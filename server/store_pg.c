@@ -388,17 +388,18 @@ static int pg_retain(cd_db *db, double before, long long keep_bytes, char (**ids
   return rc;
 }
 
-static int pg_stats(cd_db *db, long long *bytes, long *unfinished) {
+static int pg_stats(cd_db *db, long long *bytes, long *unfinished, long *running) {
   pg *g = (pg *)db;
   pthread_mutex_lock(&g->mu);
   PGresult *r = q(g,
-                  "SELECT coalesce(sum(bytes), 0), count(*) FILTER (WHERE state IN (0, 1))"
-                  " FROM jobs",
+                  "SELECT coalesce(sum(bytes), 0), count(*) FILTER (WHERE state IN (0, 1)),"
+                  " count(*) FILTER (WHERE state = 1) FROM jobs",
                   NULL);
   int rc = r && PQntuples(r) == 1 ? CD_DB_OK : CD_DB_ERROR;
   if (rc == CD_DB_OK) {
     *bytes = atoll(PQgetvalue(r, 0, 0));
     *unfinished = atol(PQgetvalue(r, 0, 1));
+    *running = atol(PQgetvalue(r, 0, 2));
   }
   PQclear(r);
   pthread_mutex_unlock(&g->mu);

@@ -450,16 +450,17 @@ static int lite_retain(cd_db *db, double before, long long keep_bytes, char (**i
   return rc;
 }
 
-static int lite_stats(cd_db *db, long long *bytes, long *unfinished) {
+static int lite_stats(cd_db *db, long long *bytes, long *unfinished, long *running) {
   lite *l = (lite *)db;
   pthread_mutex_lock(&l->mu);
   int rc = CD_DB_ERROR;
-  sqlite3_stmt *st = prep(l, "SELECT coalesce(sum(bytes), 0), coalesce(sum(state IN (0, 1)), 0)"
-                             " FROM jobs");
+  sqlite3_stmt *st = prep(l, "SELECT coalesce(sum(bytes), 0), coalesce(sum(state IN (0, 1)), 0),"
+                             " coalesce(sum(state = 1), 0) FROM jobs");
   if (st) {
     if (sqlite3_step(st) == SQLITE_ROW) {
       *bytes = sqlite3_column_int64(st, 0);
       *unfinished = (long)sqlite3_column_int64(st, 1);
+      *running = (long)sqlite3_column_int64(st, 2);
       rc = CD_DB_OK;
     } else {
       rc = fail(l, sqlite3_errcode(l->h));

@@ -158,6 +158,14 @@ def short_spec(t_end=0.3):
     return s
 
 
+def metric(srv, name):
+    """The value of an unlabelled metric of srv's /metrics (0 if not listed)."""
+    for line in srv.get("/metrics")[2].decode().splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    return 0.0
+
+
 def parse_response(buf):
     """(status, headers lower-cased, rest) of the raw bytes of one answer."""
     head, _, rest = buf.partition(b"\r\n\r\n")

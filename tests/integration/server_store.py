@@ -15,7 +15,7 @@ import sqlite3
 import subprocess
 import time
 
-from server_lib import CLI, OUT, ROOT, Checks, Server, short_spec
+from server_lib import CLI, OUT, ROOT, Checks, Server, metric, short_spec
 
 T = Checks()
 ok = T.check
@@ -192,8 +192,12 @@ def progress_restart():
         stored = row[1] if row and row[0] == 1 else 0.0
         time.sleep(0.05)
     seen = json.loads(srv.get(API + "/simulations/" + jid)[2])
-    writes = next((float(l.split()[1]) for l in srv.get("/metrics")[2].decode().splitlines()
-                   if l.startswith("cranedyn_store_progress_writes_total ")), -1)
+    writes = metric(srv, "cranedyn_store_progress_writes_total")
+    m = {k: metric(srv, "cranedyn_" + k) for k in ("store_queue_depth", "store_jobs_running",
+                                                    "job_attempts_total", "store_bytes")}
+    ok(m["store_queue_depth"] == 0 and m["store_jobs_running"] == 1 and
+       m["job_attempts_total"] == 1 and m["store_bytes"] >= len(json.dumps(spec)),
+       "its metrics: none queued, one running, one attempt, the spec's bytes kept: %r" % m)
     ok(seen["status"] == "running" and stored <= seen["progress"] < 1,
        "running: the store has its progress (%.3f; the server shows %.3f)" % (stored,
                                                                              seen["progress"]))
@@ -209,9 +213,17 @@ def progress_restart():
     ok(doc["status"] in ("queued", "running") and doc["progress"] >= stored > 0,
        "after kill -9 and a restart: %s again, at progress %.3f (the store had %.3f)" % (
            doc["status"], doc["progress"], stored))
+    ok(metric(srv, "cranedyn_lease_expiries_total") == 1,
+       "the restart counted the job it found running as a lease expiry")
     docs = wait_done(srv, [jid], timeout=600)
     ok(docs.get(jid, {}).get("status") == "done" and docs[jid]["progress"] == 1,
        "then run to the end (%r)" % docs.get(jid, {}).get("status"))
+    after = {k: metric(srv, "cranedyn_" + k) for k in ("store_queue_depth", "store_jobs_running",
+                                                        "job_attempts_total", "store_bytes")}
+    ok(after["store_queue_depth"] == 0 and after["store_jobs_running"] == 0 and
+       after["job_attempts_total"] == 1 and after["store_bytes"] > m["store_bytes"],
+       "after it: none queued or running, its second attempt counted, its result's bytes "
+       "kept: %r" % after)
     rc, _ = srv.stop()
     ok(rc == 0, "clean stop (%d)" % rc)
 

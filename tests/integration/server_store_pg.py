@@ -18,19 +18,12 @@ import threading
 import time
 
 from pg_lib import Cluster
-from server_lib import CLI, ROOT, Checks, Server, short_spec
+from server_lib import CLI, ROOT, Checks, Server, metric, short_spec
 
 T = Checks()
 ok = T.check
 API = "/api/v1"
 LEASE = "2"  # s: a dead instance's jobs are taken over within about this
-
-
-def metric(srv, name):
-    for line in srv.get("/metrics")[2].decode().splitlines():
-        if line.startswith(name + " "):
-            return float(line.split()[1])
-    return 0.0
 
 
 def long_spec(t_end):
@@ -277,7 +270,8 @@ def progress(pg):
             "SELECT owner LIKE '%%:%d:%%' FROM jobs WHERE id = '%s'" % (a.proc.pid, jid)) != "t":
         time.sleep(0.05)
     b = Server(*flags)  # started once A runs it: B only reads it
-    seen_a, seen_b, doc = [], [], {}
+    seen_a, seen_b, doc, during = [], [], {}, None
+    names = ("store_queue_depth", "store_jobs_running", "job_attempts_total", "store_bytes")
     deadline = time.time() + 600
     while time.time() < deadline:
         for srv, seen in ((a, seen_a), (b, seen_b)):
@@ -285,6 +279,8 @@ def progress(pg):
             seen.append((time.time(), doc["status"], doc["progress"]))
         if doc["status"] in ("done", "failed"):
             break
+        if during is None:  # the store's metrics, from either instance, while it runs
+            during = [{k: metric(srv, "cranedyn_" + k) for k in names} for srv in (a, b)]
         time.sleep(0.2)
     elapsed = time.time() - t0
     running = [p for _, st, p in seen_b if st == "running"]
@@ -302,6 +298,15 @@ def progress(pg):
     da, db = (srv.get(API + "/simulations/" + jid)[2] for srv in (a, b))
     ok(da == db and json.loads(da)["status"] == "done" and json.loads(da)["progress"] == 1,
        "after the end: done, the same bytes from A and B")
+    after = [{k: metric(srv, "cranedyn_" + k) for k in names} for srv in (a, b)]
+    ok(during and all(m["store_queue_depth"] == 0 and m["store_jobs_running"] == 1 for m in during)
+       and during[0]["store_bytes"] == during[1]["store_bytes"] > 0,
+       "while it runs, the metrics of A and B: none queued, one running, the same store bytes: "
+       "%r" % during)
+    ok(all(m["store_jobs_running"] == 0 for m in after) and after[0]["store_bytes"] ==
+       after[1]["store_bytes"] > during[0]["store_bytes"] and after[0]["job_attempts_total"] == 1
+       and after[1]["job_attempts_total"] == 0, "after it: none running, the same store bytes, "
+       "grown by its result; the attempt counted by A, which ran it: %r" % after)
     writes = metric(a, "cranedyn_store_progress_writes_total")
     ok(2 <= writes <= elapsed / 0.25 + 2, "A wrote the progress %d times in %.1f s (at most every "
        "0.25 s), not once a step" % (writes, elapsed))
