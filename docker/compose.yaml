@@ -1,8 +1,10 @@
 # docker compose -f docker/compose.yaml up --build
 #   one instance, its jobs and results on a volume (SQLite): port 8080
-# docker compose -f docker/compose.yaml --profile fleet up --build
+# docker compose -f docker/compose.yaml --profile fleet up --build proxy
 #   PostgreSQL, three service replicas sharing its queue, and nginx in
 #   front of them on one port (8081); see docs/deploy.md
+# (tests/integration/cli_test.py checks this file against the binaries'
+# --help and the Dockerfile; there is no Docker engine in the tests)
 services:
   cranedyn:
     build:
@@ -17,6 +19,7 @@ services:
     tmpfs:
       - /tmp
     restart: unless-stopped
+    stop_grace_period: 90s # SIGTERM: the jobs it runs finish (each within --max-wall, 60 s)
     deploy:
       resources:
         limits:
@@ -52,6 +55,7 @@ services:
     tmpfs:
       - /tmp
     restart: unless-stopped
+    stop_grace_period: 90s
     deploy:
       replicas: 3
       resources:

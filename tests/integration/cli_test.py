@@ -1,4 +1,6 @@
-"""cranesim end to end: the real binary, real files, its exit codes."""
+"""cranesim end to end: the real binary, real files, its exit codes; and the
+deployment files (compose, Kubernetes, the Dockerfile's entrypoint) checked
+against the binaries' --help."""
 import csv, io, json, os, subprocess, sys, tempfile
 
 BIN = "build/cranesim"
@@ -101,5 +103,184 @@ check("--help lists every option with its default",
 libs = subprocess.run(["ldd", BIN], capture_output=True, text=True).stdout
 check("cranesim does not link the renderer's libraries",
       "libOSMesa" not in libs and "libcairo" not in libs and "libcjson" in libs, libs)
+
+
+# The deployment files: docker/compose.yaml, deploy/kubernetes.yaml and the
+# Dockerfile's entrypoint use only flags the binaries have (with a value
+# where one is taken), and hang together (services, volumes, ports,
+# selectors). There is no Docker engine nor cluster here: what can be
+# checked offline is.
+import re  # noqa: E402
+import signal  # noqa: E402
+import yaml  # noqa: E402  (Debian's python3-yaml)
+
+SERVER = "build/crane-server"
+server_help = subprocess.run([SERVER, "--help"], capture_output=True, text=True).stdout
+# "  --bind ADDR   ..." takes a value, "  --help   ..." none
+SERVER_FLAGS = {m.group(1): bool(m.group(2)) for m in
+                re.finditer(r"(?m)^  (--[a-z][a-z-]*)(?: ([A-Z][A-Z/]*))?\s", server_help)}
+worker_usage = next(l for l in run("--help").stdout.splitlines() if "cranesim worker" in l)
+WORKER_FLAGS = {m.group(1): bool(m.group(2)) for m in
+                re.finditer(r"(-{1,2}[a-z][a-z-]*)(?: ([a-zA-Z]+))?", worker_usage.split("worker", 1)[1])}
+check("the flags of crane-server and cranesim worker read from their --help",
+      len(SERVER_FLAGS) > 20 and SERVER_FLAGS.get("--database") and
+      WORKER_FLAGS == {"--database": True, "-j": True, "--lease": True, "--exit-when-idle": False},
+      (sorted(SERVER_FLAGS), WORKER_FLAGS))
+
+
+def bad_args(args, flags):
+    """What is wrong with a command line's flags (empty: nothing)."""
+    wrong, i = [], 0
+    while i < len(args):
+        a = str(args[i])
+        name = a.split("=", 1)[0]
+        if name not in flags:
+            wrong.append("%r is not a flag of it" % a)
+        elif flags[name] and "=" not in a:
+            if i + 1 >= len(args) or str(args[i + 1]).startswith("--"):
+                wrong.append("%s needs a value" % a)
+            i += 1
+        i += 1
+    return wrong
+
+
+def flag(args, name):
+    """The value of flag name in a command line (None if absent)."""
+    for i, a in enumerate(args):
+        if a == name and i + 1 < len(args):
+            return args[i + 1]
+    return None
+
+
+dockerfile = open("docker/Dockerfile").read()
+entry = json.loads(re.search(r"(?m)^ENTRYPOINT (\[.*\])$", dockerfile).group(1))
+check("the Dockerfile's entrypoint: crane-server with its flags",
+      entry[0] == "crane-server" and not bad_args(entry[1:], SERVER_FLAGS), bad_args(entry[1:], SERVER_FLAGS))
+port = int(flag(entry, "--port"))
+check("it listens on the port the image exposes", re.search(r"(?m)^EXPOSE %d$" % port, dockerfile), port)
+copied = re.search(r"(?m)^COPY --from=build (/src/build/\S+(?: /src/build/\S+)*) /usr/local/bin/$", dockerfile)
+check("the image gets the binaries the build makes (crane-server, cranesim, cranesim-full)",
+      copied and all(os.path.exists(b.replace("/src/", "")) for b in copied.group(1).split())
+      and {os.path.basename(b) for b in copied.group(1).split()} >= {"crane-server", "cranesim", "cranesim-full"},
+      copied and copied.group(1))
+uid = int(re.search(r"--uid (\d+)", dockerfile).group(1))
+
+compose = yaml.safe_load(open("docker/compose.yaml"))
+svc = compose["services"]
+problems = []
+for name, c in svc.items():
+    for d in c.get("depends_on", []):
+        if d not in svc:
+            problems.append("%s depends on %s, which is not a service" % (name, d))
+    for v in c.get("volumes", []):
+        src = v.split(":")[0]
+        if src.startswith("."):
+            if not os.path.exists(os.path.join("docker", src)):
+                problems.append("%s mounts %s, which is not there" % (name, src))
+        elif src not in (compose.get("volumes") or {}):
+            problems.append("%s uses the volume %s, not declared" % (name, src))
+    if c.get("build"):
+        if c["build"].get("dockerfile") != "docker/Dockerfile" or c["build"].get("context") != "..":
+            problems.append("%s is not built from docker/Dockerfile" % name)
+        problems += ["%s: %s" % (name, w) for w in bad_args(entry[1:] + c.get("command", []), SERVER_FLAGS)]
+        for p in c.get("ports", []):
+            if int(str(p).rsplit(":", 1)[1]) != port:
+                problems.append("%s publishes %s, not the entrypoint's port %d" % (name, p, port))
+check("compose: every service's flags exist, its dependencies, volumes and mounted files too",
+      not problems, problems)
+single = svc["cranedyn"]
+check("compose: the single instance keeps its jobs on its volume (--data)",
+      flag(single["command"], "--data") == single["volumes"][0].split(":")[1], single)
+pg, fleet, proxy = svc["postgres"], svc["fleet"], svc["proxy"]
+url = fleet["environment"]["CRANEDYN_DATABASE"]
+m = re.match(r"postgresql://([^:@]+):([^@]+)@([^:/]+):5432/(\w+)$", url)
+env = pg["environment"]
+check("compose: the replicas' CRANEDYN_DATABASE names the postgres service, its user, password and database",
+      m and m.group(3) == "postgres" and pg["image"].startswith("postgres:") and
+      (m.group(1), m.group(2), m.group(4)) == (env["POSTGRES_USER"], env["POSTGRES_PASSWORD"], env["POSTGRES_DB"]),
+      url)
+check("compose: several replicas, no port of their own, started once the database is healthy",
+      fleet["deploy"]["replicas"] >= 2 and "ports" not in fleet and
+      fleet["depends_on"]["postgres"]["condition"] == "service_healthy" and "healthcheck" in pg,
+      fleet)
+check("compose: the fleet profile has the database, the replicas and the proxy; the single instance is outside it",
+      all("fleet" in svc[n].get("profiles", []) for n in ("postgres", "fleet", "proxy")) and "profiles" not in single)
+conf_mount = next(v for v in proxy["volumes"] if "nginx" in v)
+conf = open(os.path.join("docker", conf_mount.split(":")[0])).read()
+listen = int(re.search(r"listen (\d+);", conf).group(1))
+check("compose: one port in front of them: nginx's upstream is the replicas on the entrypoint's port",
+      re.search(r"server fleet:%d\b" % port, conf) and len(proxy["ports"]) == 1 and
+      int(proxy["ports"][0].rsplit(":", 1)[1]) == listen and "fleet" in proxy["depends_on"],
+      (proxy["ports"], listen))
+
+kube = [d for d in yaml.safe_load_all(open("deploy/kubernetes.yaml")) if d]
+kinds = {d["kind"]: d for d in kube}
+dep, service, job = kinds.get("Deployment"), kinds.get("Service"), kinds.get("Job")
+check("kubernetes: a Deployment, a Service and a Job", dep and service and job, sorted(kinds))
+pod = dep["spec"]["template"]
+ctr = pod["spec"]["containers"][0]
+labels = pod["metadata"]["labels"]
+check("kubernetes: the Deployment's replicas and flags (its args after the image's entrypoint)",
+      dep["spec"]["replicas"] >= 2 and not bad_args(entry[1:] + ctr.get("args", []), SERVER_FLAGS)
+      and "command" not in ctr, bad_args(entry[1:] + ctr.get("args", []), SERVER_FLAGS))
+check("kubernetes: its selector, the Service's and the ports fit its pods",
+      dep["spec"]["selector"]["matchLabels"].items() <= labels.items() and
+      service["spec"]["selector"].items() <= labels.items() and
+      not service["spec"]["selector"].items() <= job["spec"]["template"]["metadata"]["labels"].items() and
+      any(p["containerPort"] == port and p["name"] == service["spec"]["ports"][0]["targetPort"]
+          for p in ctr["ports"]))
+openapi = json.load(open("server/openapi.json"))
+probes = [ctr[k]["httpGet"] for k in ("readinessProbe", "livenessProbe")]
+check("kubernetes: its probes ask the health route, which needs no token",
+      all(p["path"] in openapi["paths"] and openapi["paths"][p["path"]]["get"].get("security") == [] and
+          p["port"] in [q["name"] for q in ctr["ports"]] for p in probes), probes)
+wctr = job["spec"]["template"]["spec"]["containers"][0]
+wcmd = wctr["command"]
+check("kubernetes: an Indexed Job of cranesim worker --exit-when-idle, with worker flags only",
+      job["spec"]["completionMode"] == "Indexed" and wcmd[:2] == ["cranesim", "worker"] and
+      "--exit-when-idle" in wcmd and not bad_args(wcmd[2:], WORKER_FLAGS) and
+      job["spec"]["template"]["spec"]["restartPolicy"] in ("OnFailure", "Never"), bad_args(wcmd[2:], WORKER_FLAGS))
+dbenv = [e for c in (ctr, wctr) for e in c["env"] if e["name"] == "CRANEDYN_DATABASE"]
+check("kubernetes: both read the database URL from the same Secret, run the same image, as the image's user",
+      len(dbenv) == 2 and dbenv[0]["valueFrom"] == dbenv[1]["valueFrom"] and
+      "secretKeyRef" in dbenv[0]["valueFrom"] and ctr["image"] == wctr["image"] and
+      pod["spec"]["securityContext"]["runAsUser"] == uid ==
+      job["spec"]["template"]["spec"]["securityContext"]["runAsUser"])
+check("kubernetes: the worker's lease is the replicas' (a claim renewed by either lasts as long)",
+      flag(wcmd, "--lease") == flag(ctr["args"], "--lease"), (wcmd, ctr["args"]))
+
+# the command lines run for real, as far as they can without Docker
+env = {k: v for k, v in os.environ.items() if k != "CRANEDYN_DATABASE"}
+p = subprocess.run(["build/cranesim", *wcmd[1:]], capture_output=True, text=True, timeout=60, env=env)
+check("kubernetes: the Job's command parses: without a database it asks for one",
+      p.returncode == 1 and "--database URL (or CRANEDYN_DATABASE) is needed" in p.stderr, p.stderr)
+data = os.path.join(tmp, "data")
+args = [a for a in entry[1:] + single["command"] + ctr["args"]]
+args = [data if a == flag(single["command"], "--data") else "static" if a == flag(entry, "--static") else a
+        for a in args]
+args[args.index("--port") + 1], args[args.index("--bind") + 1] = "0", "127.0.0.1"
+srv = subprocess.Popen([SERVER, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+got = srv.stdout.readline().strip()
+health = {}
+if got.isdigit():
+    import http.client  # noqa: E402
+    c = http.client.HTTPConnection("127.0.0.1", int(got), timeout=30)
+    c.request("GET", "/api/v1/health")
+    health = json.loads(c.getresponse().read())
+srv.send_signal(signal.SIGTERM)
+rc = srv.wait(timeout=60)
+check("the entrypoint with the compose command and the Deployment's args starts (SQLite in place of the database) "
+      "and stops cleanly", health.get("store", {}).get("backend") == "sqlite" and health.get("workers") == 2
+      and rc == 0, (args, health, rc))
+
+# every crane-server and cranesim worker command line of docs/deploy.md's
+# shell blocks
+doc_bad = []
+blocks = "\n".join(re.findall(r"(?ms)^```sh\n(.*?)^```", open("docs/deploy.md").read()))
+for line in re.findall(r"(?m)^(?:build/)?(crane-server .*|cranesim worker .*)$", blocks):
+    words = line.split()
+    flags = SERVER_FLAGS if words[0] == "crane-server" else WORKER_FLAGS
+    doc_bad += ["%s: %s" % (line, w) for w in bad_args(words[1:] if flags is SERVER_FLAGS else words[2:], flags)]
+check("docs/deploy.md: its command lines use only flags the binaries have", not doc_bad, doc_bad)
 
 checks.finish()
