@@ -179,7 +179,7 @@ static void write_progress(cd_persist *p, const cd_sim *only) {
   char(*ids)[33] = cap ? malloc((size_t)cap * sizeof *ids) : NULL;
   int *att = cap ? malloc((size_t)cap * sizeof *att) : NULL;
   double *f = cap ? malloc((size_t)cap * sizeof *f) : NULL;
-  cd_sim **who = cap ? malloc((size_t)cap * sizeof *who) : NULL;
+  cd_sim **who = cap ? malloc((size_t)cap * sizeof(cd_sim *)) : NULL;
   for (int i = 0; who && f && att && ids && i < p->nlive; i++) {
     live_job *l = &p->live[i];
     const double now = atomic_load(&l->s->progress);
@@ -511,7 +511,7 @@ static void feed(cd_persist *p, cd_sim *s) {
     return;
   }
   pthread_mutex_lock(&p->mu);
-  cd_sim **g = realloc(p->pending, (size_t)(p->npending + 1) * sizeof *g);
+  cd_sim **g = realloc(p->pending, (size_t)(p->npending + 1) * sizeof(cd_sim *));
   if (g) {
     p->pending = g;
     p->pending[p->npending++] = s;
@@ -615,7 +615,7 @@ static void *janitor(void *arg) {
     while (p->npending > 0 && !p->stopping &&
            cd_pool_submit(p->pool, CD_JOB_SIMULATE, p->pending[0], -1) == 0) {
       cd_sim_unref(p->pending[0]);
-      memmove(p->pending, p->pending + 1, (size_t)--p->npending * sizeof *p->pending);
+      memmove(p->pending, p->pending + 1, (size_t)--p->npending * sizeof(cd_sim *));
     }
     const double now = cd_clock_s();
     if (p->nlive > 0 && now - p->progress_at >= PROGRESS_EVERY) {

@@ -448,18 +448,18 @@ static int pg_progress(cd_db *db, int n, const char (*ids)[33], const int *attem
                        const double *fractions) {
   if (n <= 0) return CD_DB_OK;
   /* three arrays as text ({a,b,...}): one statement, one round trip */
-  char *arr[3] = {malloc((size_t)n * 34 + 3), malloc((size_t)n * 13 + 3),
-                  malloc((size_t)n * 26 + 3)};
+  const size_t cap[3] = {(size_t)n * 34 + 3, (size_t)n * 13 + 3, (size_t)n * 26 + 3};
+  char *arr[3] = {malloc(cap[0]), malloc(cap[1]), malloc(cap[2])};
   int rc = CD_DB_ERROR;
   if (arr[0] && arr[1] && arr[2]) {
     size_t at[3] = {0, 0, 0};
     for (int i = 0; i < n; i++) {
       const char *sep = i ? "," : "{";
-      at[0] += (size_t)sprintf(arr[0] + at[0], "%s%.32s", sep, ids[i]);
-      at[1] += (size_t)sprintf(arr[1] + at[1], "%s%d", sep, attempts[i]);
-      at[2] += (size_t)sprintf(arr[2] + at[2], "%s%.17g", sep, fractions[i]);
+      at[0] += (size_t)snprintf(arr[0] + at[0], cap[0] - at[0], "%s%.32s", sep, ids[i]);
+      at[1] += (size_t)snprintf(arr[1] + at[1], cap[1] - at[1], "%s%d", sep, attempts[i]);
+      at[2] += (size_t)snprintf(arr[2] + at[2], cap[2] - at[2], "%s%.17g", sep, fractions[i]);
     }
-    for (int k = 0; k < 3; k++) strcpy(arr[k] + at[k], "}");
+    for (int k = 0; k < 3; k++) snprintf(arr[k] + at[k], cap[k] - at[k], "}");
     params p = {0};
     for (int k = 0; k < 3; k++) ptext(&p, arr[k]);
     rc = run((pg *)db,
