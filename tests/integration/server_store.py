@@ -180,7 +180,8 @@ def progress_restart():
     d = folder("progress")
     flags = ("--data", d, "--workers", "1", "--max-steps", "1e7", "--max-wall", "600")
     srv = Server(*flags)
-    spec = short_spec(4000)  # 4e6 steps of 1 ms: seconds of work
+    # 4e6 steps of 1 ms: seconds of work (1e6 under the sanitizers, about 9 times slower)
+    spec = short_spec(1000 if SAN else 4000)
     spec["simulation"]["output_dt"] = 1.0
     st, _, body = srv.post_json(API + "/simulations?async=1", spec)
     ok(st == 202, "a long run accepted (%d)" % st)

@@ -23,6 +23,7 @@ from server_lib import CLI, ROOT, Checks, Server, metric, short_spec
 T = Checks()
 ok = T.check
 API = "/api/v1"
+SAN = os.environ.get("CD_SANITIZED") == "1"
 LEASE = "2"  # s: a dead instance's jobs are taken over within about this
 
 
@@ -259,7 +260,8 @@ def progress(pg):
     (at most every 0.25 s), not once per step."""
     flags = ("--database", pg.url, "--workers", "1", "--max-steps", "1e7", "--max-wall", "600")
     a = Server(*flags)
-    spec = short_spec(4000)  # 4e6 steps of 1 ms: seconds of work
+    # 4e6 steps of 1 ms: seconds of work (1e6 under the sanitizers, about 9 times slower)
+    spec = short_spec(1000 if SAN else 4000)
     spec["simulation"]["output_dt"] = 1.0
     t0 = time.time()
     st, _, body = a.post_json(API + "/simulations?async=1&fresh=1", spec)
