@@ -158,6 +158,47 @@ def short_spec(t_end=0.3):
     return s
 
 
+def free_port():
+    """A loopback TCP port nobody listens on (for a process that takes no port 0)."""
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    p = s.getsockname()[1]
+    s.close()
+    return p
+
+
+def start_nginx(prefix, site, port):
+    """nginx -p prefix in the foreground with the server block(s) site (text,
+    written to prefix/conf/cranedyn.conf) inside a minimal http block, once
+    it answers on port; the Popen (stop it with SIGQUIT)."""
+    for d in ("conf", "logs", "tmp"):
+        os.makedirs(os.path.join(prefix, d), exist_ok=True)
+    with open(os.path.join(prefix, "conf", "cranedyn.conf"), "w") as f:
+        f.write(site)
+    t = os.path.join(prefix, "tmp")
+    main = ("%sworker_processes 1;\ndaemon off;\nworker_rlimit_nofile 8192;\npid %s/nginx.pid;\n"
+            "error_log %s/logs/error.log warn;\nevents { worker_connections 4096; }\n"
+            "http {\n  access_log off;\n  client_body_temp_path %s/body;\n  proxy_temp_path %s/proxy;\n"
+            "  fastcgi_temp_path %s/fcgi;\n  uwsgi_temp_path %s/uwsgi;\n  scgi_temp_path %s/scgi;\n"
+            "  include %s/conf/cranedyn.conf;\n}\n"
+            % ("user root;\n" if os.geteuid() == 0 else "", prefix, prefix, t, t, t, t, t, prefix))
+    conf = os.path.join(prefix, "conf", "nginx.conf")
+    with open(conf, "w") as f:
+        f.write(main)
+    proc = subprocess.Popen(["nginx", "-p", prefix, "-c", conf, "-e", os.path.join(prefix, "logs", "error.log")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 10
+    while time.time() < deadline:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            return proc
+        except OSError:
+            if proc.poll() is not None:
+                raise RuntimeError("nginx did not start: %s" % proc.stderr.read()[:500])
+            time.sleep(0.05)
+    return proc
+
+
 def metric(srv, name):
     """The value of an unlabelled metric of srv's /metrics (0 if not listed)."""
     for line in srv.get("/metrics")[2].decode().splitlines():

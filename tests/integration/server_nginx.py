@@ -16,20 +16,12 @@ import time
 import traceback
 
 from server_guard import CLIENT, SMUGGLED, framing_cases, metric
-from server_lib import ROOT, Checks, Server, parse_response, short_spec
+from server_lib import ROOT, Checks, Server, free_port, parse_response, short_spec, start_nginx
 
 T = Checks()
 ok = T.check
 PREFIX = os.path.join(ROOT, "build", "nginx-test")
 CONF = os.path.join(ROOT, "deploy", "nginx", "cranedyn.conf")
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 class Nginx:
@@ -57,29 +49,7 @@ class Nginx:
                 line = re.match(r"\s*", line).group(0) + repl.pop(m.group(1))
             lines.append(line)
         assert not repl, "markers missing in the shipped config: %s" % repl
-        with open(os.path.join(PREFIX, "conf", "cranedyn.conf"), "w") as f:
-            f.write("\n".join(lines))
-        t = os.path.join(PREFIX, "tmp")
-        main = ("%sworker_processes 1;\ndaemon off;\nworker_rlimit_nofile 8192;\npid %s/nginx.pid;\n"
-                "error_log %s/logs/error.log warn;\nevents { worker_connections 4096; }\n"
-                "http {\n  access_log off;\n  client_body_temp_path %s/body;\n  proxy_temp_path %s/proxy;\n"
-                "  fastcgi_temp_path %s/fcgi;\n  uwsgi_temp_path %s/uwsgi;\n  scgi_temp_path %s/scgi;\n"
-                "  include %s/conf/cranedyn.conf;\n}\n"
-                % ("user root;\n" if os.geteuid() == 0 else "", PREFIX, PREFIX, t, t, t, t, t, PREFIX))
-        self.conf = os.path.join(PREFIX, "conf", "nginx.conf")
-        with open(self.conf, "w") as f:
-            f.write(main)
-        self.proc = subprocess.Popen(["nginx", "-p", PREFIX, "-c", self.conf, "-e", os.path.join(PREFIX, "logs", "error.log")],
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        deadline = time.time() + 10
-        while time.time() < deadline:
-            try:
-                socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
-                break
-            except OSError:
-                if self.proc.poll() is not None:
-                    raise RuntimeError("nginx did not start: %s" % self.proc.stderr.read()[:500])
-                time.sleep(0.05)
+        self.proc = start_nginx(PREFIX, "\n".join(lines), self.port)
         self.ctx = ssl.create_default_context(cafile=self.cert)
 
     def tls(self, src=CLIENT, timeout=10):

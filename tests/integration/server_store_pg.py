@@ -9,16 +9,19 @@ health says so and new jobs get 503; a study posted to one
 instance is served the same by all; a `cranesim worker` started during a
 backlog takes a share and stops when the queue is empty; a long run's
 progress, read from the store, grows on an instance that does not run it;
-a database of a newer schema is refused."""
+the compose file's nginx in front of three instances on one port; a
+database of a newer schema is refused."""
 import json
 import os
+import re
+import shutil
 import signal
 import subprocess
 import threading
 import time
 
 from pg_lib import Cluster
-from server_lib import CLI, ROOT, Checks, Server, metric, short_spec
+from server_lib import CLI, ROOT, Checks, Server, free_port, metric, short_spec, start_nginx
 
 T = Checks()
 ok = T.check
@@ -322,6 +325,52 @@ def progress(pg):
         ok(rc == 0, "clean stop (%d)" % rc)
 
 
+def one_port(pg):
+    """docker/compose.yaml's fleet behind one port, without Docker: nginx
+    with docker/nginx-fleet.conf (its upstream `fleet:8080`, which Docker's
+    DNS resolves to every replica, written as the three instances here),
+    three instances on one database. Jobs posted through it run, every GET
+    through it of each gives the same bytes; one instance kill -9ed: every
+    GET through it still answers, the same."""
+    conf = open(os.path.join(ROOT, "docker", "nginx-fleet.conf")).read()
+    srv = [Server("--database", pg.url, "--workers", "1", "--lease", LEASE) for _ in range(3)]
+    port = free_port()
+    line = re.search(r"(?m)^(\s*)server fleet:8080( [^;]*);$", conf)
+    ok(line and re.search(r"(?m)^\s*listen 8081;$", conf), "the fleet's nginx config: an upstream of "
+       "the replicas on port 8080, listening on 8081")
+    site = conf.replace(line.group(0), "\n".join("%sserver 127.0.0.1:%d%s;" % (line.group(1), s.port,
+                                                                             line.group(2))
+                                                for s in srv))
+    site = re.sub(r"(?m)^(\s*)listen 8081;$", r"\1listen 127.0.0.1:%d;" % port, site)
+    prefix = os.path.join(ROOT, "build", "nginx-fleet-%d" % os.getpid())
+    ng = start_nginx(prefix, site, port)
+    front = Server.__new__(Server)  # the Server's HTTP helpers, towards nginx
+    front.port = port
+    ids = []
+    for k in range(12):
+        st, _, body = front.post_json(API + "/simulations?async=1", short_spec(0.2 + 0.001 * k))
+        if st == 202:
+            ids.append(json.loads(body)["id"])
+    ok(len(ids) == 12, "12 jobs posted through the one port (%d accepted)" % len(ids))
+    done = wait_all([front, front, front], ids)
+    ok(len(done) == len(ids) and all(len(set(d)) == 1 for d in done.values()),
+       "each ended; three GETs of each through the one port: the same bytes (%d of %d)" % (
+           len(done), len(ids)))
+    srv[0].proc.send_signal(signal.SIGKILL)
+    srv[0].stop()
+    again = [front.get(API + "/simulations/" + i) for i in ids for _ in range(2)]
+    ok(all(a[0] == 200 for a in again) and all(a[2] == done[i][0] for a, i in
+                                                zip(again, [i for i in ids for _ in range(2)])),
+       "one replica kill -9ed: every GET through the one port still 200 with the same bytes "
+       "(%r)" % sorted(set(a[0] for a in again)))
+    ng.send_signal(signal.SIGQUIT)
+    ng.wait(10)
+    shutil.rmtree(prefix, ignore_errors=True)
+    for s in srv[1:]:
+        rc, _ = s.stop()
+        ok(rc == 0, "clean stop (%d)" % rc)
+
+
 with Cluster("fleet") as pg:
     t0 = time.time()
     alive = fleet(pg)
@@ -339,6 +388,7 @@ with Cluster("fleet") as pg:
         rc, _ = s.stop()
         ok(rc == 0, "clean stop (%d)" % rc)
     progress(pg)
+    one_port(pg)
     pg.psql("UPDATE cranedyn_schema SET version = 99")
     r = subprocess.run([os.path.join(ROOT, os.environ.get("CD_SERVER_BIN", "build/crane-server")),
                         "--port", "0", "--database", pg.url], capture_output=True, timeout=60)
