@@ -199,7 +199,8 @@ def progress_restart():
     ok(m["store_queue_depth"] == 0 and m["store_jobs_running"] == 1 and
        m["job_attempts_total"] == 1 and m["store_bytes"] >= len(json.dumps(spec)),
        "its metrics: none queued, one running, one attempt, the spec's bytes kept: %r" % m)
-    ok(seen["status"] == "running" and stored <= seen["progress"] < 1,
+    # (the API prints numbers with 15 significant digits)
+    ok(seen["status"] == "running" and float("%.15g" % stored) <= seen["progress"] < 1,
        "running: the store has its progress (%.3f; the server shows %.3f)" % (stored,
                                                                              seen["progress"]))
     ok(1 <= writes <= seen["progress"] / 0.05 + 1,
@@ -211,8 +212,8 @@ def progress_restart():
     db.close()
     srv = Server(*flags)
     doc = json.loads(srv.get(API + "/simulations/" + jid)[2])
-    ok(doc["status"] in ("queued", "running") and doc["progress"] >= stored > 0,
-       "after kill -9 and a restart: %s again, at progress %.3f (the store had %.3f)" % (
+    ok(doc["status"] in ("queued", "running") and doc["progress"] >= float("%.15g" % stored) > 0,
+       "after kill -9 and a restart: %s again, at progress %r (the store had %r)" % (
            doc["status"], doc["progress"], stored))
     ok(metric(srv, "cranedyn_lease_expiries_total") == 1,
        "the restart counted the job it found running as a lease expiry")
