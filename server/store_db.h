@@ -107,7 +107,8 @@ typedef struct cd_db_ops {
   /* Records how far n running jobs got (fractions[i] of job ids[i]), in
    * one transaction; each write is fenced on its attempt (a job ended, or
    * run by a newer attempt, is left alone) and only raises a job's
-   * progress (a retried job shows the furthest any attempt got). */
+   * progress (a retried job shows the furthest any attempt got). On a
+   * shared queue it renews the lease of the jobs it writes too. */
   int (*progress)(cd_db *db, int n, const char (*ids)[33], const int *attempts,
                   const double *fractions);
 } cd_db_ops;

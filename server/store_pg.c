@@ -462,10 +462,12 @@ static int pg_progress(cd_db *db, int n, const char (*ids)[33], const int *attem
     for (int k = 0; k < 3; k++) snprintf(arr[k] + at[k], cap[k] - at[k], "}");
     params p = {0};
     for (int k = 0; k < 3; k++) ptext(&p, arr[k]);
+    pdbl(&p, db->lease_s);
+    /* a run that moves is alive: its lease is renewed with its progress */
     rc = run((pg *)db,
-             "UPDATE jobs SET progress = v.f FROM unnest($1::text[], $2::int[],"
-             " $3::float8[]) AS v(id, attempt, f) WHERE jobs.id = v.id AND jobs.attempts ="
-             " v.attempt AND jobs.state = 1 AND jobs.progress < v.f",
+             "UPDATE jobs SET progress = v.f, lease_until = " NOW " + $4 FROM unnest($1::text[],"
+             " $2::int[], $3::float8[]) AS v(id, attempt, f) WHERE jobs.id = v.id AND"
+             " jobs.attempts = v.attempt AND jobs.state = 1 AND jobs.progress < v.f",
              &p);
   }
   for (int k = 0; k < 3; k++) free(arr[k]);
