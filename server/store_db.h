@@ -89,8 +89,9 @@ typedef struct cd_db_ops {
    * (0 = no limit); never an unfinished job. Their ids go to *ids
    * (malloc'd, 33 bytes each) for the caller's cache. */
   int (*retain)(cd_db *db, double before, long long keep_bytes, char (**ids)[33], int *n);
-  /* Bytes of spec text and blobs kept, and jobs queued or running. */
-  int (*stats)(cd_db *db, long long *bytes, long *unfinished);
+  /* Bytes of spec text and blobs kept, jobs queued or running, and of
+   * them those running. */
+  int (*stats)(cd_db *db, long long *bytes, long *unfinished, long *running);
   /* Is the database reachable? CD_DB_OK or an error. */
   int (*ping)(cd_db *db);
   /* A shared queue (NULL for a backend of one process, whose jobs run where
@@ -104,6 +105,13 @@ typedef struct cd_db_ops {
    * (their ids, up to max, in ids: *nids), or wake_fd readable. */
   int (*wait)(cd_db *db, double timeout_s, int wake_fd, int *work, char (*ids)[33], int max,
               int *nids);
+  /* Records how far n running jobs got (fractions[i] of job ids[i]), in
+   * one transaction; each write is fenced on its attempt (a job ended, or
+   * run by a newer attempt, is left alone) and only raises a job's
+   * progress (a retried job shows the furthest any attempt got). On a
+   * shared queue it renews the lease of the jobs it writes too. */
+  int (*progress)(cd_db *db, int n, const char (*ids)[33], const int *attempts,
+                  const double *fractions);
 } cd_db_ops;
 
 struct cd_db {

@@ -388,17 +388,18 @@ static int pg_retain(cd_db *db, double before, long long keep_bytes, char (**ids
   return rc;
 }
 
-static int pg_stats(cd_db *db, long long *bytes, long *unfinished) {
+static int pg_stats(cd_db *db, long long *bytes, long *unfinished, long *running) {
   pg *g = (pg *)db;
   pthread_mutex_lock(&g->mu);
   PGresult *r = q(g,
-                  "SELECT coalesce(sum(bytes), 0), count(*) FILTER (WHERE state IN (0, 1))"
-                  " FROM jobs",
+                  "SELECT coalesce(sum(bytes), 0), count(*) FILTER (WHERE state IN (0, 1)),"
+                  " count(*) FILTER (WHERE state = 1) FROM jobs",
                   NULL);
   int rc = r && PQntuples(r) == 1 ? CD_DB_OK : CD_DB_ERROR;
   if (rc == CD_DB_OK) {
     *bytes = atoll(PQgetvalue(r, 0, 0));
     *unfinished = atol(PQgetvalue(r, 0, 1));
+    *running = atol(PQgetvalue(r, 0, 2));
   }
   PQclear(r);
   pthread_mutex_unlock(&g->mu);
@@ -441,6 +442,36 @@ static int pg_renew(cd_db *db, double lease) {
   ptext(&p, g->owner);
   pdbl(&p, lease);
   return run(g, "UPDATE jobs SET lease_until = " NOW " + $2 WHERE owner = $1 AND state = 1", &p);
+}
+
+static int pg_progress(cd_db *db, int n, const char (*ids)[33], const int *attempts,
+                       const double *fractions) {
+  if (n <= 0) return CD_DB_OK;
+  /* three arrays as text ({a,b,...}): one statement, one round trip */
+  const size_t cap[3] = {(size_t)n * 34 + 3, (size_t)n * 13 + 3, (size_t)n * 26 + 3};
+  char *arr[3] = {malloc(cap[0]), malloc(cap[1]), malloc(cap[2])};
+  int rc = CD_DB_ERROR;
+  if (arr[0] && arr[1] && arr[2]) {
+    size_t at[3] = {0, 0, 0};
+    for (int i = 0; i < n; i++) {
+      const char *sep = i ? "," : "{";
+      at[0] += (size_t)snprintf(arr[0] + at[0], cap[0] - at[0], "%s%.32s", sep, ids[i]);
+      at[1] += (size_t)snprintf(arr[1] + at[1], cap[1] - at[1], "%s%d", sep, attempts[i]);
+      at[2] += (size_t)snprintf(arr[2] + at[2], cap[2] - at[2], "%s%.17g", sep, fractions[i]);
+    }
+    for (int k = 0; k < 3; k++) snprintf(arr[k] + at[k], cap[k] - at[k], "}");
+    params p = {0};
+    for (int k = 0; k < 3; k++) ptext(&p, arr[k]);
+    pdbl(&p, db->lease_s);
+    /* a run that moves is alive: its lease is renewed with its progress */
+    rc = run((pg *)db,
+             "UPDATE jobs SET progress = v.f, lease_until = " NOW " + $4 FROM unnest($1::text[],"
+             " $2::int[], $3::float8[]) AS v(id, attempt, f) WHERE jobs.id = v.id AND"
+             " jobs.attempts = v.attempt AND jobs.state = 1 AND jobs.progress < v.f",
+             &p);
+  }
+  for (int k = 0; k < 3; k++) free(arr[k]);
+  return rc;
 }
 
 /* (Re)opens the LISTEN connection; 0 ok. */
@@ -496,9 +527,9 @@ static int pg_wait(cd_db *db, double timeout_s, int wake_fd, int *work, char (*i
 }
 
 static const cd_db_ops pg_ops = {
-    "postgresql", pg_close,   pg_job_add,  pg_job_drop,   pg_job_start, pg_job_end,
-    pg_job_fail,  pg_job_get, pg_job_find, pg_unfinished, pg_blob_put,  pg_blob_get,
-    pg_retain,    pg_stats,   pg_ping,     pg_claim,      pg_renew,     pg_wait,
+    "postgresql", pg_close,    pg_job_add,    pg_job_drop, pg_job_start, pg_job_end, pg_job_fail,
+    pg_job_get,   pg_job_find, pg_unfinished, pg_blob_put, pg_blob_get,  pg_retain,  pg_stats,
+    pg_ping,      pg_claim,    pg_renew,      pg_wait,     pg_progress,
 };
 
 /* The URL without its password, for messages. */
