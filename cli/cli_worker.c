@@ -30,7 +30,7 @@ int cli_worker(int argc, char **argv) {
     fprintf(stderr, "cranesim worker: %s\n", err);
     return 1;
   }
-  fprintf(stderr, "cranesim worker: ran %ld simulations\n", ran);
+  fprintf(stderr, "cranesim worker: ran %ld simulations and study runs\n", ran);
   printf("%ld\n", ran);
   return 0;
 }

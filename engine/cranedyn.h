@@ -380,6 +380,9 @@ typedef struct {
  * "path: rule" in the message, CD_ENOMEM, or cd_simulate's status with its
  * failure message. Thread-safe for distinct runs. */
 void cd_study_run_item(const cd_study *st, int i, const cd_run_opts *o, cd_study_run *run);
+/* The same of a run's spec text (a variant's or twin's, as cd_study_parse
+ * expanded it), for a run taken from a shared queue without its study. */
+void cd_study_run_spec(const char *json, const cd_run_opts *o, cd_study_run *run);
 /* Frees the model and result of a run. */
 void cd_study_run_free(cd_study_run *run);
 

@@ -12,9 +12,13 @@ static void first_error(char *out, size_t n, const cd_errors *err) {
 }
 
 void cd_study_run_item(const cd_study *st, int i, const cd_run_opts *o, cd_study_run *run) {
+  cd_study_run_spec(i < st->nvariant ? st->v[i].spec_json : st->twin_json[i - st->nvariant], o,
+                    run);
+}
+
+void cd_study_run_spec(const char *json, const cd_run_opts *o, cd_study_run *run) {
   memset(run, 0, sizeof *run);
   run->item.message = run->message;
-  const char *json = i < st->nvariant ? st->v[i].spec_json : st->twin_json[i - st->nvariant];
   cd_spec s;
   cd_errors err;
   cd_errors_init(&err);

@@ -217,4 +217,36 @@ int cd_study_resume(cd_sim *s);
 int cd_http_commit(cd_req *rq, cd_sim *s, int kind, const char *text, size_t len,
                    enum MHD_Result *ret);
 
+/* A study spread over a fleet (a shared queue: study_fleet.c): each of its
+ * runs is a job of the queue, its comparison a last job once all ended. */
+/* Does the store spread studies (PostgreSQL)? */
+int cd_persist_spreads(const cd_persist *p);
+/* Commits study s and its n runs before its 202; as cd_http_commit. */
+int cd_http_commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
+                          const cd_db_job *runs, int n, enum MHD_Result *ret);
+/* Publishes the end of attempt of job id (fenced, tried again for a minute
+ * while the database is away); CD_DB_*. */
+int cd_persist_end_job(cd_persist *p, const char *id, int attempt, int state, const char *error,
+                       const cd_db_blob *b, int nblob);
+cd_db *cd_persist_db(cd_persist *p);
+cd_metrics *cd_persist_metrics_of(cd_persist *p);
+const cd_server_config *cd_persist_config(cd_persist *p);
+void cd_persist_ran(cd_persist *p, int run); /* a job ended here (run: a run, counted) */
+long cd_persist_runs(cd_persist *p); /* runs of spread studies run here */
+/* Queues the claimed job j (a run, or a spread study's comparison) on the
+ * pool (its spec moves to the job: j->spec becomes NULL); 0 ok. */
+int cd_fleet_submit(cd_persist *p, cd_pool *pool, cd_db_job *j);
+/* A spread study's entry brought up to date: ended and failed runs, and
+ * whether any started. */
+void cd_study_progress(cd_sim *s, int ended, int failed, int started);
+/* Is the result of a run's spec over max_result bytes (0 = no limit)?
+ * Then 1 with the message; *series is its series' bytes, -1 when the spec
+ * does not parse. */
+int cd_study_over_result(const char *json, double max_result, double *series, char *msg,
+                         size_t msize);
+/* The cd_status of its name (cd_status_name's inverse; CD_ECANCEL if none). */
+cd_status cd_status_of(const char *name);
+/* Runs a study keeps series of for its overlay charts. */
+enum { CD_STUDY_OVERLAY = 8 };
+
 #endif

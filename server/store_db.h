@@ -21,7 +21,9 @@
 
 typedef struct cd_db cd_db;
 
-enum { CD_DB_SIM = 0, CD_DB_STUDY = 1 };                        /* job kinds */
+/* job kinds: a simulation, a study, one run of a study spread over a
+ * fleet (a variant or a rigid twin: a job of its own in the shared queue) */
+enum { CD_DB_SIM = 0, CD_DB_STUDY = 1, CD_DB_RUN = 2 };
 enum { CD_DB_QUEUED, CD_DB_RUNNING, CD_DB_DONE, CD_DB_FAILED }; /* = cd_sim_state */
 
 /* Result codes of the operations. */
@@ -47,6 +49,12 @@ typedef struct {
   int render_all;                    /* every picture drawn at the end (?images=inline) */
   double created, started, finished; /* Unix s, 0 = not yet */
   char error[512];
+  /* a study spread over a fleet: parts = its runs (0: run where it is
+   * claimed, as on one process); a run: its study (parent), its index in
+   * it (part: variants, then twins) and the run it needs first (dep: its
+   * rigid twin's, "" none) */
+  int parts, part;
+  char parent[33], dep[33];
   /* when read as CD_DB_GONE */
   double removed;
   char removed_why[160];
@@ -103,6 +111,17 @@ typedef struct cd_db_ops {
    * (their ids, up to max, in ids: *nids), or wake_fd readable. */
   int (*wait)(cd_db *db, double timeout_s, int wake_fd, int *work, char (*ids)[33], int max,
               int *nids);
+  /* A shared queue's study spread over the fleet (NULL for a backend of
+   * one process): the study job (queued, with parts = n) and its n runs
+   * (queued, each with its parent, part and dep) in one transaction. A run
+   * is claimed once its dep has ended; the study once all its runs have
+   * (its job is then to write the comparison). */
+  int (*study_add)(cd_db *db, const cd_db_job *study, const cd_db_job *runs, int n);
+  /* The runs of a spread study: how many ended, failed (ended with an
+   * error: a run that did not end well or was given up), are running;
+   * with ids (may be NULL) each run's id by its part (malloc'd, *n). */
+  int (*study_parts)(cd_db *db, const char *study, int *ended, int *failed, int *running,
+                     char (**ids)[33], int *n);
 } cd_db_ops;
 
 struct cd_db {
@@ -120,7 +139,7 @@ cd_db *cd_db_open_sqlite(const char *dir, char *err, size_t errlen);
 cd_db *cd_db_open_pg(const char *url, char *err, size_t errlen);
 
 /* The schema version this build writes (and the newest it reads). */
-enum { CD_DB_SCHEMA = 1 };
+enum { CD_DB_SCHEMA = 2 };
 
 void cd_db_job_free(cd_db_job *j); /* frees j->spec */
 

@@ -37,6 +37,7 @@ struct cd_persist {
   cd_sim **pending; /* taken up at start, waiting for room in the queue */
   int npending;
   atomic_long attempts, recovered, given_up, write_errors, stale, removed, hits;
+  atomic_long runs; /* runs of spread studies this process ran */
 };
 
 /* The durable store of the flags (NULL with err[0] == 0 when there is none). */
@@ -148,18 +149,25 @@ static char *meta_json(cd_sim *s) {
 }
 
 /* Publishes the end of job s with its blobs (fenced on its attempt). */
-void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,
-                    int nblob) {
-  if (!p || !s->persist) return;
-  /* the database may be restarting: try again for a minute (the lease
-   * keeps the job ours meanwhile only while the renewals get through) */
+/* Publishes the end of job id's attempt (fenced on it); on a shared queue
+ * the database may be restarting: it tries again for a minute (the lease
+ * keeps the job ours meanwhile only while the renewals get through). */
+int cd_persist_end_job(cd_persist *p, const char *id, int attempt, int state, const char *error,
+                       const cd_db_blob *b, int nblob) {
   int rc;
   for (int t = 0;; t++) {
-    rc = p->db->ops->job_end(p->db, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
-                             done ? NULL : error, b, nblob);
+    rc = p->db->ops->job_end(p->db, id, attempt, state, error, b, nblob);
     if (rc != CD_DB_ERROR || !p->shared || t >= 240) break;
     usleep(250000);
   }
+  return rc;
+}
+
+void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,
+                    int nblob) {
+  if (!p || !s->persist) return;
+  int rc = cd_persist_end_job(p, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
+                              done ? NULL : error, b, nblob);
   /* a job whose start the store could not record (a full disk) is still
    * queued there, so its end matches no running attempt: not a newer
    * attempt elsewhere but an unsaved one; this process keeps its answer
@@ -222,7 +230,7 @@ static char *blob(cd_persist *p, const char *id, const char *name, size_t *len) 
 }
 
 /* The cd_status of its name (cd_status_name's inverse). */
-static cd_status status_of(const char *name) {
+cd_status cd_status_of(const char *name) {
   for (int i = CD_OK; i <= CD_ECANCEL; i++)
     if (!strcmp(cd_status_name((cd_status)i), name)) return (cd_status)i;
   return CD_ECANCEL;
@@ -238,7 +246,7 @@ static void load_ended(cd_persist *p, cd_sim *s, const cd_db_job *j) {
   free(meta);
   if (o) {
     const cJSON *st = cJSON_GetObjectItemCaseSensitive(o, "status");
-    s->status = cJSON_IsString(st) ? status_of(st->valuestring) : CD_ECANCEL;
+    s->status = cJSON_IsString(st) ? cd_status_of(st->valuestring) : CD_ECANCEL;
     s->samples = (int)cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "samples"));
     s->engine_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "engine_s"));
     s->json_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "json_s"));
@@ -329,6 +337,12 @@ static void refresh(cd_persist *p, cd_sim *s) {
       pthread_mutex_lock(&s->mu);
       s->state = s->json && j.state == CD_DB_DONE ? CD_SIM_DONE : CD_SIM_FAILED;
       pthread_mutex_unlock(&s->mu);
+    } else if (todo && j.kind == CD_DB_STUDY && j.parts > 0) {
+      /* spread over the fleet: its progress is its runs' */
+      int n_end = 0, n_failed = 0, n_running = 0;
+      if (p->db->ops->study_parts(p->db, s->id, &n_end, &n_failed, &n_running, NULL, NULL) ==
+          CD_DB_OK)
+        cd_study_progress(s, n_end, n_failed, j.state == CD_DB_RUNNING || n_end + n_running > 0);
     } else if (todo && j.state == CD_DB_RUNNING) {
       pthread_mutex_lock(&s->mu);
       s->state = CD_SIM_RUNNING;
@@ -374,6 +388,7 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
     return again;
   }
   cd_store_put(cache, s);
+  if (s->remote) refresh(p, s);
   return s;
 }
 
@@ -524,12 +539,19 @@ static void claim_work(cd_persist *p) {
     cd_store *cache = j.kind == CD_DB_STUDY ? p->studies : p->cache;
     char why[600] = "";
     cd_sim *s = NULL;
+    const int part = j.kind == CD_DB_RUN || (j.kind == CD_DB_STUDY && j.parts > 0);
     if (j.attempts > p->max_attempts)
       snprintf(why, sizeof why,
                "gave up after %d attempts (--max-attempts %d): each time the instance running "
                "it stopped before the run ended",
                j.attempts - 1, p->max_attempts);
-    else if (!(s = cd_store_get(cache, j.id)) && (s = load(p, &j, why, sizeof why)))
+    else if (part) {
+      /* a run of a spread study, or its comparison: the job takes j */
+      if (cd_fleet_submit(p, p->pool, &j) != 0)
+        fprintf(stderr, "crane-server: store: no room for the claimed job %s\n", j.id);
+      cd_db_job_free(&j);
+      continue;
+    } else if (!(s = cd_store_get(cache, j.id)) && (s = load(p, &j, why, sizeof why)))
       cd_store_put(cache, s);
     if (s) {
       pthread_mutex_lock(&s->mu);
@@ -719,6 +741,24 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
   return t;
 }
 
+/* The backend of p (for study_fleet.c). */
+cd_db *cd_persist_db(cd_persist *p) { return p->db; }
+cd_metrics *cd_persist_metrics_of(cd_persist *p) { return p->metrics; }
+const cd_server_config *cd_persist_config(cd_persist *p) { return &p->cfg; }
+
+/* Does p spread a study's runs over a fleet (a shared queue)? */
+int cd_persist_spreads(const cd_persist *p) { return p && p->shared && p->db->ops->study_add; }
+
+/* A job of a spread study ended here (a run: counted): wakes the
+ * dispatcher, a worker is free. */
+void cd_persist_ran(cd_persist *p, int run) {
+  if (run) atomic_fetch_add(&p->runs, 1);
+  wake_dispatcher(p);
+}
+
+/* Runs of spread studies this process ran. */
+long cd_persist_runs(cd_persist *p) { return p ? atomic_load(&p->runs) : 0; }
+
 /* ------------------------------------------------------------ the routes */
 
 /* The simulation {id} of a route (a new reference), or NULL with the 404,
@@ -762,15 +802,43 @@ cd_sim *cd_http_find_study(cd_req *rq, const char *id, enum MHD_Result *ret) {
   return find(rq, CD_DB_STUDY, id, ret);
 }
 
+static int commit_answer(cd_req *rq, cd_sim *s, int rc, enum MHD_Result *ret);
+
 /* Commits s before its 201/202; 0 ok, else the 507 (disk full) or 503 is
  * queued in *ret. */
 int cd_http_commit(cd_req *rq, cd_sim *s, int kind, const char *text, size_t len,
                    enum MHD_Result *ret) {
   cd_persist *p = rq->srv->persist;
   if (!p) return 0;
-  int rc = cd_persist_add(p, s, kind, text, len);
+  return commit_answer(rq, s, cd_persist_add(p, s, kind, text, len), ret);
+}
+
+/* Commits the study s spread over the fleet (its text, its n runs) before
+ * its 202; as cd_http_commit. */
+int cd_http_commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
+                          const cd_db_job *runs, int n, enum MHD_Result *ret) {
+  cd_persist *p = rq->srv->persist;
+  cd_db_job j;
+  memset(&j, 0, sizeof j);
+  memcpy(j.id, s->id, sizeof j.id);
+  j.kind = CD_DB_STUDY;
+  j.spec = (char *)text;
+  j.spec_len = len;
+  snprintf(j.build, sizeof j.build, "%s", cd_engine_build());
+  int rc = p->db->ops->study_add(p->db, &j, runs, n);
+  if (rc == CD_DB_OK) {
+    s->persist = 1;
+    pthread_mutex_lock(&s->mu);
+    s->remote = 1; /* its runs are claimed by whichever instance has a free worker */
+    pthread_mutex_unlock(&s->mu);
+  }
+  return commit_answer(rq, s, rc, ret);
+}
+
+/* 0 when rc is CD_DB_OK, else the 507 (disk full) or 503 queued in *ret. */
+static int commit_answer(cd_req *rq, cd_sim *s, int rc, enum MHD_Result *ret) {
   if (rc == CD_DB_OK) return 0;
-  write_failed(p, "accepting", s->id, rc);
+  write_failed(rq->srv->persist, "accepting", s->id, rc);
   *ret = rc == CD_DB_FULL
              ? cd_http_problem(rq, 507, "insufficient-storage", "Insufficient Storage",
                                "the result store is full: the job was not accepted; retry "

@@ -49,6 +49,11 @@ static const char *const migrations[] = {
     "ALTER TABLE blobs ALTER COLUMN data SET STORAGE EXTERNAL;"
     "CREATE TABLE gone(id text PRIMARY KEY, removed double precision NOT NULL,"
     " reason text NOT NULL);",
+    /* 2: a study's runs as jobs of their own, spread over the fleet */
+    "ALTER TABLE jobs ADD COLUMN parent text REFERENCES jobs(id) ON DELETE CASCADE,"
+    " ADD COLUMN part int NOT NULL DEFAULT 0, ADD COLUMN dep text,"
+    " ADD COLUMN parts int NOT NULL DEFAULT 0;"
+    "CREATE INDEX jobs_parent ON jobs(parent, state);",
 };
 
 enum { MAXP = 12 };
@@ -214,7 +219,8 @@ static int pg_job_fail(cd_db *db, const char *id, const char *error) {
 
 #define JOB_COLS                                                                                   \
   "id, kind, spec, hash, build, state, progress, attempts, render_all, created,"                   \
-  " coalesce(started, 0), coalesce(finished, 0), coalesce(error, '')"
+  " coalesce(started, 0), coalesce(finished, 0), coalesce(error, ''), parts, part,"                \
+  " coalesce(parent, ''), coalesce(dep, '')"
 
 static void copy(char *dst, size_t cap, const char *s) { snprintf(dst, cap, "%s", s ? s : ""); }
 
@@ -244,6 +250,10 @@ static int row_job(PGresult *r, int i, cd_db_job *j) {
   j->started = atof(PQgetvalue(r, i, 10));
   j->finished = atof(PQgetvalue(r, i, 11));
   copy(j->error, sizeof j->error, PQgetvalue(r, i, 12));
+  j->parts = atoi(PQgetvalue(r, i, 13));
+  j->part = atoi(PQgetvalue(r, i, 14));
+  copy(j->parent, sizeof j->parent, PQgetvalue(r, i, 15));
+  copy(j->dep, sizeof j->dep, PQgetvalue(r, i, 16));
   return 0;
 }
 
@@ -361,6 +371,7 @@ static int pg_retain(cd_db *db, double before, long long keep_bytes, char (**ids
     ptext(&p, "finished longer ago than this server keeps results (--keep-days)");
     PGresult *r = q(g,
                     "WITH d AS (DELETE FROM jobs WHERE state IN (2, 3) AND finished < $1"
+                    " AND parent IS NULL"
                     " RETURNING id), g AS (INSERT INTO gone(id, removed, reason) SELECT id, " NOW
                     ", $2 FROM d ON CONFLICT (id) DO NOTHING) SELECT id FROM d",
                     &p);
@@ -375,7 +386,7 @@ static int pg_retain(cd_db *db, double before, long long keep_bytes, char (**ids
         q(g,
           "WITH u AS (SELECT coalesce(sum(bytes), 0) AS b FROM jobs WHERE state IN (0, 1)),"
           " t AS (SELECT id, sum(bytes) OVER (ORDER BY finished DESC, id DESC) AS upto FROM jobs"
-          " WHERE state IN (2, 3)),"
+          " WHERE state IN (2, 3) AND parent IS NULL),"
           " d AS (DELETE FROM jobs WHERE id IN (SELECT t.id FROM t, u WHERE u.b + t.upto > $1)"
           " RETURNING id),"
           " g AS (INSERT INTO gone(id, removed, reason) SELECT id, " NOW
@@ -413,22 +424,27 @@ static int pg_claim(cd_db *db, double lease, cd_db_job *j, int *expired) {
   ptext(&p, g->owner);
   pdbl(&p, lease);
   pthread_mutex_lock(&g->mu);
-  /* a study is run where it was posted; only when its lease runs out (or
-   * it stayed queued for a lease's time) does another instance take it */
+  /* a simulation, or a study's run once the run it needs (its rigid
+   * twin) has ended; a spread study once all its runs have ended (to write
+   * its comparison); a study of one process's way (no parts) is run where
+   * it was posted: only when its lease runs out (or it stayed queued for a
+   * lease's time) does another instance take it */
   PGresult *r = q(g,
-                  "WITH c AS (SELECT id, state AS was FROM jobs WHERE (state = 0 AND (kind = 0 OR"
-                  " created < " NOW " - $2)) OR (state = 1 AND lease_until < " NOW ")"
-                  " ORDER BY created LIMIT 1 FOR UPDATE SKIP LOCKED)"
+                  "WITH c AS (SELECT id AS cid, state AS was FROM jobs WHERE (state = 0 AND"
+                  " ((kind <> 1 AND (dep IS NULL OR EXISTS (SELECT 1 FROM jobs d WHERE"
+                  " d.id = jobs.dep AND d.state >= 2))) OR (kind = 1 AND parts = 0 AND"
+                  " created < " NOW " - $2) OR (kind = 1 AND parts > 0 AND NOT EXISTS"
+                  " (SELECT 1 FROM jobs r WHERE r.parent = jobs.id AND r.state < 2))))"
+                  " OR (state = 1 AND lease_until < " NOW ")"
+                  " ORDER BY created, part LIMIT 1 FOR UPDATE SKIP LOCKED)"
                   " UPDATE jobs SET state = 1, attempts = jobs.attempts + 1, owner = $1,"
-                  " started = " NOW ", lease_until = " NOW " + $2 FROM c WHERE jobs.id = c.id"
-                  " RETURNING jobs.id, kind, spec, hash, build, state, progress, attempts,"
-                  " render_all, created, coalesce(started, 0), coalesce(finished, 0),"
-                  " coalesce(error, ''), c.was",
+                  " started = " NOW ", lease_until = " NOW " + $2 FROM c WHERE jobs.id = c.cid"
+                  " RETURNING " JOB_COLS ", c.was",
                   &p);
   int rc = !r ? CD_DB_ERROR : PQntuples(r) == 1 ? CD_DB_OK : CD_DB_ABSENT;
   if (rc == CD_DB_OK) {
     if (row_job(r, 0, j) != 0) rc = CD_DB_ERROR;
-    *expired = atoi(PQgetvalue(r, 0, 13)) == 1;
+    *expired = atoi(PQgetvalue(r, 0, 17)) == 1;
   }
   PQclear(r);
   pthread_mutex_unlock(&g->mu);
@@ -495,10 +511,119 @@ static int pg_wait(cd_db *db, double timeout_s, int wake_fd, int *work, char (*i
   return CD_DB_OK;
 }
 
+/* One statement of a transaction (the lock held): 0 ok, else the message
+ * kept (no retry: a connection lost in the middle loses the transaction). */
+static int tx(pg *g, const char *sql, int n, const char *const *v, const int *len, const int *fmt) {
+  PGresult *r = PQexecParams(g->c, sql, n, NULL, v, len, fmt, 0);
+  ExecStatusType st = PQresultStatus(r);
+  int ok = st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK;
+  if (!ok) {
+    snprintf(g->base.err, sizeof g->base.err, "%s: %s", g->base.where,
+             r ? PQresultErrorMessage(r) : PQerrorMessage(g->c));
+    g->base.err[strcspn(g->base.err, "\n")] = 0;
+  }
+  PQclear(r);
+  return ok ? 0 : -1;
+}
+
+enum { RUN_COLS = 8, RUN_BATCH = 200 };
+
+static int pg_study_add(cd_db *db, const cd_db_job *study, const cd_db_job *runs, int n) {
+  pg *g = (pg *)db;
+  const int cap = RUN_BATCH * RUN_COLS;
+  const char **v = calloc((size_t)cap, sizeof *v);
+  int *len = calloc((size_t)cap, sizeof *len), *fmt = calloc((size_t)cap, sizeof *fmt);
+  char(*num)[24] = calloc((size_t)cap, sizeof *num);
+  char *sql = malloc((size_t)RUN_BATCH * 200 + 256);
+  int rc = CD_DB_ERROR;
+  if (!v || !len || !fmt || !num || !sql) goto out;
+  pthread_mutex_lock(&g->mu);
+  if (PQstatus(g->c) != CONNECTION_OK) PQreset(g->c);
+  int bad = tx(g, "BEGIN", 0, NULL, NULL, NULL);
+  if (!bad) {
+    params p = {0};
+    ptext(&p, study->id);
+    pbytes(&p, study->spec, study->spec_len);
+    ptext(&p, study->build);
+    pint(&p, (long long)study->spec_len);
+    pint(&p, n);
+    bad = tx(g,
+             "INSERT INTO jobs(id, kind, spec, hash, build, state, created, bytes, parts)"
+             " VALUES($1, 1, $2, '', $3, 0, " NOW ", $4, $5)",
+             p.n, p.v, p.len, p.fmt);
+  }
+  for (int at = 0; !bad && at < n; at += RUN_BATCH) {
+    const int k = n - at < RUN_BATCH ? n - at : RUN_BATCH;
+    size_t o = (size_t)snprintf(sql, 256,
+                                "INSERT INTO jobs(id, kind, spec, hash, build, state, created,"
+                                " bytes, parent, part, dep) VALUES");
+    for (int i = 0; i < k; i++) {
+      const cd_db_job *r = &runs[at + i];
+      const int b = i * RUN_COLS;
+      const char *val[RUN_COLS] = {r->id,     r->spec,    r->build, num[b + 3],
+                                   r->parent, num[b + 5], r->dep,   r->hash};
+      snprintf(num[b + 3], sizeof num[0], "%zu", r->spec_len);
+      snprintf(num[b + 5], sizeof num[0], "%d", r->part);
+      for (int c = 0; c < RUN_COLS; c++) {
+        v[b + c] = val[c];
+        len[b + c] = c == 1 ? (int)r->spec_len : 0;
+        fmt[b + c] = c == 1;
+      }
+      o += (size_t)sprintf(sql + o,
+                           "%s($%d, 2, $%d, $%d, $%d, 0, " NOW ", $%d, $%d, $%d, NULLIF($%d, ''))",
+                           i ? "," : "", b + 1, b + 2, b + 8, b + 3, b + 4, b + 5, b + 6, b + 7);
+    }
+    bad = tx(g, sql, k * RUN_COLS, v, len, fmt);
+  }
+  const char *id[1] = {study->id};
+  if (!bad) bad = tx(g, "SELECT pg_notify('cranedyn_jobs', $1)", 1, id, NULL, NULL);
+  if (!bad) bad = tx(g, "COMMIT", 0, NULL, NULL, NULL);
+  if (bad && PQstatus(g->c) == CONNECTION_OK) PQclear(PQexec(g->c, "ROLLBACK"));
+  pthread_mutex_unlock(&g->mu);
+  rc = bad ? CD_DB_ERROR : CD_DB_OK;
+out:
+  free(v);
+  free(len);
+  free(fmt);
+  free(num);
+  free(sql);
+  return rc;
+}
+
+static int pg_study_parts(cd_db *db, const char *study, int *ended, int *failed, int *running,
+                          char (**ids)[33], int *n) {
+  pg *g = (pg *)db;
+  params p = {0};
+  ptext(&p, study);
+  pthread_mutex_lock(&g->mu);
+  PGresult *r = q(g,
+                  "SELECT count(*) FILTER (WHERE state >= 2), count(*) FILTER (WHERE state = 3"
+                  " OR (state = 2 AND coalesce(error, '') <> '')), count(*) FILTER (WHERE"
+                  " state = 1) FROM jobs WHERE parent = $1",
+                  &p);
+  int rc = r && PQntuples(r) == 1 ? CD_DB_OK : CD_DB_ERROR;
+  if (rc == CD_DB_OK) {
+    *ended = atoi(PQgetvalue(r, 0, 0));
+    *failed = atoi(PQgetvalue(r, 0, 1));
+    *running = atoi(PQgetvalue(r, 0, 2));
+  }
+  PQclear(r);
+  if (rc == CD_DB_OK && ids) {
+    *ids = NULL;
+    *n = 0;
+    r = q(g, "SELECT id FROM jobs WHERE parent = $1 ORDER BY part", &p);
+    if (!r || take_ids(r, ids, n)) rc = CD_DB_ERROR;
+    PQclear(r);
+  }
+  pthread_mutex_unlock(&g->mu);
+  return rc;
+}
+
 static const cd_db_ops pg_ops = {
     "postgresql", pg_close,   pg_job_add,  pg_job_drop,   pg_job_start, pg_job_end,
     pg_job_fail,  pg_job_get, pg_job_find, pg_unfinished, pg_blob_put,  pg_blob_get,
     pg_retain,    pg_stats,   pg_ping,     pg_claim,      pg_renew,     pg_wait,
+    pg_study_add, pg_study_parts,
 };
 
 /* The URL without its password, for messages. */

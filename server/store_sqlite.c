@@ -38,6 +38,12 @@ static const char *const migrations[] = {
     "CREATE TABLE blobs(job TEXT NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,"
     " name TEXT NOT NULL, data BLOB NOT NULL, PRIMARY KEY(job, name));"
     "CREATE TABLE gone(id TEXT PRIMARY KEY, removed REAL NOT NULL, reason TEXT NOT NULL);",
+    /* 2: a study's runs as jobs of their own (used by a shared queue only:
+     * here a study runs in the process that holds it) */
+    "ALTER TABLE jobs ADD COLUMN parent TEXT REFERENCES jobs(id) ON DELETE CASCADE;"
+    "ALTER TABLE jobs ADD COLUMN part INTEGER NOT NULL DEFAULT 0;"
+    "ALTER TABLE jobs ADD COLUMN dep TEXT;"
+    "ALTER TABLE jobs ADD COLUMN parts INTEGER NOT NULL DEFAULT 0;",
 };
 
 static double unix_now(void) {
@@ -482,7 +488,7 @@ static const cd_db_ops lite_ops = {
     "sqlite",      lite_close,    lite_job_add, lite_job_drop, lite_job_start,
     lite_job_end,  lite_job_fail, lite_job_get, lite_job_find, lite_unfinished,
     lite_blob_put, lite_blob_get, lite_retain,  lite_stats,    lite_ping,
-    NULL,          NULL,          NULL,
+    NULL,          NULL,          NULL,          NULL,          NULL,
 };
 
 /* One integer PRAGMA; -1 when the file cannot be read as a database. */

@@ -52,7 +52,7 @@ int cd_worker_main(const cd_server_config *c, int exit_when_idle, long *ran, cha
   cd_persist_quiesce(p);
   if (pool) {
     cd_pool_drain(pool); /* finishes what was claimed */
-    if (ran) *ran = cd_pool_accepted(pool, NULL);
+    if (ran) *ran = cd_pool_accepted(pool, NULL) + cd_persist_runs(p); /* and study runs */
   }
   cd_pool_free(pool);
   cd_persist_close(p);

@@ -19,7 +19,7 @@
 
 #define API "/api/v1"
 
-enum { NCHART = 4, MAX_OVERLAY = 8 };
+enum { NCHART = 4, MAX_OVERLAY = CD_STUDY_OVERLAY };
 static const char *const chart_names[NCHART] = {"z", "drives", "supports", "base"};
 
 /* The variants route's document of one variant, made on demand. */
@@ -144,24 +144,34 @@ static void finish(cd_sim *s, study_run *sr) {
 
 /* Is run i's result over --max-result-bytes, or would it take the study
  * over --max-study-bytes? Then it fails with the limit, unrun. */
-static int over_limits(study_run *sr, int i, char *msg, size_t msize) {
-  const char *json =
-      i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
+int cd_study_over_result(const char *json, double max_result, double *series, char *msg,
+                         size_t msize) {
   cd_spec s;
   cd_errors err;
   cd_errors_init(&err);
   int parsed = cd_spec_parse(json, strlen(json), NULL, &s, &err) == CD_OK;
   cd_errors_free(&err);
+  *series = -1;
   if (!parsed) return 0; /* cd_study_run_item reports it */
-  double one = cd_result_estimate(&s), series = cd_result_series_bytes(&s);
+  double one = cd_result_estimate(&s);
+  *series = cd_result_series_bytes(&s);
   cd_spec_free(&s);
-  if (sr->max_result > 0 && one > sr->max_result) {
+  if (max_result > 0 && one > max_result) {
     snprintf(msg, msize,
              "not run: its result would take about %.0f bytes, over this server's limit "
              "--max-result-bytes %.0f",
-             one, sr->max_result);
+             one, max_result);
     return 1;
   }
+  return 0;
+}
+
+static int over_limits(study_run *sr, int i, char *msg, size_t msize) {
+  const char *json =
+      i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
+  double series;
+  if (cd_study_over_result(json, sr->max_result, &series, msg, msize)) return 1;
+  if (series < 0) return 0;
   if (sr->max_study > 0) {
     long long add = (long long)series;
     long long was = atomic_fetch_add(&sr->series_bytes, add);
@@ -305,6 +315,55 @@ static int start_lanes(cd_sim *s) {
   return queued;
 }
 
+/* Commits study s spread over a fleet: its text and one job per run, in
+ * the order the runs start (each twin just before its variants, which
+ * need it first); 0 ok, else the answer queued in *ret. */
+static int commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
+                         enum MHD_Result *ret) {
+  study_run *sr = s->ext;
+  const int n = sr->n, nv = sr->st.nvariant;
+  cd_db_job *runs = calloc((size_t)(n ? n : 1), sizeof *runs);
+  char(*ids)[33] = calloc((size_t)(n ? n : 1), sizeof *ids);
+  int rc = -1;
+  for (int i = 0; runs && ids && i < n && cd_random_id(ids[i]) == 0; i++)
+    if (i == n - 1) rc = 0;
+  if (rc != 0 && n > 0) {
+    free(runs);
+    free(ids);
+    *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error",
+                           "cannot create the study", NULL, NULL);
+    return -1;
+  }
+  for (int k = 0; k < n; k++) {
+    const int i = cd_study_runs_order(sr->rs, k);
+    cd_db_job *j = &runs[k];
+    memcpy(j->id, ids[i], sizeof j->id);
+    j->kind = CD_DB_RUN;
+    j->spec = i < nv ? sr->st.v[i].spec_json : sr->st.twin_json[i - nv];
+    j->spec_len = strlen(j->spec);
+    /* a twin's points are kept for the deviations of its variants */
+    snprintf(j->hash, sizeof j->hash, "%s", i < nv ? "" : "rigid-twin");
+    snprintf(j->build, sizeof j->build, "%s", cd_engine_build());
+    memcpy(j->parent, s->id, sizeof j->parent);
+    j->part = i;
+    if (i < nv && sr->st.v[i].twin >= 0) memcpy(j->dep, ids[nv + sr->st.v[i].twin], sizeof j->dep);
+  }
+  rc = cd_http_commit_spread(rq, s, text, len, runs, n, ret);
+  free(runs);
+  free(ids);
+  return rc;
+}
+
+void cd_study_progress(cd_sim *s, int ended, int failed, int started) {
+  study_run *sr = s->ext;
+  atomic_store(&sr->done, ended);
+  atomic_store(&sr->failed, failed);
+  atomic_store(&s->progress, sr->n ? (double)ended / sr->n : 1.0);
+  pthread_mutex_lock(&s->mu);
+  if (started && s->state == CD_SIM_QUEUED) s->state = CD_SIM_RUNNING;
+  pthread_mutex_unlock(&s->mu);
+}
+
 /* Study entry in the store, committed to the durable store with its text,
  * with its first jobs; 503 when the queue takes none. */
 cd_sim *cd_study_start(cd_req *rq, cd_study *st, const char *text, size_t len,
@@ -315,6 +374,15 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, const char *text, size_t len,
     *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
                            NULL, NULL);
     return NULL;
+  }
+  if (cd_persist_spreads(srv->persist)) {
+    /* a fleet: each run is a job of the shared queue, for any instance */
+    if (commit_spread(rq, s, text, len, ret) != 0) {
+      cd_sim_unref(s);
+      return NULL;
+    }
+    cd_store_put(srv->studies, s);
+    return s;
   }
   if (cd_http_commit(rq, s, CD_DB_STUDY, text, len, ret) != 0) {
     cd_sim_unref(s);

@@ -6,10 +6,14 @@ bytes; the work is shared (each instance's /metrics counts the runs its own
 workers did, and they add up); the database restarted under load: the
 instances reconnect and nothing accepted is lost; a study posted to one
 instance is served the same by all; a `cranesim worker` started during a
-backlog takes a share and stops when the queue is empty; a database of a
+backlog takes a share and stops when the queue is empty; a 200-variant
+study posted to one of three instances is run by the workers of all of
+them and by a `cranesim worker` started during it, and its result is the
+same bytes from each and as on one in-memory server; a database of a
 newer schema is refused."""
 import json
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -209,6 +213,90 @@ def study(srv):
     ok(c1[0] == 200 and c0[0] == 200 and c1[2][:4] == b"\x89PNG", "its chart from both")
 
 
+def study_runs(srv):
+    return metric(srv, 'cranedyn_work_total{kind="study_run"}')
+
+
+def result_bytes(doc):
+    """The bytes of a study document's "result" member (the comparison)."""
+    k = doc.find(b',"result":')
+    return doc[k + len(b',"result":'):-1] if k >= 0 else b""
+
+
+def untimed(b):
+    """The bytes with each run's wall-clock figure (summary.engine_ms, which
+    differs run to run) set to 0: all the rest is deterministic."""
+    return re.sub(rb'"engine_ms":[0-9.eE+-]+', b'"engine_ms":0', b)
+
+
+def spread_study():
+    b = short_spec(20)
+    b["simulation"]["output_dt"] = 0.05
+    return {"name": "fleet", "base": b, "vary": [
+        {"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 20}},
+        {"path": "loads[0].mass", "range": {"from": 100, "to": 1000, "n": 10}}]}
+
+
+def spread(pg, alive):
+    """A 200-variant study posted to one of three instances: each run (200
+    variants, 10 rigid twins) is a job of the shared queue, taken by the
+    workers of all three and by a cranesim worker that joins during it."""
+    srv = alive + [Server("--database", pg.url, "--workers", "1", "--lease", LEASE)]
+    before = [study_runs(s) for s in srv]
+    st, _, body = srv[0].post_json(API + "/studies", spread_study())
+    ok(st == 202, "a 200-variant study accepted by one instance (%d)" % st)
+    if st != 202:
+        return
+    sid = json.loads(body)["id"]
+    w = subprocess.Popen([CLI, "worker", "--database", pg.url, "-j", "1", "--lease", LEASE,
+                          "--exit-when-idle"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         cwd=ROOT)
+    seen_running, last, regress, deadline = set(), [0, 0, 0], 0, time.time() + 300
+    while time.time() < deadline:
+        docs = [json.loads(s.get(API + "/studies/" + sid)[2]) for s in srv]
+        for k, d in enumerate(docs):
+            if d["status"] == "running" and d["runs_done"] > 0:
+                seen_running.add(k)
+            regress += d["runs_done"] < last[k]
+            last[k] = d["runs_done"]
+        if all(d["status"] in ("done", "failed") for d in docs):
+            break
+        time.sleep(0.2)
+    out, err = w.communicate(timeout=120)
+    ran = int(out.decode().strip() or "0") if w.returncode == 0 else -1
+    docs = [s.get(API + "/studies/" + sid)[2] for s in srv]
+    d0 = json.loads(docs[0])
+    ok(d0["status"] == "done" and d0["runs_done"] == 210 and d0["runs_total"] == 210 and
+       d0["nvariant"] == 200 and d0["ntwin"] == 10, "the study done: %r" % {
+           k: d0.get(k) for k in ("status", "runs_done", "runs_total", "nvariant", "ntwin")})
+    ok(len(seen_running) == 3 and regress == 0,
+       "its progress seen running from every instance (%r), never going back" % sorted(seen_running))
+    ok(docs[0] == docs[1] == docs[2], "GET of the study: the same bytes from the three instances")
+    csv = [s.get(API + "/studies/%s/result.csv" % sid)[2] for s in srv]
+    ok(csv[0] == csv[1] == csv[2] and csv[0].startswith(b"variant,label,status"),
+       "its table, the same from the three")
+    mine = [study_runs(s) - b for s, b in zip(srv, before)]
+    print("spread study: the instances ran %r of its runs, the cranesim worker %d" % (mine, ran))
+    ok(all(x > 0 for x in mine) and ran > 0 and sum(mine) + ran == 210,
+       "every instance's workers ran a share (%r) and the cranesim worker %d: %d runs of 210"
+       % (mine, ran, sum(mine) + ran))
+    ok(w.returncode == 0, "the cranesim worker stopped when the queue was empty (%d): %s"
+       % (w.returncode, err.decode()[-300:]))
+    mem = Server("--workers", "2")
+    st, _, one = mem.post_json(API + "/studies?wait=1", spread_study(), timeout=300)
+    mem.stop()
+    with open(os.path.join(pg.dir, "study.json"), "w") as f:
+        json.dump(spread_study(), f)
+    cli = subprocess.run([CLI, "study", os.path.join(pg.dir, "study.json"), "-j", "2"],
+                         capture_output=True, cwd=ROOT, timeout=300).stdout
+    r = untimed(result_bytes(docs[0]))
+    ok(st == 201 and r and r == untimed(result_bytes(one)) and r == untimed(cli),
+       "its result: the same bytes as the study on one in-memory server and as cranesim study,"
+       " the runs' engine_ms aside (%d bytes)" % len(r))
+    rc, _ = srv[2].stop()
+    ok(rc == 0, "the third instance stops cleanly (%d)" % rc)
+
+
 def worker(pg, srv):
     """cranesim worker joins during a backlog, takes a share, and stops
     once the queue is empty."""
@@ -245,8 +333,10 @@ with Cluster("fleet") as pg:
     stale_worker(pg, alive)
     t3 = time.time()
     study(alive)
-    print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s" % (
-        t1 - t0, t2 - t1, t3 - t2, time.time() - t3))
+    t4 = time.time()
+    spread(pg, alive)
+    print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s, spread study"
+          " %.1f s" % (t1 - t0, t2 - t1, t3 - t2, t4 - t3, time.time() - t4))
     for s in alive:
         rc, _ = s.stop()
         ok(rc == 0, "clean stop (%d)" % rc)
