@@ -293,8 +293,43 @@ def spread(pg, alive):
     ok(st == 201 and r and r == untimed(result_bytes(one)) and r == untimed(cli),
        "its result: the same bytes as the study on one in-memory server and as cranesim study,"
        " the runs' engine_ms aside (%d bytes)" % len(r))
+    spread_kill(pg, srv, untimed(result_bytes(one)))
     rc, _ = srv[2].stop()
     ok(rc == 0, "the third instance stops cleanly (%d)" % rc)
+
+
+def spread_kill(pg, srv, expect):
+    """The same study again, a cranesim worker kill -9ed while it runs one
+    of its runs: that run is taken again once its lease runs out, and the
+    comparison is the same."""
+    st, _, body = srv[1].post_json(API + "/studies", spread_study())
+    sid = json.loads(body)["id"]
+    exp0 = sum(metric(s, "cranedyn_lease_expiries_total") for s in srv)
+    w = subprocess.Popen([CLI, "worker", "--database", pg.url, "-j", "1", "--lease", LEASE],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    held, deadline = None, time.time() + 60
+    while time.time() < deadline and not held:
+        held = pg.psql("SELECT id FROM jobs WHERE parent = '%s' AND state = 1 AND owner LIKE"
+                       " '%%:%d:%%'" % (sid, w.pid)).strip() or None
+        if not held:
+            time.sleep(0.02)
+    w.kill()
+    w.communicate()
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        d = json.loads(srv[0].get(API + "/studies/" + sid)[2])
+        if d["status"] in ("done", "failed"):
+            break
+        time.sleep(0.2)
+    docs = [s.get(API + "/studies/" + sid)[2] for s in srv]
+    again = pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % held) if held else ""
+    exp = sum(metric(s, "cranedyn_lease_expiries_total") for s in srv) - exp0
+    ok(held and again == "2" and exp >= 1,
+       "the run the killed worker held was taken again after its lease (attempts %r, %g lease "
+       "expiries)" % (again, exp))
+    ok(json.loads(docs[0])["status"] == "done" and docs[0] == docs[1] == docs[2] and
+       untimed(result_bytes(docs[0])) == expect,
+       "the study still done, the same from the three and as on one server")
 
 
 def worker(pg, srv):
