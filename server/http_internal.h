@@ -232,7 +232,7 @@ cd_db *cd_persist_db(cd_persist *p);
 cd_metrics *cd_persist_metrics_of(cd_persist *p);
 const cd_server_config *cd_persist_config(cd_persist *p);
 void cd_persist_ran(cd_persist *p, int run); /* a job ended here (run: a run, counted) */
-long cd_persist_runs(cd_persist *p); /* runs of spread studies run here */
+long cd_persist_runs(cd_persist *p);         /* runs of spread studies run here */
 /* Queues the claimed job j (a run, or a spread study's comparison) on the
  * pool (its spec moves to the job: j->spec becomes NULL); 0 ok. */
 int cd_fleet_submit(cd_persist *p, cd_pool *pool, cd_db_job *j);

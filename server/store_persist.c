@@ -82,17 +82,22 @@ static void write_failed(cd_persist *p, const char *what, const char *id, int rc
           rc == CD_DB_FULL ? "disk full" : "error", p->db->err);
 }
 
-/* Commits s as a queued job with its text (the spec or study as posted). */
+/* The queued job of entry s with its text (the spec or study as posted). */
+static void job_of(cd_db_job *j, const cd_sim *s, int kind, const char *text, size_t len) {
+  memset(j, 0, sizeof *j);
+  memcpy(j->id, s->id, sizeof j->id);
+  j->kind = kind;
+  j->spec = (char *)text;
+  j->spec_len = len;
+  snprintf(j->hash, sizeof j->hash, "%s", kind == CD_DB_SIM ? s->spec.hash_hex : "");
+  snprintf(j->build, sizeof j->build, "%s", cd_engine_build());
+  j->render_all = s->render_all;
+}
+
+/* Commits s as a queued job with its text. */
 static int cd_persist_add(cd_persist *p, cd_sim *s, int kind, const char *text, size_t len) {
   cd_db_job j;
-  memset(&j, 0, sizeof j);
-  memcpy(j.id, s->id, sizeof j.id);
-  j.kind = kind;
-  j.spec = (char *)text;
-  j.spec_len = len;
-  snprintf(j.hash, sizeof j.hash, "%s", kind == CD_DB_SIM ? s->spec.hash_hex : "");
-  snprintf(j.build, sizeof j.build, "%s", cd_engine_build());
-  j.render_all = s->render_all;
+  job_of(&j, s, kind, text, len);
   int rc = p->db->ops->job_add(p->db, &j);
   if (rc == CD_DB_OK) s->persist = 1;
   return rc;
@@ -819,12 +824,7 @@ int cd_http_commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
                           const cd_db_job *runs, int n, enum MHD_Result *ret) {
   cd_persist *p = rq->srv->persist;
   cd_db_job j;
-  memset(&j, 0, sizeof j);
-  memcpy(j.id, s->id, sizeof j.id);
-  j.kind = CD_DB_STUDY;
-  j.spec = (char *)text;
-  j.spec_len = len;
-  snprintf(j.build, sizeof j.build, "%s", cd_engine_build());
+  job_of(&j, s, CD_DB_STUDY, text, len);
   int rc = p->db->ops->study_add(p->db, &j, runs, n);
   if (rc == CD_DB_OK) {
     s->persist = 1;

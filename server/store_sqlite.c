@@ -488,7 +488,7 @@ static const cd_db_ops lite_ops = {
     "sqlite",      lite_close,    lite_job_add, lite_job_drop, lite_job_start,
     lite_job_end,  lite_job_fail, lite_job_get, lite_job_find, lite_unfinished,
     lite_blob_put, lite_blob_get, lite_retain,  lite_stats,    lite_ping,
-    NULL,          NULL,          NULL,          NULL,          NULL,
+    NULL,          NULL,          NULL,         NULL,          NULL,
 };
 
 /* One integer PRAGMA; -1 when the file cannot be read as a database. */

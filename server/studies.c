@@ -330,8 +330,8 @@ static int commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
   if (rc != 0 && n > 0) {
     free(runs);
     free(ids);
-    *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error",
-                           "cannot create the study", NULL, NULL);
+    *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
+                           NULL, NULL);
     return -1;
   }
   for (int k = 0; k < n; k++) {

@@ -53,8 +53,8 @@ static char *deviation(cd_db *db, const char *twin, const cd_study_run *run) {
     memcpy(&tw.n, b, sizeof(int));
     memcpy(&tw.npoint, b + sizeof(int), sizeof(int));
   }
-  const size_t want = 2 * sizeof(int) + ((size_t)tw.n + (size_t)tw.n * (size_t)tw.npoint * 3) *
-                                            sizeof(double);
+  const size_t want =
+      2 * sizeof(int) + ((size_t)tw.n + (size_t)tw.n * (size_t)tw.npoint * 3) * sizeof(double);
   if (tw.n > 0 && tw.npoint >= 0 && len == want) {
     tw.t = malloc((size_t)tw.n * sizeof(double));
     tw.points = malloc((size_t)tw.n * (size_t)tw.npoint * 3 * sizeof(double) + 1);
@@ -98,8 +98,8 @@ static void run_job(void *arg, cd_renderer **rend, const int size[2]) {
   cd_json_opts jo = {0, 0};
   size_t slen = 0, plen = 0;
   char *summary = run.item.r ? cd_result_json(run.m, &run.r, &jo, &slen) : NULL;
-  char *dev = f->j.dep[0] && st == CD_OK && run.m && run.r.n > 0 ? deviation(db, f->j.dep, &run)
-                                                                   : NULL;
+  char *dev =
+      f->j.dep[0] && st == CD_OK && run.m && run.r.n > 0 ? deviation(db, f->j.dep, &run) : NULL;
   char *points =
       !strcmp(f->j.hash, "rigid-twin") && run.r.n > 0 ? points_blob(&run.r, &plen) : NULL;
   cJSON *o = cJSON_CreateObject();
@@ -116,9 +116,9 @@ static void run_job(void *arg, cd_renderer **rend, const int size[2]) {
   if (summary) b[nb++] = (cd_db_blob){"result", summary, slen};
   if (points) b[nb++] = (cd_db_blob){"points", points, plen};
   /* out of memory: the run ends without its meta, and the comparison says so */
-  int rc = cd_persist_end_job(p, f->j.id, f->j.attempts, CD_DB_DONE,
-                              st == CD_OK && meta ? NULL : cd_status_name(meta ? st : CD_ENOMEM),
-                              b, nb);
+  int rc =
+      cd_persist_end_job(p, f->j.id, f->j.attempts, CD_DB_DONE,
+                         st == CD_OK && meta ? NULL : cd_status_name(meta ? st : CD_ENOMEM), b, nb);
   if (rc != CD_DB_OK && rc != CD_DB_STALE)
     fprintf(stderr, "crane-server: store: end of study run %s failed: %s\n", f->j.id, db->err);
   cd_metrics_work(cd_persist_metrics_of(p), CD_WORK_STUDY_RUN, cd_clock_s() - t0);
