@@ -384,9 +384,12 @@ static int pg_retain(cd_db *db, double before, long long keep_bytes, char (**ids
     ptext(&p, "the oldest finished results were removed to stay within --keep-bytes");
     PGresult *r =
         q(g,
-          "WITH u AS (SELECT coalesce(sum(bytes), 0) AS b FROM jobs WHERE state IN (0, 1)),"
-          " t AS (SELECT id, sum(bytes) OVER (ORDER BY finished DESC, id DESC) AS upto FROM jobs"
-          " WHERE state IN (2, 3) AND parent IS NULL),"
+          /* a spread study's runs count with their study (and go with it) */
+          "WITH u AS (SELECT coalesce(sum(x.bytes), 0) AS b FROM jobs x LEFT JOIN jobs s ON"
+          " s.id = x.parent WHERE coalesce(s.state, x.state) IN (0, 1)),"
+          " t AS (SELECT j.id, sum(j.bytes + coalesce((SELECT sum(r.bytes) FROM jobs r WHERE"
+          " r.parent = j.id), 0)) OVER (ORDER BY j.finished DESC, j.id DESC) AS upto FROM jobs j"
+          " WHERE j.state IN (2, 3) AND j.parent IS NULL),"
           " d AS (DELETE FROM jobs WHERE id IN (SELECT t.id FROM t, u WHERE u.b + t.upto > $1)"
           " RETURNING id),"
           " g AS (INSERT INTO gone(id, removed, reason) SELECT id, " NOW

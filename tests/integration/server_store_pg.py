@@ -225,8 +225,14 @@ def result_bytes(doc):
 
 def untimed(b):
     """The bytes with each run's wall-clock figure (summary.engine_ms, which
-    differs run to run) set to 0: all the rest is deterministic."""
-    return re.sub(rb'"engine_ms":[0-9.eE+-]+', b'"engine_ms":0', b)
+    differs run to run) set to 0: all the rest is deterministic. Under the
+    sanitizers (server_san.sh) the ASan server shares the fleet with the
+    plain cranesim worker and CLI, each run's meta.build naming its binary's
+    build: that too is set aside there."""
+    b = re.sub(rb'"engine_ms":[0-9.eE+-]+', b'"engine_ms":0', b)
+    if os.environ.get("CD_SANITIZED"):
+        b = re.sub(rb'"build":"[^"]*"', b'"build":""', b)
+    return b
 
 
 def spread_study():
@@ -290,9 +296,10 @@ def spread(pg, alive):
     cli = subprocess.run([CLI, "study", os.path.join(pg.dir, "study.json"), "-j", "2"],
                          capture_output=True, cwd=ROOT, timeout=300).stdout
     r = untimed(result_bytes(docs[0]))
-    ok(st == 201 and r and r == untimed(result_bytes(one)) and r == untimed(cli),
-       "its result: the same bytes as the study on one in-memory server and as cranesim study,"
-       " the runs' engine_ms aside (%d bytes)" % len(r))
+    ok(st == 201 and r and r == untimed(result_bytes(one)),
+       "its result: the same bytes as the study on one in-memory server, the runs' engine_ms"
+       " aside (%d bytes, %d)" % (len(r), len(untimed(result_bytes(one)))))
+    ok(r == untimed(cli), "and as cranesim study (%d bytes)" % len(untimed(cli)))
     spread_kill(pg, srv, untimed(result_bytes(one)))
     rc, _ = srv[2].stop()
     ok(rc == 0, "the third instance stops cleanly (%d)" % rc)
@@ -330,6 +337,33 @@ def spread_kill(pg, srv, expect):
     ok(json.loads(docs[0])["status"] == "done" and docs[0] == docs[1] == docs[2] and
        untimed(result_bytes(docs[0])) == expect,
        "the study still done, the same from the three and as on one server")
+
+
+def retention(pg):
+    """--keep-bytes on the fleet: a spread study counts with its runs' bytes
+    and goes with them (410 for the study, its runs deleted, none of them
+    named in the gone table)."""
+    s = Server("--database", pg.url, "--workers", "2", "--keep-bytes", "150000")
+    study = {"base": short_spec(0.3), "vary": [{"path": "base.sdes[*].z.c", "values": [1e6, 5e5]},
+                                               {"path": "loads[0].mass", "values": [100, 200]}]}
+    st, _, body = s.post_json(API + "/studies?wait=1", study, timeout=120)
+    sid = json.loads(body)["id"]
+    run_ids = pg.psql("SELECT string_agg(quote_literal(id), ',') FROM jobs WHERE parent = '%s'"
+                      % sid)
+    runs0 = str(run_ids.count(",") + 1 if run_ids else 0)
+    for k in range(6):
+        s.post_json(API + "/simulations", short_spec(0.3 + 0.01 * k))
+    deadline = time.time() + 30
+    while time.time() < deadline and s.get(API + "/studies/" + sid)[0] != 410:
+        time.sleep(0.2)
+    code = s.get(API + "/studies/" + sid)[0]
+    left = pg.psql("SELECT count(*) FROM jobs WHERE parent = '%s'" % sid)
+    named = pg.psql("SELECT count(*) FROM gone WHERE id IN (%s)" % (run_ids or "''"))
+    ok(st == 201 and runs0 == "6" and code == 410 and left == "0" and named == "0",
+       "--keep-bytes: the oldest, a spread study, answers 410 and its 6 runs went with it (%d, "
+       "%s runs, then %d, %s left)" % (st, runs0, code, left))
+    rc, _ = s.stop()
+    ok(rc == 0, "it stops cleanly (%d)" % rc)
 
 
 def worker(pg, srv):
@@ -370,6 +404,7 @@ with Cluster("fleet") as pg:
     study(alive)
     t4 = time.time()
     spread(pg, alive)
+    retention(pg)
     print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s, spread study"
           " %.1f s" % (t1 - t0, t2 - t1, t3 - t2, t4 - t3, time.time() - t4))
     for s in alive:
