@@ -324,10 +324,9 @@ static int commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
   const int n = sr->n, nv = sr->st.nvariant;
   cd_db_job *runs = calloc((size_t)(n ? n : 1), sizeof *runs);
   char(*ids)[33] = calloc((size_t)(n ? n : 1), sizeof *ids);
-  int rc = -1;
-  for (int i = 0; runs && ids && i < n && cd_random_id(ids[i]) == 0; i++)
-    if (i == n - 1) rc = 0;
-  if (rc != 0 && n > 0) {
+  int made = runs && ids;
+  for (int i = 0; made && i < n; i++) made = cd_random_id(ids[i]) == 0;
+  if (!made) {
     free(runs);
     free(ids);
     *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
@@ -348,7 +347,7 @@ static int commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
     j->part = i;
     if (i < nv && sr->st.v[i].twin >= 0) memcpy(j->dep, ids[nv + sr->st.v[i].twin], sizeof j->dep);
   }
-  rc = cd_http_commit_spread(rq, s, text, len, runs, n, ret);
+  int rc = cd_http_commit_spread(rq, s, text, len, runs, n, ret);
   free(runs);
   free(ids);
   return rc;

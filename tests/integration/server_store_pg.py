@@ -316,9 +316,12 @@ def spread_kill(pg, srv, expect):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
     held, deadline = None, time.time() + 60
     while time.time() < deadline and not held:
+        # stopped first, so that the run it holds cannot end meanwhile
+        w.send_signal(signal.SIGSTOP)
         held = pg.psql("SELECT id FROM jobs WHERE parent = '%s' AND state = 1 AND owner LIKE"
                        " '%%:%d:%%'" % (sid, w.pid)).strip() or None
         if not held:
+            w.send_signal(signal.SIGCONT)
             time.sleep(0.02)
     w.kill()
     w.communicate()
