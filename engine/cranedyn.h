@@ -13,14 +13,9 @@
 
 #define CD_VERSION "0.1.0"
 
-enum {
-  CD_MAX_LINKS = 128, /* base + chain */
-  CD_MAX_COORDS = 6 + CD_MAX_LINKS,
-  CD_MAX_SDES = 16,
-  CD_MAX_POINTS = 64,
-  CD_MAX_LOADS = 64,
-  CD_NAME_LEN = 48
-};
+/* No size limit is compiled in: a spec's arrays, the model, the per-run
+ * data and the result are sized from the spec (cd_spec_limits and the
+ * service's flags set the limits a caller wants). */
 
 /* ---------------------------------------------------------------- status */
 typedef enum {
@@ -102,14 +97,16 @@ typedef struct {
   int unilateral; /* carries compression only (extension) */
 } cd_sde_elem;
 
+/* Names are malloc'd, owned by the spec (cd_spec_free), never NULL in a
+ * spec that cd_spec_parse accepted, of any length. */
 typedef struct {
-  char name[CD_NAME_LEN];
+  char *name;
   double at[3];     /* m, in frame {1} */
   cd_sde_elem e[3]; /* x, y, z elements */
 } cd_sde;
 
 typedef struct {
-  char name[CD_NAME_LEN];
+  char *name;
   cd_joint_kind joint;       /* chain links only */
   double a, alpha, d, theta; /* m, rad, m, rad (modified DH) */
   double mass;               /* kg */
@@ -124,33 +121,35 @@ typedef struct {
 } cd_link_spec;
 
 typedef struct {
-  char name[CD_NAME_LEN];
+  char *name;
   int link;     /* 0 = base */
   double at[3]; /* m, link frame (ignored if is_com) */
   int is_com;   /* centre of mass of the link including its loads */
 } cd_point_spec;
 
 typedef struct {
-  char name[CD_NAME_LEN];
+  char *name;
   int point;         /* index into points */
   double mass;       /* kg */
   double inertia[6]; /* kg m^2, about its own centre, link axes */
 } cd_load_spec;
 
+/* The arrays are malloc'd with as many entries as the counts say (sized
+ * from the text by cd_spec_parse, or by cd_spec_resize), owned by the spec. */
 typedef struct {
-  char name[160];
+  char *name;     /* "" when the text has none */
   double gravity; /* m/s^2 */
   cd_support_kind support;
   cd_angles_kind angles;
   double base_q0[6], base_qd0[6]; /* x y z psi theta phi: m, rad; rates */
   int nlink;                      /* base + chain */
-  cd_link_spec link[CD_MAX_LINKS];
+  cd_link_spec *link;             /* (nlink) */
   int nsde;
-  cd_sde sde[CD_MAX_SDES];
+  cd_sde *sde; /* (nsde) */
   int npoint;
-  cd_point_spec point[CD_MAX_POINTS];
+  cd_point_spec *point; /* (npoint) */
   int nload;
-  cd_load_spec load[CD_MAX_LOADS];
+  cd_load_spec *load; /* (nload) */
   /* simulation */
   double t_end, dt, output_dt; /* s */
   cd_init_kind initial_state;
@@ -165,9 +164,16 @@ typedef struct {
 /* Limits the caller imposes on a spec (the server sets them from flags). */
 typedef struct {
   double max_steps; /* more steps than this is a spec error */
+  int max_links;    /* more chain links than this is a spec error; 0 = no limit */
 } cd_spec_limits;
 
-void cd_spec_defaults(cd_spec *s);
+/* The defaults: the base alone (named "base"); 0 ok, -1 out of memory
+ * (then *s holds nothing to free). Free with cd_spec_free. */
+int cd_spec_defaults(cd_spec *s);
+/* Sets the counts to nlink, nsde, npoint, nload, keeping the entries that
+ * stay and zeroing the new ones (names NULL until set); 0 ok, -1 out of
+ * memory (the spec is unchanged). */
+int cd_spec_resize(cd_spec *s, int nlink, int nsde, int npoint, int nload);
 /* Parse and validate JSON text; every rule broken goes into err.
  * Returns CD_OK, CD_EJSON or CD_ESPEC. On error *s is freed. */
 cd_status cd_spec_parse(const char *json, size_t len, const cd_spec_limits *lim, cd_spec *s,
@@ -195,10 +201,11 @@ const char *cd_model_coord_name(const cd_model *m, int i);
  * nfull = 6 + nlink - 1. */
 int cd_model_nfull(const cd_model *m);
 /* Frames of all links at full pose qfull: B[p] (3x4 row-major, top rows of
- * the 4x4 homogeneous transform of link p in {O}). */
-void cd_model_frames(const cd_model *m, const double *qfull, double (*B)[12]);
-/* Position in {O} of point k at full pose qfull. */
-void cd_model_point(const cd_model *m, const double *qfull, int k, double r[3]);
+ * the 4x4 homogeneous transform of link p in {O}); 0 ok, -1 out of memory
+ * (they allocate their workspace). */
+int cd_model_frames(const cd_model *m, const double *qfull, double (*B)[12]);
+/* Position in {O} of point k at full pose qfull; 0 ok, -1 out of memory. */
+int cd_model_point(const cd_model *m, const double *qfull, int k, double r[3]);
 /* Centre of mass (link frame, with loads) and mass of link p. */
 void cd_model_link_com(const cd_model *m, int p, double com[3], double *mass);
 
@@ -218,12 +225,13 @@ typedef struct {
 } cd_range;
 
 /* Peaks and ranges are taken over the output samples (the series of the
- * result), and again over every step (drive_step, sde_step). */
+ * result), and again over every step (drive_step, sde_step). The arrays are
+ * sized from the model (cd_result_init) and freed by cd_result_free. */
 typedef struct {
-  cd_peak drive[CD_MAX_LINKS];           /* per driven link (drive order) */
-  cd_range sde[CD_MAX_SDES][3];          /* N */
-  double max_tilt, t_max_tilt;           /* rad, angle of base z to vertical */
-  double point_excursion[CD_MAX_POINTS]; /* m, max |r(t) - r(0)| */
+  cd_peak *drive;           /* (ndrive) per driven link (drive order) */
+  cd_range (*sde)[3];       /* (nsde) N */
+  double max_tilt, t_max_tilt; /* rad, angle of base z to vertical */
+  double *point_excursion;  /* (npoint) m, max |r(t) - r(0)| */
   double iter_mean;
   int iter_max;
   long steps;
@@ -234,8 +242,8 @@ typedef struct {
   double energy_scale;         /* J, for relative figures */
   /* The same peaks over every integration step, not only the samples:
    * what happens between two samples (a short lift-off) shows here. */
-  cd_peak drive_step[CD_MAX_LINKS];
-  cd_range sde_step[CD_MAX_SDES][3];
+  cd_peak *drive_step;     /* (ndrive) */
+  cd_range (*sde_step)[3]; /* (nsde) */
   /* Tipping (flexible support, over every step; 1 = as at rest, 0 = a
    * support has nothing left): sde_min_ratio[k] = min over t of
    * Fz_k(t) / Fz_k(0); min_load_share = the smallest of them; tipping_ratio
@@ -243,14 +251,15 @@ typedef struct {
    * line through the two most loaded ones, relative to the same moment of
    * the static reactions. tipping_flag: min_load_share or tipping_ratio
    * below CD_TIPPING_WARN, or a lift-off. */
-  double sde_min_ratio[CD_MAX_SDES], t_sde_min_ratio[CD_MAX_SDES];
+  double *sde_min_ratio, *t_sde_min_ratio; /* (nsde) */
   double min_load_share, t_min_load_share;
   double tipping_ratio, t_tipping_ratio;
   int tipping_flag;
 } cd_summary;
 
 #define CD_TIPPING_WARN 0.2
-#define CD_MAX_EVENTS 256
+/* Events a run records when its options do not say (cd_run_opts.max_events). */
+#define CD_DEFAULT_MAX_EVENTS 256
 
 /* A unilateral element losing (lift-off) or regaining (touch-down) contact. */
 typedef struct {
@@ -280,14 +289,23 @@ typedef struct {
   double *P;                    /* (n x ndrive) N m or N */
   double *sde;                  /* (n x nsde x 3) N, c d + b d' */
   double *energy;               /* (n x CD_NENERGY) J */
-  int drive_link[CD_MAX_LINKS]; /* link index of drive k */
+  int *drive_link;              /* (ndrive) link index of drive k */
   cd_summary summary;
   cd_failure failure;
-  int nevent;                    /* lift-off and touch-down events */
-  cd_event event[CD_MAX_EVENTS]; /* the first CD_MAX_EVENTS of them */
-  int nevent_dropped;            /* those beyond */
+  int nevent;         /* lift-off and touch-down events */
+  int max_events;     /* room in event */
+  cd_event *event;    /* (max_events) the first max_events of them */
+  int nevent_dropped; /* those beyond */
+  void *block;        /* the allocation of drive_link and the summary's arrays */
 } cd_result;
 
+/* Empties r and sizes it for ndrive drives, nsde SDEs and npoint points:
+ * the summary's arrays and room for max_events events (no series; ranges
+ * start empty: min +inf, max -inf). 0 ok, -1 out of memory. */
+int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_events);
+/* Gives back the room of the events beyond nevent (max_events = nevent);
+ * cd_simulate does it when the run ends, never during it. */
+void cd_result_trim_events(cd_result *r);
 void cd_result_free(cd_result *r);
 /* Frees only the time series (n becomes 0): the summary and counts stay. */
 void cd_result_free_series(cd_result *r);
@@ -299,6 +317,7 @@ typedef struct {
   int (*progress)(void *ctx, double fraction);
   void *ctx;
   double max_wall_s; /* 0 = no limit; CD_ELIMIT when exceeded */
+  int max_events;    /* lift-off/touch-down events kept; 0 = CD_DEFAULT_MAX_EVENTS */
 } cd_run_opts;
 
 /* Equilibrium (or the given state), then integration to t_end, sampling the
@@ -307,11 +326,26 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
 
 /* Natural frequencies of the free coordinates, linearised at the initial
  * static equilibrium with the drives locked: K v = w^2 A v. nfree values
- * ascending into freq_hz (CD_MAX_COORDS room); shapes (nfree x nfree,
+ * ascending into freq_hz (cd_model_ncoord values of room: cd_mode_set_alloc); shapes (nfree x nfree,
  * column k = mode k, largest entry 1) and coord (coordinate index of each
  * row) may be NULL. */
 cd_status cd_modes(const cd_model *m, cd_data *d, int *nfree, double *freq_hz, double *shapes,
                    int *coord, cd_failure *fail);
+
+/* Room for cd_modes of a model, sized from it (nq = cd_model_ncoord), and
+ * a full pose vector for a mode shape (cd_render_mode_shape_full). */
+typedef struct {
+  int nfree;
+  double *freq_hz; /* (nq) */
+  double *shapes;  /* (nq x nq) */
+  int *coord;      /* (nq) */
+  double *full;    /* (nfull) */
+} cd_mode_set;
+/* 0 ok (all zero), -1 out of memory (then nothing is left to free). */
+int cd_mode_set_alloc(const cd_model *m, cd_mode_set *ms);
+void cd_mode_set_free(cd_mode_set *ms);
+/* cd_modes into ms. */
+cd_status cd_modes_into(const cd_model *m, cd_data *d, cd_mode_set *ms, cd_failure *fail);
 
 /* ---------------------------------------------------------------- study */
 /* A study: a base spec and the parameters to vary (see docs/studies.md).
@@ -327,7 +361,7 @@ typedef struct {
 } cd_variant;
 
 typedef struct {
-  char name[160];
+  char *name; /* malloc'd */
   int nvariant;
   cd_variant *v;
   int ntwin;
@@ -380,6 +414,9 @@ typedef struct {
  * "path: rule" in the message, CD_ENOMEM, or cd_simulate's status with its
  * failure message. Thread-safe for distinct runs. */
 void cd_study_run_item(const cd_study *st, int i, const cd_run_opts *o, cd_study_run *run);
+/* The same of a run's spec text (a variant's or twin's, as cd_study_parse
+ * expanded it), for a run taken from a shared queue without its study. */
+void cd_study_run_spec(const char *json, const cd_run_opts *o, cd_study_run *run);
 /* Frees the model and result of a run. */
 void cd_study_run_free(cd_study_run *run);
 
@@ -388,10 +425,15 @@ void cd_study_run_free(cd_study_run *run);
  * dropped; only the first keep_series variants that ran keep theirs (for
  * overlaid charts). Runs are started in the order cd_study_runs_order
  * gives (each twin just before its variants), from any number of threads.
- * Memory: about 16 KB a run plus keep_series + (threads + 1) x 2 whole runs. */
+ * Memory: about 7 KB a run for the reference crane (its summary text and
+ * result struct, sized from the model) plus keep_series + (threads + 1) x 2
+ * whole runs; the study itself holds each variant's spec text (~3 KB). */
 typedef struct cd_study_runs cd_study_runs;
 cd_study_runs *cd_study_runs_new(const cd_study *st, int keep_series, const cd_run_opts *o);
 void cd_study_runs_free(cd_study_runs *rs);
+/* Bytes of the series the runs hold now (those not yet dropped: kept for
+ * the charts, or waiting for their twin); thread-safe. */
+size_t cd_study_runs_held_bytes(cd_study_runs *rs);
 /* Number of runs (variants, then twins) and the k-th to start. */
 int cd_study_runs_count(const cd_study_runs *rs);
 int cd_study_runs_order(const cd_study_runs *rs, int k);

@@ -35,8 +35,63 @@ void cd_result_free_series(cd_result *r) {
   r->n = 0;
 }
 
-/* Frees the series and leaves r empty (safe to call twice). */
-void cd_result_free(cd_result *r) { cd_result_free_series(r); }
+/* One block: the summary's peaks and ranges (doubles), then the drive links
+ * (ints); the events apart (cd_result_trim_events gives back their unused
+ * room when a run ends). */
+int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_events) {
+  memset(r, 0, sizeof *r);
+  r->failure.coord = -1;
+  const size_t nd = (size_t)(ndrive > 0 ? ndrive : 0), ns = (size_t)(nsde > 0 ? nsde : 0);
+  const size_t np = (size_t)(npoint > 0 ? npoint : 0), ne = (size_t)(max_events > 0 ? max_events : 0);
+  const size_t bytes = 2 * nd * sizeof(cd_peak) + 2 * ns * sizeof(cd_range[3]) +
+                       (np + 2 * ns) * sizeof(double) + nd * sizeof(int);
+  char *p = r->block = calloc(1, bytes ? bytes : 1);
+  r->event = ne ? calloc(ne, sizeof *r->event) : NULL;
+  if (!p || (ne && !r->event)) {
+    free(p);
+    free(r->event);
+    r->block = NULL, r->event = NULL;
+    return -1;
+  }
+  cd_summary *s = &r->summary;
+  s->drive = (cd_peak *)p, p += nd * sizeof(cd_peak);
+  s->drive_step = (cd_peak *)p, p += nd * sizeof(cd_peak);
+  s->sde = (cd_range(*)[3])p, p += ns * sizeof(cd_range[3]);
+  s->sde_step = (cd_range(*)[3])p, p += ns * sizeof(cd_range[3]);
+  s->point_excursion = (double *)p, p += np * sizeof(double);
+  s->sde_min_ratio = (double *)p, p += ns * sizeof(double);
+  s->t_sde_min_ratio = (double *)p, p += ns * sizeof(double);
+  r->drive_link = (int *)p;
+  r->max_events = (int)ne;
+  for (size_t k = 0; k < ns; k++)
+    for (int a = 0; a < 3; a++) {
+      s->sde[k][a].min = s->sde_step[k][a].min = INFINITY;
+      s->sde[k][a].max = s->sde_step[k][a].max = -INFINITY;
+    }
+  return 0;
+}
+
+/* Frees the series and the summary and leaves r empty (safe to call twice). */
+void cd_result_trim_events(cd_result *r) {
+  if (r->nevent == r->max_events) return;
+  if (r->nevent == 0) {
+    free(r->event);
+    r->event = NULL;
+  } else {
+    cd_event *e = realloc(r->event, sizeof *e * (size_t)r->nevent);
+    if (!e) return; /* keeps the larger room */
+    r->event = e;
+  }
+  r->max_events = r->nevent;
+}
+
+void cd_result_free(cd_result *r) {
+  cd_result_free_series(r);
+  free(r->event);
+  free(r->block);
+  memset(r, 0, sizeof *r);
+  r->failure.coord = -1;
+}
 
 /* ------------------------------------------------------------- buffer */
 
@@ -643,11 +698,21 @@ static void copy_cell(buf *b, rd_col *c) {
 
 /* The CSV of m's run from its result JSON (NUL-terminated, malloc'd), or
  * NULL: not a result of m's shape, or out of memory. */
+static char *csv_of_json(const cd_model *m, cd_result shape, const char *json, size_t json_len,
+                         size_t *len);
 char *cd_result_csv_of_json(const cd_model *m, const char *json, size_t json_len, size_t *len) {
-  const cd_spec *s = cd_model_spec(m);
   cd_result shape;
-  memset(&shape, 0, sizeof shape);
+  if (cd_result_init(&shape, m->ndrive, 0, 0, 0) != 0) return NULL;
   cd_result_shape(m, &shape);
+  char *csv = csv_of_json(m, shape, json, json_len, len);
+  cd_result_free(&shape);
+  return csv;
+}
+
+/* cd_result_csv_of_json with shape, m's result without series. */
+static char *csv_of_json(const cd_model *m, cd_result shape, const char *json, size_t json_len,
+                         size_t *len) {
+  const cd_spec *s = cd_model_spec(m);
   const int np = 3 * shape.npoint, nf = shape.nfull;
   int nsde = 0;
   for (int k = 0; k < shape.nsde; k++)

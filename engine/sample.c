@@ -7,7 +7,8 @@
 #include <string.h>
 
 /* Sets the counts of r's series (columns of the pose, points, drives,
- * SDEs) to m's; allocates nothing. */
+ * SDEs) and its drive links to m's; r is sized for m's drives
+ * (cd_result_init); allocates nothing. */
 void cd_result_shape(const cd_model *m, cd_result *r) {
   r->nfull = m->nfull;
   r->npoint = m->npoint;
@@ -16,8 +17,10 @@ void cd_result_shape(const cd_model *m, cd_result *r) {
   for (int k = 0; k < m->ndrive; k++) r->drive_link[k] = m->drive_link[k];
 }
 
-/* Allocates every series of r for n samples (r->n stays 0 until filled). */
-void cd_result_alloc_series(const cd_model *m, cd_result *r, int n) {
+/* Sizes r for m (cd_result_init) and allocates every series for n samples
+ * (r->n stays 0 until filled); 0 ok, -1 out of memory. */
+int cd_result_alloc_series(const cd_model *m, cd_result *r, int n, int max_events) {
+  if (cd_result_init(r, m->ndrive, m->spec.nsde, m->npoint, max_events) != 0) return -1;
   cd_result_shape(m, r);
   r->t = calloc(n, sizeof(double));
   r->q = calloc((size_t)n * m->nfull, sizeof(double));
@@ -26,13 +29,7 @@ void cd_result_alloc_series(const cd_model *m, cd_result *r, int n) {
   r->P = calloc((size_t)n * (m->ndrive ? m->ndrive : 1), sizeof(double));
   r->sde = calloc((size_t)n * (r->nsde ? r->nsde : 1) * 3, sizeof(double));
   r->energy = calloc((size_t)n * CD_NENERGY, sizeof(double));
-  cd_summary *s = &r->summary;
-  for (int k = 0; k < m->ndrive; k++) s->drive[k].peak = 0, s->drive[k].t = 0;
-  for (int k = 0; k < CD_MAX_SDES; k++)
-    for (int a = 0; a < 3; a++) {
-      s->sde[k][a].min = s->sde_step[k][a].min = INFINITY;
-      s->sde[k][a].max = s->sde_step[k][a].max = -INFINITY;
-    }
+  return r->t && r->q && r->qd && r->points && r->P && r->sde && r->energy ? 0 : -1;
 }
 
 /* Running peak of |v| and running range of v. */
@@ -47,7 +44,8 @@ static void range_update(cd_range *g, double v, double t) {
 /* The support element forces of the last evaluation (d->fel) into per-SDE
  * x/y/z slots (absent elements 0). */
 static void sde_slots(const cd_model *m, const cd_data *d, double *out) {
-  for (int s = 0; s < 3 * m->spec.nsde; s++) out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
+  for (int s = 0; s < 3 * m->spec.nsde; s++)
+    out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
 }
 
 /* Base tilt: angle between the base's z axis (third column of the base
@@ -59,16 +57,20 @@ static double base_tilt(const cd_model *m, const cd_kin *k) {
   return acos(fmin(1, fmax(-1, L[8] / n)));
 }
 
-/* Kinetic energy sum_p 1/2 tr(B'_p H_p B'_p^T) from the frame rates of k. */
+/* Kinetic energy sum_p 1/2 tr(B'_p H_p B'_p^T) from the frame rates of k:
+ * each row x of B'_p gives x H_p x^T, H_p symmetric (the diagonal and
+ * twice the upper triangle). */
 static double kinetic_energy(const cd_model *m, const cd_kin *k) {
   double T = 0;
   for (int p = 0; p < m->nlink; p++) {
     const double *X = k->Bd[p], *H = m->H[p];
     for (int a = 0; a < 3; a++) {
       const double *x = X + 4 * a;
-      for (int r = 0; r < 4; r++)
-        T += x[r] *
-             (H[4 * r] * x[0] + H[4 * r + 1] * x[1] + H[4 * r + 2] * x[2] + H[4 * r + 3] * x[3]);
+      const double diag =
+          H[0] * x[0] * x[0] + H[5] * x[1] * x[1] + H[10] * x[2] * x[2] + H[15] * x[3] * x[3];
+      const double off = x[0] * (H[1] * x[1] + H[2] * x[2] + H[3] * x[3]) +
+                         x[1] * (H[6] * x[2] + H[7] * x[3]) + x[2] * H[11] * x[3];
+      T += diag + 2 * off;
     }
   }
   return 0.5 * T;
@@ -81,7 +83,8 @@ static double kinetic_energy(const cd_model *m, const cd_kin *k) {
  * last correction, at most tol; or the re-solve at that very state after a
  * jump and at t = 0). */
 void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
-  double qf[CD_MAX_COORDS], qdf[CD_MAX_COORDS] = {0};
+  double *qf = d->ws[CD_WS_SAMPLE_QF], *qdf = d->ws[CD_WS_SAMPLE_QDF];
+  memset(qdf, 0, sizeof(double) * m->nfull);
   cd_model_full_pose(m, d->q, qf);
   if (!m->rigid) memcpy(qdf, d->qd, 6 * sizeof(double));
   memcpy(qdf + 6, d->qd + m->nb, m->nchain * sizeof(double));
@@ -138,7 +141,14 @@ void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r) {
   d->p_work = pw;
   d->p_diss = d->p_diss_eval;
   if (m->rigid) return;
-  for (int e = 0; e < m->nel; e++)
-    range_update(&s->sde_step[m->el[e].sde][m->el[e].axis], d->fel[e], d->t);
+  /* slot 3 k + axis of SDE k is sde_step[k][axis] */
+  const double t = d->t;
+  cd_range *g = &s->sde_step[0][0];
+  for (int sl = 0; sl < 3 * m->spec.nsde; sl++) {
+    const int e = m->slot_el[sl];
+    if (e < 0) continue;
+    const double v = d->fel[e];
+    if (v < g[sl].min || v > g[sl].max) range_update(&g[sl], v, t); /* seldom */
+  }
   cd_stability_step(m, d, r, d->fel);
 }

@@ -23,10 +23,11 @@ typedef struct {
   cd_result r;
   cd_status status;
   int ran; /* r holds a run (maybe failed) */
-  char message[400];
+  char *message;  /* malloc'd when there is one (most runs have none) */
   char *summary; /* result without series */
   char hash[65];
   char *devjson;
+  size_t held; /* bytes of series it holds (mu) */
   double dev;
   double *devp;
   int done;        /* (mu) */
@@ -44,6 +45,7 @@ struct cd_study_runs {
   int *order;
   int *kept; /* (keep) sorted variant indices holding their series (mu) */
   int nkept;
+  size_t held; /* bytes of series held by all runs (mu) */
   cd_study_item *items;
 };
 
@@ -102,6 +104,7 @@ void cd_study_runs_free(cd_study_runs *rs) {
     cd_result_free(&s->r);
     cd_model_free(s->m);
     free(s->summary);
+    free(s->message);
     free(s->devjson);
     free(s->devp);
   }
@@ -115,6 +118,13 @@ void cd_study_runs_free(cd_study_runs *rs) {
 
 int cd_study_runs_count(const cd_study_runs *rs) { return rs->n; }
 int cd_study_runs_order(const cd_study_runs *rs, int k) { return rs->order[k]; }
+
+/* The slot's message: a copy of text, none when it is empty (or out of
+ * memory: the status still says what happened). */
+static void set_message(slot *s, const char *text) {
+  free(s->message);
+  s->message = text && *text ? strdup(text) : NULL;
+}
 
 /* Compiles and runs run i (cd_study_run_item) into *m, *r, *ran (r holds
  * a run, maybe failed) and message; returns the item's status. */
@@ -133,9 +143,27 @@ static cd_status compile_run(const cd_study_runs *rs, int i, const cd_run_opts *
  * counts) stays until cd_study_runs_free. */
 static void drop(cd_study_runs *rs, int i) {
   slot *s = &rs->slot[i];
+  pthread_mutex_lock(&rs->mu);
+  rs->held -= s->held;
+  s->held = 0;
+  pthread_mutex_unlock(&rs->mu);
   cd_result_free_series(&s->r);
   cd_model_free(s->m);
   s->m = NULL;
+}
+
+/* Bytes of the series of a result (its samples x every series). */
+static size_t series_bytes(const cd_result *r) {
+  const size_t per = 1 + 2 * (size_t)r->nfull + 3 * (size_t)r->npoint + (size_t)r->ndrive +
+                     3 * (size_t)r->nsde + CD_NENERGY;
+  return (size_t)r->n * per * sizeof(double);
+}
+
+size_t cd_study_runs_held_bytes(cd_study_runs *rs) {
+  pthread_mutex_lock(&rs->mu);
+  const size_t b = rs->held;
+  pthread_mutex_unlock(&rs->mu);
+  return b;
 }
 
 /* Deviation of variant v from twin t (both with series); the text names
@@ -198,8 +226,14 @@ cd_status cd_study_runs_run(cd_study_runs *rs, int i) { return cd_study_runs_run
 
 cd_status cd_study_runs_run_with(cd_study_runs *rs, int i, const cd_run_opts *o) {
   slot *s = &rs->slot[i];
-  const cd_status st = compile_run(rs, i, o, &s->m, &s->r, &s->ran, s->message, sizeof s->message);
+  char message[400];
+  const cd_status st = compile_run(rs, i, o, &s->m, &s->r, &s->ran, message, sizeof message);
+  set_message(s, message);
   s->status = st;
+  pthread_mutex_lock(&rs->mu);
+  s->held = series_bytes(&s->r);
+  rs->held += s->held;
+  pthread_mutex_unlock(&rs->mu);
   if (s->m) {
     snprintf(s->hash, sizeof s->hash, "%s", cd_model_spec(s->m)->hash_hex);
     if (s->ran) {
@@ -214,7 +248,7 @@ cd_status cd_study_runs_run_with(cd_study_runs *rs, int i, const cd_run_opts *o)
 cd_status cd_study_runs_skip(cd_study_runs *rs, int i, cd_status status, const char *message) {
   slot *s = &rs->slot[i];
   s->status = status;
-  snprintf(s->message, sizeof s->message, "%s", message ? message : "");
+  set_message(s, message);
   reduce(rs, i, status);
   return status;
 }
@@ -260,7 +294,7 @@ const cd_study_item *cd_study_runs_items(cd_study_runs *rs) {
     rs->items[i] = (cd_study_item){.m = s->m,
                                    .r = s->ran ? &s->r : NULL,
                                    .status = s->status,
-                                   .message = s->message,
+                                   .message = s->message ? s->message : "",
                                    .summary_json = s->summary,
                                    .hash_hex = s->m || s->hash[0] ? s->hash : NULL,
                                    .deviation_json = s->devjson,

@@ -19,7 +19,7 @@
 
 #define API "/api/v1"
 
-enum { NCHART = 4, MAX_OVERLAY = 8 };
+enum { NCHART = 4, MAX_OVERLAY = CD_STUDY_OVERLAY };
 static const char *const chart_names[NCHART] = {"z", "drives", "supports", "base"};
 
 /* The variants route's document of one variant, made on demand. */
@@ -54,7 +54,7 @@ typedef struct {
   double max_wall;
   double max_result, max_study; /* bytes: --max-result-bytes, --max-study-bytes */
   double max_study_wall;        /* s of the whole study, 0 = none */
-  atomic_llong series_bytes;    /* held by the runs so far */
+  atomic_llong series_bytes;    /* reserved by the runs under way */
   atomic_int cut;               /* why the rest was not run: CUT_* */
   size_t doc_bytes;             /* of the cached variant documents (mu) */
   double t0, wall_s;
@@ -142,30 +142,45 @@ static void finish(cd_sim *s, study_run *sr) {
   pthread_mutex_unlock(&s->mu);
 }
 
-/* Is run i's result over --max-result-bytes, or would it take the study
- * over --max-study-bytes? Then it fails with the limit, unrun. */
-static int over_limits(study_run *sr, int i, char *msg, size_t msize) {
-  const char *json =
-      i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
+/* Is the result of the run of spec json over max_result bytes? Then it
+ * fails with the limit (msg), unrun; *series: the bytes of its series (-1:
+ * json does not parse, which cd_study_run_item reports). */
+int cd_study_over_result(const char *json, double max_result, double *series, char *msg,
+                         size_t msize) {
   cd_spec s;
   cd_errors err;
   cd_errors_init(&err);
   int parsed = cd_spec_parse(json, strlen(json), NULL, &s, &err) == CD_OK;
   cd_errors_free(&err);
+  *series = -1;
   if (!parsed) return 0; /* cd_study_run_item reports it */
-  double one = cd_result_estimate(&s), series = cd_result_series_bytes(&s);
+  double one = cd_result_estimate(&s);
+  *series = cd_result_series_bytes(&s);
   cd_spec_free(&s);
-  if (sr->max_result > 0 && one > sr->max_result) {
+  if (max_result > 0 && one > max_result) {
     snprintf(msg, msize,
              "not run: its result would take about %.0f bytes, over this server's limit "
              "--max-result-bytes %.0f",
-             one, sr->max_result);
+             one, max_result);
     return 1;
   }
+  return 0;
+}
+
+/* Is run i's result over --max-result-bytes, or would it take the study
+ * over --max-study-bytes (the series the study holds, those of the runs
+ * under way and its own)? Then it fails with the limit, unrun; else its
+ * series are reserved in *reserved until it has run. */
+static int over_limits(study_run *sr, int i, char *msg, size_t msize, long long *reserved) {
+  const char *json =
+      i < sr->st.nvariant ? sr->st.v[i].spec_json : sr->st.twin_json[i - sr->st.nvariant];
+  double series;
+  if (cd_study_over_result(json, sr->max_result, &series, msg, msize)) return 1;
+  if (series < 0) return 0;
   if (sr->max_study > 0) {
     long long add = (long long)series;
     long long was = atomic_fetch_add(&sr->series_bytes, add);
-    if ((double)was + series > sr->max_study) {
+    if ((double)was + (double)cd_study_runs_held_bytes(sr->rs) + series > sr->max_study) {
       atomic_fetch_sub(&sr->series_bytes, add);
       snprintf(msg, msize,
                "not run: its series (about %.0f bytes) would take the study's over this "
@@ -173,6 +188,7 @@ static int over_limits(study_run *sr, int i, char *msg, size_t msize) {
                series, sr->max_study);
       return 1;
     }
+    *reserved = add;
   }
   return 0;
 }
@@ -210,15 +226,20 @@ static cd_status run_one(study_run *sr, int i) {
   const int why = cut_now(sr);
   if (why) return mark_cut(sr, i, why);
   char msg[400];
-  if (over_limits(sr, i, msg, sizeof msg)) return cd_study_runs_skip(sr->rs, i, CD_ELIMIT, msg);
+  long long reserved = 0;
+  if (over_limits(sr, i, msg, sizeof msg, &reserved))
+    return cd_study_runs_skip(sr->rs, i, CD_ELIMIT, msg);
   double wall = sr->max_wall;
   if (sr->max_study_wall > 0) {
     double left = sr->max_study_wall - (cd_clock_s() - sr->t0);
     if (left < 0.001) left = 0.001;
     if (!(wall > 0) || left < wall) wall = left;
   }
-  cd_run_opts o = {NULL, NULL, wall};
-  return cd_study_runs_run_with(sr->rs, i, &o);
+  cd_run_opts o = {NULL, NULL, wall, 0};
+  const cd_status st = cd_study_runs_run_with(sr->rs, i, &o);
+  /* what it still holds is counted by cd_study_runs_held_bytes now */
+  atomic_fetch_sub(&sr->series_bytes, reserved);
+  return st;
 }
 
 /* Job: runs the next runs of the study; arg is the entry (one reference,
@@ -263,7 +284,7 @@ static cd_sim *study_new(cd_study *st, cd_pool *pool, cd_metrics *metrics,
     memset(st, 0, sizeof *st);
     sr->n = sr->st.nvariant + sr->st.ntwin;
     sr->runs = calloc((size_t)(sr->st.nvariant ? sr->st.nvariant : 1), sizeof *sr->runs);
-    cd_run_opts o = {NULL, NULL, cfg->max_wall};
+    cd_run_opts o = {NULL, NULL, cfg->max_wall, 0};
     if (sr->runs) sr->rs = cd_study_runs_new(&sr->st, MAX_OVERLAY, &o);
   }
   if (!s || !sr->runs || !sr->rs) {
@@ -305,6 +326,54 @@ static int start_lanes(cd_sim *s) {
   return queued;
 }
 
+/* Commits study s spread over a fleet: its text and one job per run, in
+ * the order the runs start (each twin just before its variants, which
+ * need it first); 0 ok, else the answer queued in *ret. */
+static int commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
+                         enum MHD_Result *ret) {
+  study_run *sr = s->ext;
+  const int n = sr->n, nv = sr->st.nvariant;
+  cd_db_job *runs = calloc((size_t)(n ? n : 1), sizeof *runs);
+  char(*ids)[33] = calloc((size_t)(n ? n : 1), sizeof *ids);
+  int made = runs && ids;
+  for (int i = 0; made && i < n; i++) made = cd_random_id(ids[i]) == 0;
+  if (!made) {
+    free(runs);
+    free(ids);
+    *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
+                           NULL, NULL);
+    return -1;
+  }
+  for (int k = 0; k < n; k++) {
+    const int i = cd_study_runs_order(sr->rs, k);
+    cd_db_job *j = &runs[k];
+    memcpy(j->id, ids[i], sizeof j->id);
+    j->kind = CD_DB_RUN;
+    j->spec = i < nv ? sr->st.v[i].spec_json : sr->st.twin_json[i - nv];
+    j->spec_len = strlen(j->spec);
+    /* a twin's points are kept for the deviations of its variants */
+    snprintf(j->hash, sizeof j->hash, "%s", i < nv ? "" : "rigid-twin");
+    snprintf(j->build, sizeof j->build, "%s", cd_engine_build());
+    memcpy(j->parent, s->id, sizeof j->parent);
+    j->part = i;
+    if (i < nv && sr->st.v[i].twin >= 0) memcpy(j->dep, ids[nv + sr->st.v[i].twin], sizeof j->dep);
+  }
+  int rc = cd_http_commit_spread(rq, s, text, len, runs, n, ret);
+  free(runs);
+  free(ids);
+  return rc;
+}
+
+void cd_study_progress(cd_sim *s, int ended, int failed, int started) {
+  study_run *sr = s->ext;
+  atomic_store(&sr->done, ended);
+  atomic_store(&sr->failed, failed);
+  atomic_store(&s->progress, sr->n ? (double)ended / sr->n : 1.0);
+  pthread_mutex_lock(&s->mu);
+  if (started && s->state == CD_SIM_QUEUED) s->state = CD_SIM_RUNNING;
+  pthread_mutex_unlock(&s->mu);
+}
+
 /* Study entry in the store, committed to the durable store with its text,
  * with its first jobs; 503 when the queue takes none. */
 cd_sim *cd_study_start(cd_req *rq, cd_study *st, const char *text, size_t len,
@@ -315,6 +384,15 @@ cd_sim *cd_study_start(cd_req *rq, cd_study *st, const char *text, size_t len,
     *ret = cd_http_problem(rq, 500, "internal", "Internal Server Error", "cannot create the study",
                            NULL, NULL);
     return NULL;
+  }
+  if (cd_persist_spreads(srv->persist)) {
+    /* a fleet: each run is a job of the shared queue, for any instance */
+    if (commit_spread(rq, s, text, len, ret) != 0) {
+      cd_sim_unref(s);
+      return NULL;
+    }
+    cd_store_put(srv->studies, s);
+    return s;
   }
   if (cd_http_commit(rq, s, CD_DB_STUDY, text, len, ret) != 0) {
     cd_sim_unref(s);
@@ -565,6 +643,7 @@ cd_sim *cd_study_submit(cd_req *rq, const char *json, size_t len, enum MHD_Resul
   ps->text[len] = 0;
   ps->len = len;
   ps->lim.max_steps = rq->srv->cfg.max_steps;
+  ps->lim.max_links = rq->srv->cfg.max_links;
   ps->status = CD_EJSON;
   cd_errors_init(&ps->errs);
   e->kind = CD_ENTRY_STUDY_PARSE;

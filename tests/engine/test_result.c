@@ -21,7 +21,9 @@ static double rnd(uint64_t *s, double scale) {
 /* A result of n samples shaped after model m, filled with random values. */
 static void fake_result(const cd_model *m, cd_result *r, int n, uint64_t seed) {
   const cd_spec *s = cd_model_spec(m);
-  memset(r, 0, sizeof *r);
+  int ndrive = 0;
+  for (int p = 1; p < s->nlink; p++) ndrive += s->link[p].driven;
+  CHECK(cd_result_init(r, ndrive, s->nsde, s->npoint, CD_DEFAULT_MAX_EVENTS) == 0);
   r->n = n;
   r->nfull = cd_model_nfull(m);
   r->npoint = s->npoint;
@@ -337,8 +339,9 @@ TEST(result_csv_of_json_is_the_csv) {
   }
   free(j);
   /* no samples: the header alone */
-  cd_result_free(&r);
+  cd_result_free_series(&r);
   CHECK(csv_of_json_is_csv(m, &r));
+  cd_result_free(&r);
   cd_model_free(m);
   /* rigid base (no SDE columns), SDEs with only some axes */
   char *ref = tu_read_file("data/paper-crane.json", NULL);
