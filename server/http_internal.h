@@ -150,6 +150,12 @@ enum MHD_Result cd_http_lazy_png(cd_req *rq, cd_sim *s, cd_png *g, const char *t
  * headers as name, value, name, value, ..., NULL (headers may be NULL). */
 enum MHD_Result cd_http_send_kept(cd_req *rq, int status, cd_sim *owner, const void *buf,
                                   size_t len, const char *type, const char *const *headers);
+/* Queues head (malloc'd, freed after), then len bytes at buf that owner
+ * keeps (a reference is held until sent), then tail (static): one body,
+ * nothing copied (a study's comparison is tens of MB). */
+enum MHD_Result cd_http_send_wrapped(cd_req *rq, int status, cd_sim *owner, char *head,
+                                     size_t head_len, const void *buf, size_t len,
+                                     const char *tail, const char *type);
 /* Queues 200 with doc (static storage, not copied) of content type type. */
 enum MHD_Result cd_http_static_doc(cd_req *rq, const char *doc, size_t len, const char *type);
 /* Queues a cJSON tree (freed). */

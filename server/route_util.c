@@ -5,6 +5,7 @@
 
 #include <cJSON.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 /* Value of a query argument. */
@@ -63,6 +64,39 @@ enum MHD_Result cd_http_send_kept(cd_req *rq, int status, cd_sim *owner, const v
   MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
   for (int i = 0; headers && headers[i] && headers[i + 1]; i += 2)
     MHD_add_response_header(r, headers[i], headers[i + 1]);
+  return cd_http_send(rq, status, r);
+}
+
+/* What a kept-pieces response frees when MHD is done with it. */
+typedef struct {
+  cd_sim *owner;
+  char *head;
+} pieces;
+
+static void pieces_free(void *cls) {
+  pieces *p = cls;
+  free(p->head);
+  cd_sim_unref(p->owner);
+  free(p);
+}
+
+enum MHD_Result cd_http_send_wrapped(cd_req *rq, int status, cd_sim *owner, char *head,
+                                     size_t head_len, const void *buf, size_t len,
+                                     const char *tail, const char *type) {
+  pieces *p = malloc(sizeof *p);
+  if (!p) {
+    free(head);
+    return cd_http_owned(rq, 500, "application/json", NULL, 0);
+  }
+  cd_sim_ref(owner);
+  p->owner = owner, p->head = head;
+  const struct MHD_IoVec iov[3] = {{head, head_len}, {buf, len}, {tail, strlen(tail)}};
+  struct MHD_Response *r = MHD_create_response_from_iovec(iov, 3, pieces_free, p);
+  if (!r) {
+    pieces_free(p);
+    return MHD_NO;
+  }
+  MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
   return cd_http_send(rq, status, r);
 }
 

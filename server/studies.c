@@ -466,20 +466,16 @@ static enum MHD_Result send_study(cd_req *rq, cd_sim *s, int status) {
   if (!head) return cd_http_owned(rq, 500, "application/json", NULL, 0);
   size_t hl = strlen(head);
   if (state != CD_SIM_DONE) return cd_http_owned(rq, status, "application/json", head, hl);
+  /* {...head..., "result": <the comparison, not copied>} */
   static const char key[] = ",\"result\":";
-  size_t total = hl - 1 + (sizeof key - 1) + sr->json_len + 1;
-  char *doc = malloc(total + 1);
-  if (!doc) {
+  char *h = realloc(head, hl - 1 + sizeof key);
+  if (!h) {
     free(head);
     return cd_http_owned(rq, 500, "application/json", NULL, 0);
   }
-  memcpy(doc, head, hl - 1);
-  memcpy(doc + hl - 1, key, sizeof key - 1);
-  memcpy(doc + hl - 1 + sizeof key - 1, sr->json, sr->json_len);
-  doc[total - 1] = '}';
-  doc[total] = 0;
-  free(head);
-  return cd_http_owned(rq, status, "application/json", doc, total);
+  memcpy(h + hl - 1, key, sizeof key); /* over the closing brace, with the NUL */
+  return cd_http_send_wrapped(rq, status, s, h, hl - 1 + sizeof key - 1, sr->json, sr->json_len,
+                              "}", "application/json");
 }
 
 /* The study text of a request: ?builtin=NAME, {"builtin": NAME} or the
