@@ -32,6 +32,10 @@ size_t cd_kin_layout(const cd_model *m, cd_kin *k, char *base) {
   k->qf = cd_take(base, &at, nf, sizeof *k->qf);
   k->Hc = cd_take(base, &at, nl, sizeof *k->Hc);
   k->Bt = cd_take(base, &at, nl, sizeof *k->Bt);
+  k->cm = cd_take(base, &at, nl, sizeof *k->cm);
+  k->ch = cd_take(base, &at, nl, sizeof *k->ch);
+  k->cI = cd_take(base, &at, nl, sizeof *k->cI);
+  k->fel = cd_take(base, &at, 3 * (size_t)m->spec.nsde, sizeof *k->fel);
   return at;
 }
 
@@ -49,24 +53,6 @@ void cd_kin_free(cd_kin *k) {
 }
 
 void cd_kin_init(cd_kin *k) { memset(k->trig.ok, 0, (size_t)k->nfull * sizeof *k->trig.ok); }
-
-/* sin and cos of angle x of coordinate i, from the cached values of a nearby
- * angle when there is one (angle-sum formula): with |e| < 0.05 the series
- * of sin e to e^7 and cos e to e^8 err by less than e^9/9! < 6e-18, below
- * the rounding of sincos. */
-static void trig(cd_trig *t, int i, double x, double *s, double *c) {
-  const double e = x - t->x[i];
-  if (t->ok[i] && fabs(e) < 0.05) {
-    const double e2 = e * e;
-    const double ce = 1 - e2 * (1.0 / 2 - e2 * (1.0 / 24 - e2 * (1.0 / 720 - e2 * (1.0 / 40320))));
-    const double se = e * (1 - e2 * (1.0 / 6 - e2 * (1.0 / 120 - e2 * (1.0 / 5040))));
-    *s = t->s[i] * ce + t->c[i] * se;
-    *c = t->c[i] * ce - t->s[i] * se;
-    return;
-  }
-  sincos(x, s, c);
-  t->x[i] = x, t->s[i] = *s, t->c[i] = *c, t->ok[i] = 1;
-}
 
 /* Rotation L and its partial derivatives from the sines and cosines sc of
  * psi, theta, phi (large angles) or the angles a themselves (small). */
@@ -100,17 +86,8 @@ static void base_rotation_sc(int small, const double a[3], const double sc[3][2]
     }
     return;
   }
+  cd_rotation_zyx(sc, L);
   const double sps = sc[0][0], cps = sc[0][1], sth = sc[1][0], cth = sc[1][1];
-  const double sph = sc[2][0], cph = sc[2][1];
-  L[0] = cps * cth;
-  L[1] = cps * sth * sph - sps * cph;
-  L[2] = cps * sth * cph + sps * sph;
-  L[3] = sps * cth;
-  L[4] = sps * sth * sph + cps * cph;
-  L[5] = sps * sth * cph - cps * sph;
-  L[6] = -sth;
-  L[7] = cth * sph;
-  L[8] = cth * cph;
   if (Lk) {
     /* [u_k]x L with u_psi = e_z, u_theta = (-sin psi, cos psi, 0) (the
      * zeros of u spelled out: rows of L moved and scaled) and u_phi = the
@@ -199,7 +176,7 @@ static inline void compose_local3(const cd_model *m, const cd_kin *k, int p, con
  * of k (eq. 5.1/5.2). */
 void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k) {
   if (!m->small)
-    for (int i = 0; i < 3; i++) trig(&k->trig, 3 + i, a[i], &k->sc[i][0], &k->sc[i][1]);
+    for (int i = 0; i < 3; i++) cd_trig_sc(&k->trig, 3 + i, a[i], &k->sc[i][0], &k->sc[i][1]);
   base_rotation_sc(m->small, a, (const double(*)[2])k->sc, k->L, m->rigid ? NULL : k->Lk);
 }
 
@@ -210,13 +187,6 @@ static void base_frame(const cd_model *m, const double *qf, cd_kin *k) {
     for (int c = 0; c < 3; c++) k->B[0][F(r, c)] = k->L[3 * r + c];
     k->B[0][F(r, 3)] = qf[r];
   }
-}
-
-/* sin, cos of theta and d of the local transform B~_p at joint value qj. */
-void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
-  double *sct = k->sct[p];
-  trig(&k->trig, 5 + p, m->theta0[p] + (m->prismatic[p] ? 0 : qj), &sct[0], &sct[1]);
-  sct[2] = m->d0[p] + (m->prismatic[p] ? qj : 0);
 }
 
 /* Frames of all links at the full pose qf (positions only). */
@@ -230,21 +200,8 @@ void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k) {
 
 /* Time derivatives of the base frame: B'_0 = [L', x'], B''_0 = [L'', x'']
  * (+ g e3 e4^T). L' = sum_k L_k a'_k; for large angles L'' = sum_k L_k a''_k
- * + ([alpha']x + [w]x [w]x) L with the world angular velocity
- * w = psi' e_z + theta' u_theta + phi' u_phi and alpha' = d u_theta/dt
- * theta' + d u_phi/dt phi' (the part of the angular acceleration not
- * linear in a''); for small angles L is linear in a, L'' = sum_k L_k a''_k. */
-void cd_base_rates(const cd_kin *k, const double ad[3], double w[3], double al[3]) {
-  const double sps = k->sc[0][0], cps = k->sc[0][1], sth = k->sc[1][0], cth = k->sc[1][1];
-  const double dps = ad[0], dth = ad[1], dph = ad[2];
-  w[0] = -sps * dth + cps * cth * dph;
-  w[1] = cps * dth + sps * cth * dph;
-  w[2] = dps - sth * dph;
-  al[0] = -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph;
-  al[1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph;
-  al[2] = -cth * dth * dph;
-}
-
+ * + ([alpha']x + [w]x [w]x) L (cd_base_rates); for small angles L is linear
+ * in a, L'' = sum_k L_k a''_k. */
 static void base_motion(const cd_model *m, const double *qd, const double *qdd, cd_kin *k) {
   double *Bd0 = k->Bd[0], *Bdd0 = k->Bdd[0];
   if (m->rigid) {

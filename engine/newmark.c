@@ -14,38 +14,40 @@
 #include <string.h>
 
 #ifndef J_MAX_AGE
-#define J_MAX_AGE 16 /* steps an iteration matrix may be reused */
+#define J_MAX_AGE 24 /* steps an iteration matrix may be reused */
 #endif
 #ifndef J_MAX_ITER
 #define J_MAX_ITER 2 /* a step that needed more iterations refreshes it */
 #endif
 
 /* The first iterate of the free accelerations: the polynomial of order k
- * through those of the last k + 1 steps extrapolated one step ahead,
- * a_F = sum_{l<=k} nabla^l q''_F (Newton's backward differences). */
+ * through those of the last k + 1 steps extrapolated one step ahead, kept
+ * in the table (push_history). */
 static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
-  for (int f = 0; f < m->nfree; f++) {
-    double p = d->nabla[0][f];
-    for (int l = 1; l <= k; l++) p += d->nabla[l][f];
-    a[m->free_q[f]] = p;
-  }
+  for (int f = 0; f < m->nfree; f++) a[m->free_q[f]] = d->pred[k][f];
 }
 
-/* Appends the accelerations a of a new step to the difference table,
- * nabla^l_new = nabla^(l-1)_new - nabla^(l-1)_old, and returns the order
- * for the next prediction: the one that would have predicted a best (max
- * norm over the free coordinates), one higher if that was the highest
- * available (kmax). The error of order k is a - sum_{l<=k} nabla^l_old =
- * nabla^(k+1)_new, so the table update yields every order's error. */
+/* Takes the accelerations a of a new step into the table of predictions
+ * and returns the order for the next one: the order that would have
+ * predicted a best (max norm over the free coordinates), one higher if
+ * that was the highest available (kmax). The prediction of order l is
+ * sum_{j<=l} nabla^j q'' (Newton's backward differences), and the error of
+ * order j, e_j = a - (old prediction of order j), is nabla^(j+1) of the new
+ * step; so the new predictions are a + sum_{j<l} e_j, formed as the
+ * errors are measured. Orders 0..min(kmax + 1, CD_PRED_MAX) are valid
+ * after the step (order l needs the orders below l of the step before);
+ * every order is updated (a fixed count, unrolled), those not yet valid
+ * are not used. */
 static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
-  double e[CD_PRED_MAX + 2] = {0}; /* one running max per order (those above kmax unused) */
+  double e[CD_PRED_MAX + 1] = {0};
   for (int f = 0; f < m->nfree; f++) {
-    double x = a[m->free_q[f]];
-    for (int l = 0; l <= CD_PRED_MAX + 1; l++) {
-      const double old = d->nabla[l][f];
-      d->nabla[l][f] = x;
-      x -= old;
-      const double ax = fabs(x);
+    const double x = a[m->free_q[f]];
+    double p = x;
+    for (int l = 0; l <= CD_PRED_MAX; l++) {
+      const double el = x - d->pred[l][f];
+      d->pred[l][f] = p;
+      p += el;
+      const double ax = fabs(el);
       e[l] = ax > e[l] ? ax : e[l];
     }
   }
@@ -80,8 +82,7 @@ static void invert_J(cd_data *d, int n) {
  * positions of d->kin, factorised and inverted; A_KF (driven rows) kept
  * for the driving forces. K and C are the supports' linearised
  * stiffness and damping: they only make the iteration converge faster. */
-static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, double gh,
-                            double bh2) {
+static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, double gh, double bh2) {
   const int n = m->nfree, nq = m->nq;
   cd_eval_mass(m, d, q);
   for (int i = 0; i < n; i++)
@@ -94,6 +95,21 @@ static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, doub
   if (cd_chol(d->J, n, n) != 0) return -1;
   invert_J(d, n);
   return 0;
+}
+
+/* The product of the rows x and y (n entries). */
+static double row_dot(const double *x, const double *y, int n) {
+  double s = 0;
+  for (int g = 0; g < n; g++) s += x[g] * y[g];
+  return s;
+}
+
+/* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces
+ * (A_KF by rows, ndrive x nfree). */
+static void drive_forces(const cd_model *m, const double *tau, const double *AKF, const double *da,
+                         double *P) {
+  const int nf = m->nfree;
+  for (int k = 0; k < m->ndrive; k++) P[k] = tau[m->drive_q[k]] + row_dot(AKF + nf * k, da, nf);
 }
 
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
@@ -121,14 +137,16 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
    * same) */
   if (d->nhist == 0) {
     /* (re)start the history from the current accelerations */
-    for (int l = 0; l < CD_PRED_MAX + 2; l++) memset(d->nabla[l], 0, sizeof(double) * nq);
-    for (int f = 0; f < nf; f++) d->nabla[0][f] = d->qdd[m->free_q[f]];
+    for (int l = 0; l <= CD_PRED_MAX; l++) memset(d->pred[l], 0, sizeof(double) * nq);
+    for (int f = 0; f < nf; f++) d->pred[0][f] = d->qdd[m->free_q[f]];
   }
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
   predict(m, d, d->pred_order, a);
   for (int k = 0; k < m->ndrive; k++) {
-    double x, v;
-    cd_profile_eval(m->profile[m->drive_q[k]], t1, -1, &x, &v, &a[m->drive_q[k]]);
+    if (!(t1 > d->acc_lo[k] && t1 <= d->acc_hi[k]))
+      d->acc[k] =
+          cd_profile_acc_before(m->profile[m->drive_q[k]], t1, &d->acc_lo[k], &d->acc_hi[k]);
+    a[m->drive_q[k]] = d->acc[k];
   }
   const double bh2 = beta * h * h, gh = gamma * h;
   /* the iteration matrix at the predicted state (the first iterate), kept
@@ -136,9 +154,13 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
    * an acceleration jump or a change of step size: a poorer first iterate,
    * and J depends on h), and after a step that needed many iterations
    * unless J is only a few steps old (then a fresh one would not help: the
-   * first iterate was poor, not J) */
-  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE || (d->iter_last > J_MAX_ITER && d->J_age > 4) ||
-                      d->nhist == 0;
+   * first iterate was poor, not J). A mass matrix costs about two
+   * evaluations of the equations of motion for the reference crane; a J
+   * older than about 24 steps costs second iterations (the predictor
+   * extrapolates the accepted accelerations' distance from the fixed
+   * point) */
+  const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE ||
+                      (d->iter_last > J_MAX_ITER && d->J_age > 4) || d->nhist == 0;
   d->J_age++;
   double *corr = d->ws[CD_WS_NM_CORR];
   int it, worst = -1;
@@ -204,7 +226,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   }
   /* the driving forces (Lagrange multipliers) from the driven rows of the
    * last evaluation, which lacks the last correction */
-  cd_drive_forces(m, tau, d->AKF, corr, d->P);
+  drive_forces(m, tau, d->AKF, corr, d->P);
   d->pred_order = push_history(m, d, a, d->nhist);
   for (int i = 0; i < nq; i++) {
     d->q[i] = qs[i] + bh2 * a[i];

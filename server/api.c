@@ -18,19 +18,22 @@
 /* GET /api/v1/health */
 static enum MHD_Result health(cd_req *rq) {
   cd_server *s = rq->srv;
+  cJSON *st = cJSON_CreateObject();
+  cJSON_AddNumberToObject(st, "entries", cd_store_count(s->store));
+  cJSON_AddNumberToObject(st, "capacity", s->cfg.store);
+  cJSON_AddNumberToObject(st, "cache_bytes", (double)cd_store_bytes(s->store));
+  /* degraded too while the durable store does not answer (new jobs: 503) */
+  const int store_ok = cd_persist_health(s->persist, st) == 0;
   cJSON *o = cJSON_CreateObject();
-  cJSON_AddStringToObject(o, "status", cd_metrics_degraded(s->metrics) ? "degraded" : "ok");
+  cJSON_AddStringToObject(o, "status",
+                          cd_metrics_degraded(s->metrics) || !store_ok ? "degraded" : "ok");
   cJSON_AddStringToObject(o, "version", CD_VERSION);
   cJSON_AddNumberToObject(o, "workers", cd_pool_workers(s->pool));
   cJSON *q = cJSON_AddObjectToObject(o, "queue");
   cJSON_AddNumberToObject(q, "length", cd_pool_queued(s->pool));
   cJSON_AddNumberToObject(q, "capacity", cd_pool_capacity(s->pool));
   cJSON_AddNumberToObject(q, "running", cd_pool_running(s->pool));
-  cJSON *st = cJSON_AddObjectToObject(o, "store");
-  cJSON_AddNumberToObject(st, "entries", cd_store_count(s->store));
-  cJSON_AddNumberToObject(st, "capacity", s->cfg.store);
-  cJSON_AddNumberToObject(st, "cache_bytes", (double)cd_store_bytes(s->store));
-  cd_persist_health(s->persist, st);
+  cJSON_AddItemToObject(o, "store", st);
   return cd_http_json(rq, 200, o);
 }
 
@@ -177,12 +180,20 @@ static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_im
     for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++) {
       char *b64 = NULL;
       if (inline_images) {
+        /* the quoted base64 as a raw value: cJSON would scan ~1 MB of it
+         * for characters to escape, and base64 has none */
+        cd_buf q = {0};
         pthread_mutex_lock(&s->mu);
-        if (s->png[k].buf) b64 = cd_base64(s->png[k].buf, s->png[k].len, NULL);
+        if (s->png[k].buf) {
+          cd_buf_putc(&q, '"');
+          cd_base64_put(&q, s->png[k].buf, s->png[k].len);
+          cd_buf_putc(&q, '"');
+          b64 = cd_buf_take(&q, NULL);
+        }
         pthread_mutex_unlock(&s->mu);
       }
       if (b64) {
-        cJSON_AddStringToObject(im, names[k], b64);
+        cJSON_AddRawToObject(im, names[k], b64);
         free(b64);
       } else {
         snprintf(url, sizeof url, "%s/images/%s.png", base, names[k]);
@@ -399,12 +410,19 @@ static enum MHD_Result csv(cd_req *rq) {
   if (!cd_http_lookup(rq, rq->srv->store, "simulation", &ret)) return ret;
   cd_sim *s = rq->sim;
   if (!cd_http_ended_or_wait(rq, s)) return MHD_YES;
-  if (!s->csv)
-    return cd_http_problem(rq, 500, "internal", "Internal Server Error", "no CSV for this run",
-                           NULL, NULL);
+  pthread_mutex_lock(&s->mu);
+  const int made = s->csv != NULL;
+  pthread_mutex_unlock(&s->mu);
+  size_t len = 0;
+  const char *text = cd_sim_csv(s, &len);
+  if (!text)
+    return cd_http_problem(rq, 500, "internal", "Internal Server Error",
+                           s->json ? "out of memory making the CSV" : "no CSV for this run", NULL,
+                           NULL);
+  if (!made) cd_store_trim(rq->srv->store); /* the entry grew */
   char etag[64];
   snprintf(etag, sizeof etag, "\"%.16s-csv\"", s->id);
-  return cd_http_send_kept(rq, 200, s, s->csv, s->csv_len, "text/csv; charset=utf-8",
+  return cd_http_send_kept(rq, 200, s, text, len, "text/csv; charset=utf-8",
                            (const char *const[]){MHD_HTTP_HEADER_CACHE_CONTROL,
                                                  "private, max-age=3600", MHD_HTTP_HEADER_ETAG,
                                                  etag, NULL});

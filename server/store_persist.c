@@ -1,7 +1,8 @@
 /* The durable store's glue: between the routes, the worker pool and the
  * in-memory cache on one side and a cd_db backend on the other. It
  * commits a job before its 201/202, records every start (the attempt is
- * the lease the end is fenced on) and end with the result's bytes, keeps
+ * the lease the end is fenced on), the progress of a running simulation
+ * (throttled: write_progress) and the end with the result's bytes, keeps
  * the pictures once drawn, loads what the cache no longer holds, takes the
  * unfinished jobs up again at start (failing those that used up
  * --max-attempts), and removes old results (--keep-days, --keep-bytes)
@@ -16,6 +17,20 @@
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+
+/* A simulation this process runs, with the progress last written of it. */
+typedef struct {
+  cd_sim *s; /* a reference */
+  double saved;
+} live_job;
+
+/* How often and how much: the janitor writes the progress of the running
+ * simulations at most every PROGRESS_EVERY s; on a shared queue every
+ * change (other instances read it), on a store of one process each 5 %
+ * (what a restart shows: cheap, as each write is a commit on disk). */
+#define PROGRESS_EVERY 0.25
+#define PROGRESS_STEP_SHARED 0.001
+#define PROGRESS_STEP_LOCAL 0.05
 
 struct cd_persist {
   cd_db *db;
@@ -36,7 +51,11 @@ struct cd_persist {
   int stopping;
   cd_sim **pending; /* taken up at start, waiting for room in the queue */
   int npending;
-  atomic_long attempts, recovered, given_up, write_errors, stale, removed, hits;
+  live_job *live; /* the simulations this process runs (mu) */
+  int nlive, live_cap;
+  double progress_at; /* cd_clock_s of the last progress write (janitor) */
+  atomic_long attempts, recovered, given_up, write_errors, stale, removed, hits, progress_writes;
+  atomic_long runs; /* runs of spread studies this process ran */
 };
 
 /* The durable store of the flags (NULL with err[0] == 0 when there is none). */
@@ -81,17 +100,22 @@ static void write_failed(cd_persist *p, const char *what, const char *id, int rc
           rc == CD_DB_FULL ? "disk full" : "error", p->db->err);
 }
 
-/* Commits s as a queued job with its text (the spec or study as posted). */
+/* The queued job of entry s with its text (the spec or study as posted). */
+static void job_of(cd_db_job *j, const cd_sim *s, int kind, const char *text, size_t len) {
+  memset(j, 0, sizeof *j);
+  memcpy(j->id, s->id, sizeof j->id);
+  j->kind = kind;
+  j->spec = (char *)text;
+  j->spec_len = len;
+  snprintf(j->hash, sizeof j->hash, "%s", kind == CD_DB_SIM ? s->spec.hash_hex : "");
+  snprintf(j->build, sizeof j->build, "%s", cd_engine_build());
+  j->render_all = s->render_all;
+}
+
+/* Commits s as a queued job with its text. */
 static int cd_persist_add(cd_persist *p, cd_sim *s, int kind, const char *text, size_t len) {
   cd_db_job j;
-  memset(&j, 0, sizeof j);
-  memcpy(j.id, s->id, sizeof j.id);
-  j.kind = kind;
-  j.spec = (char *)text;
-  j.spec_len = len;
-  snprintf(j.hash, sizeof j.hash, "%s", kind == CD_DB_SIM ? s->spec.hash_hex : "");
-  snprintf(j.build, sizeof j.build, "%s", cd_engine_build());
-  j.render_all = s->render_all;
+  job_of(&j, s, kind, text, len);
   int rc = p->db->ops->job_add(p->db, &j);
   if (rc == CD_DB_OK) s->persist = 1;
   return rc;
@@ -118,18 +142,96 @@ int cd_persist_submit(cd_persist *p, cd_pool *pool, cd_sim *s) {
   return 0;
 }
 
-void cd_persist_started(cd_persist *p, cd_sim *s) {
-  if (!p || !s->persist || s->claimed) return; /* a claim is the start */
-  int a = 0, rc = p->db->ops->job_start(p->db, s->id, &a);
-  atomic_fetch_add(&p->attempts, 1);
-  if (rc == CD_DB_OK)
-    s->attempt = a;
-  else if (rc == CD_DB_STALE)
-    atomic_fetch_add(&p->stale, 1);
-  else {
-    s->start_unsaved = 1;
-    write_failed(p, "start", s->id, rc);
+/* Lists a simulation this process runs, for the janitor's progress writes. */
+static void track(cd_persist *p, cd_sim *s) {
+  pthread_mutex_lock(&p->mu);
+  if (p->nlive == p->live_cap) {
+    int cap = p->live_cap ? 2 * p->live_cap : 16;
+    live_job *g = realloc(p->live, (size_t)cap * sizeof *g);
+    if (g) {
+      p->live = g;
+      p->live_cap = cap;
+    }
   }
+  if (p->nlive < p->live_cap) {
+    cd_sim_ref(s);
+    p->live[p->nlive].s = s;
+    p->live[p->nlive++].saved = atomic_load(&s->progress);
+  }
+  pthread_mutex_unlock(&p->mu);
+}
+
+/* Unlists it (at its end). */
+static void untrack(cd_persist *p, cd_sim *s) {
+  cd_sim *found = NULL;
+  pthread_mutex_lock(&p->mu);
+  for (int i = 0; i < p->nlive; i++)
+    if (p->live[i].s == s) {
+      found = s;
+      p->live[i] = p->live[--p->nlive];
+      break;
+    }
+  pthread_mutex_unlock(&p->mu);
+  if (found) cd_sim_unref(found);
+}
+
+/* Writes the progress of the running simulations that moved a step since
+ * their last write (the janitor, every PROGRESS_EVERY s at most), or only
+ * that of `only` if it moved at all (its end). */
+static void write_progress(cd_persist *p, const cd_sim *only) {
+  const double step = p->shared ? PROGRESS_STEP_SHARED : PROGRESS_STEP_LOCAL;
+  pthread_mutex_lock(&p->mu);
+  int n = 0, cap = p->nlive;
+  char(*ids)[33] = cap ? malloc((size_t)cap * sizeof *ids) : NULL;
+  int *att = cap ? malloc((size_t)cap * sizeof *att) : NULL;
+  double *f = cap ? malloc((size_t)cap * sizeof *f) : NULL;
+  cd_sim **who = cap ? malloc((size_t)cap * sizeof(cd_sim *)) : NULL;
+  for (int i = 0; who && f && att && ids && i < p->nlive; i++) {
+    live_job *l = &p->live[i];
+    const double now = atomic_load(&l->s->progress);
+    const int due = only        ? l->s == only && now > l->saved
+                    : p->shared ? now - l->saved >= step
+                                : (int)(now / step) > (int)(l->saved / step);
+    if (!due) continue;
+    memcpy(ids[n], l->s->id, sizeof ids[n]);
+    att[n] = l->s->attempt;
+    f[n] = now;
+    who[n++] = l->s;
+  }
+  pthread_mutex_unlock(&p->mu);
+  if (n > 0 && p->db->ops->progress(p->db, n, (const char(*)[33])ids, att, f) == CD_DB_OK) {
+    atomic_fetch_add(&p->progress_writes, n);
+    pthread_mutex_lock(&p->mu); /* written: the next write is due a step further */
+    for (int k = 0; k < n; k++)
+      for (int i = 0; i < p->nlive; i++)
+        if (p->live[i].s == who[k] && p->live[i].saved < f[k]) p->live[i].saved = f[k];
+    pthread_mutex_unlock(&p->mu);
+  }
+  /* a failed write (the database restarting) is tried again on the next
+   * tick, and not logged: the job's end is, and it matters more */
+  free(ids);
+  free(att);
+  free(f);
+  free(who);
+}
+
+void cd_persist_started(cd_persist *p, cd_sim *s) {
+  if (!p || !s->persist) return;
+  if (!s->claimed) { /* a claim is the start */
+    int a = 0, rc = p->db->ops->job_start(p->db, s->id, &a);
+    atomic_fetch_add(&p->attempts, 1);
+    if (rc == CD_DB_OK) {
+      s->attempt = a;
+    } else if (rc == CD_DB_STALE) {
+      atomic_fetch_add(&p->stale, 1);
+      return;
+    } else {
+      s->start_unsaved = 1;
+      write_failed(p, "start", s->id, rc);
+      return;
+    }
+  }
+  if (s->kind == CD_ENTRY_SIM) track(p, s);
 }
 
 /* The meta blob: timings, sample count and the failure, as JSON. */
@@ -148,18 +250,25 @@ static char *meta_json(cd_sim *s) {
 }
 
 /* Publishes the end of job s with its blobs (fenced on its attempt). */
-void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,
-                    int nblob) {
-  if (!p || !s->persist) return;
-  /* the database may be restarting: try again for a minute (the lease
-   * keeps the job ours meanwhile only while the renewals get through) */
+/* Publishes the end of job id's attempt (fenced on it); on a shared queue
+ * the database may be restarting: it tries again for a minute (the lease
+ * keeps the job ours meanwhile only while the renewals get through). */
+int cd_persist_end_job(cd_persist *p, const char *id, int attempt, int state, const char *error,
+                       const cd_db_blob *b, int nblob) {
   int rc;
   for (int t = 0;; t++) {
-    rc = p->db->ops->job_end(p->db, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
-                             done ? NULL : error, b, nblob);
+    rc = p->db->ops->job_end(p->db, id, attempt, state, error, b, nblob);
     if (rc != CD_DB_ERROR || !p->shared || t >= 240) break;
     usleep(250000);
   }
+  return rc;
+}
+
+void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,
+                    int nblob) {
+  if (!p || !s->persist) return;
+  int rc = cd_persist_end_job(p, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
+                              done ? NULL : error, b, nblob);
   /* a job whose start the store could not record (a full disk) is still
    * queued there, so its end matches no running attempt: not a newer
    * attempt elsewhere but an unsaved one; this process keeps its answer
@@ -182,17 +291,20 @@ void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const
 
 void cd_persist_ended(cd_persist *p, cd_sim *s) {
   if (!p || !s->persist) return;
+  /* a failed run keeps the fraction it reached: written first, so that
+   * every instance shows the one this one does */
+  if (s->state != CD_SIM_DONE) write_progress(p, s);
+  untrack(p, s);
   char *meta = meta_json(s);
-  cd_db_blob b[3] = {{"result", s->json, s->json_len},
-                     {"csv", s->csv, s->csv_len},
-                     {"meta", meta, meta ? strlen(meta) : 0}};
+  /* no CSV: it is made from the result when asked for (cd_sim_csv) */
+  cd_db_blob b[2] = {{"result", s->json, s->json_len}, {"meta", meta, meta ? strlen(meta) : 0}};
   char error[512] = "";
   const int done = s->state == CD_SIM_DONE;
   if (!done)
     snprintf(error, sizeof error, "%s at t = %g s: %s", cd_status_name(s->status), s->res.failure.t,
              s->res.failure.message);
   if (meta)
-    cd_persist_end(p, s, done, error, b, 3);
+    cd_persist_end(p, s, done, error, b, 2);
   else
     write_failed(p, "end (out of memory)", s->id, CD_DB_ERROR);
   free(meta);
@@ -222,23 +334,23 @@ static char *blob(cd_persist *p, const char *id, const char *name, size_t *len) 
 }
 
 /* The cd_status of its name (cd_status_name's inverse). */
-static cd_status status_of(const char *name) {
+cd_status cd_status_of(const char *name) {
   for (int i = CD_OK; i <= CD_ECANCEL; i++)
     if (!strcmp(cd_status_name((cd_status)i), name)) return (cd_status)i;
   return CD_ECANCEL;
 }
 
-/* Fills an ended entry from its blobs: result, CSV, meta, pictures. */
+/* Fills an ended entry from its blobs: result, meta, pictures (the CSV is
+ * made from the result when asked for). */
 static void load_ended(cd_persist *p, cd_sim *s, const cd_db_job *j) {
   s->json = blob(p, s->id, "result", &s->json_len);
-  s->csv = blob(p, s->id, "csv", &s->csv_len);
   size_t ml = 0;
   char *meta = blob(p, s->id, "meta", &ml);
   cJSON *o = meta ? cJSON_Parse(meta) : NULL;
   free(meta);
   if (o) {
     const cJSON *st = cJSON_GetObjectItemCaseSensitive(o, "status");
-    s->status = cJSON_IsString(st) ? status_of(st->valuestring) : CD_ECANCEL;
+    s->status = cJSON_IsString(st) ? cd_status_of(st->valuestring) : CD_ECANCEL;
     s->samples = (int)cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "samples"));
     s->engine_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "engine_s"));
     s->json_s = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "json_s"));
@@ -294,7 +406,9 @@ static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t why
   s->state = j->state == CD_DB_DONE     ? CD_SIM_DONE
              : j->state == CD_DB_FAILED ? CD_SIM_FAILED
                                         : CD_SIM_QUEUED;
-  atomic_store(&s->progress, j->state == CD_DB_DONE ? 1.0 : 0.0);
+  /* an unfinished job shows how far it got (also when it is queued again
+   * after a restart) */
+  atomic_store(&s->progress, j->state == CD_DB_DONE ? 1.0 : j->progress);
   if (j->state == CD_DB_DONE || j->state == CD_DB_FAILED) load_ended(p, s, j);
   return s;
 }
@@ -303,6 +417,11 @@ static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t why
 static cd_sim *load(cd_persist *p, const cd_db_job *j, char *why, size_t whylen) {
   if (j->kind == CD_DB_SIM) return load_sim(p, j, why, whylen);
   return cd_study_from_store(p, j, p->pool, p->metrics, &p->cfg, why, whylen);
+}
+
+/* Raises the progress of s to f (a fraction never goes back). */
+static void raise_progress(cd_sim *s, double f) {
+  if (f > atomic_load(&s->progress)) atomic_store(&s->progress, f);
 }
 
 /* Brings an entry of a shared queue that runs elsewhere up to date: its
@@ -329,7 +448,14 @@ static void refresh(cd_persist *p, cd_sim *s) {
       pthread_mutex_lock(&s->mu);
       s->state = s->json && j.state == CD_DB_DONE ? CD_SIM_DONE : CD_SIM_FAILED;
       pthread_mutex_unlock(&s->mu);
+    } else if (todo && j.kind == CD_DB_STUDY && j.parts > 0) {
+      /* spread over the fleet: its progress is its runs' */
+      int n_end = 0, n_failed = 0, n_running = 0;
+      if (p->db->ops->study_parts(p->db, s->id, &n_end, &n_failed, &n_running, NULL, NULL) ==
+          CD_DB_OK)
+        cd_study_progress(s, n_end, n_failed, j.state == CD_DB_RUNNING || n_end + n_running > 0);
     } else if (todo && j.state == CD_DB_RUNNING) {
+      raise_progress(s, j.progress);
       pthread_mutex_lock(&s->mu);
       s->state = CD_SIM_RUNNING;
       pthread_mutex_unlock(&s->mu);
@@ -367,18 +493,22 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
   cd_db_job_free(&j);
   if (!s) return NULL;
   atomic_fetch_add(&p->hits, 1);
-  if (p->shared && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED) s->remote = 1;
+  if (p->shared && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED) {
+    s->remote = 1; /* running elsewhere, as the store says */
+    if (j.state == CD_DB_RUNNING && s->kind == CD_ENTRY_SIM) s->state = CD_SIM_RUNNING;
+  }
   cd_sim *again = cd_store_get(cache, id); /* loaded meanwhile by another request */
   if (again) {
     cd_sim_unref(s);
     return again;
   }
   cd_store_put(cache, s);
+  if (s->remote) refresh(p, s);
   return s;
 }
 
 static cd_sim *cd_persist_lookup(cd_persist *p, cd_store *cache, const char *id, int *status,
-                          cd_db_job *gone) {
+                                 cd_db_job *gone) {
   return lookup_kind(p, CD_DB_SIM, cache, id, status, gone);
 }
 
@@ -400,7 +530,7 @@ static void feed(cd_persist *p, cd_sim *s) {
     return;
   }
   pthread_mutex_lock(&p->mu);
-  cd_sim **g = realloc(p->pending, (size_t)(p->npending + 1) * sizeof *g);
+  cd_sim **g = realloc(p->pending, (size_t)(p->npending + 1) * sizeof(cd_sim *));
   if (g) {
     p->pending = g;
     p->pending[p->npending++] = s;
@@ -483,15 +613,19 @@ static void retain(cd_persist *p) {
 }
 
 /* The janitor: feeds the jobs taken up at start as the queue makes room,
- * and applies retention every 2 s. */
+ * writes the progress of the running simulations (write_progress) and
+ * applies retention every 2 s. */
 static void *janitor(void *arg) {
   cd_persist *p = arg;
-  int tick = 0;
+  double retained = cd_clock_s();
   pthread_mutex_lock(&p->mu);
   while (!p->stopping) {
+    /* 200 ms, or less when a progress write is due sooner */
+    double wait = 0.2, due = p->progress_at + PROGRESS_EVERY - cd_clock_s();
+    if (p->nlive > 0 && due < wait) wait = due > 0.01 ? due : 0.01;
     struct timespec t;
     clock_gettime(CLOCK_REALTIME, &t);
-    t.tv_nsec += 200 * 1000000L;
+    t.tv_nsec += (long)(wait * 1e9);
     if (t.tv_nsec >= 1000000000L) {
       t.tv_sec++;
       t.tv_nsec -= 1000000000L;
@@ -500,9 +634,17 @@ static void *janitor(void *arg) {
     while (p->npending > 0 && !p->stopping &&
            cd_pool_submit(p->pool, CD_JOB_SIMULATE, p->pending[0], -1) == 0) {
       cd_sim_unref(p->pending[0]);
-      memmove(p->pending, p->pending + 1, (size_t)--p->npending * sizeof *p->pending);
+      memmove(p->pending, p->pending + 1, (size_t)--p->npending * sizeof(cd_sim *));
     }
-    if (++tick % 10 == 0) {
+    const double now = cd_clock_s();
+    if (p->nlive > 0 && now - p->progress_at >= PROGRESS_EVERY) {
+      p->progress_at = now;
+      pthread_mutex_unlock(&p->mu);
+      write_progress(p, NULL);
+      pthread_mutex_lock(&p->mu);
+    }
+    if (now - retained >= 2.0) {
+      retained = now;
       pthread_mutex_unlock(&p->mu);
       retain(p);
       pthread_mutex_lock(&p->mu);
@@ -524,14 +666,22 @@ static void claim_work(cd_persist *p) {
     cd_store *cache = j.kind == CD_DB_STUDY ? p->studies : p->cache;
     char why[600] = "";
     cd_sim *s = NULL;
+    const int part = j.kind == CD_DB_RUN || (j.kind == CD_DB_STUDY && j.parts > 0);
     if (j.attempts > p->max_attempts)
       snprintf(why, sizeof why,
                "gave up after %d attempts (--max-attempts %d): each time the instance running "
                "it stopped before the run ended",
                j.attempts - 1, p->max_attempts);
-    else if (!(s = cd_store_get(cache, j.id)) && (s = load(p, &j, why, sizeof why)))
+    else if (part) {
+      /* a run of a spread study, or its comparison: the job takes j */
+      if (cd_fleet_submit(p, p->pool, &j) != 0)
+        fprintf(stderr, "crane-server: store: no room for the claimed job %s\n", j.id);
+      cd_db_job_free(&j);
+      continue;
+    } else if (!(s = cd_store_get(cache, j.id)) && (s = load(p, &j, why, sizeof why)))
       cd_store_put(cache, s);
     if (s) {
+      raise_progress(s, j.progress); /* as far as an earlier attempt got */
       pthread_mutex_lock(&s->mu);
       s->remote = 0;
       s->claimed = 1;
@@ -634,6 +784,8 @@ void cd_persist_close(cd_persist *p) {
   cd_persist_quiesce(p);
   for (int i = 0; i < p->npending; i++) cd_sim_unref(p->pending[i]);
   free(p->pending);
+  for (int i = 0; i < p->nlive; i++) cd_sim_unref(p->live[i].s);
+  free(p->live);
   p->db->ops->close(p->db);
   for (int i = 0; i < 2; i++)
     if (p->wake_fd[i] >= 0) close(p->wake_fd[i]);
@@ -657,29 +809,32 @@ void cd_persist_put_blob(cd_persist *p, cd_sim *s, const char *name, const void 
 
 /* Bytes kept and jobs queued or running in the store; 0 ok. */
 int cd_persist_stats(cd_persist *p, long long *bytes, long *unfinished) {
-  return p->db->ops->stats(p->db, bytes, unfinished);
+  long running = 0;
+  return p->db->ops->stats(p->db, bytes, unfinished, &running);
 }
 
-/* The store's part of the health document. */
-void cd_persist_health(cd_persist *p, void *cjson_obj) {
+/* The store's part of the health document; -1 when the database did not
+ * answer. */
+int cd_persist_health(cd_persist *p, void *cjson_obj) {
   cJSON *st = cjson_obj;
   cJSON_AddStringToObject(st, "backend", cd_persist_backend(p));
   if (!p) {
     cJSON_AddBoolToObject(st, "durable", 0);
-    return;
+    return 0;
   }
   cJSON_AddBoolToObject(st, "durable", 1);
   cJSON_AddStringToObject(st, "where", p->db->where);
   int ok = p->db->ops->ping(p->db) == CD_DB_OK;
   cJSON_AddBoolToObject(st, "reachable", ok);
   if (!ok) cJSON_AddStringToObject(st, "error", p->db->err);
+  return ok ? 0 : -1;
 }
 
 /* The store's metrics in the Prometheus text format (malloc'd). */
 char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
   long long bytes = 0;
-  long unfinished = 0;
-  if (p) p->db->ops->stats(p->db, &bytes, &unfinished);
+  long unfinished = 0, running = 0;
+  if (p) p->db->ops->stats(p->db, &bytes, &unfinished, &running);
   char *t = NULL;
   size_t n = 0;
   FILE *f = open_memstream(&t, &n);
@@ -692,8 +847,12 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
     fprintf(f,
             "# HELP cranedyn_store_bytes Bytes of spec texts and results in the durable store.\n"
             "# TYPE cranedyn_store_bytes gauge\ncranedyn_store_bytes %lld\n"
-            "# HELP cranedyn_store_queue_depth Jobs queued or running in the durable store.\n"
+            "# HELP cranedyn_store_queue_depth Jobs waiting for a worker in the durable store "
+            "(of every instance sharing it).\n"
             "# TYPE cranedyn_store_queue_depth gauge\ncranedyn_store_queue_depth %ld\n"
+            "# HELP cranedyn_store_jobs_running Jobs marked running in the durable store (a "
+            "dead worker's too, until they are taken up again).\n"
+            "# TYPE cranedyn_store_jobs_running gauge\ncranedyn_store_jobs_running %ld\n"
             "# HELP cranedyn_job_attempts_total Job starts (a retried job counts again).\n"
             "# TYPE cranedyn_job_attempts_total counter\ncranedyn_job_attempts_total %ld\n"
             "# HELP cranedyn_lease_expiries_total Jobs found running with their worker gone.\n"
@@ -710,14 +869,37 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
             "# HELP cranedyn_store_removed_total Finished jobs removed by retention.\n"
             "# TYPE cranedyn_store_removed_total counter\ncranedyn_store_removed_total %ld\n"
             "# HELP cranedyn_store_loads_total Entries loaded from the store into the cache.\n"
-            "# TYPE cranedyn_store_loads_total counter\ncranedyn_store_loads_total %ld\n",
-            bytes, unfinished, atomic_load(&p->attempts), atomic_load(&p->recovered),
-            atomic_load(&p->given_up), atomic_load(&p->write_errors), atomic_load(&p->stale),
-            atomic_load(&p->removed), atomic_load(&p->hits));
+            "# TYPE cranedyn_store_loads_total counter\ncranedyn_store_loads_total %ld\n"
+            "# HELP cranedyn_store_progress_writes_total Progress records of running "
+            "simulations written to the store (throttled).\n"
+            "# TYPE cranedyn_store_progress_writes_total counter\n"
+            "cranedyn_store_progress_writes_total %ld\n",
+            bytes, unfinished - running, running, atomic_load(&p->attempts),
+            atomic_load(&p->recovered), atomic_load(&p->given_up), atomic_load(&p->write_errors),
+            atomic_load(&p->stale), atomic_load(&p->removed), atomic_load(&p->hits),
+            atomic_load(&p->progress_writes));
   fclose(f);
   *len = n;
   return t;
 }
+
+/* The backend of p (for study_fleet.c). */
+cd_db *cd_persist_db(cd_persist *p) { return p->db; }
+cd_metrics *cd_persist_metrics_of(cd_persist *p) { return p->metrics; }
+const cd_server_config *cd_persist_config(cd_persist *p) { return &p->cfg; }
+
+/* Does p spread a study's runs over a fleet (a shared queue)? */
+int cd_persist_spreads(const cd_persist *p) { return p && p->shared && p->db->ops->study_add; }
+
+/* A job of a spread study ended here (a run: counted): wakes the
+ * dispatcher, a worker is free. */
+void cd_persist_ran(cd_persist *p, int run) {
+  if (run) atomic_fetch_add(&p->runs, 1);
+  wake_dispatcher(p);
+}
+
+/* Runs of spread studies this process ran. */
+long cd_persist_runs(cd_persist *p) { return p ? atomic_load(&p->runs) : 0; }
 
 /* ------------------------------------------------------------ the routes */
 
@@ -762,15 +944,38 @@ cd_sim *cd_http_find_study(cd_req *rq, const char *id, enum MHD_Result *ret) {
   return find(rq, CD_DB_STUDY, id, ret);
 }
 
+static int commit_answer(cd_req *rq, cd_sim *s, int rc, enum MHD_Result *ret);
+
 /* Commits s before its 201/202; 0 ok, else the 507 (disk full) or 503 is
  * queued in *ret. */
 int cd_http_commit(cd_req *rq, cd_sim *s, int kind, const char *text, size_t len,
                    enum MHD_Result *ret) {
   cd_persist *p = rq->srv->persist;
   if (!p) return 0;
-  int rc = cd_persist_add(p, s, kind, text, len);
+  return commit_answer(rq, s, cd_persist_add(p, s, kind, text, len), ret);
+}
+
+/* Commits the study s spread over the fleet (its text, its n runs) before
+ * its 202; as cd_http_commit. */
+int cd_http_commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
+                          const cd_db_job *runs, int n, enum MHD_Result *ret) {
+  cd_persist *p = rq->srv->persist;
+  cd_db_job j;
+  job_of(&j, s, CD_DB_STUDY, text, len);
+  int rc = p->db->ops->study_add(p->db, &j, runs, n);
+  if (rc == CD_DB_OK) {
+    s->persist = 1;
+    pthread_mutex_lock(&s->mu);
+    s->remote = 1; /* its runs are claimed by whichever instance has a free worker */
+    pthread_mutex_unlock(&s->mu);
+  }
+  return commit_answer(rq, s, rc, ret);
+}
+
+/* 0 when rc is CD_DB_OK, else the 507 (disk full) or 503 queued in *ret. */
+static int commit_answer(cd_req *rq, cd_sim *s, int rc, enum MHD_Result *ret) {
   if (rc == CD_DB_OK) return 0;
-  write_failed(p, "accepting", s->id, rc);
+  write_failed(rq->srv->persist, "accepting", s->id, rc);
   *ret = rc == CD_DB_FULL
              ? cd_http_problem(rq, 507, "insufficient-storage", "Insufficient Storage",
                                "the result store is full: the job was not accepted; retry "

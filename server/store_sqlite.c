@@ -1,5 +1,6 @@
 /* The SQLite backend of the durable store: DIR/cranedyn.db in WAL mode,
- * synchronous=FULL (a commit is on disk before the 201/202 goes out), one
+ * synchronous=FULL (a commit is on disk before the 201/202 goes out; a job's
+ * start alone is NORMAL, flushed by the next commit: lite_job_start), one
  * connection guarded by a mutex (every operation is a short transaction). */
 #include "store_db.h"
 
@@ -38,6 +39,12 @@ static const char *const migrations[] = {
     "CREATE TABLE blobs(job TEXT NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,"
     " name TEXT NOT NULL, data BLOB NOT NULL, PRIMARY KEY(job, name));"
     "CREATE TABLE gone(id TEXT PRIMARY KEY, removed REAL NOT NULL, reason TEXT NOT NULL);",
+    /* 2: a study's runs as jobs of their own (used by a shared queue only:
+     * here a study runs in the process that holds it) */
+    "ALTER TABLE jobs ADD COLUMN parent TEXT REFERENCES jobs(id) ON DELETE CASCADE;"
+    "ALTER TABLE jobs ADD COLUMN part INTEGER NOT NULL DEFAULT 0;"
+    "ALTER TABLE jobs ADD COLUMN dep TEXT;"
+    "ALTER TABLE jobs ADD COLUMN parts INTEGER NOT NULL DEFAULT 0;",
 };
 
 static double unix_now(void) {
@@ -136,9 +143,18 @@ static int lite_job_drop(cd_db *db, const char *id) {
   return rc;
 }
 
+/* A job's start is committed without its own flush (synchronous=NORMAL for
+ * this one transaction): the next commit with synchronous=FULL (its end,
+ * before any answer says it ended, or the next job accepted) flushes the
+ * WAL with this frame in it, a killed process loses no commit of WAL mode,
+ * and a start lost with the machine's power changes nothing, since the
+ * store runs every job left queued or running again at the next start
+ * (the attempt goes uncounted). One process owns the file, so no other
+ * worker can hold the lost attempt's number. */
 static int lite_job_start(cd_db *db, const char *id, int *attempt) {
   lite *l = (lite *)db;
   pthread_mutex_lock(&l->mu);
+  exec(l, "PRAGMA synchronous = NORMAL");
   sqlite3_stmt *st = prep(l, "UPDATE jobs SET state = 1, attempts = attempts + 1, started = ?"
                              " WHERE id = ? AND state IN (0, 1) RETURNING attempts");
   int rc = CD_DB_ERROR;
@@ -154,6 +170,7 @@ static int lite_job_start(cd_db *db, const char *id, int *attempt) {
     }
     sqlite3_finalize(st);
   }
+  if (exec(l, "PRAGMA synchronous = FULL") != CD_DB_OK && rc == CD_DB_OK) rc = CD_DB_ERROR;
   pthread_mutex_unlock(&l->mu);
   return rc;
 }
@@ -450,16 +467,17 @@ static int lite_retain(cd_db *db, double before, long long keep_bytes, char (**i
   return rc;
 }
 
-static int lite_stats(cd_db *db, long long *bytes, long *unfinished) {
+static int lite_stats(cd_db *db, long long *bytes, long *unfinished, long *running) {
   lite *l = (lite *)db;
   pthread_mutex_lock(&l->mu);
   int rc = CD_DB_ERROR;
-  sqlite3_stmt *st = prep(l, "SELECT coalesce(sum(bytes), 0), coalesce(sum(state IN (0, 1)), 0)"
-                             " FROM jobs");
+  sqlite3_stmt *st = prep(l, "SELECT coalesce(sum(bytes), 0), coalesce(sum(state IN (0, 1)), 0),"
+                             " coalesce(sum(state = 1), 0) FROM jobs");
   if (st) {
     if (sqlite3_step(st) == SQLITE_ROW) {
       *bytes = sqlite3_column_int64(st, 0);
       *unfinished = (long)sqlite3_column_int64(st, 1);
+      *running = (long)sqlite3_column_int64(st, 2);
       rc = CD_DB_OK;
     } else {
       rc = fail(l, sqlite3_errcode(l->h));
@@ -478,11 +496,36 @@ static int lite_ping(cd_db *db) {
   return rc;
 }
 
+static int lite_progress(cd_db *db, int n, const char (*ids)[33], const int *attempts,
+                         const double *fractions) {
+  lite *l = (lite *)db;
+  if (n <= 0) return CD_DB_OK;
+  pthread_mutex_lock(&l->mu);
+  int rc = exec(l, "BEGIN IMMEDIATE");
+  if (rc == CD_DB_OK) {
+    sqlite3_stmt *st = prep(l, "UPDATE jobs SET progress = ?1 WHERE id = ?2 AND attempts = ?3"
+                               " AND state = 1 AND progress < ?1");
+    if (!st) rc = CD_DB_ERROR;
+    for (int i = 0; rc == CD_DB_OK && i < n; i++) {
+      sqlite3_bind_double(st, 1, fractions[i]);
+      text(st, 2, ids[i]);
+      sqlite3_bind_int(st, 3, attempts[i]);
+      int s = sqlite3_step(st);
+      if (s != SQLITE_DONE) rc = fail(l, s);
+      sqlite3_reset(st);
+    }
+    sqlite3_finalize(st);
+    rc = finish_tx(l, rc);
+  }
+  pthread_mutex_unlock(&l->mu);
+  return rc;
+}
+
 static const cd_db_ops lite_ops = {
     "sqlite",      lite_close,    lite_job_add, lite_job_drop, lite_job_start,
     lite_job_end,  lite_job_fail, lite_job_get, lite_job_find, lite_unfinished,
     lite_blob_put, lite_blob_get, lite_retain,  lite_stats,    lite_ping,
-    NULL,          NULL,          NULL,
+    NULL,          NULL,          NULL,         lite_progress, NULL,          NULL,
 };
 
 /* One integer PRAGMA; -1 when the file cannot be read as a database. */

@@ -6,7 +6,7 @@ the crash are served the same after it. Content addressing (a repeated
 spec is answered from the store unless ?fresh=1), retention (410 Gone with
 when and why, 404 for an id that never existed), --max-attempts, a
 truncated, foreign or newer database refused at start with a clear
-message, and a full disk: 507 to new jobs, none of the accepted lost."""
+message, a long run's progress kept across kill -9, and a full disk: 507 to new jobs, none of the accepted lost."""
 import json
 import os
 import shutil
@@ -15,7 +15,7 @@ import sqlite3
 import subprocess
 import time
 
-from server_lib import CLI, OUT, ROOT, Checks, Server, short_spec
+from server_lib import CLI, OUT, ROOT, Checks, Server, metric, short_spec
 
 T = Checks()
 ok = T.check
@@ -56,15 +56,17 @@ def physics(result):
     return r
 
 
-def cli_result(spec):
-    """The result of `cranesim run` of spec (parsed JSON)."""
+def cli_result(spec, csv=False):
+    """The result of `cranesim run` of spec (parsed JSON), or its CSV
+    (bytes, of --csv)."""
     p = os.path.join(OUT, "store-spec-%d.json" % os.getpid())
     o = p + ".out"
     with open(p, "w") as f:
         json.dump(spec, f)
-    subprocess.run([CLI, "run", p, "-o", o], check=True, cwd=ROOT, capture_output=True)
-    with open(o) as f:
-        r = json.load(f)
+    args = ["-o", "/dev/null", "--csv", o] if csv else ["-o", o]
+    subprocess.run([CLI, "run", p] + args, check=True, cwd=ROOT, capture_output=True)
+    with open(o, "rb") as f:
+        r = f.read() if csv else json.load(f)
     os.unlink(p)
     os.unlink(o)
     return r
@@ -93,7 +95,8 @@ def crash_and_restart():
     png = srv.get(API + "/simulations/%s/images/final.png" % sid)
     ok(png[0] == 200 and png[2][:4] == b"\x89PNG", "a picture drawn before the crash")
     csv = srv.get(API + "/simulations/%s/result.csv" % sid)
-    ok(csv[0] == 200 and len(csv[2]) > 100, "the CSV before the crash")
+    ok(csv[0] == 200 and csv[2] == cli_result(first, csv=True),
+       "the CSV before the crash: cranesim run --csv of its spec")
     rep = srv.post_json(API + "/reports?format=html", {"simulation": sid})
     ok(rep[0] == 200 and b"<html" in rep[2][:400].lower(), "a report before the crash (%d)" % rep[0])
     st, _, body = srv.post_json(API + "/studies?wait=1", {"builtin": "rigid-vs-flexible"},
@@ -127,6 +130,9 @@ def crash_and_restart():
     ok(p2[0] == 200 and p2[2] == png[2], "its picture, the same bytes")
     c2 = srv.get(API + "/simulations/%s/result.csv" % sid)
     ok(c2[0] == 200 and c2[2] == csv[2], "its CSV, the same bytes")
+    c3 = srv.get(API + "/simulations/%s/result.csv" % ids[0])
+    ok(c3[0] == 200 and c3[2] == cli_result(specs[0], csv=True),
+       "the CSV of a job run after the restart, made from its stored result: cranesim's")
     r2 = srv.post_json(API + "/reports?format=html", {"simulation": sid})
     ok(r2[0] == 200 and r2[2] == rep[2], "its report, the same bytes")
     p3 = srv.get(API + "/simulations/%s/images/trajectory.png" % sid)
@@ -170,6 +176,64 @@ def max_attempts(d, some_id):
        "a job whose attempts are used up fails with the reason: %r" % doc.get("failure"))
     ok("cranedyn_jobs_given_up_total 1" in srv.get("/metrics")[2].decode(), "counted as given up")
     srv.stop()
+
+
+def progress_restart():
+    """A long run's progress is written to the store each 5 % (not once a
+    step): killed -9 in the middle, the restarted server shows it queued
+    again (or running) with at least the progress the store had, then
+    runs it to the end."""
+    d = folder("progress")
+    flags = ("--data", d, "--workers", "1", "--max-steps", "1e7", "--max-wall", "600")
+    srv = Server(*flags)
+    # 4e6 steps of 1 ms: seconds of work (1e6 under the sanitizers, about 9 times slower)
+    spec = short_spec(1000 if SAN else 4000)
+    spec["simulation"]["output_dt"] = 1.0
+    st, _, body = srv.post_json(API + "/simulations?async=1", spec)
+    ok(st == 202, "a long run accepted (%d)" % st)
+    jid = json.loads(body)["id"]
+    db = sqlite3.connect(os.path.join(d, "cranedyn.db"))
+    stored, deadline = 0.0, time.time() + 300
+    while time.time() < deadline and not stored > 0.1:
+        row = db.execute("SELECT state, progress FROM jobs WHERE id = ?", (jid,)).fetchone()
+        stored = row[1] if row and row[0] == 1 else 0.0
+        time.sleep(0.05)
+    seen = json.loads(srv.get(API + "/simulations/" + jid)[2])
+    writes = metric(srv, "cranedyn_store_progress_writes_total")
+    m = {k: metric(srv, "cranedyn_" + k) for k in ("store_queue_depth", "store_jobs_running",
+                                                    "job_attempts_total", "store_bytes")}
+    ok(m["store_queue_depth"] == 0 and m["store_jobs_running"] == 1 and
+       m["job_attempts_total"] == 1 and m["store_bytes"] >= len(json.dumps(spec)),
+       "its metrics: none queued, one running, one attempt, the spec's bytes kept: %r" % m)
+    # (the API prints numbers with 15 significant digits)
+    ok(seen["status"] == "running" and float("%.15g" % stored) <= seen["progress"] < 1,
+       "running: the store has its progress (%.3f; the server shows %.3f)" % (stored,
+                                                                             seen["progress"]))
+    ok(1 <= writes <= seen["progress"] / 0.05 + 1,
+       "written once each 5 %% at most (%d writes at %.3f), not once a step" % (writes,
+                                                                               seen["progress"]))
+    srv.proc.send_signal(signal.SIGKILL)
+    srv.stop()
+    stored = db.execute("SELECT progress FROM jobs WHERE id = ?", (jid,)).fetchone()[0]
+    db.close()
+    srv = Server(*flags)
+    doc = json.loads(srv.get(API + "/simulations/" + jid)[2])
+    ok(doc["status"] in ("queued", "running") and doc["progress"] >= float("%.15g" % stored) > 0,
+       "after kill -9 and a restart: %s again, at progress %r (the store had %r)" % (
+           doc["status"], doc["progress"], stored))
+    ok(metric(srv, "cranedyn_lease_expiries_total") == 1,
+       "the restart counted the job it found running as a lease expiry")
+    docs = wait_done(srv, [jid], timeout=600)
+    ok(docs.get(jid, {}).get("status") == "done" and docs[jid]["progress"] == 1,
+       "then run to the end (%r)" % docs.get(jid, {}).get("status"))
+    after = {k: metric(srv, "cranedyn_" + k) for k in ("store_queue_depth", "store_jobs_running",
+                                                        "job_attempts_total", "store_bytes")}
+    ok(after["store_queue_depth"] == 0 and after["store_jobs_running"] == 0 and
+       after["job_attempts_total"] == 1 and after["store_bytes"] > m["store_bytes"],
+       "after it: none queued or running, its second attempt counted, its result's bytes "
+       "kept: %r" % after)
+    rc, _ = srv.stop()
+    ok(rc == 0, "clean stop (%d)" % rc)
 
 
 def retention():
@@ -279,6 +343,7 @@ def full_disk():
 
 d, some = crash_and_restart()
 max_attempts(d, some)
+progress_restart()
 retention()
 refused_files()
 full_disk()

@@ -4,31 +4,48 @@ round-robin while one instance is kill -9ed in the middle: every accepted
 id finishes, and a GET of each from each surviving instance gives the same
 bytes; the work is shared (each instance's /metrics counts the runs its own
 workers did, and they add up); the database restarted under load: the
-instances reconnect and nothing accepted is lost; a study posted to one
+instances reconnect and nothing accepted is lost; the database stopped:
+health says so and new jobs get 503; a study posted to one
 instance is served the same by all; a `cranesim worker` started during a
-backlog takes a share and stops when the queue is empty; a database of a
-newer schema is refused."""
+backlog takes a share and stops when the queue is empty; a long run's
+progress, read from the store, grows on an instance that does not run it;
+the compose file's nginx in front of three instances on one port; a
+200-variant study posted to one of three instances is run by the workers
+of all of them and by a `cranesim worker` started during it, and its
+result is the same bytes from each and as on one in-memory server; a
+database of a newer schema is refused."""
 import json
 import os
+import re
+import shutil
 import signal
 import subprocess
 import threading
 import time
 
 from pg_lib import Cluster
-from server_lib import CLI, ROOT, Checks, Server, short_spec
+from server_lib import CLI, ROOT, Checks, Server, free_port, metric, short_spec, start_nginx
 
 T = Checks()
 ok = T.check
 API = "/api/v1"
+SAN = os.environ.get("CD_SANITIZED") == "1"
 LEASE = "2"  # s: a dead instance's jobs are taken over within about this
 
 
-def metric(srv, name):
-    for line in srv.get("/metrics")[2].decode().splitlines():
-        if line.startswith(name + " "):
-            return float(line.split()[1])
-    return 0.0
+def cli_csv(spec):
+    """The CSV of `cranesim run --csv` of spec (bytes)."""
+    p = os.path.join(ROOT, "build", "pg-spec-%d.json" % os.getpid())
+    with open(p, "w") as f:
+        json.dump(spec, f)
+    o = p + ".csv"
+    subprocess.run([CLI, "run", p, "-o", "/dev/null", "--csv", o], check=True, cwd=ROOT,
+                   capture_output=True)
+    with open(o, "rb") as f:
+        b = f.read()
+    os.unlink(p)
+    os.unlink(o)
+    return b
 
 
 def long_spec(t_end):
@@ -61,19 +78,21 @@ def wait_all(servers, ids, timeout=180):
 
 def fleet(pg):
     srv = [Server("--database", pg.url, "--workers", "1", "--lease", LEASE) for _ in range(3)]
-    ids, refused, lock = [], [], threading.Lock()
+    ids, refused, lock, spec_of = [], [], threading.Lock(), {}
 
     def post(k):
         s = srv[k % 3]
         if s.proc.poll() is not None:
             return
         try:
-            st, _, body = s.post_json(API + "/simulations?async=1", short_spec(0.1 + 0.001 * k))
+            spec = short_spec(0.1 + 0.001 * k)
+            st, _, body = s.post_json(API + "/simulations?async=1", spec)
         except OSError:
             return  # the killed one: not accepted
         with lock:
             if st == 202:
                 ids.append(json.loads(body)["id"])
+                spec_of[ids[-1]] = spec
             else:
                 refused.append(st)
 
@@ -110,6 +129,13 @@ def fleet(pg):
     same = sum(1 for d in seen.values() if d[0] == d[1])
     ok(same == len(seen), "a GET of each from each surviving instance: the same bytes (%d of %d)"
        % (same, len(seen)))
+    # the CSV is made from the stored result by whichever instance is asked
+    # (none is stored): the same bytes from each, and cranesim's own CSV
+    csvs = [[s.get(API + "/simulations/%s/result.csv" % i) for s in alive] for i in ids[:12]]
+    ok(all(c[0][0] == 200 and c[0][2].startswith(b"t_s,") and c[0] == c[1] for c in csvs),
+       "the CSV of 12 ids from each surviving instance: 200, the same bytes")
+    ok(csvs and ids[0] in spec_of and csvs[0][0][2] == cli_csv(spec_of[ids[0]]),
+       "a CSV made from the stored result is cranesim run --csv of its spec")
     r = [runs(s) for s in alive]
     ok(all(x > 10 for x in r), "both surviving instances ran a share: %r" % r)
     ok(sum(r) <= len(ids) + 10 and sum(r) >= len(ids) - 110,
@@ -141,12 +167,20 @@ def db_restart(pg, srv):
 
     t = threading.Thread(target=poster)
     t.start()
-    time.sleep(1.0)
+    deadline = time.time() + 60
+    while len(ids) < 10 and time.time() < deadline:
+        time.sleep(0.05)
+    before = len(ids)
     pg.restart()
-    time.sleep(1.5)
+    # posting goes on until ten more are accepted after the restart (the
+    # instances reconnected): a count of states, not of a time
+    deadline = time.time() + 60
+    while len(ids) < before + 10 and time.time() < deadline:
+        time.sleep(0.05)
     stop.set()
     t.join()
-    ok(len(ids) > 20, "jobs accepted around the restart: %d" % len(ids))
+    ok(before >= 10 and len(ids) >= before + 10,
+       "jobs accepted before (%d) and after the restart (%d)" % (before, len(ids) - before))
     ok(all(c in (202, 503) for c in codes), "posts during the restart: 202 or 503 only (%r)"
        % sorted(set(codes)))
     seen = wait_all(srv, ids)
@@ -155,6 +189,27 @@ def db_restart(pg, srv):
        % (len(seen), len(ids)))
     h = [json.loads(s.get(API + "/health")[2])["store"] for s in srv]
     ok(all(x["backend"] == "postgresql" and x["reachable"] for x in h), "both reconnected: %r" % h)
+
+
+def unreachable(pg, srv):
+    """The database stopped: health says so (degraded, not reachable, why),
+    new jobs get 503; started again: reachable again, jobs accepted."""
+    pg.stop()
+    h = json.loads(srv[0].get(API + "/health")[2])
+    ok(h["status"] == "degraded" and h["store"]["reachable"] is False and h["store"].get("error"),
+       "the database stopped: health degraded, not reachable, with the reason: %r" % h)
+    st = srv[1].post_json(API + "/simulations?async=1", short_spec(0.2))[0]
+    ok(st == 503, "a new job meanwhile: 503 (%d)" % st)
+    pg.start()
+    deadline = time.time() + 60
+    while time.time() < deadline and not json.loads(srv[0].get(API + "/health")[2])["store"][
+            "reachable"]:
+        time.sleep(0.1)
+    h = json.loads(srv[0].get(API + "/health")[2])
+    ok(h["status"] == "ok" and h["store"]["reachable"] is True, "started again: reachable: %r" % h)
+    st, _, body = srv[1].post_json(API + "/simulations?async=1", short_spec(0.21))
+    seen = wait_all(srv, [json.loads(body)["id"]] if st == 202 else [])
+    ok(st == 202 and len(seen) == 1, "and jobs accepted and run again (%d)" % st)
 
 
 def stale_worker(pg, srv):
@@ -209,6 +264,162 @@ def study(srv):
     ok(c1[0] == 200 and c0[0] == 200 and c1[2][:4] == b"\x89PNG", "its chart from both")
 
 
+def study_runs(srv):
+    return metric(srv, 'cranedyn_work_total{kind="study_run"}')
+
+
+def result_bytes(doc):
+    """The bytes of a study document's "result" member (the comparison)."""
+    k = doc.find(b',"result":')
+    return doc[k + len(b',"result":'):-1] if k >= 0 else b""
+
+
+def untimed(b):
+    """The bytes with each run's wall-clock figure (summary.engine_ms, which
+    differs run to run) set to 0: all the rest is deterministic. Under the
+    sanitizers (server_san.sh) the ASan server shares the fleet with the
+    plain cranesim worker and CLI, each run's meta.build naming its binary's
+    build: that too is set aside there."""
+    b = re.sub(rb'"engine_ms":[0-9.eE+-]+', b'"engine_ms":0', b)
+    if os.environ.get("CD_SANITIZED"):
+        b = re.sub(rb'"build":"[^"]*"', b'"build":""', b)
+    return b
+
+
+def spread_study():
+    b = short_spec(20)
+    b["simulation"]["output_dt"] = 0.05
+    return {"name": "fleet", "base": b, "vary": [
+        {"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 20}},
+        {"path": "loads[0].mass", "range": {"from": 100, "to": 1000, "n": 10}}]}
+
+
+def spread(pg, alive):
+    """A 200-variant study posted to one of three instances: each run (200
+    variants, 10 rigid twins) is a job of the shared queue, taken by the
+    workers of all three and by a cranesim worker that joins during it."""
+    srv = alive + [Server("--database", pg.url, "--workers", "1", "--lease", LEASE)]
+    before = [study_runs(s) for s in srv]
+    st, _, body = srv[0].post_json(API + "/studies", spread_study())
+    ok(st == 202, "a 200-variant study accepted by one instance (%d)" % st)
+    if st != 202:
+        return
+    sid = json.loads(body)["id"]
+    w = subprocess.Popen([CLI, "worker", "--database", pg.url, "-j", "1", "--lease", LEASE,
+                          "--exit-when-idle"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         cwd=ROOT)
+    seen_running, last, regress, deadline = set(), [0, 0, 0], 0, time.time() + 300
+    while time.time() < deadline:
+        docs = [json.loads(s.get(API + "/studies/" + sid)[2]) for s in srv]
+        for k, d in enumerate(docs):
+            if d["status"] == "running" and d["runs_done"] > 0:
+                seen_running.add(k)
+            regress += d["runs_done"] < last[k]
+            last[k] = d["runs_done"]
+        if all(d["status"] in ("done", "failed") for d in docs):
+            break
+        time.sleep(0.2)
+    out, err = w.communicate(timeout=120)
+    ran = int(out.decode().strip() or "0") if w.returncode == 0 else -1
+    docs = [s.get(API + "/studies/" + sid)[2] for s in srv]
+    d0 = json.loads(docs[0])
+    ok(d0["status"] == "done" and d0["runs_done"] == 210 and d0["runs_total"] == 210 and
+       d0["nvariant"] == 200 and d0["ntwin"] == 10, "the study done: %r" % {
+           k: d0.get(k) for k in ("status", "runs_done", "runs_total", "nvariant", "ntwin")})
+    ok(len(seen_running) == 3 and regress == 0,
+       "its progress seen running from every instance (%r), never going back" % sorted(seen_running))
+    ok(docs[0] == docs[1] == docs[2], "GET of the study: the same bytes from the three instances")
+    csv = [s.get(API + "/studies/%s/result.csv" % sid)[2] for s in srv]
+    ok(csv[0] == csv[1] == csv[2] and csv[0].startswith(b"variant,label,status"),
+       "its table, the same from the three")
+    mine = [study_runs(s) - b for s, b in zip(srv, before)]
+    print("spread study: the instances ran %r of its runs, the cranesim worker %d" % (mine, ran))
+    ok(all(x > 0 for x in mine) and ran > 0 and sum(mine) + ran == 210,
+       "every instance's workers ran a share (%r) and the cranesim worker %d: %d runs of 210"
+       % (mine, ran, sum(mine) + ran))
+    ok(w.returncode == 0, "the cranesim worker stopped when the queue was empty (%d): %s"
+       % (w.returncode, err.decode()[-300:]))
+    mem = Server("--workers", "2")
+    st, _, one = mem.post_json(API + "/studies?wait=1", spread_study(), timeout=300)
+    mem.stop()
+    with open(os.path.join(pg.dir, "study.json"), "w") as f:
+        json.dump(spread_study(), f)
+    cli = subprocess.run([CLI, "study", os.path.join(pg.dir, "study.json"), "-j", "2"],
+                         capture_output=True, cwd=ROOT, timeout=300).stdout
+    r = untimed(result_bytes(docs[0]))
+    ok(st == 201 and r and r == untimed(result_bytes(one)),
+       "its result: the same bytes as the study on one in-memory server, the runs' engine_ms"
+       " aside (%d bytes, %d)" % (len(r), len(untimed(result_bytes(one)))))
+    ok(r == untimed(cli), "and as cranesim study (%d bytes)" % len(untimed(cli)))
+    spread_kill(pg, srv, untimed(result_bytes(one)))
+    rc, _ = srv[2].stop()
+    ok(rc == 0, "the third instance stops cleanly (%d)" % rc)
+
+
+def spread_kill(pg, srv, expect):
+    """The same study again, a cranesim worker kill -9ed while it runs one
+    of its runs: that run is taken again once its lease runs out, and the
+    comparison is the same."""
+    st, _, body = srv[1].post_json(API + "/studies", spread_study())
+    sid = json.loads(body)["id"]
+    exp0 = sum(metric(s, "cranedyn_lease_expiries_total") for s in srv)
+    w = subprocess.Popen([CLI, "worker", "--database", pg.url, "-j", "1", "--lease", LEASE],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    held, deadline = None, time.time() + 60
+    while time.time() < deadline and not held:
+        # stopped first, so that the run it holds cannot end meanwhile
+        w.send_signal(signal.SIGSTOP)
+        held = pg.psql("SELECT id FROM jobs WHERE parent = '%s' AND state = 1 AND owner LIKE"
+                       " '%%:%d:%%'" % (sid, w.pid)).strip() or None
+        if not held:
+            w.send_signal(signal.SIGCONT)
+            time.sleep(0.02)
+    w.kill()
+    w.communicate()
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        d = json.loads(srv[0].get(API + "/studies/" + sid)[2])
+        if d["status"] in ("done", "failed"):
+            break
+        time.sleep(0.2)
+    docs = [s.get(API + "/studies/" + sid)[2] for s in srv]
+    again = pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % held) if held else ""
+    exp = sum(metric(s, "cranedyn_lease_expiries_total") for s in srv) - exp0
+    ok(held and again == "2" and exp >= 1,
+       "the run the killed worker held was taken again after its lease (attempts %r, %g lease "
+       "expiries)" % (again, exp))
+    ok(json.loads(docs[0])["status"] == "done" and docs[0] == docs[1] == docs[2] and
+       untimed(result_bytes(docs[0])) == expect,
+       "the study still done, the same from the three and as on one server")
+
+
+def retention(pg):
+    """--keep-bytes on the fleet: a spread study counts with its runs' bytes
+    and goes with them (410 for the study, its runs deleted, none of them
+    named in the gone table)."""
+    s = Server("--database", pg.url, "--workers", "2", "--keep-bytes", "150000")
+    study = {"base": short_spec(0.3), "vary": [{"path": "base.sdes[*].z.c", "values": [1e6, 5e5]},
+                                               {"path": "loads[0].mass", "values": [100, 200]}]}
+    st, _, body = s.post_json(API + "/studies?wait=1", study, timeout=120)
+    sid = json.loads(body)["id"]
+    run_ids = pg.psql("SELECT string_agg(quote_literal(id), ',') FROM jobs WHERE parent = '%s'"
+                      % sid)
+    runs0 = str(run_ids.count(",") + 1 if run_ids else 0)
+    for k in range(6):
+        s.post_json(API + "/simulations", short_spec(0.3 + 0.01 * k))
+    deadline = time.time() + 30
+    while time.time() < deadline and s.get(API + "/studies/" + sid)[0] != 410:
+        time.sleep(0.2)
+    code = s.get(API + "/studies/" + sid)[0]
+    left = pg.psql("SELECT count(*) FROM jobs WHERE parent = '%s'" % sid)
+    named = pg.psql("SELECT count(*) FROM gone WHERE id IN (%s)" % (run_ids or "''"))
+    ok(st == 201 and runs0 == "6" and code == 410 and left == "0" and named == "0",
+       "--keep-bytes: the oldest, a spread study, answers 410 and its 6 runs went with it (%d, "
+       "%s runs, then %d, %s left)" % (st, runs0, code, left))
+    rc, _ = s.stop()
+    ok(rc == 0, "it stops cleanly (%d)" % rc)
+
+
 def worker(pg, srv):
     """cranesim worker joins during a backlog, takes a share, and stops
     once the queue is empty."""
@@ -235,21 +446,143 @@ def worker(pg, srv):
                                                                            len(ids)))
 
 
+def progress(pg):
+    """A long run posted to instance A and run there: while it runs, a GET
+    from instance B (which reads the store) shows it running with a
+    progress strictly between 0 and 1 that grows from poll to poll; after
+    the end, the same bytes from both. The progress is written throttled
+    (at most every 0.25 s), not once per step."""
+    flags = ("--database", pg.url, "--workers", "1", "--max-steps", "1e7", "--max-wall", "600")
+    a = Server(*flags)
+    # 4e6 steps of 1 ms: seconds of work (1e6 under the sanitizers, about 9 times slower)
+    spec = short_spec(1000 if SAN else 4000)
+    spec["simulation"]["output_dt"] = 1.0
+    t0 = time.time()
+    st, _, body = a.post_json(API + "/simulations?async=1&fresh=1", spec)
+    ok(st == 202, "a long run accepted by A (%d)" % st)
+    jid = json.loads(body)["id"]
+    deadline = time.time() + 60
+    while time.time() < deadline and pg.psql(
+            "SELECT owner LIKE '%%:%d:%%' FROM jobs WHERE id = '%s'" % (a.proc.pid, jid)) != "t":
+        time.sleep(0.05)
+    b = Server(*flags)  # started once A runs it: B only reads it
+    seen_a, seen_b, doc, during = [], [], {}, None
+    names = ("store_queue_depth", "store_jobs_running", "job_attempts_total", "store_bytes")
+    deadline = time.time() + 600
+    while time.time() < deadline:
+        for srv, seen in ((a, seen_a), (b, seen_b)):
+            doc = json.loads(srv.get(API + "/simulations/" + jid)[2])
+            seen.append((time.time(), doc["status"], doc["progress"]))
+        if doc["status"] in ("done", "failed"):
+            break
+        if during is None:  # the store's metrics, from either instance, while it runs
+            during = [{k: metric(srv, "cranedyn_" + k) for k in names} for srv in (a, b)]
+        time.sleep(0.2)
+    elapsed = time.time() - t0
+    running = [p for _, st, p in seen_b if st == "running"]
+    inside = [p for p in running if 0 < p < 1]
+    ok(len(set(inside)) >= 2, "B shows the run on A running, its progress strictly between 0 and "
+       "1, at %d different values (%d polls while running: %r)" % (len(set(inside)), len(running),
+                                                                  running[:12]))
+    ok(all(x <= y for x, y in zip(running, running[1:])) and running and running[0] < running[-1],
+       "the progress B shows grows from poll to poll (%r ... %r)" % (running[:3], running[-3:]))
+    ok(all(st in ("queued", "running", "done") for _, st, _ in seen_b),
+       "B never shows another state: %r" % sorted(set(st for _, st, _ in seen_b)))
+    # how stale B's figure was: since when A had shown more than it
+    lags = [t - min(ta for ta, _, pa in seen_a if pa > p) for t, st, p in seen_b
+            if st == "running" and any(pa > p for _, _, pa in seen_a)]
+    da, db = (srv.get(API + "/simulations/" + jid)[2] for srv in (a, b))
+    ok(da == db and json.loads(da)["status"] == "done" and json.loads(da)["progress"] == 1,
+       "after the end: done, the same bytes from A and B")
+    after = [{k: metric(srv, "cranedyn_" + k) for k in names} for srv in (a, b)]
+    ok(during and all(m["store_queue_depth"] == 0 and m["store_jobs_running"] == 1 for m in during)
+       and during[0]["store_bytes"] == during[1]["store_bytes"] > 0,
+       "while it runs, the metrics of A and B: none queued, one running, the same store bytes: "
+       "%r" % during)
+    ok(all(m["store_jobs_running"] == 0 for m in after) and after[0]["store_bytes"] ==
+       after[1]["store_bytes"] > during[0]["store_bytes"] and after[0]["job_attempts_total"] == 1
+       and after[1]["job_attempts_total"] == 0, "after it: none running, the same store bytes, "
+       "grown by its result; the attempt counted by A, which ran it: %r" % after)
+    writes = metric(a, "cranedyn_store_progress_writes_total")
+    ok(2 <= writes <= elapsed / 0.25 + 2, "A wrote the progress %d times in %.1f s (at most every "
+       "0.25 s), not once a step" % (writes, elapsed))
+    ok(metric(b, "cranedyn_store_progress_writes_total") == 0, "B, which ran nothing, wrote none")
+    print("progress: %d polls of B while running, B behind A by at most %.2f s (median %.2f s), "
+          "%d progress writes in %.1f s" % (
+              len(running), max(lags) if lags else 0,
+              sorted(lags)[len(lags) // 2] if lags else 0, writes, elapsed))
+    for srv in (a, b):
+        rc, _ = srv.stop()
+        ok(rc == 0, "clean stop (%d)" % rc)
+
+
+def one_port(pg):
+    """docker/compose.yaml's fleet behind one port, without Docker: nginx
+    with docker/nginx-fleet.conf (its upstream `fleet:8080`, which Docker's
+    DNS resolves to every replica, written as the three instances here),
+    three instances on one database. Jobs posted through it run, every GET
+    through it of each gives the same bytes; one instance kill -9ed: every
+    GET through it still answers, the same."""
+    conf = open(os.path.join(ROOT, "docker", "nginx-fleet.conf")).read()
+    srv = [Server("--database", pg.url, "--workers", "1", "--lease", LEASE) for _ in range(3)]
+    port = free_port()
+    line = re.search(r"(?m)^(\s*)server fleet:8080( [^;]*);$", conf)
+    ok(line and re.search(r"(?m)^\s*listen 8081;$", conf), "the fleet's nginx config: an upstream of "
+       "the replicas on port 8080, listening on 8081")
+    site = conf.replace(line.group(0), "\n".join("%sserver 127.0.0.1:%d%s;" % (line.group(1), s.port,
+                                                                             line.group(2))
+                                                for s in srv))
+    site = re.sub(r"(?m)^(\s*)listen 8081;$", r"\1listen 127.0.0.1:%d;" % port, site)
+    prefix = os.path.join(ROOT, "build", "nginx-fleet-%d" % os.getpid())
+    ng = start_nginx(prefix, site, port)
+    front = Server.__new__(Server)  # the Server's HTTP helpers, towards nginx
+    front.port = port
+    ids = []
+    for k in range(12):
+        st, _, body = front.post_json(API + "/simulations?async=1", short_spec(0.2 + 0.001 * k))
+        if st == 202:
+            ids.append(json.loads(body)["id"])
+    ok(len(ids) == 12, "12 jobs posted through the one port (%d accepted)" % len(ids))
+    done = wait_all([front, front, front], ids)
+    ok(len(done) == len(ids) and all(len(set(d)) == 1 for d in done.values()),
+       "each ended; three GETs of each through the one port: the same bytes (%d of %d)" % (
+           len(done), len(ids)))
+    srv[0].proc.send_signal(signal.SIGKILL)
+    srv[0].stop()
+    again = [front.get(API + "/simulations/" + i) for i in ids for _ in range(2)]
+    ok(all(a[0] == 200 for a in again) and all(a[2] == done[i][0] for a, i in
+                                                zip(again, [i for i in ids for _ in range(2)])),
+       "one replica kill -9ed: every GET through the one port still 200 with the same bytes "
+       "(%r)" % sorted(set(a[0] for a in again)))
+    ng.send_signal(signal.SIGQUIT)
+    ng.wait(10)
+    shutil.rmtree(prefix, ignore_errors=True)
+    for s in srv[1:]:
+        rc, _ = s.stop()
+        ok(rc == 0, "clean stop (%d)" % rc)
+
+
 with Cluster("fleet") as pg:
     t0 = time.time()
     alive = fleet(pg)
     t1 = time.time()
     db_restart(pg, alive)
+    unreachable(pg, alive)
     t2 = time.time()
     worker(pg, alive)
     stale_worker(pg, alive)
     t3 = time.time()
     study(alive)
-    print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s" % (
-        t1 - t0, t2 - t1, t3 - t2, time.time() - t3))
+    t4 = time.time()
+    spread(pg, alive)
+    retention(pg)
+    print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s, spread study"
+          " %.1f s" % (t1 - t0, t2 - t1, t3 - t2, t4 - t3, time.time() - t4))
     for s in alive:
         rc, _ = s.stop()
         ok(rc == 0, "clean stop (%d)" % rc)
+    progress(pg)
+    one_port(pg)
     pg.psql("UPDATE cranedyn_schema SET version = 99")
     r = subprocess.run([os.path.join(ROOT, os.environ.get("CD_SERVER_BIN", "build/crane-server")),
                         "--port", "0", "--database", pg.url], capture_output=True, timeout=60)
