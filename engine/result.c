@@ -35,6 +35,13 @@ void cd_result_free_series(cd_result *r) {
   r->n = 0;
 }
 
+/* The next bytes of block base (from *at, which moves on). */
+static void *piece(char *base, size_t *at, size_t bytes) {
+  void *q = base + *at;
+  *at += bytes;
+  return q;
+}
+
 /* One block: the summary's peaks and ranges (doubles), then the drive links
  * (ints); the events apart (cd_result_trim_events gives back their unused
  * room when a run ends). */
@@ -54,14 +61,15 @@ int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_event
     return -1;
   }
   cd_summary *s = &r->summary;
-  s->drive = (cd_peak *)p, p += nd * sizeof(cd_peak);
-  s->drive_step = (cd_peak *)p, p += nd * sizeof(cd_peak);
-  s->sde = (cd_range(*)[3])p, p += ns * sizeof(cd_range[3]);
-  s->sde_step = (cd_range(*)[3])p, p += ns * sizeof(cd_range[3]);
-  s->point_excursion = (double *)p, p += np * sizeof(double);
-  s->sde_min_ratio = (double *)p, p += ns * sizeof(double);
-  s->t_sde_min_ratio = (double *)p, p += ns * sizeof(double);
-  r->drive_link = (int *)p;
+  size_t at = 0;
+  s->drive = piece(p, &at, nd * sizeof(cd_peak));
+  s->drive_step = piece(p, &at, nd * sizeof(cd_peak));
+  s->sde = piece(p, &at, ns * sizeof(cd_range[3]));
+  s->sde_step = piece(p, &at, ns * sizeof(cd_range[3]));
+  s->point_excursion = piece(p, &at, np * sizeof(double));
+  s->sde_min_ratio = piece(p, &at, ns * sizeof(double));
+  s->t_sde_min_ratio = piece(p, &at, ns * sizeof(double));
+  r->drive_link = piece(p, &at, nd * sizeof(int));
   r->max_events = (int)ne;
   for (size_t k = 0; k < ns; k++)
     for (int a = 0; a < 3; a++) {
