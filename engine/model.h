@@ -270,8 +270,10 @@ static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) 
  * ifunc): the same IEEE operations in the same order (no FMA: AVX2 does not
  * include it, and ISO C mode does not contract), so bitwise the same results
  * as the default SSE2 code, in fewer instructions (three-operand forms
- * instead of register copies). CD_NO_CLONES turns it off. */
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(CD_NO_CLONES)
+ * instead of register copies). CD_NO_CLONES turns it off. GCC only: clang
+ * 14 names a clone's dispatcher so that a call from another file does not
+ * link (seen in the libFuzzer build). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(CD_NO_CLONES)
 #define CD_HOT __attribute__((target_clones("avx2", "default")))
 #else
 #define CD_HOT
