@@ -32,7 +32,6 @@ def table():
         ("invalid UTF-8", sp.encode().replace(b'"name": "column"', b'"name": "col\xff\xfeumn"'), 422),
         ("lone surrogate escape", sp.replace('"name": "column"', '"name": "\\ud800"'), 400),
         ("control byte in a string", sp.replace('"name": "column"', '"name": "co\x01lumn"'), 422),
-        ("huge string", mod(lambda s: s.__setitem__("name", "x" * 500000)), 422),
         ("400,000-element array", '{"t":[' + ",".join(["0"] * 400000) + "]}", 422),
         ("100,000 table knots, decreasing", link0("drive", {"profile": "table", "from": 0, "t": list(range(knots, 0, -1)), "acc": [0] * knots}), 422),
         ("deep object nesting", '{"a":' * 5000 + "1" + "}" * 5000, 400),
@@ -83,7 +82,27 @@ def table():
     ]
 
 
+def huge_name(srv):
+    """A crane name of 500,000 bytes (under --max-body): names have no
+    length limit, so it is a valid spec that runs, as the same spec with a
+    short name does."""
+    spec = short_spec(0.2)
+    spec["name"] = "x" * 500000
+    st, _, b = srv.post_json("/api/v1/validate", json.dumps(spec))
+    ok(st == 200 and json.loads(b)["valid"] is True, "a 500,000-byte name: valid (%s %s)" % (st, b[:160]))
+    st, _, b = srv.post_json("/api/v1/simulations", json.dumps(spec))
+    doc = json.loads(b) if st == 201 else {}
+    ok(st == 201 and doc.get("status") == "done", "a 500,000-byte name runs: %s %s" % (st, b[:160]))
+    spec["name"] = "short"
+    st2, _, b2 = srv.post_json("/api/v1/simulations", json.dumps(spec))
+    short = json.loads(b2) if st2 == 201 else {}
+    summary = lambda d: {k: v for k, v in ((d.get("result") or {}).get("summary") or {}).items() if k != "engine_ms"}
+    ok(summary(doc) and summary(doc) == summary(short), "its summary is the short-named spec's (but its engine_ms)")
+    ok(srv.healthy(), "healthy after the 500,000-byte name")
+
+
 def run_table(srv):
+    huge_name(srv)
     cases = table()
     ok(len(cases) >= 40, "at least 40 hostile specs (%d)" % len(cases))
     for name, body, want in cases:
