@@ -6,7 +6,7 @@
 #   engine: libc, libm, POSIX basics, cJSON
 #   render: the engine's, OpenGL/OSMesa, cairo, libdeflate (PNG), libav for video,
 #           FreeType (render/font.c loads the font file)
-#   server: the engine's, libmicrohttpd, sockets and the POSIX system calls,
+#   server: the engine's, libmicrohttpd, sockets and the POSIX system calls, glibc's malloc.h (its trim threshold),
 #           its stores' clients (SQLite, libpq)
 #   cli:    the engine's, getopt and the POSIX system calls
 set -uo pipefail
@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 libc='assert|complex|ctype|errno|fenv|float|inttypes|iso646|limits|locale|math|setjmp|signal|stdalign|stdarg|stdatomic|stdbool|stddef|stdint|stdio|stdlib|stdnoreturn|string|strings|tgmath|time|uchar|wchar|wctype|unistd|fcntl|pthread|sys/types|sys/stat|sys/time|sys/random'
 engine="($libc|cJSON)\.h"
 render="($libc|cJSON|libdeflate|cairo(-pdf|-svg|-ft)?|ft2build|GL/(gl|glext|osmesa))\.h|(libavcodec|libavformat|libavutil|libswscale)/[a-z_]+\.h"
-server="($libc|cJSON|microhttpd|getopt|poll|sqlite3|libpq-fe|sys/[a-z_]+|netinet/[a-z_]+|arpa/[a-z_]+)\.h"
+server="($libc|cJSON|microhttpd|getopt|malloc|poll|sqlite3|libpq-fe|sys/[a-z_]+|netinet/[a-z_]+|arpa/[a-z_]+)\.h"
 cli="($libc|getopt|sys/[a-z_]+)\.h"
 bad=0
 check() { # layer, pattern

@@ -5,6 +5,9 @@
 
 #include <errno.h>
 #include <getopt.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -162,6 +165,15 @@ static int parse(int argc, char **argv, cd_server_config *c) {
 }
 
 int main(int argc, char **argv) {
+#ifdef __GLIBC__
+  /* freed memory above 1 MiB at the top of a heap goes back to the system.
+   * glibc's default threshold grows with the largest block freed (to twice
+   * a 1.2 MB result here), per thread arena, and the service then keeps
+   * that much in each: 31 MB of growth against 16 MB of cache in
+   * server_guard's read loop, 15 MB with this; no change in the CPU of a
+   * light request (14 ms either way) */
+  mallopt(M_TRIM_THRESHOLD, 1 << 20);
+#endif
   cd_server_config c;
   cd_server_config_defaults(&c);
   const int prc = parse(argc, argv, &c);

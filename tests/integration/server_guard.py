@@ -515,9 +515,12 @@ def memory():
         print("read loop: %d documents, %.0f MB in all (%.2f MB each); RSS %.1f MB before, %.1f after, "
               "%.1f at most" % (len(sizes), total, total / max(1, len(sizes)), r3, r4, worst), flush=True)
         # the cache holds at most --max-result-bytes, a document being made
-        # and one being sent lie beside it, and the allocator keeps up to
-        # 12 MB of freed blocks in its per-thread arenas (4 threads here)
-        bound = limit_mb + 2 * max(sizes or [0]) / 1048576.0 + 12
+        # and one being sent lie beside it, and the allocator keeps freed
+        # blocks: under 1 MiB at the top of each of its per-thread arenas
+        # (the server sets M_TRIM_THRESHOLD; 4 threads here), and what lies
+        # between blocks in use (measured: 14.8 MB of growth in all; 31.7 MB
+        # with glibc's default threshold, which grows with the blocks freed)
+        bound = limit_mb + 2 * max(sizes or [0]) / 1048576.0 + 6
         ok(worst - r3 < bound, "RSS grew %.1f MB over the read loop (bound %.1f MB; %.0f MB were read)"
            % (worst - r3, bound, total))
         after(srv, "the memory limits")
