@@ -24,7 +24,9 @@
  * through those of the last k + 1 steps extrapolated one step ahead, kept
  * in the table (push_history). */
 static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
-  for (int f = 0; f < m->nfree; f++) a[m->free_q[f]] = d->pred[k][f];
+  const int nf = m->nfree, *restrict fq = m->free_q;
+  const double *restrict p = d->pred[k];
+  for (int f = 0; f < nf; f++) a[fq[f]] = p[f];
 }
 
 /* Takes the accelerations a of a new step into the table of predictions
@@ -112,6 +114,29 @@ static void drive_forces(const cd_model *m, const double *tau, const double *AKF
   for (int k = 0; k < m->ndrive; k++) P[k] = tau[m->drive_q[k]] + row_dot(AKF + nf * k, da, nf);
 }
 
+/* The parts of q_{n+1}, q'_{n+1} known at t_n (qs, qds) and the
+ * accelerations a = q''_n to start from (every vector n long, no two the
+ * same). */
+static void newmark_start(int n, double h, double beta, double gamma, const double *restrict q0,
+                          const double *restrict qd0, const double *restrict qdd0,
+                          double *restrict qs, double *restrict qds, double *restrict a) {
+  for (int i = 0; i < n; i++) {
+    qs[i] = q0[i] + h * qd0[i] + h * h * (0.5 - beta) * qdd0[i];
+    qds[i] = qd0[i] + h * (1 - gamma) * qdd0[i];
+    a[i] = qdd0[i];
+  }
+}
+
+/* The state q = qs + beta h^2 a, q' = qds + gamma h a of the accelerations a. */
+static void newmark_state(int n, const double *restrict qs, const double *restrict qds, double bh2,
+                          double gh, const double *restrict a, double *restrict q,
+                          double *restrict qd) {
+  for (int i = 0; i < n; i++) {
+    q[i] = qs[i] + bh2 * a[i];
+    qd[i] = qds[i] + gh * a[i];
+  }
+}
+
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
  * the step (after any jump); the drives' accelerations at the end are the
  * profile's values just before t1 (eq. 10.2). */
@@ -127,11 +152,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
   /* Newmark predictor: the parts of q_{n+1}, q'_{n+1} known at t_n */
-  for (int i = 0; i < nq; i++) {
-    qs[i] = d->q[i] + h * d->qd[i] + h * h * (0.5 - beta) * d->qdd[i];
-    qds[i] = d->qd[i] + h * (1 - gamma) * d->qdd[i];
-    a[i] = d->qdd[i]; /* every coordinate is free or driven: both set below */
-  }
+  newmark_start(nq, h, beta, gamma, d->q, d->qd, d->qdd, qs, qds, a);
   /* the first iterate of a: the accelerations extrapolated from the last
    * steps (a better start saves iterations; the converged answer is the
    * same) */
@@ -168,10 +189,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   for (it = 1; it <= s->max_iter; it++) {
     /* corrector: the residual of the equations of motion at the state
      * the current iterate a gives */
-    for (int i = 0; i < nq; i++) {
-      q[i] = qs[i] + bh2 * a[i];
-      qd[i] = qds[i] + gh * a[i];
-    }
+    newmark_state(nq, qs, qds, bh2, gh, a, q, qd);
     for (int i = 0; i < nq; i++) tau[i] = 0;
     cd_eval_tau(m, d, q, qd, a, tau);
     if (it == 1 && refresh) {
@@ -228,11 +246,8 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
    * last evaluation, which lacks the last correction */
   drive_forces(m, tau, d->AKF, corr, d->P);
   d->pred_order = push_history(m, d, a, d->nhist);
-  for (int i = 0; i < nq; i++) {
-    d->q[i] = qs[i] + bh2 * a[i];
-    d->qd[i] = qds[i] + gh * a[i];
-    d->qdd[i] = a[i];
-  }
+  newmark_state(nq, qs, qds, bh2, gh, a, d->q, d->qd);
+  memcpy(d->qdd, a, sizeof(double) * nq);
   if (d->nhist < CD_PRED_MAX) d->nhist++;
   d->h_last = h;
   d->t = t1;
