@@ -93,25 +93,43 @@ static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, doub
       d->J[n * i + j] = d->A[nq * a + b] + gh * d->Csde[nq * a + b] + bh2 * d->Ksde[nq * a + b];
     }
   for (int k = 0; k < m->ndrive; k++)
-    for (int j = 0; j < n; j++) d->AKF[n * k + j] = d->A[nq * m->drive_q[k] + m->free_q[j]];
+    for (int j = 0; j < n; j++) d->AKF[m->ndrive * j + k] = d->A[nq * m->drive_q[k] + m->free_q[j]];
   if (cd_chol(d->J, n, n) != 0) return -1;
   invert_J(d, n);
   return 0;
 }
 
-/* The product of the rows x and y (n entries). */
-static double row_dot(const double *x, const double *y, int n) {
-  double s = 0;
-  for (int g = 0; g < n; g++) s += x[g] * y[g];
-  return s;
+/* y_j = sum_g Mt[ld g + j] x_g (j < n, g < ng), each sum from 0 in the
+ * order of g: the dot product of x with row j of M = Mt^T, bitwise, four
+ * rows at a time (the same operations in the same order side by side;
+ * GCC/clang vector extension, AVX2 where there is one). */
+typedef double v4 __attribute__((vector_size(32)));
+CD_HOT static void rows_dot(int n, int ng, const double *restrict Mt, int ld,
+                            const double *restrict x, double *restrict y) {
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+    v4 s0 = {0, 0, 0, 0};
+    for (int g = 0; g < ng; g++) {
+      v4 m0;
+      memcpy(&m0, Mt + ld * g + j, sizeof m0);
+      s0 += m0 * x[g];
+    }
+    memcpy(y + j, &s0, sizeof s0);
+  }
+  for (; j < n; j++) {
+    double s0 = 0;
+    for (int g = 0; g < ng; g++) s0 += Mt[ld * g + j] * x[g];
+    y[j] = s0;
+  }
 }
 
 /* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces
- * (A_KF by rows, ndrive x nfree). */
-static void drive_forces(const cd_model *m, const double *tau, const double *AKF, const double *da,
-                         double *P) {
-  const int nf = m->nfree;
-  for (int k = 0; k < m->ndrive; k++) P[k] = tau[m->drive_q[k]] + row_dot(AKF + nf * k, da, nf);
+ * (A_KF kept by columns, d->AKF nfree x ndrive). */
+static void drive_forces(const cd_model *m, cd_data *d, const double *tau, const double *da) {
+  const int nd = m->ndrive, *restrict dq = m->drive_q;
+  double *restrict P = d->P;
+  rows_dot(nd, m->nfree, d->AKF, nd, da, P);
+  for (int k = 0; k < nd; k++) P[k] = tau[dq[k]] + P[k];
 }
 
 /* The parts of q_{n+1}, q'_{n+1} known at t_n (qs, qds) and the
@@ -212,13 +230,10 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
       }
     }
     double *r = d->ws[CD_WS_NM_R];
-    for (int f = 0; f < nf; f++) r[f] = tau[m->free_q[f]];
-    for (int f = 0; f < nf; f++) {
-      const double *row = d->Jinv + nf * f;
-      double c = 0;
-      for (int g = 0; g < nf; g++) c -= row[g] * r[g];
-      corr[f] = c;
-    }
+    /* corr = -J^-1 r (J^-1 symmetric: its rows are its columns; a sum of
+     * products with -r_g is the difference of those with r_g) */
+    for (int f = 0; f < nf; f++) r[f] = -tau[m->free_q[f]];
+    rows_dot(nf, nf, d->Jinv, nf, r, corr);
     dmax = 0;
     for (int f = 0; f < nf; f++) {
       a[m->free_q[f]] += corr[f];
@@ -244,7 +259,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   }
   /* the driving forces (Lagrange multipliers) from the driven rows of the
    * last evaluation, which lacks the last correction */
-  drive_forces(m, tau, d->AKF, corr, d->P);
+  drive_forces(m, d, tau, corr);
   d->pred_order = push_history(m, d, a, d->nhist);
   newmark_state(nq, qs, qds, bh2, gh, a, d->q, d->qd);
   memcpy(d->qdd, a, sizeof(double) * nq);
