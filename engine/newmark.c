@@ -10,6 +10,7 @@
 #include "model.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -19,6 +20,9 @@
 #ifndef J_MAX_ITER
 #define J_MAX_ITER 2 /* a step that needed more iterations refreshes it */
 #endif
+
+/* four doubles side by side (GCC/clang vector extension) */
+typedef double v4 __attribute__((vector_size(32)));
 
 /* The first iterate of the free accelerations: the polynomial of order k
  * through those of the last k + 1 steps extrapolated one step ahead, kept
@@ -40,14 +44,42 @@ static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
  * after the step (order l needs the orders below l of the step before);
  * every order is updated (a fixed count, unrolled), those not yet valid
  * are not used. */
-static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
-  double e[CD_PRED_MAX + 1] = {0};
-  for (int f = 0; f < m->nfree; f++) {
-    const double x = a[m->free_q[f]];
-    double p = x;
+CD_HOT static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
+  typedef long long v4i __attribute__((vector_size(32)));
+  const int nf = m->nfree, *restrict fq = m->free_q;
+  double *restrict x = d->ws[CD_WS_NM_R], *pred[CD_PRED_MAX + 1];
+  for (int f = 0; f < nf; f++) x[f] = a[fq[f]];
+  for (int l = 0; l <= CD_PRED_MAX; l++) pred[l] = d->pred[l];
+  /* four coordinates side by side (each lane the loop below), the largest
+   * errors per lane */
+  v4 ev[CD_PRED_MAX + 1] = {{0}};
+  const v4i sign = {INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN};
+  int f = 0;
+  for (; f + 4 <= nf; f += 4) {
+    v4 xv, p;
+    memcpy(&xv, x + f, sizeof xv);
+    p = xv;
     for (int l = 0; l <= CD_PRED_MAX; l++) {
-      const double el = x - d->pred[l][f];
-      d->pred[l][f] = p;
+      v4 pl;
+      memcpy(&pl, pred[l] + f, sizeof pl);
+      const v4 el = xv - pl;
+      memcpy(pred[l] + f, &p, sizeof p);
+      p += el;
+      const v4 ax = (v4)((v4i)el & ~sign);
+      const v4i gt = ax > ev[l];
+      ev[l] = (v4)(((v4i)ax & gt) | ((v4i)ev[l] & ~gt));
+    }
+  }
+  double e[CD_PRED_MAX + 1];
+  for (int l = 0; l <= CD_PRED_MAX; l++) {
+    e[l] = 0;
+    for (int i = 0; i < 4; i++) e[l] = ev[l][i] > e[l] ? ev[l][i] : e[l];
+  }
+  for (; f < nf; f++) {
+    double p = x[f];
+    for (int l = 0; l <= CD_PRED_MAX; l++) {
+      const double el = x[f] - pred[l][f];
+      pred[l][f] = p;
       p += el;
       const double ax = fabs(el);
       e[l] = ax > e[l] ? ax : e[l];
@@ -103,7 +135,6 @@ static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, doub
  * order of g: the dot product of x with row j of M = Mt^T, bitwise, four
  * rows at a time (the same operations in the same order side by side;
  * GCC/clang vector extension, AVX2 where there is one). */
-typedef double v4 __attribute__((vector_size(32)));
 CD_HOT static void rows_dot(int n, int ng, const double *restrict Mt, int ld,
                             const double *restrict x, double *restrict y) {
   int j = 0;
