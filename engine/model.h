@@ -281,7 +281,7 @@ static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) 
   }
 }
 
-/* The hot stages of the evaluation are also compiled for AVX2 and the
+/* The hot stages of the evaluation and the Newmark step are also compiled for AVX2 and the
  * clone is chosen when the engine is loaded (GCC/clang target_clones, an
  * ifunc): the same IEEE operations in the same order (no FMA: AVX2 does not
  * include it, and ISO C mode does not contract), so bitwise the same results

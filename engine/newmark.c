@@ -44,7 +44,8 @@ static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
  * after the step (order l needs the orders below l of the step before);
  * every order is updated (a fixed count, unrolled), those not yet valid
  * are not used. */
-CD_HOT static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
+static inline __attribute__((always_inline)) int push_history(const cd_model *m, cd_data *d,
+                                                              const double *a, int kmax) {
   typedef long long v4i __attribute__((vector_size(32)));
   const int nf = m->nfree, *restrict fq = m->free_q;
   double *restrict x = d->ws[CD_WS_NM_R], *pred[CD_PRED_MAX + 1];
@@ -135,8 +136,9 @@ static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, doub
  * order of g: the dot product of x with row j of M = Mt^T, bitwise, four
  * rows at a time (the same operations in the same order side by side;
  * GCC/clang vector extension, AVX2 where there is one). */
-CD_HOT static void rows_dot(int n, int ng, const double *restrict Mt, int ld,
-                            const double *restrict x, double *restrict y) {
+static inline __attribute__((always_inline)) void rows_dot(int n, int ng, const double *restrict Mt,
+                                                           int ld, const double *restrict x,
+                                                           double *restrict y) {
   int j = 0;
   for (; j + 4 <= n; j += 4) {
     v4 s0 = {0, 0, 0, 0};
@@ -189,7 +191,7 @@ static void newmark_state(int n, const double *restrict qs, const double *restri
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
  * the step (after any jump); the drives' accelerations at the end are the
  * profile's values just before t1 (eq. 10.2). */
-cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *fail) {
+CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *fail) {
   const cd_spec *s = &m->spec;
   const int nq = m->nq, nf = m->nfree;
   const double h = t1 - d->t, beta = s->beta, gamma = s->gamma;
