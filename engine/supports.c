@@ -57,8 +57,10 @@ static inline v2d load2(const double *x) {
 /* The bilateral elements n0 .. n1 along one axis (row l of L, row ld of L',
  * q_a, q'_a), two at a time: element() for uni = 0 on the model's
  * contiguous copies of p, r0, c, b; f of each into f[n]. */
-static void bilateral2(const cd_model *m, int n0, int n1, double qa, double qda, const double *l,
-                       const double *ld, double *f, double sum[6]) {
+static inline __attribute__((always_inline)) void bilateral2(const cd_model *m, int n0, int n1,
+                                                             double qa, double qda, const double *l,
+                                                             const double *ld, double *f,
+                                                             double sum[6]) {
   v2d s[6] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}};
   const v2d l0 = {l[0], l[0]}, l1 = {l[1], l[1]}, l2 = {l[2], l[2]};
   const v2d d0 = {ld[0], ld[0]}, d1 = {ld[1], ld[1]}, d2 = {ld[2], ld[2]};
@@ -79,11 +81,13 @@ static void bilateral2(const cd_model *m, int n0, int n1, double qa, double qda,
 
 /* The SDE elements at base rotation L and its rate Ld = L': fel[e] = c d
  * + b d' of every element (the reported force, > 0 when the point moved in
- * +axis; never NULL: the callers pass their kin's scratch), their sum ft[a] = sum f along each axis a of
- * {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power.
- * Axis by axis (the model's order), the bilateral elements first. */
-static void elements(const cd_model *m, const double *q, const double *qd, const double *L,
-                     const double *Ld, double *ft, double *S, double *fel, double *V, double *Pd) {
+ * +axis; never NULL: the callers pass their kin's scratch), their sum ft[a] = sum f along each axis
+ * a of {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power. Axis by axis (the
+ * model's order), the bilateral elements first. */
+static inline __attribute__((always_inline)) void elements(const cd_model *m, const double *q,
+                                                           const double *qd, const double *L,
+                                                           const double *Ld, double *ft, double *S,
+                                                           double *fel, double *V, double *Pd) {
   double v = 0, pd = 0, *f = fel;
   int n = 0;
   for (int a = 0; a < 3; a++) {
@@ -144,8 +148,9 @@ void cd_supports_forces(const cd_model *m, const double *q, const double *qd, co
  * vee(G - G^T) with G = sum f e_a s^T = S L^T, projected on the rotation
  * axes (dd/da_k = e_a . [u_k]x L p = u_k . (s x e_a)), as recursive.c
  * projects the base's own moment. */
-void cd_supports_rotation(const cd_model *m, const double *q, const double *qd, const cd_kin *k,
-                          double *tau, double *fel, double *energy, double *pdiss) {
+CD_HOT void cd_supports_rotation(const cd_model *m, const double *q, const double *qd,
+                                 const cd_kin *k, double *tau, double *fel, double *energy,
+                                 double *pdiss) {
   double V = 0, Pd = 0;
   if (!m->rigid) {
     const double *L = k->L, *w = k->w0;
