@@ -7,7 +7,8 @@
 
 #include <string.h>
 
-/* tau += every generalised force at (q, q', q''): from the kinetic energy
+/* tau = every generalised force at (q, q', q''), each entry set (the
+ * dynamics stage assigns all nq, the supports add theirs): from the kinetic energy
  * trace d/dt dT/dq' - dT/dq = sum_p tr(dB_p/dq H_p B''_p^T) (inertia and
  * velocity terms), gravity folded into B'' (cd_kin_motion), the SDE forces
  * of the supports and the joint springs (cd_supports_forces). With an

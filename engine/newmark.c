@@ -241,8 +241,7 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
     /* corrector: the residual of the equations of motion at the state
      * the current iterate a gives */
     newmark_state(nq, qs, qds, bh2, gh, a, q, qd);
-    for (int i = 0; i < nq; i++) tau[i] = 0;
-    cd_eval_tau(m, d, q, qd, a, tau);
+    cd_eval_tau(m, d, q, qd, a, tau); /* sets every entry of tau */
     if (it == 1 && refresh) {
       if (iteration_matrix(m, d, q, gh, bh2) != 0) {
         fail->status = CD_ENAN;
