@@ -158,7 +158,8 @@ static inline __attribute__((always_inline)) void rows_dot(int n, int ng, const 
 
 /* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces
  * (A_KF kept by columns, d->AKF nfree x ndrive). */
-static void drive_forces(const cd_model *m, cd_data *d, const double *tau, const double *da) {
+static inline __attribute__((always_inline)) void
+drive_forces(const cd_model *m, cd_data *d, const double *tau, const double *da) {
   const int nd = m->ndrive, *restrict dq = m->drive_q;
   double *restrict P = d->P;
   rows_dot(nd, m->nfree, d->AKF, nd, da, P);
