@@ -124,9 +124,10 @@ $(SRCLIST): FORCE
 ENGINE_HOT := kinematics dynamics recursive supports evaluate newmark sample simulate stability
 ifeq ($(OPT)$(SANITIZE),-O2)
 $(ENGINE_HOT:%=$(B)/engine/%.o): CFLAGS_ALL += -O3
-# the trace form (the small-angle base) also with its short fixed loops
-# unrolled (-290 instructions per step of the small-angle crane)
-$(B)/engine/dynamics.o: CFLAGS_ALL += -funroll-loops
+# the trace form (the small-angle base), the samples and the tipping
+# figures also with their short fixed loops unrolled (-290 and -18
+# instructions per step of the small-angle crane, -18 of the reference)
+$(B)/engine/dynamics.o $(B)/engine/sample.o $(B)/engine/stability.o: CFLAGS_ALL += -funroll-loops
 endif
 
 # The system headers each layer may include (the compiler finds all of
