@@ -189,6 +189,23 @@ static void newmark_state(int n, const double *restrict qs, const double *restri
   }
 }
 
+/* sum_i (q_i + q'_i), four lanes of partial sums (the order of the terms
+ * does not matter: only whether the sum is finite is asked). */
+static inline __attribute__((always_inline)) double state_sum(int n, const double *restrict q,
+                                                              const double *restrict qd) {
+  v4 s = {0, 0, 0, 0};
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    v4 x, y;
+    memcpy(&x, q + i, sizeof x);
+    memcpy(&y, qd + i, sizeof y);
+    s += x + y;
+  }
+  double t = (s[0] + s[1]) + (s[2] + s[3]);
+  for (; i < n; i++) t += q[i] + qd[i];
+  return t;
+}
+
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
  * the step (after any jump); the drives' accelerations at the end are the
  * profile's values just before t1 (eq. 10.2). */
@@ -303,5 +320,18 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   d->iter_last = it;
   d->steps++;
   if (it > d->iter_max) d->iter_max = it;
+  /* a non-finite coordinate makes the sum of the accepted state
+   * non-finite in any order of the terms (an overflowing sum of finite
+   * ones too: then the search finds none) */
+  if (!isfinite(state_sum(nq, d->q, d->qd)))
+    for (int i = 0; i < nq; i++)
+      if (!isfinite(d->q[i]) || !isfinite(d->qd[i])) {
+        fail->status = CD_ENAN;
+        fail->t = t1;
+        fail->coord = i;
+        snprintf(fail->message, sizeof fail->message,
+                 "state became non-finite at t = %.6g s (coordinate %s)", t1, m->coord_name[i]);
+        return CD_ENAN;
+      }
   return CD_OK;
 }

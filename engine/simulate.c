@@ -139,20 +139,6 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
     const double h = tn - d->t, pd0 = d->p_diss, pw0 = d->p_work;
     st = cd_newmark_step(m, d, tn, &r->failure);
     if (st != CD_OK) break;
-    /* a non-finite coordinate makes the sum of the state non-finite (an
-     * overflowing sum of finite ones too: then the search finds none) */
-    double sum = 0;
-    for (int i = 0; i < m->nq; i++) sum += d->q[i] + d->qd[i];
-    for (int i = 0; !isfinite(sum) && i < m->nq; i++)
-      if (!isfinite(d->q[i]) || !isfinite(d->qd[i])) {
-        st = r->failure.status = CD_ENAN;
-        r->failure.t = tn;
-        r->failure.coord = i;
-        snprintf(r->failure.message, sizeof r->failure.message,
-                 "state became non-finite at t = %.6g s (coordinate %s)", tn, m->coord_name[i]);
-        break;
-      }
-    if (st != CD_OK) break;
     cd_summary_step(m, d, r);
     d->e_diss += 0.5 * h * (pd0 + d->p_diss);
     d->e_work += 0.5 * h * (pw0 + d->p_work);
