@@ -286,8 +286,10 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
     rows_dot(nf, nf, d->Jinv, nf, r, corr);
     dmax = 0;
     for (int f = 0; f < nf; f++) {
-      a[m->free_q[f]] += corr[f];
-      if (!(fabs(corr[f]) <= dmax)) dmax = fabs(corr[f]), worst = m->free_q[f];
+      const double c = corr[f], ac = fabs(c);
+      const int i = m->free_q[f];
+      a[i] += c;
+      if (!(ac <= dmax)) dmax = ac, worst = i;
     }
     if (!isfinite(dmax)) break;
     if (dmax <= s->tol) break;
