@@ -168,7 +168,7 @@ struct cd_data {
    * nfree), the scratch of the inversion and the driven rows A_KF (ndrive
    * x nfree) of the mass matrix it was formed with; only cd_newmark_step
    * writes them */
-  double *J, *Jinv, *Jx, *AKF;
+  double *J, *Jinv, *Jx, *AKF; /* AKF by columns: nfree x ndrive */
   /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
   double *Aff, *Akf;
   double *Ksde, *Csde; /* constant support stiffness and damping */
@@ -265,7 +265,7 @@ static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) 
   }
 }
 
-/* The hot stages of the evaluation are also compiled for AVX2 and the
+/* The hot stages of the evaluation and the Newmark step are also compiled for AVX2 and the
  * clone is chosen when the engine is loaded (GCC/clang target_clones, an
  * ifunc): the same IEEE operations in the same order (no FMA: AVX2 does not
  * include it, and ISO C mode does not contract), so bitwise the same results

@@ -10,6 +10,7 @@
 #include "model.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -20,11 +21,16 @@
 #define J_MAX_ITER 2 /* a step that needed more iterations refreshes it */
 #endif
 
+/* four doubles side by side (GCC/clang vector extension) */
+typedef double v4 __attribute__((vector_size(32)));
+
 /* The first iterate of the free accelerations: the polynomial of order k
  * through those of the last k + 1 steps extrapolated one step ahead, kept
  * in the table (push_history). */
 static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
-  for (int f = 0; f < m->nfree; f++) a[m->free_q[f]] = d->pred[k][f];
+  const int nf = m->nfree, *restrict fq = m->free_q;
+  const double *restrict p = d->pred[k];
+  for (int f = 0; f < nf; f++) a[fq[f]] = p[f];
 }
 
 /* Takes the accelerations a of a new step into the table of predictions
@@ -38,14 +44,43 @@ static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
  * after the step (order l needs the orders below l of the step before);
  * every order is updated (a fixed count, unrolled), those not yet valid
  * are not used. */
-static int push_history(const cd_model *m, cd_data *d, const double *a, int kmax) {
-  double e[CD_PRED_MAX + 1] = {0};
-  for (int f = 0; f < m->nfree; f++) {
-    const double x = a[m->free_q[f]];
-    double p = x;
+static inline __attribute__((always_inline)) int push_history(const cd_model *m, cd_data *d,
+                                                              const double *a, int kmax) {
+  typedef long long v4i __attribute__((vector_size(32)));
+  const int nf = m->nfree, *restrict fq = m->free_q;
+  double *restrict x = d->ws[CD_WS_NM_R], *pred[CD_PRED_MAX + 1];
+  for (int f = 0; f < nf; f++) x[f] = a[fq[f]];
+  for (int l = 0; l <= CD_PRED_MAX; l++) pred[l] = d->pred[l];
+  /* four coordinates side by side (each lane the loop below), the largest
+   * errors per lane */
+  v4 ev[CD_PRED_MAX + 1] = {{0}};
+  const v4i sign = {INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN};
+  int f = 0;
+  for (; f + 4 <= nf; f += 4) {
+    v4 xv, p;
+    memcpy(&xv, x + f, sizeof xv);
+    p = xv;
     for (int l = 0; l <= CD_PRED_MAX; l++) {
-      const double el = x - d->pred[l][f];
-      d->pred[l][f] = p;
+      v4 pl;
+      memcpy(&pl, pred[l] + f, sizeof pl);
+      const v4 el = xv - pl;
+      memcpy(pred[l] + f, &p, sizeof p);
+      p += el;
+      const v4 ax = (v4)((v4i)el & ~sign);
+      const v4i gt = ax > ev[l];
+      ev[l] = (v4)(((v4i)ax & gt) | ((v4i)ev[l] & ~gt));
+    }
+  }
+  double e[CD_PRED_MAX + 1];
+  for (int l = 0; l <= CD_PRED_MAX; l++) {
+    e[l] = 0;
+    for (int i = 0; i < 4; i++) e[l] = ev[l][i] > e[l] ? ev[l][i] : e[l];
+  }
+  for (; f < nf; f++) {
+    double p = x[f];
+    for (int l = 0; l <= CD_PRED_MAX; l++) {
+      const double el = x[f] - pred[l][f];
+      pred[l][f] = p;
       p += el;
       const double ax = fabs(el);
       e[l] = ax > e[l] ? ax : e[l];
@@ -91,31 +126,90 @@ static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, doub
       d->J[n * i + j] = d->A[nq * a + b] + gh * d->Csde[nq * a + b] + bh2 * d->Ksde[nq * a + b];
     }
   for (int k = 0; k < m->ndrive; k++)
-    for (int j = 0; j < n; j++) d->AKF[n * k + j] = d->A[nq * m->drive_q[k] + m->free_q[j]];
+    for (int j = 0; j < n; j++) d->AKF[m->ndrive * j + k] = d->A[nq * m->drive_q[k] + m->free_q[j]];
   if (cd_chol(d->J, n, n) != 0) return -1;
   invert_J(d, n);
   return 0;
 }
 
-/* The product of the rows x and y (n entries). */
-static double row_dot(const double *x, const double *y, int n) {
-  double s = 0;
-  for (int g = 0; g < n; g++) s += x[g] * y[g];
-  return s;
+/* y_j = sum_g Mt[ld g + j] x_g (j < n, g < ng), each sum from 0 in the
+ * order of g: the dot product of x with row j of M = Mt^T, bitwise, four
+ * rows at a time (the same operations in the same order side by side;
+ * GCC/clang vector extension, AVX2 where there is one). */
+static inline __attribute__((always_inline)) void rows_dot(int n, int ng, const double *restrict Mt,
+                                                           int ld, const double *restrict x,
+                                                           double *restrict y) {
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+    v4 s0 = {0, 0, 0, 0};
+    for (int g = 0; g < ng; g++) {
+      v4 m0;
+      memcpy(&m0, Mt + ld * g + j, sizeof m0);
+      s0 += m0 * x[g];
+    }
+    memcpy(y + j, &s0, sizeof s0);
+  }
+  for (; j < n; j++) {
+    double s0 = 0;
+    for (int g = 0; g < ng; g++) s0 += Mt[ld * g + j] * x[g];
+    y[j] = s0;
+  }
 }
 
 /* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces
- * (A_KF by rows, ndrive x nfree). */
-static void drive_forces(const cd_model *m, const double *tau, const double *AKF, const double *da,
-                         double *P) {
-  const int nf = m->nfree;
-  for (int k = 0; k < m->ndrive; k++) P[k] = tau[m->drive_q[k]] + row_dot(AKF + nf * k, da, nf);
+ * (A_KF kept by columns, d->AKF nfree x ndrive). */
+static inline __attribute__((always_inline)) void
+drive_forces(const cd_model *m, cd_data *d, const double *tau, const double *da) {
+  const int nd = m->ndrive, *restrict dq = m->drive_q;
+  double *restrict P = d->P;
+  rows_dot(nd, m->nfree, d->AKF, nd, da, P);
+  for (int k = 0; k < nd; k++) P[k] = tau[dq[k]] + P[k];
+}
+
+/* The parts of q_{n+1}, q'_{n+1} known at t_n (qs, qds) and the
+ * accelerations a = q''_n to start from (every vector n long, no two the
+ * same). */
+static void newmark_start(int n, double h, double beta, double gamma, const double *restrict q0,
+                          const double *restrict qd0, const double *restrict qdd0,
+                          double *restrict qs, double *restrict qds, double *restrict a) {
+  for (int i = 0; i < n; i++) {
+    qs[i] = q0[i] + h * qd0[i] + h * h * (0.5 - beta) * qdd0[i];
+    qds[i] = qd0[i] + h * (1 - gamma) * qdd0[i];
+    a[i] = qdd0[i];
+  }
+}
+
+/* The state q = qs + beta h^2 a, q' = qds + gamma h a of the accelerations a. */
+static void newmark_state(int n, const double *restrict qs, const double *restrict qds, double bh2,
+                          double gh, const double *restrict a, double *restrict q,
+                          double *restrict qd) {
+  for (int i = 0; i < n; i++) {
+    q[i] = qs[i] + bh2 * a[i];
+    qd[i] = qds[i] + gh * a[i];
+  }
+}
+
+/* sum_i (q_i + q'_i), four lanes of partial sums (the order of the terms
+ * does not matter: only whether the sum is finite is asked). */
+static inline __attribute__((always_inline)) double state_sum(int n, const double *restrict q,
+                                                              const double *restrict qd) {
+  v4 s = {0, 0, 0, 0};
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    v4 x, y;
+    memcpy(&x, q + i, sizeof x);
+    memcpy(&y, qd + i, sizeof y);
+    s += x + y;
+  }
+  double t = (s[0] + s[1]) + (s[2] + s[3]);
+  for (; i < n; i++) t += q[i] + qd[i];
+  return t;
 }
 
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
  * the step (after any jump); the drives' accelerations at the end are the
  * profile's values just before t1 (eq. 10.2). */
-cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *fail) {
+CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *fail) {
   const cd_spec *s = &m->spec;
   const int nq = m->nq, nf = m->nfree;
   const double h = t1 - d->t, beta = s->beta, gamma = s->gamma;
@@ -127,11 +221,7 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
   /* Newmark predictor: the parts of q_{n+1}, q'_{n+1} known at t_n */
-  for (int i = 0; i < nq; i++) {
-    qs[i] = d->q[i] + h * d->qd[i] + h * h * (0.5 - beta) * d->qdd[i];
-    qds[i] = d->qd[i] + h * (1 - gamma) * d->qdd[i];
-    a[i] = d->qdd[i]; /* every coordinate is free or driven: both set below */
-  }
+  newmark_start(nq, h, beta, gamma, d->q, d->qd, d->qdd, qs, qds, a);
   /* the first iterate of a: the accelerations extrapolated from the last
    * steps (a better start saves iterations; the converged answer is the
    * same) */
@@ -168,12 +258,8 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   for (it = 1; it <= s->max_iter; it++) {
     /* corrector: the residual of the equations of motion at the state
      * the current iterate a gives */
-    for (int i = 0; i < nq; i++) {
-      q[i] = qs[i] + bh2 * a[i];
-      qd[i] = qds[i] + gh * a[i];
-    }
-    for (int i = 0; i < nq; i++) tau[i] = 0;
-    cd_eval_tau(m, d, q, qd, a, tau);
+    newmark_state(nq, qs, qds, bh2, gh, a, q, qd);
+    cd_eval_tau(m, d, q, qd, a, tau); /* sets every entry of tau */
     if (it == 1 && refresh) {
       if (iteration_matrix(m, d, q, gh, bh2) != 0) {
         fail->status = CD_ENAN;
@@ -194,17 +280,16 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
       }
     }
     double *r = d->ws[CD_WS_NM_R];
-    for (int f = 0; f < nf; f++) r[f] = tau[m->free_q[f]];
-    for (int f = 0; f < nf; f++) {
-      const double *row = d->Jinv + nf * f;
-      double c = 0;
-      for (int g = 0; g < nf; g++) c -= row[g] * r[g];
-      corr[f] = c;
-    }
+    /* corr = -J^-1 r (J^-1 symmetric: its rows are its columns; a sum of
+     * products with -r_g is the difference of those with r_g) */
+    for (int f = 0; f < nf; f++) r[f] = -tau[m->free_q[f]];
+    rows_dot(nf, nf, d->Jinv, nf, r, corr);
     dmax = 0;
     for (int f = 0; f < nf; f++) {
-      a[m->free_q[f]] += corr[f];
-      if (!(fabs(corr[f]) <= dmax)) dmax = fabs(corr[f]), worst = m->free_q[f];
+      const double c = corr[f], ac = fabs(c);
+      const int i = m->free_q[f];
+      a[i] += c;
+      if (!(ac <= dmax)) dmax = ac, worst = i;
     }
     if (!isfinite(dmax)) break;
     if (dmax <= s->tol) break;
@@ -226,13 +311,10 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   }
   /* the driving forces (Lagrange multipliers) from the driven rows of the
    * last evaluation, which lacks the last correction */
-  drive_forces(m, tau, d->AKF, corr, d->P);
+  drive_forces(m, d, tau, corr);
   d->pred_order = push_history(m, d, a, d->nhist);
-  for (int i = 0; i < nq; i++) {
-    d->q[i] = qs[i] + bh2 * a[i];
-    d->qd[i] = qds[i] + gh * a[i];
-    d->qdd[i] = a[i];
-  }
+  newmark_state(nq, qs, qds, bh2, gh, a, d->q, d->qd);
+  memcpy(d->qdd, a, sizeof(double) * nq);
   if (d->nhist < CD_PRED_MAX) d->nhist++;
   d->h_last = h;
   d->t = t1;
@@ -240,5 +322,18 @@ cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *
   d->iter_last = it;
   d->steps++;
   if (it > d->iter_max) d->iter_max = it;
+  /* a non-finite coordinate makes the sum of the accepted state
+   * non-finite in any order of the terms (an overflowing sum of finite
+   * ones too: then the search finds none) */
+  if (!isfinite(state_sum(nq, d->q, d->qd)))
+    for (int i = 0; i < nq; i++)
+      if (!isfinite(d->q[i]) || !isfinite(d->qd[i])) {
+        fail->status = CD_ENAN;
+        fail->t = t1;
+        fail->coord = i;
+        snprintf(fail->message, sizeof fail->message,
+                 "state became non-finite at t = %.6g s (coordinate %s)", t1, m->coord_name[i]);
+        return CD_ENAN;
+      }
   return CD_OK;
 }
