@@ -12,9 +12,6 @@ typedef struct {
   const char *format;   /* --format */
   int pretty;           /* --pretty */
   int threads;          /* -j, --jobs (default: one per core) */
-  const char *database; /* --database (worker) */
-  double lease;         /* --lease (worker; 0: the default) */
-  int exit_idle;        /* --exit-when-idle (worker) */
   char **arg;           /* the positional arguments */
   int narg;
 } cli_opts;

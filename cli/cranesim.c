@@ -36,6 +36,8 @@ static void usage(FILE *f) {
         "         (cranesim animate --help lists them)\n"
         "       cranesim example\n"
         "       cranesim worker --database URL [-j threads] [--lease S] [--exit-when-idle]\n"
+        "         [--max-wall S] [--max-result-bytes B] [--max-attempts N]\n"
+        "         (cranesim worker --help lists them)\n"
         "Options (--name=VALUE or --name VALUE):\n"
         "  -o, --output FILE  where the result, comparison or report goes (default: standard\n"
         "                     output; report: required)\n"
@@ -45,9 +47,7 @@ static void usage(FILE *f) {
         "  --study STUDY      report: of a study (a file, '-' or a built-in name) instead of a\n"
         "                     spec (default: a spec)\n"
         "  --format pdf|html  report: the format (default: from the output's extension, else pdf)\n"
-        "  --database URL     worker: the fleet's PostgreSQL store (default: CRANEDYN_DATABASE)\n"
-        "  --lease S          worker: its lease on a running job (default 10)\n"
-        "  --exit-when-idle   worker: stop once the queue is empty (default: run until a signal)\n"
+
         "  -h, --help         this text\n"
         "Without SPEC the built-in reference crane is used; '-' reads standard input.\n"
         "Exit codes: 0 ok, 1 usage or I/O error, 2 invalid spec, 3 simulation failed.\n",
@@ -59,8 +59,7 @@ int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg
       {"output", required_argument, NULL, 'o'},   {"csv", required_argument, NULL, 'c'},
       {"pretty", no_argument, NULL, 'p'},         {"jobs", required_argument, NULL, 'j'},
       {"study", required_argument, NULL, 's'},    {"format", required_argument, NULL, 'f'},
-      {"database", required_argument, NULL, 'd'}, {"lease", required_argument, NULL, 'l'},
-      {"exit-when-idle", no_argument, NULL, 'x'}, {0, 0, 0, 0}};
+      {0, 0, 0, 0}};
   memset(o, 0, sizeof *o);
   o->threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
   optind = 0; /* a fresh scan */
@@ -72,9 +71,6 @@ int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg
     case 'p': o->pretty = 1; break;
     case 'j': o->threads = atoi(optarg); break;
     case 's': o->study = optarg; break;
-    case 'd': o->database = optarg; break;
-    case 'l': o->lease = atof(optarg); break;
-    case 'x': o->exit_idle = 1; break;
     default: o->format = optarg; break;
     }
   }

@@ -87,7 +87,7 @@ spec:
       containers:
         - name: worker
           image: registry.example/cranedyn:1
-          command: ["cranesim", "worker", "--exit-when-idle", "-j", "2", "--lease", "10"]
+          command: ["cranesim", "worker", "--exit-when-idle", "-j", "2", "--lease", "10", "--max-attempts", "3"]
           env:
             - name: CRANEDYN_DATABASE
               valueFrom:

@@ -134,13 +134,33 @@ server_help = subprocess.run([SERVER, "--help"], capture_output=True, text=True)
 # "  --bind ADDR   ..." takes a value, "  --help   ..." none
 SERVER_FLAGS = {m.group(1): bool(m.group(2)) for m in
                 re.finditer(r"(?m)^  (--[a-z][a-z-]*)(?: ([A-Z][A-Z/]*))?\s", server_help)}
-worker_usage = next(l for l in run("--help").stdout.splitlines() if "cranesim worker" in l)
-WORKER_FLAGS = {m.group(1): bool(m.group(2)) for m in
-                re.finditer(r"(-{1,2}[a-z][a-z-]*)(?: ([a-zA-Z]+))?", worker_usage.split("worker", 1)[1])}
+# cranesim --help: the worker's line and its continuations up to the next command
+main_help = run("--help").stdout
+worker_usage = re.search(r"(?ms)^ +cranesim worker (.*?)\n(?= +cranesim |Options)", main_help).group(1)
+USAGE_FLAGS = {m.group(1): bool(m.group(2)) for m in
+               re.finditer(r"(-{1,2}[a-z][a-z-]*)(?: ([a-zA-Z]+))?", re.sub(r"\(.*?\)", "", worker_usage))}
+wh = run("worker", "--help")
+# "  -j, --jobs N   ..." gives -j and --jobs, "  --exit-when-idle   ..." no value
+WORKER_FLAGS = {}
+for m in re.finditer(r"(?m)^  (?:(-[a-z]), )?(--[a-z][a-z-]*)(?: ([A-Z][A-Z/]*))?\s", wh.stdout):
+    WORKER_FLAGS.update({f: bool(m.group(3)) for f in (m.group(1), m.group(2)) if f})
+WORKER_FLAGS.pop("-h", None), WORKER_FLAGS.pop("--help", None)
 check("the flags of crane-server and cranesim worker read from their --help",
-      len(SERVER_FLAGS) > 20 and SERVER_FLAGS.get("--database") and
-      WORKER_FLAGS == {"--database": True, "-j": True, "--lease": True, "--exit-when-idle": False},
-      (sorted(SERVER_FLAGS), WORKER_FLAGS))
+      len(SERVER_FLAGS) > 20 and SERVER_FLAGS.get("--database") and wh.returncode == 0 and
+      WORKER_FLAGS == {"--database": True, "-j": True, "--jobs": True, "--lease": True,
+                       "--exit-when-idle": False, "--max-wall": True, "--max-result-bytes": True,
+                       "--max-attempts": True},
+      (sorted(SERVER_FLAGS), WORKER_FLAGS, wh.stderr))
+check("cranesim --help names the worker's flags as cranesim worker --help does",
+      USAGE_FLAGS == {f: v for f, v in WORKER_FLAGS.items() if f != "--jobs"}, (USAGE_FLAGS, WORKER_FLAGS))
+check("the worker's limit flags are crane-server's, with the same defaults",
+      all(SERVER_FLAGS.get(f) for f in ("--lease", "--max-wall", "--max-result-bytes", "--max-attempts")) and
+      all(re.search(r"(?m)^  %s \S+ .*\(default %s\)" % (f, re.escape(re.search(
+          r"(?ms)^  %s .*?\(default (\S+)\)" % f, wh.stdout).group(1))), server_help)
+          for f in ("--lease", "--max-wall", "--max-result-bytes", "--max-attempts")), wh.stdout)
+p = run("worker", "--max-attempts", "0")
+check("cranesim worker: a limit out of its range is refused with the range",
+      p.returncode == 1 and "--max-attempts needs a number in [1, 1000]" in p.stderr, p.stderr)
 
 
 def bad_args(args, flags):
@@ -261,8 +281,11 @@ check("kubernetes: both read the database URL from the same Secret, run the same
       "secretKeyRef" in dbenv[0]["valueFrom"] and ctr["image"] == wctr["image"] and
       pod["spec"]["securityContext"]["runAsUser"] == uid ==
       job["spec"]["template"]["spec"]["securityContext"]["runAsUser"])
-check("kubernetes: the worker's lease is the replicas' (a claim renewed by either lasts as long)",
-      flag(wcmd, "--lease") == flag(ctr["args"], "--lease"), (wcmd, ctr["args"]))
+check("kubernetes: the worker's lease and limits are the replicas' (a claim renewed by either lasts as long, "
+      "a job's outcome does not depend on where it runs)",
+      flag(wcmd, "--lease") == flag(ctr["args"], "--lease") and
+      all(flag(wcmd, f) == flag(ctr["args"], f) for f in WORKER_FLAGS if f.startswith("--max-")),
+      (wcmd, ctr["args"]))
 
 # the command lines run for real, as far as they can without Docker
 env = {k: v for k, v in os.environ.items() if k != "CRANEDYN_DATABASE"}
