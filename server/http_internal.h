@@ -221,9 +221,11 @@ int cd_http_commit(cd_req *rq, cd_sim *s, int kind, const char *text, size_t len
  * runs is a job of the queue, its comparison a last job once all ended. */
 /* Does the store spread studies (PostgreSQL)? */
 int cd_persist_spreads(const cd_persist *p);
-/* Commits study s and its n runs before its 202; as cd_http_commit. */
+/* Commits study s and its n runs, with the study's blobs, before its 202;
+ * as cd_http_commit. */
 int cd_http_commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
-                          const cd_db_job *runs, int n, enum MHD_Result *ret);
+                          const cd_db_job *runs, int n, const cd_db_blob *blobs, int nblob,
+                          enum MHD_Result *ret);
 /* Publishes the end of attempt of job id (fenced, tried again for a minute
  * while the database is away); CD_DB_*. */
 int cd_persist_end_job(cd_persist *p, const char *id, int attempt, int state, const char *error,
@@ -244,6 +246,12 @@ void cd_study_progress(cd_sim *s, int ended, int failed, int started);
  * does not parse. */
 int cd_study_over_result(const char *json, double max_result, double *series, char *msg,
                          size_t msize);
+/* The message of a study's run not run because the study went over
+ * --max-study-wall (limit s), into msg. */
+void cd_study_wall_message(char *msg, size_t msize, double limit);
+/* The --max-study-wall of a spread study (as the instance it was posted to
+ * recorded it in its "limits" blob; 0 = none, also when there is none). */
+double cd_study_limit_wall(cd_db *db, const char *study);
 /* The cd_status of its name (cd_status_name's inverse; CD_ECANCEL if none). */
 cd_status cd_status_of(const char *name);
 /* Runs a study keeps series of for its overlay charts. */

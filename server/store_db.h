@@ -122,10 +122,12 @@ typedef struct cd_db_ops {
                   const double *fractions);
   /* A shared queue's study spread over the fleet (NULL for a backend of
    * one process): the study job (queued, with parts = n) and its n runs
-   * (queued, each with its parent, part and dep) in one transaction. A run
-   * is claimed once its dep has ended; the study once all its runs have
-   * (its job is then to write the comparison). */
-  int (*study_add)(cd_db *db, const cd_db_job *study, const cd_db_job *runs, int n);
+   * (queued, each with its parent, part and dep) in one transaction, with
+   * the study's blobs (its "limits": those of the instance it was posted
+   * to). A run is claimed once its dep has ended; the study once all its
+   * runs have (its job is then to write the comparison). */
+  int (*study_add)(cd_db *db, const cd_db_job *study, const cd_db_job *runs, int n,
+                   const cd_db_blob *blobs, int nblob);
   /* The runs of a spread study: how many ended, failed (ended with an
    * error: a run that did not end well or was given up), are running;
    * with ids (may be NULL) each run's id by its part (malloc'd, *n). */

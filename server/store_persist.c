@@ -958,11 +958,12 @@ int cd_http_commit(cd_req *rq, cd_sim *s, int kind, const char *text, size_t len
 /* Commits the study s spread over the fleet (its text, its n runs) before
  * its 202; as cd_http_commit. */
 int cd_http_commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
-                          const cd_db_job *runs, int n, enum MHD_Result *ret) {
+                          const cd_db_job *runs, int n, const cd_db_blob *blobs, int nblob,
+                          enum MHD_Result *ret) {
   cd_persist *p = rq->srv->persist;
   cd_db_job j;
   job_of(&j, s, CD_DB_STUDY, text, len);
-  int rc = p->db->ops->study_add(p->db, &j, runs, n);
+  int rc = p->db->ops->study_add(p->db, &j, runs, n, blobs, nblob);
   if (rc == CD_DB_OK) {
     s->persist = 1;
     pthread_mutex_lock(&s->mu);

@@ -562,7 +562,8 @@ static int tx(pg *g, const char *sql, int n, const char *const *v, const int *le
 
 enum { RUN_COLS = 8, RUN_BATCH = 200 };
 
-static int pg_study_add(cd_db *db, const cd_db_job *study, const cd_db_job *runs, int n) {
+static int pg_study_add(cd_db *db, const cd_db_job *study, const cd_db_job *runs, int n,
+                        const cd_db_blob *blobs, int nblob) {
   pg *g = (pg *)db;
   const int cap = RUN_BATCH * RUN_COLS;
   const char **v = calloc((size_t)cap, sizeof *v);
@@ -608,6 +609,17 @@ static int pg_study_add(cd_db *db, const cd_db_job *study, const cd_db_job *runs
                            i ? "," : "", b + 1, b + 2, b + 8, b + 3, b + 4, b + 5, b + 6, b + 7);
     }
     bad = tx(g, sql, k * RUN_COLS, v, len, fmt);
+  }
+  for (int i = 0; !bad && i < nblob; i++) {
+    params p = {0};
+    ptext(&p, study->id);
+    ptext(&p, blobs[i].name);
+    pbytes(&p, blobs[i].buf, blobs[i].len);
+    pint(&p, (long long)blobs[i].len);
+    bad = tx(g,
+             "WITH b AS (INSERT INTO blobs(job, name, data) VALUES($1, $2, $3) RETURNING job)"
+             " UPDATE jobs SET bytes = bytes + $4 WHERE id IN (SELECT job FROM b)",
+             p.n, p.v, p.len, p.fmt);
   }
   const char *id[1] = {study->id};
   if (!bad) bad = tx(g, "SELECT pg_notify('cranedyn_jobs', $1)", 1, id, NULL, NULL);

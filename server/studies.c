@@ -128,9 +128,11 @@ static void finish(cd_sim *s, study_run *sr) {
   sr->wall_s = cd_clock_s() - sr->t0;
   int idx[MAX_OVERLAY];
   sr->overlay_n = overlay_runs(sr, idx);
-  char meta[128];
-  snprintf(meta, sizeof meta, "{\"wall_s\":%.17g,\"failed\":%d,\"overlay\":%d}", sr->wall_s,
-           atomic_load(&sr->failed), sr->overlay_n);
+  char meta[192];
+  snprintf(meta, sizeof meta,
+           "{\"wall_s\":%.17g,\"failed\":%d,\"overlay\":%d,\"cut\":%d,\"max_study_wall\":%.17g}",
+           sr->wall_s, atomic_load(&sr->failed), sr->overlay_n, atomic_load(&sr->cut),
+           sr->max_study_wall);
   cd_db_blob b[2] = {{"result", sr->json, sr->json_len}, {"meta", meta, strlen(meta)}};
   cd_persist_end(sr->persist, s, sr->json != NULL, "out of memory writing the comparison", b,
                  sr->json ? 2 : 0);
@@ -193,7 +195,7 @@ static int over_limits(study_run *sr, int i, char *msg, size_t msize, long long 
   return 0;
 }
 
-enum { CUT_NONE, CUT_WALL, CUT_STOP };
+enum { CUT_NONE, CUT_WALL, CUT_STOP }; /* the study meta's "cut" (study_fleet.c: 1) */
 
 /* Should the study stop before its next run: over --max-study-wall, or the
  * server stopping (SIGTERM)? The runs done are kept; the rest are marked. */
@@ -208,13 +210,16 @@ static int cut_now(study_run *sr) {
   return why;
 }
 
+void cd_study_wall_message(char *msg, size_t msize, double limit) {
+  snprintf(msg, msize, "not run: the study went over this server's limit --max-study-wall %g s",
+           limit);
+}
+
 /* Ends run i as not run because the study was cut; its status. */
 static cd_status mark_cut(study_run *sr, int i, int why) {
   char msg[160];
   if (why == CUT_WALL)
-    snprintf(msg, sizeof msg,
-             "not run: the study went over this server's limit --max-study-wall %g s",
-             sr->max_study_wall);
+    cd_study_wall_message(msg, sizeof msg, sr->max_study_wall);
   else
     snprintf(msg, sizeof msg, "not run: the server was stopping (SIGTERM)");
   return cd_study_runs_skip(sr->rs, i, why == CUT_WALL ? CD_ELIMIT : CD_ECANCEL, msg);
@@ -358,7 +363,13 @@ static int commit_spread(cd_req *rq, cd_sim *s, const char *text, size_t len,
     j->part = i;
     if (i < nv && sr->st.v[i].twin >= 0) memcpy(j->dep, ids[nv + sr->st.v[i].twin], sizeof j->dep);
   }
-  int rc = cd_http_commit_spread(rq, s, text, len, runs, n, ret);
+  /* the limits of this instance, which the study's runs keep wherever
+   * they run (the claiming instance's --max-wall and --max-result-bytes
+   * apply to each run too) */
+  char limits[64];
+  snprintf(limits, sizeof limits, "{\"max_study_wall\":%.17g}", sr->max_study_wall);
+  const cd_db_blob b = {"limits", limits, strlen(limits)};
+  int rc = cd_http_commit_spread(rq, s, text, len, runs, n, &b, 1, ret);
   free(runs);
   free(ids);
   return rc;
@@ -424,6 +435,12 @@ void cd_study_fill(cd_persist *p, cd_sim *s, const cd_db_job *j) {
   atomic_store(&sr->failed, failed == failed ? (int)failed : 0);
   double ov = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "overlay"));
   sr->overlay_n = ov == ov ? (int)ov : 0;
+  /* cut short (by --max-study-wall: the limit of the instance that ran or
+   * posted it, which the GET names) */
+  double cut = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "cut"));
+  if (cut == CUT_WALL || cut == CUT_STOP) atomic_store(&sr->cut, (int)cut);
+  double limit = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "max_study_wall"));
+  if (limit == limit) sr->max_study_wall = limit;
   cJSON_Delete(o);
   for (int k = 0; k < NCHART; k++) {
     char name[32];

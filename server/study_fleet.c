@@ -75,6 +75,38 @@ static char *deviation(cd_db *db, const char *twin, const cd_study_run *run) {
   return text;
 }
 
+double cd_study_limit_wall(cd_db *db, const char *study) {
+  char *b = NULL;
+  size_t len = 0;
+  if (db->ops->blob_get(db, study, "limits", &b, &len) != CD_DB_OK) return 0;
+  cJSON *o = cJSON_Parse(b);
+  free(b);
+  const double x = cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "max_study_wall"));
+  cJSON_Delete(o);
+  return x > 0 ? x : 0;
+}
+
+/* The wall time run j (claimed) may take: cfg's --max-wall, and no more
+ * than its study has left of the --max-study-wall it was posted with,
+ * counted from the study's creation to the run's claim (both on the
+ * database's clock, so that no instance's clock matters). 0 with *cut = 1
+ * when nothing is left (the run is not run, as in one process). */
+static double wall_left(cd_db *db, const cd_db_job *j, double max_wall, double *limit, int *cut) {
+  *cut = 0;
+  *limit = cd_study_limit_wall(db, j->parent);
+  if (*limit <= 0) return max_wall;
+  cd_db_job st;
+  if (db->ops->job_get(db, j->parent, &st) != CD_DB_OK) return max_wall;
+  double left = *limit - (j->started - st.created);
+  cd_db_job_free(&st);
+  if (left <= 0) {
+    *cut = 1;
+    return 0;
+  }
+  if (left < 0.001) left = 0.001;
+  return max_wall > 0 && max_wall < left ? max_wall : left;
+}
+
 /* Job: runs one run of a spread study and publishes its end. */
 static void run_job(void *arg, cd_renderer **rend, const int size[2]) {
   (void)rend, (void)size;
@@ -85,13 +117,19 @@ static void run_job(void *arg, cd_renderer **rend, const int size[2]) {
   const double t0 = cd_clock_s();
   cd_study_run run;
   char msg[400] = "";
-  double series;
-  if (cd_study_over_result(f->j.spec, cfg->max_result_bytes, &series, msg, sizeof msg)) {
+  double series, limit;
+  int cut;
+  const double wall = wall_left(db, &f->j, cfg->max_wall, &limit, &cut);
+  if (cut) {
+    memset(&run, 0, sizeof run);
+    run.item.status = CD_ELIMIT;
+    cd_study_wall_message(run.message, sizeof run.message, limit);
+  } else if (cd_study_over_result(f->j.spec, cfg->max_result_bytes, &series, msg, sizeof msg)) {
     memset(&run, 0, sizeof run);
     run.item.status = CD_ELIMIT;
     snprintf(run.message, sizeof run.message, "%s", msg);
   } else {
-    cd_run_opts o = {NULL, NULL, cfg->max_wall, 0};
+    cd_run_opts o = {NULL, NULL, wall, 0};
     cd_study_run_spec(f->j.spec, &o, &run);
   }
   const cd_status st = run.item.status;
@@ -108,6 +146,7 @@ static void run_job(void *arg, cd_renderer **rend, const int size[2]) {
   cJSON_AddStringToObject(o, "hash", run.m ? cd_model_spec(run.m)->hash_hex : "");
   cJSON_AddNumberToObject(o, "samples", run.r.n);
   if (dev) cJSON_AddStringToObject(o, "deviation", dev);
+  if (cut) cJSON_AddTrueToObject(o, "cut");
   char *meta = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
   cd_db_blob b[3];
@@ -139,8 +178,9 @@ static const char *str(const cJSON *o, const char *key) {
 }
 
 /* Run k's item read back from the store into it (its texts malloc'd into
- * texts[0..2]: message, summary, deviation), and its sample count. */
-static int read_run(cd_db *db, const char *id, cd_study_item *it, char *texts[3]) {
+ * texts[0..2]: message, summary, deviation), and its sample count; *cut
+ * set when the study's --max-study-wall left it unrun. */
+static int read_run(cd_db *db, const char *id, cd_study_item *it, char *texts[3], int *cut) {
   char *meta = NULL, *summary = NULL;
   size_t len = 0;
   cJSON *o = NULL;
@@ -152,6 +192,7 @@ static int read_run(cd_db *db, const char *id, cd_study_item *it, char *texts[3]
     texts[0] = strdup(str(o, "message"));
     if (*str(o, "deviation")) texts[2] = strdup(str(o, "deviation"));
     samples = (int)cJSON_GetNumberValue(cJSON_GetObjectItemCaseSensitive(o, "samples"));
+    if (cJSON_IsTrue(cJSON_GetObjectItemCaseSensitive(o, "cut"))) *cut = 1;
     cJSON_Delete(o);
     if (db->ops->blob_get(db, id, "result", &summary, &len) == CD_DB_OK) texts[1] = summary;
   } else {
@@ -193,14 +234,14 @@ static void compare_job(void *arg, cd_renderer **rend, const int size[2]) {
   else if (!why[0] && n != st.nvariant + st.ntwin)
     snprintf(why, sizeof why, "the store holds %d runs of this study's %d", n,
              st.nvariant + st.ntwin);
-  char *json = NULL, meta[128];
+  char *json = NULL, meta[192];
   size_t jlen = 0;
   if (!why[0]) {
     cd_study_item *it = calloc((size_t)(n ? n : 1), sizeof *it);
     char *(*texts)[3] = calloc((size_t)(n ? n : 1), sizeof *texts);
-    int overlay = 0, bad = 0;
+    int overlay = 0, bad = 0, cut = 0;
     for (int i = 0; it && texts && i < n; i++) {
-      const int samples = read_run(db, ids[i], &it[i], texts[i]);
+      const int samples = read_run(db, ids[i], &it[i], texts[i], &cut);
       if (i < st.nvariant && overlay < CD_STUDY_OVERLAY && it[i].status == CD_OK && samples > 0)
         overlay++;
       bad += it[i].status != CD_OK;
@@ -210,8 +251,10 @@ static void compare_job(void *arg, cd_renderer **rend, const int size[2]) {
     struct timespec now;
     clock_gettime(CLOCK_REALTIME, &now);
     const double wall = (double)now.tv_sec + (double)now.tv_nsec * 1e-9 - f->j.created;
-    snprintf(meta, sizeof meta, "{\"wall_s\":%.17g,\"failed\":%d,\"overlay\":%d}", wall, bad,
-             overlay);
+    /* as a study of one process writes it; cut 1: by --max-study-wall */
+    snprintf(meta, sizeof meta,
+             "{\"wall_s\":%.17g,\"failed\":%d,\"overlay\":%d,\"cut\":%d,\"max_study_wall\":%.17g}",
+             wall, bad, overlay, cut, cd_study_limit_wall(db, f->j.id));
     for (int i = 0; texts && i < n; i++)
       for (int k = 0; k < 3; k++) free(texts[i][k]);
     free(texts);

@@ -393,6 +393,54 @@ def spread_kill(pg, srv, expect):
        "the study still done, the same from the three and as on one server")
 
 
+def study_wall(pg):
+    """--max-study-wall on a spread study: the limit of the instance it was
+    posted to (kept with the study) holds wherever its runs run. A is posted
+    to with 2.5 s, B has 600 s (the default): the runs claimed after the
+    study's 2.5 s (from its creation, on the database's clock) end unrun with
+    the one-process message, those under way are cut at what the study has
+    left, and the study still ends with its comparison, the same bytes from
+    both (with its "stopped" note)."""
+    limit = "2.5"
+    a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE, "--max-study-wall", limit)
+    b = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
+    base = short_spec(200)
+    base["simulation"]["output_dt"] = 1.0
+    study = {"name": "wall", "base": base,
+             "vary": [{"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 40}}]}
+    before = study_runs(b)
+    st, _, body = a.post_json(API + "/studies", study)
+    ok(st == 202, "a study posted with --max-study-wall %s accepted (%d)" % (limit, st))
+    sid = json.loads(body)["id"] if st == 202 else ""
+    deadline = time.time() + 300
+    while sid and time.time() < deadline:
+        if json.loads(b.get(API + "/studies/" + sid)[2])["status"] in ("done", "failed"):
+            break
+        time.sleep(0.2)
+    docs = [s.get(API + "/studies/" + sid)[2] for s in (a, b)]
+    d = json.loads(docs[0])
+    res = d.get("result", {})
+    vs = res.get("variants", [])
+    cut_msg = "not run: the study went over this server's limit --max-study-wall %s s" % limit
+    cut = [v for v in vs if v.get("message") == cut_msg]
+    walled = [v for v in vs if v["status"] == "limit" and "max_wall" in v.get("message", "")]
+    okay = [v for v in vs if v["status"] == "ok"]
+    print("--max-study-wall %s: %d variants ran, %d cut short, %d not run; instance B ran %d runs"
+          % (limit, len(okay), len(walled), len(cut), study_runs(b) - before))
+    ok(d.get("status") == "done" and d["runs_done"] == d["runs_total"] == 41 and len(vs) == 40 and
+       len(cut) >= 1 and len(okay) + len(walled) + len(cut) == 40 and
+       all(v["status"] == "limit" and not v.get("result") for v in cut) and
+       d["runs_failed"] == len(cut) + len(walled) + sum(t.get("status") != "ok" for t in res.get("rigid_twins", [])),
+       "the study ends with its comparison, the runs after its %s s not run with the one-process "
+       "message (%r)" % (limit, {k: d.get(k) for k in ("status", "runs_done", "runs_failed")}))
+    ok(docs[0] == docs[1] and d.get("stopped") == "stopped by this server's limit --max-study-wall "
+       "%s s" % limit, "the same bytes from both instances, with the posting instance's limit in "
+       "its \"stopped\" (%r)" % d.get("stopped"))
+    for s in (a, b):
+        rc, _ = s.stop()
+        ok(rc == 0, "it stops cleanly (%d)" % rc)
+
+
 def retention(pg):
     """--keep-bytes on the fleet: a spread study counts with its runs' bytes
     and goes with them (410 for the study, its runs deleted, none of them
@@ -575,6 +623,7 @@ with Cluster("fleet") as pg:
     study(alive)
     t4 = time.time()
     spread(pg, alive)
+    study_wall(pg)
     retention(pg)
     print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s, spread study"
           " %.1f s" % (t1 - t0, t2 - t1, t3 - t2, t4 - t3, time.time() - t4))
