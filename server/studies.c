@@ -22,6 +22,14 @@
 enum { NCHART = 4, MAX_OVERLAY = CD_STUDY_OVERLAY };
 static const char *const chart_names[NCHART] = {"z", "drives", "supports", "base"};
 
+/* What the stored comparison says of a run of a study loaded from the
+ * store: its status and message, and whether it has a result. */
+typedef struct {
+  cd_status status;
+  char *message;
+  int has_result;
+} stored_run;
+
 /* The variants route's document of one variant, made on demand. */
 typedef struct {
   struct vdoc *doc; /* (mu) */
@@ -66,6 +74,10 @@ typedef struct {
   cd_persist *persist;
   int overlay_n;    /* runs the charts overlay (set when done) */
   int runs_missing; /* (runs_mu) loaded from the store without its runs */
+  int from_store;   /* ended when loaded: its runs are made again only as needed */
+  stored_run *stored; /* (runs_mu) of its comparison, read on first need (n) */
+  cd_study_run ov[MAX_OVERLAY]; /* (runs_mu) the runs its charts overlay, made again */
+  int ov_idx[MAX_OVERLAY], nov, ov_made; /* (runs_mu) */
   pthread_mutex_t runs_mu;
 } study_run;
 
@@ -75,6 +87,9 @@ static void study_free(void *p) {
   for (int i = 0; sr->runs && i < sr->st.nvariant; i++) vdoc_unref(sr->runs[i].doc);
   cd_study_runs_free(sr->rs);
   for (int k = 0; k < NCHART; k++) free(sr->png[k].buf);
+  for (int i = 0; sr->stored && i < sr->n; i++) free(sr->stored[i].message);
+  free(sr->stored);
+  for (int k = 0; k < sr->nov; k++) cd_study_run_free(&sr->ov[k]);
   free(sr->runs);
   free(sr->json);
   free(sr->csv);
@@ -92,17 +107,79 @@ static int overlay_runs(study_run *sr, int *idx) {
   return k;
 }
 
+/* The outcome of every run by the stored comparison (runs_mu held; NULL
+ * out of memory or when it does not parse). */
+static const stored_run *stored_of(study_run *sr) {
+  if (sr->stored || !sr->json) return sr->stored;
+  cJSON *o = cJSON_ParseWithLength(sr->json, sr->json_len);
+  const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, "variants"),
+              *t = cJSON_GetObjectItemCaseSensitive(o, "rigid_twins");
+  stored_run *sd = calloc((size_t)(sr->n ? sr->n : 1), sizeof *sd);
+  if (sd && cJSON_GetArraySize(v) == sr->st.nvariant && cJSON_GetArraySize(t) == sr->st.ntwin) {
+    for (int i = 0; i < sr->n; i++) {
+      const cJSON *r = cJSON_GetArrayItem(i < sr->st.nvariant ? v : t,
+                                          i < sr->st.nvariant ? i : i - sr->st.nvariant);
+      const cJSON *st = cJSON_GetObjectItemCaseSensitive(r, "status"),
+                  *msg = cJSON_GetObjectItemCaseSensitive(r, "message");
+      sd[i].status = cJSON_IsString(st) ? cd_status_of(st->valuestring) : CD_ECANCEL;
+      sd[i].message = strdup(cJSON_IsString(msg) ? msg->valuestring : "");
+      sd[i].has_result = cJSON_IsObject(cJSON_GetObjectItemCaseSensitive(r, "result"));
+    }
+    sr->stored = sd;
+  } else {
+    free(sd);
+  }
+  cJSON_Delete(o);
+  return sr->stored;
+}
+
+/* Is stored run sd to be made again: it ran, and not cut short by a limit
+ * (whose point of stop depended on the time it had: such a run keeps the
+ * status and message it had, without its series)? */
+static int run_again(const stored_run *sd) {
+  return sd->status == CD_OK || (sd->has_result && sd->status != CD_ELIMIT);
+}
+
 /* Makes the runs of a study loaded from the store again (deterministic:
- * the same results), in the calling worker, the first time a chart, a
- * variant or a report needs them: the entry's fresh cd_study_runs runs
- * them all, in bounded memory as the first time. */
+ * the same results), in the calling worker, the first time a report needs
+ * them all: the entry's fresh cd_study_runs runs those that ran (the
+ * others end as the stored comparison says, unrun), in bounded memory as
+ * the first time. */
 static void need_runs(study_run *sr) {
   pthread_mutex_lock(&sr->runs_mu);
   if (sr->runs_missing) {
-    for (int k = 0; k < sr->n; k++) cd_study_runs_run(sr->rs, cd_study_runs_order(sr->rs, k));
+    const stored_run *sd = stored_of(sr);
+    for (int k = 0; k < sr->n; k++) {
+      const int i = cd_study_runs_order(sr->rs, k);
+      if (!sd || run_again(&sd[i]))
+        cd_study_runs_run(sr->rs, i);
+      else
+        cd_study_runs_skip(sr->rs, i, sd[i].status, sd[i].message);
+    }
     sr->items = cd_study_runs_items(sr->rs);
     sr->runs_missing = 0;
   }
+  pthread_mutex_unlock(&sr->runs_mu);
+}
+
+/* The runs the charts of a study loaded from the store overlay, made
+ * again once (runs_mu): the first MAX_OVERLAY variants that ran to the
+ * end by the stored comparison, and only them (at most MAX_OVERLAY runs of
+ * --max-wall each, not the study). */
+static void need_overlay(study_run *sr) {
+  pthread_mutex_lock(&sr->runs_mu);
+  const stored_run *sd = sr->ov_made ? NULL : stored_of(sr);
+  cd_run_opts o = {NULL, NULL, sr->max_wall, 0};
+  for (int i = 0; sd && i < sr->st.nvariant && sr->nov < MAX_OVERLAY; i++) {
+    if (sd[i].status != CD_OK) continue;
+    cd_study_run *r = &sr->ov[sr->nov];
+    cd_study_run_item(&sr->st, i, &o, r);
+    if (r->item.status == CD_OK && r->m && r->r.n > 0)
+      sr->ov_idx[sr->nov++] = i;
+    else
+      cd_study_run_free(r);
+  }
+  sr->ov_made = 1;
   pthread_mutex_unlock(&sr->runs_mu);
 }
 
@@ -455,6 +532,7 @@ void cd_study_fill(cd_persist *p, cd_sim *s, const cd_db_job *j) {
   atomic_store(&s->progress, 1.0);
   pthread_mutex_lock(&sr->runs_mu);
   sr->runs_missing = 1;
+  sr->from_store = 1;
   pthread_mutex_unlock(&sr->runs_mu);
   pthread_mutex_lock(&s->mu);
   s->state = sr->json ? CD_SIM_DONE : CD_SIM_FAILED;
@@ -757,16 +835,25 @@ static void chart_job(void *arg, cd_renderer **r, const int size[2]) {
   part *p = arg;
   study_run *sr = p->s->ext;
   const double t0 = cd_clock_s();
-  need_runs(sr);
-  int idx[MAX_OVERLAY];
-  const int n = overlay_runs(sr, idx);
+  int idx[MAX_OVERLAY], n;
   const cd_model *models[MAX_OVERLAY];
   const cd_result *results[MAX_OVERLAY];
   const char *labels[MAX_OVERLAY];
-  for (int i = 0; i < n; i++) {
-    models[i] = sr->items[idx[i]].m;
-    results[i] = sr->items[idx[i]].r;
-    labels[i] = sr->st.v[idx[i]].label;
+  if (sr->from_store) {
+    need_overlay(sr); /* the first runs that ran, made again: not the study */
+    n = sr->nov;
+    for (int i = 0; i < n; i++) {
+      models[i] = sr->ov[i].m;
+      results[i] = &sr->ov[i].r;
+      labels[i] = sr->st.v[sr->ov_idx[i]].label;
+    }
+  } else {
+    n = overlay_runs(sr, idx);
+    for (int i = 0; i < n; i++) {
+      models[i] = sr->items[idx[i]].m;
+      results[i] = sr->items[idx[i]].r;
+      labels[i] = sr->st.v[idx[i]].label;
+    }
   }
   unsigned char *png = NULL;
   size_t len = 0;
@@ -798,22 +885,47 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
   (void)r, (void)size;
   part *p = arg;
   study_run *sr = p->s->ext;
-  need_runs(sr);
   run *j = &sr->runs[p->k];
-  const cd_study_item *it = &sr->items[p->k];
   const cd_variant *v = &sr->st.v[p->k];
   const double t0 = cd_clock_s();
+  size_t rl = 0;
+  char *res = NULL;
+  cd_status status = CD_ENOMEM;
+  const char *message = "out of memory";
+  stored_run sd = {CD_ENOMEM, NULL, 0};
+  if (sr->from_store) {
+    /* this variant alone, made again if it ran (one run of --max-wall,
+     * not the study), its status and message as the stored comparison
+     * says */
+    pthread_mutex_lock(&sr->runs_mu);
+    const stored_run *all = stored_of(sr);
+    if (all) sd = all[p->k], sd.message = strdup(sd.message);
+    pthread_mutex_unlock(&sr->runs_mu);
+    if (sd.message) status = sd.status, message = sd.message;
+    if (sd.message && run_again(&sd)) {
+      cd_run_opts ro = {NULL, NULL, sr->max_wall, 0};
+      cd_study_run one;
+      cd_study_run_item(&sr->st, p->k, &ro, &one);
+      cd_json_opts jo = {0, 1};
+      if (one.m && one.item.r && one.r.n > 0) res = cd_result_json(one.m, &one.r, &jo, &rl);
+      cd_study_run_free(&one);
+    }
+  } else {
+    need_runs(sr);
+    status = sr->items[p->k].status;
+    message = sr->items[p->k].message;
+    res = cd_study_runs_result_json(sr->rs, p->k, &rl);
+  }
   cJSON *o = cJSON_CreateObject();
   cJSON_AddNumberToObject(o, "index", p->k);
   cJSON_AddStringToObject(o, "label", v->label);
   cJSON_AddRawToObject(o, "changes", v->changes_json);
-  cJSON_AddStringToObject(o, "status", cd_status_name(it->status));
-  if (it->status != CD_OK) cJSON_AddStringToObject(o, "message", it->message);
+  cJSON_AddStringToObject(o, "status", cd_status_name(status));
+  if (status != CD_OK) cJSON_AddStringToObject(o, "message", message);
   cJSON_AddRawToObject(o, "spec", v->spec_json);
   char *head = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
-  size_t rl = 0;
-  char *res = cd_study_runs_result_json(sr->rs, p->k, &rl);
+  free(sd.message);
   vdoc *doc = NULL;
   size_t total = 0;
   if (head) {

@@ -436,6 +436,26 @@ def study_wall(pg):
     ok(docs[0] == docs[1] and d.get("stopped") == "stopped by this server's limit --max-study-wall "
        "%s s" % limit, "the same bytes from both instances, with the posting instance's limit in "
        "its \"stopped\" (%r)" % d.get("stopped"))
+    # its variants and charts, made on the instance asked from what the
+    # stored comparison says: a run cut stays unrun, one that ran is made
+    # again alone (deterministic: the same bytes from both, but for its
+    # measured engine_ms)
+    k_cut = vs.index(cut[-1]) if cut else 0
+    k_ok = vs.index(okay[0]) if okay else 0
+    vc = [s.get(API + "/studies/%s/variants/%d" % (sid, k_cut)) for s in (a, b)]
+    vo = [s.get(API + "/studies/%s/variants/%d" % (sid, k_ok)) for s in (a, b)]
+    dc = json.loads(vc[0][2]) if vc[0][0] == 200 else {}
+    do = json.loads(vo[0][2]) if vo[0][0] == 200 else {}
+    ok(vc[0][2] == vc[1][2] and dc.get("status") == "limit" and dc.get("message") == cut_msg and
+       dc.get("result") is None, "a variant not run: its document says so, unrun, the same from "
+       "both (%r)" % {k: dc.get(k) for k in ("status", "message")})
+    ok(not okay or (untimed(vo[0][2]) == untimed(vo[1][2]) and do.get("status") == "ok" and
+                    len(do.get("result", {}).get("t", [])) == 201),
+       "a variant that ran: its whole result made again, the same from both, engine_ms aside "
+       "(%d bytes)" % len(vo[0][2]))
+    ch = [s.get(API + "/studies/%s/images/z.png" % sid) for s in (a, b)]
+    ok(not okay or all(c[0] == 200 and c[2][:4] == b"\x89PNG" for c in ch),
+       "its overlay chart from both (%r)" % [c[0] for c in ch])
     for s in (a, b):
         rc, _ = s.stop()
         ok(rc == 0, "it stops cleanly (%d)" % rc)
