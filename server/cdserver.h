@@ -152,6 +152,9 @@ typedef struct cd_metrics cd_metrics;
  * (limits.c). */
 double cd_result_series_bytes(const cd_spec *s);
 double cd_result_estimate(const cd_spec *s);
+/* Estimated bytes of its times and tracked points' series alone (what a
+ * spread study keeps of a rigid twin: study_fleet.c). */
+double cd_result_points_bytes(const cd_spec *s);
 
 /* ----------------------------------------------------------------- store */
 typedef struct cd_store cd_store;

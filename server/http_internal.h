@@ -246,6 +246,9 @@ void cd_study_progress(cd_sim *s, int ended, int failed, int started);
  * does not parse. */
 int cd_study_over_result(const char *json, double max_result, double *series, char *msg,
                          size_t msize);
+/* Estimated bytes a study spread over a fleet keeps in the store: its
+ * runs' spec texts and its rigid twins' points (their summaries aside). */
+double cd_fleet_study_bytes(const cd_study *st);
 /* The message of a study's run not run because the study went over
  * --max-study-wall (limit s), into msg. */
 void cd_study_wall_message(char *msg, size_t msize, double limit);

@@ -27,6 +27,10 @@ static double values_per_sample(const cd_spec *s) {
 
 double cd_result_series_bytes(const cd_spec *s) { return samples(s) * values_per_sample(s) * 8.0; }
 
+double cd_result_points_bytes(const cd_spec *s) {
+  return 2.0 * sizeof(int) + samples(s) * (1 + 3.0 * s->npoint) * 8.0;
+}
+
 double cd_result_estimate(const cd_spec *s) {
   double v = samples(s) * values_per_sample(s);
   return v * (8.0 + 2.0 * TEXT_PER_VALUE); /* series, JSON, CSV */

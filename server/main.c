@@ -57,7 +57,8 @@ static int flags(cd_server_config *c, flag *f) {
       {"max-result-bytes", "B", F_DBL, &c->max_result_bytes, 1024, 1e13,
        "estimated size of one result (series, JSON, CSV); beyond: 422 before it runs"},
       {"max-study-bytes", "B", F_DBL, &c->max_study_bytes, 1024, 1e13,
-       "series of all the runs of one study; runs beyond it are not run"},
+       "series of all the runs of one study; runs beyond it are not run (a fleet: bytes the "
+       "study keeps in the store; beyond: 422)"},
       {"max-study-wall", "S", F_DBL, &c->max_study_wall, 0, 1e7,
        "seconds of one whole study, 0 = no limit; the runs left are not run"},
       {"data", "DIR", F_STR, &c->data_dir, 0, 0,

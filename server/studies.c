@@ -785,6 +785,28 @@ cd_sim *cd_study_after_parse(cd_req *rq, enum MHD_Result *ret) {
     cd_errors_free(&errs);
     return NULL;
   }
+  /* spread over a fleet, no process holds its series: what --max-study-bytes
+   * bounds is what the study keeps in the store */
+  const double lim = rq->srv->cfg.max_study_bytes,
+               kept = lim > 0 && cd_persist_spreads(rq->srv->persist)
+                          ? cd_fleet_study_bytes(&ps->st)
+                          : 0;
+  if (kept > lim) {
+    cd_errors errs;
+    cd_errors_init(&errs);
+    cd_errors_add(&errs, "vary",
+                  "the study would keep about %.0f bytes in the store, over --max-study-bytes %.0f",
+                  kept, lim);
+    char d[320];
+    snprintf(d, sizeof d,
+             "the study would keep about %.0f bytes in the shared store (its %d runs' specs and "
+             "its %d rigid twins' tracked points), over this server's limit --max-study-bytes "
+             "%.0f; fewer variants, or raise simulation.output_dt",
+             kept, ps->st.nvariant + ps->st.ntwin, ps->st.ntwin, lim);
+    *ret = cd_http_problem(rq, 422, "limit-exceeded", "Limit Exceeded", d, &errs, NULL);
+    cd_errors_free(&errs);
+    return NULL;
+  }
   ps->taken = 1;
   cd_sim *s = cd_study_start(rq, &ps->st, ps->text, ps->len, ret);
   if (!s) return NULL;

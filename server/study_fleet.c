@@ -75,6 +75,23 @@ static char *deviation(cd_db *db, const char *twin, const cd_study_run *run) {
   return text;
 }
 
+double cd_fleet_study_bytes(const cd_study *st) {
+  double b = 0;
+  for (int i = 0; i < st->nvariant; i++) b += (double)strlen(st->v[i].spec_json);
+  for (int t = 0; t < st->ntwin; t++) {
+    b += (double)strlen(st->twin_json[t]);
+    cd_spec s;
+    cd_errors err;
+    cd_errors_init(&err);
+    if (cd_spec_parse(st->twin_json[t], strlen(st->twin_json[t]), NULL, &s, &err) == CD_OK) {
+      b += cd_result_points_bytes(&s);
+      cd_spec_free(&s);
+    }
+    cd_errors_free(&err);
+  }
+  return b;
+}
+
 double cd_study_limit_wall(cd_db *db, const char *study) {
   char *b = NULL;
   size_t len = 0;

@@ -402,8 +402,20 @@ def study_wall(pg):
     left, and the study still ends with its comparison, the same bytes from
     both (with its "stopped" note)."""
     limit = "2.5"
-    a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE, "--max-study-wall", limit)
+    a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE, "--max-study-wall", limit,
+               "--max-study-bytes", "400000")
     b = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
+    # --max-study-bytes: what a spread study would keep in the store (its
+    # runs' specs, its twins' points), refused before anything is committed
+    jobs0 = pg.psql("SELECT count(*) FROM jobs")
+    st, _, body = a.post_json(API + "/studies", spread_study())
+    e = json.loads(body) if st == 422 else {}
+    ok(st == 422 and e.get("type", "").endswith("limit-exceeded") and
+       "--max-study-bytes 400000" in e.get("detail", "") and
+       [x.get("path") for x in e.get("errors", [])] == ["vary"] and
+       pg.psql("SELECT count(*) FROM jobs") == jobs0,
+       "a 200-variant study over --max-study-bytes 400000 refused with 422 at its post, nothing "
+       "committed (%d: %s)" % (st, e.get("detail")))
     base = short_spec(200)
     base["simulation"]["output_dt"] = 1.0
     study = {"name": "wall", "base": base,
