@@ -9,6 +9,7 @@ truncated, foreign or newer database refused at start with a clear
 message, a long run's progress kept across kill -9, and a full disk: 507 to new jobs, none of the accepted lost."""
 import json
 import os
+import re
 import shutil
 import signal
 import sqlite3
@@ -105,6 +106,8 @@ def crash_and_restart():
     study = json.loads(body) if st == 201 else {}
     chart = srv.get(API + "/studies/%s/images/z.png" % study.get("id", "x"))
     ok(chart[0] == 200, "a study chart before the crash (%d)" % chart[0])
+    var1 = srv.get(API + "/studies/%s/variants/1" % study.get("id", "x"))
+    ok(var1[0] == 200, "a study's variant document before the crash (%d)" % var1[0])
     # 20 asynchronous jobs, then kill -9 at once
     specs, ids = [], []
     for k in range(20):
@@ -143,6 +146,14 @@ def crash_and_restart():
            "the study before the crash (%d)" % st)
         ch2 = srv.get(API + "/studies/%s/images/z.png" % study["id"])
         ok(ch2[0] == 200 and ch2[2] == chart[2], "its chart, the same bytes (%d)" % ch2[0])
+        # made again from the stored comparison: the variant alone, the
+        # overlaid runs alone (each run's measured engine_ms aside)
+        v2 = srv.get(API + "/studies/%s/variants/1" % study["id"])
+        untimed = lambda b: re.sub(rb'"engine_ms":[0-9.eE+-]+', b'"engine_ms":0', b)  # noqa: E731
+        ok(v2[0] == 200 and untimed(v2[2]) == untimed(var1[2]),
+           "its variant document, made again alone: the same bytes, engine_ms aside (%d)" % v2[0])
+        ch3 = srv.get(API + "/studies/%s/images/drives.png" % study["id"])
+        ok(ch3[0] == 200 and ch3[2][:4] == b"\x89PNG", "a chart not drawn before: drawn after (%d)" % ch3[0])
     m = srv.get("/metrics")[2].decode()
     ok("cranedyn_store_bytes" in m and "cranedyn_job_attempts_total" in m, "store metrics listed")
     h = json.loads(srv.get(API + "/health")[2])
