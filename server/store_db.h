@@ -9,7 +9,8 @@
  *          worker's late write matches nothing;
  *   blobs  named bytes of a job: "result" (JSON; the CSV is made from it when
  *          asked for, not stored), "meta" (timings,
- *          failure), "png:NAME", "chart:NAME", "report.pdf", ...;
+ *          failure), "png:NAME", "chart:NAME", "report.pdf", a spread
+ *          study's "limits" (its poster's --max-study-wall), ...;
  *   gone   ids removed by retention, with when and why (410 Gone).
  *
  * The schema is versioned: numbered migrations run at start; a database of
