@@ -216,26 +216,29 @@ def stale_worker(pg, srv):
     """A paused instance (SIGSTOP) loses its lease; another takes the job
     over (a new attempt); resumed, its late end is fenced: it changes
     nothing, and it then answers with the winner's bytes like the other."""
-    # the other two busy with a long run each, so that the new one runs it
-    blockers = [json.loads(srv[i].post_json(API + "/simulations?async=1&fresh=1",
-                                            long_spec(250 + i))[2])["id"] for i in range(2)]
-    deadline = time.time() + 30
-    while time.time() < deadline and pg.psql("SELECT count(*) FROM jobs WHERE state = 1 AND id IN"
-                                             " ('%s', '%s')" % tuple(blockers)) != "2":
-        time.sleep(0.05)
-    a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
-    st, _, body = a.post_json(API + "/simulations?async=1&fresh=1", long_spec(150))
-    jid = json.loads(body)["id"]
-    deadline = time.time() + 30
-    while time.time() < deadline and pg.psql(
-            "SELECT owner LIKE '%%:%d:%%' FROM jobs WHERE id = '%s'" % (a.proc.pid, jid)) != "t":
-        time.sleep(0.05)
-    a.proc.send_signal(signal.SIGSTOP)
+    # the other two paused while the new one starts and claims the job, so
+    # that it runs it whatever the machine's speed (blocking them with long
+    # runs failed when a fast machine ended those first); its job as long as
+    # --max-steps allows (~1 s), so that it still runs at the pause
+    for o in srv:
+        o.proc.send_signal(signal.SIGSTOP)
+    try:
+        a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
+        st, _, body = a.post_json(API + "/simulations?async=1&fresh=1", long_spec(990))
+        jid = json.loads(body)["id"]
+        deadline = time.time() + 30
+        while time.time() < deadline and pg.psql(
+                "SELECT owner LIKE '%%:%d:%%' FROM jobs WHERE id = '%s'" % (a.proc.pid, jid)) != "t":
+            time.sleep(0.02)
+        a.proc.send_signal(signal.SIGSTOP)
+    finally:
+        for o in srv:
+            o.proc.send_signal(signal.SIGCONT)
     deadline = time.time() + 60
     while time.time() < deadline and pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % jid) != "2":
         time.sleep(0.1)
     a.proc.send_signal(signal.SIGCONT)
-    seen = wait_all([srv[0], srv[1], a], [jid] + blockers)
+    seen = wait_all([srv[0], srv[1], a], [jid])
     docs = seen.get(jid, [b"", b"", b""])
     ok(pg.psql("SELECT attempts FROM jobs WHERE id = '%s'" % jid) == "2",
        "the paused instance's job was taken over (attempt 2)")
@@ -396,15 +399,22 @@ def spread_kill(pg, srv, expect):
 def study_wall(pg):
     """--max-study-wall on a spread study: the limit of the instance it was
     posted to (kept with the study) holds wherever its runs run. A is posted
-    to with 2.5 s, B has 600 s (the default): the runs claimed after the
-    study's 2.5 s (from its creation, on the database's clock) end unrun with
+    to with a quarter of the study's time, B has 600 s (the default): the runs claimed after the
+    study's limit (from its creation, on the database's clock) end unrun with
     the one-process message, those under way are cut at what the study has
     left, and the study still ends with its comparison, the same bytes from
     both (with its "stopped" note)."""
-    limit = "2.5"
+    b = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
+    base = short_spec(200)
+    base["simulation"]["output_dt"] = 1.0
+    # the limit a quarter of what the study's 41 runs take on the two
+    # instances here, measured (a fixed 2.5 s outlasted the whole study on
+    # a quiet machine)
+    t0 = time.time()
+    b.post_json(API + "/simulations?fresh=1", base)
+    limit = "%.3g" % max(0.2, (time.time() - t0) * 41 / 2 / 4)
     a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE, "--max-study-wall", limit,
                "--max-study-bytes", "400000")
-    b = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
     # --max-study-bytes: what a spread study would keep in the store (its
     # runs' specs, its twins' points), refused before anything is committed
     jobs0 = pg.psql("SELECT count(*) FROM jobs")
@@ -416,8 +426,6 @@ def study_wall(pg):
        pg.psql("SELECT count(*) FROM jobs") == jobs0,
        "a 200-variant study over --max-study-bytes 400000 refused with 422 at its post, nothing "
        "committed (%d: %s)" % (st, e.get("detail")))
-    base = short_spec(200)
-    base["simulation"]["output_dt"] = 1.0
     study = {"name": "wall", "base": base,
              "vary": [{"path": "base.sdes[*].z.c", "range": {"from": 5e5, "to": 5e6, "n": 40}}]}
     before = study_runs(b)
