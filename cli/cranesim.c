@@ -221,7 +221,7 @@ static int cmd_modes(int argc, char **argv) {
   int rc = cli_load_model(op.narg ? op.arg[0] : NULL, &m);
   if (rc) return rc;
   cd_data *d = cd_data_new(m);
-  cd_mode_set ms;
+  cd_mode_set ms = {0};
   cd_failure fail = {0};
   const int room = d && cd_mode_set_alloc(m, &ms) == 0;
   cd_status st = room ? cd_modes_into(m, d, &ms, &fail) : CD_ENOMEM;
@@ -260,7 +260,8 @@ static int exec_full(char **argv) {
   }
   path[n] = 0;
   char *slash = strrchr(path, '/');
-  strcpy(slash ? slash + 1 : path, "cranesim-full");
+  char *name = slash ? slash + 1 : path; /* 32 bytes of room at least (readlink's bound) */
+  snprintf(name, sizeof path - (size_t)(name - path), "cranesim-full");
   execv(path, argv);
   fprintf(stderr, "cranesim: %s needs %s (the commands that draw): %s\n", argv[1], path,
           strerror(errno));

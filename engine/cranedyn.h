@@ -172,7 +172,7 @@ typedef struct {
 int cd_spec_defaults(cd_spec *s);
 /* Sets the counts to nlink, nsde, npoint, nload, keeping the entries that
  * stay and zeroing the new ones (names NULL until set); 0 ok, -1 out of
- * memory (the spec is unchanged). */
+ * memory or a count below 0 (the spec is unchanged). */
 int cd_spec_resize(cd_spec *s, int nlink, int nsde, int npoint, int nload);
 /* Parse and validate JSON text; every rule broken goes into err.
  * Returns CD_OK, CD_EJSON or CD_ESPEC. On error *s is freed. */
@@ -228,10 +228,10 @@ typedef struct {
  * result), and again over every step (drive_step, sde_step). The arrays are
  * sized from the model (cd_result_init) and freed by cd_result_free. */
 typedef struct {
-  cd_peak *drive;           /* (ndrive) per driven link (drive order) */
-  cd_range (*sde)[3];       /* (nsde) N */
+  cd_peak *drive;              /* (ndrive) per driven link (drive order) */
+  cd_range (*sde)[3];          /* (nsde) N */
   double max_tilt, t_max_tilt; /* rad, angle of base z to vertical */
-  double *point_excursion;  /* (npoint) m, max |r(t) - r(0)| */
+  double *point_excursion;     /* (npoint) m, max |r(t) - r(0)| */
   double iter_mean;
   int iter_max;
   long steps;
@@ -282,14 +282,14 @@ typedef struct {
   int n;     /* samples */
   int nfull; /* 6 + chain links */
   int npoint, ndrive, nsde;
-  double *t;                    /* (n) s */
-  double *q;                    /* (n x nfull) m, rad */
-  double *qd;                   /* (n x nfull) m/s, rad/s */
-  double *points;               /* (n x npoint x 3) m, {O} */
-  double *P;                    /* (n x ndrive) N m or N */
-  double *sde;                  /* (n x nsde x 3) N, c d + b d' */
-  double *energy;               /* (n x CD_NENERGY) J */
-  int *drive_link;              /* (ndrive) link index of drive k */
+  double *t;       /* (n) s */
+  double *q;       /* (n x nfull) m, rad */
+  double *qd;      /* (n x nfull) m/s, rad/s */
+  double *points;  /* (n x npoint x 3) m, {O} */
+  double *P;       /* (n x ndrive) N m or N */
+  double *sde;     /* (n x nsde x 3) N, c d + b d' */
+  double *energy;  /* (n x CD_NENERGY) J */
+  int *drive_link; /* (ndrive) link index of drive k */
   cd_summary summary;
   cd_failure failure;
   int nevent;         /* lift-off and touch-down events */
@@ -326,9 +326,9 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
 
 /* Natural frequencies of the free coordinates, linearised at the initial
  * static equilibrium with the drives locked: K v = w^2 A v. nfree values
- * ascending into freq_hz (cd_model_ncoord values of room: cd_mode_set_alloc); shapes (nfree x nfree,
- * column k = mode k, largest entry 1) and coord (coordinate index of each
- * row) may be NULL. */
+ * ascending into freq_hz (cd_model_ncoord values of room: cd_mode_set_alloc);
+ * shapes (nfree x nfree, column k = mode k, largest entry 1) and coord
+ * (coordinate index of each row) may be NULL. */
 cd_status cd_modes(const cd_model *m, cd_data *d, int *nfree, double *freq_hz, double *shapes,
                    int *coord, cd_failure *fail);
 

@@ -46,11 +46,10 @@ static void local_N(const cd_model *m, const cd_kin *k, int q, const double *N, 
  * z = x H + t for x = row col of B''_p and t = B~ times row col of
  * Z_{p+1} (the factors of B~ applied in turn as in local_times_N, for a
  * fixed quarter turn of alpha). */
-static inline __attribute__((always_inline)) void sweep_rows(int qt, double ca, double sa,
-                                                             double a, double s, double c,
-                                                             double d, const double *H,
-                                                             const double *X, const double *N,
-                                                             double *Z) {
+static inline __attribute__((always_inline)) void sweep_rows(int qt, double ca, double sa, double a,
+                                                             double s, double c, double d,
+                                                             const double *H, const double *X,
+                                                             const double *N, double *Z) {
   for (int col = 0; col < 3; col++) {
     const double *x = X + 4 * col, *n = N + 4 * col;
     double *z = Z + 4 * col;

@@ -85,7 +85,7 @@ static size_t layout(cd_model *m, char *base) {
   m->drive_link = cd_take(base, &at, nl, sizeof *m->drive_link);
   m->free_q = cd_take(base, &at, nf, sizeof *m->free_q);
   m->is_driven = cd_take(base, &at, nf, sizeof *m->is_driven);
-  m->profile = cd_take(base, &at, nf, sizeof *m->profile);
+  m->profile = cd_take(base, &at, nf, sizeof(const cd_profile *));
   m->qf0 = cd_take(base, &at, nf, sizeof *m->qf0);
   m->qdf0 = cd_take(base, &at, nf, sizeof *m->qdf0);
   m->el = cd_take(base, &at, ne, sizeof *m->el);

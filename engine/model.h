@@ -53,19 +53,19 @@ struct cd_model {
   int *prismatic;
   /* coordinates */
   int ndrive, nfree;
-  int *drive_q;              /* (nq) coordinate of drive k */
-  int *drive_link;           /* (nlink) link of drive k */
-  int *free_q;               /* (nq) coordinate of free unknown k */
-  int *is_driven;            /* (nq) */
+  int *drive_q;               /* (nq) coordinate of drive k */
+  int *drive_link;            /* (nlink) link of drive k */
+  int *free_q;                /* (nq) coordinate of free unknown k */
+  int *is_driven;             /* (nq) */
   const cd_profile **profile; /* (nq) of a driven coordinate */
-  double *qf0;               /* (nfull) full pose given as initial state */
-  double *qdf0;              /* (nfull) */
+  double *qf0;                /* (nfull) full pose given as initial state */
+  double *qdf0;               /* (nfull) */
   /* supports */
   int nel;
-  cd_sde_el *el;       /* (3 nsde) grouped by axis: el_bi, el_uni below */
-  int *slot_el;        /* (3 nsde) element of slot 3 k + axis of SDE k, or -1 */
-  double (*sde_z)[3];  /* (nsde) base point of SDE k's z element (or its location) */
-  int nuni, *uni_el;   /* (3 nsde) the unilateral elements */
+  cd_sde_el *el;      /* (3 nsde) grouped by axis: el_bi, el_uni below */
+  int *slot_el;       /* (3 nsde) element of slot 3 k + axis of SDE k, or -1 */
+  double (*sde_z)[3]; /* (nsde) base point of SDE k's z element (or its location) */
+  int nuni, *uni_el;  /* (3 nsde) the unilateral elements */
   /* el is grouped by axis (x, y, z), the bilateral elements of each axis
    * first: el[el_uni[a - 1] .. el_bi[a]) bilateral along a (el_uni[-1] read
    * as 0), then unilateral up to el_uni[a]; their points, r0, c and b also
@@ -79,11 +79,11 @@ struct cd_model {
   double *spring_c, *spring_b, *spring_q0;
   /* points */
   int npoint;
-  int *point_link;      /* (npoint) */
+  int *point_link;       /* (npoint) */
   double (*point_at)[3]; /* (npoint) */
   /* acceleration jumps of the drive profiles in (0, t_end) */
   int njump;
-  double *jump; /* sorted, unique */
+  double *jump;            /* sorted, unique */
   const char **coord_name; /* (nfull) "x".."phi", then the chain's (spec) names */
   void *block;             /* the allocation the arrays above share */
 };
@@ -109,24 +109,24 @@ typedef struct {
 typedef struct {
   int nfull;
   cd_trig trig;
-  double sc[3][2];       /* sin, cos of psi, theta, phi */
-  double L[9];           /* base rotation (or its linearisation), row-major */
-  double Lk[3][9];       /* dL/d(psi, theta, phi) (not made by recursive.c) */
-  double w0[3];          /* world angular velocity of the base (recursive.c) */
-  double (*B)[12];       /* (nlink) frames in {O} */
-  double (*Bd)[12];      /* (nlink) time derivatives */
-  double (*Bdd)[12];     /* (nlink) second time derivatives (+ gravity) */
-  double (*sct)[3];      /* (nlink) sin, cos of theta and d of the local
-                          * transform B~ of each chain link */
-  cd_link_motion *lm;    /* (nlink) recursive.c */
-  double *qf;            /* (nfull) scratch: the full pose (kinematics.c, recursive.c) */
-  double (*Hc)[16];      /* (nlink) scratch of cd_dyn_mass: composite inertias */
-  double (*Bt)[12];      /* (nlink) scratch of cd_dyn_mass: local transforms */
-  double *cm;            /* (nlink) scratch of cd_dyn_mass_recursive: composite masses, */
-  double (*ch)[3];       /* (nlink) first moments */
-  double (*cI)[9];       /* (nlink) and inertias about the link origins */
-  double *fel;           /* (3 nsde) scratch of the supports' element forces */
-  void *block;           /* cd_kin_alloc's allocation (NULL in a cd_data) */
+  double sc[3][2];    /* sin, cos of psi, theta, phi */
+  double L[9];        /* base rotation (or its linearisation), row-major */
+  double Lk[3][9];    /* dL/d(psi, theta, phi) (not made by recursive.c) */
+  double w0[3];       /* world angular velocity of the base (recursive.c) */
+  double (*B)[12];    /* (nlink) frames in {O} */
+  double (*Bd)[12];   /* (nlink) time derivatives */
+  double (*Bdd)[12];  /* (nlink) second time derivatives (+ gravity) */
+  double (*sct)[3];   /* (nlink) sin, cos of theta and d of the local
+                       * transform B~ of each chain link */
+  cd_link_motion *lm; /* (nlink) recursive.c */
+  double *qf;         /* (nfull) scratch: the full pose (kinematics.c, recursive.c) */
+  double (*Hc)[16];   /* (nlink) scratch of cd_dyn_mass: composite inertias */
+  double (*Bt)[12];   /* (nlink) scratch of cd_dyn_mass: local transforms */
+  double *cm;         /* (nlink) scratch of cd_dyn_mass_recursive: composite masses, */
+  double (*ch)[3];    /* (nlink) first moments */
+  double (*cI)[9];    /* (nlink) and inertias about the link origins */
+  double *fel;        /* (3 nsde) scratch of the supports' element forces */
+  void *block;        /* cd_kin_alloc's allocation (NULL in a cd_data) */
 } cd_kin;
 
 /* n entries of size bytes at offset *at of base (8-byte aligned), or NULL
@@ -141,13 +141,29 @@ static inline void *cd_take(char *base, size_t *at, size_t n, size_t size) {
 /* Scratch vectors of the stages (cd_data.ws, nfull doubles each), one per
  * use so that nested calls never share one. */
 enum {
-  CD_WS_NM_QS, CD_WS_NM_QDS, CD_WS_NM_A, CD_WS_NM_Q, CD_WS_NM_QD, /* newmark.c */
-  CD_WS_NM_TAU, CD_WS_NM_FON, CD_WS_NM_FO, CD_WS_NM_CORR, CD_WS_NM_R,
-  CD_WS_EV_TAU, CD_WS_EV_ACC,                                     /* evaluate.c */
-  CD_WS_EQ_TAU, CD_WS_EQ_Q, CD_WS_EQ_GP, CD_WS_EQ_GM,             /* equilibrium.c */
-  CD_WS_EQ_G, CD_WS_EQ_W, CD_WS_EQ_STEP, CD_WS_EQ_QT,
-  CD_WS_MODES_W,                                                  /* modes.c */
-  CD_WS_SAMPLE_QF, CD_WS_SAMPLE_QDF,                              /* sample.c */
+  CD_WS_NM_QS,
+  CD_WS_NM_QDS,
+  CD_WS_NM_A,
+  CD_WS_NM_Q,
+  CD_WS_NM_QD, /* newmark.c */
+  CD_WS_NM_TAU,
+  CD_WS_NM_FON,
+  CD_WS_NM_FO,
+  CD_WS_NM_CORR,
+  CD_WS_NM_R,
+  CD_WS_EV_TAU,
+  CD_WS_EV_ACC, /* evaluate.c */
+  CD_WS_EQ_TAU,
+  CD_WS_EQ_Q,
+  CD_WS_EQ_GP,
+  CD_WS_EQ_GM, /* equilibrium.c */
+  CD_WS_EQ_G,
+  CD_WS_EQ_W,
+  CD_WS_EQ_STEP,
+  CD_WS_EQ_QT,
+  CD_WS_MODES_W, /* modes.c */
+  CD_WS_SAMPLE_QF,
+  CD_WS_SAMPLE_QDF, /* sample.c */
   CD_WS_N
 };
 
@@ -157,9 +173,9 @@ struct cd_data {
   double *q, *qd, *qdd; /* (nq) */
   double *P;            /* (nlink) */
   cd_kin kin;
-  double *zero;            /* (nfull) zeros, never written */
-  double *ws[CD_WS_N];     /* (nfull each) scratch, see CD_WS_* */
-  double *stab;            /* (4 nsde) scratch of cd_stability_step */
+  double *zero;        /* (nfull) zeros, never written */
+  double *ws[CD_WS_N]; /* (nfull each) scratch, see CD_WS_* */
+  double *stab;        /* (4 nsde) scratch of cd_stability_step */
   /* workspace: the matrices below point into one block sized from the
    * model (nq x nq each, A_KF ndrive x nfree) by cd_data_new, so that a run
    * allocates nothing and a long chain costs memory as its size */

@@ -42,7 +42,8 @@ int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_event
   memset(r, 0, sizeof *r);
   r->failure.coord = -1;
   const size_t nd = (size_t)(ndrive > 0 ? ndrive : 0), ns = (size_t)(nsde > 0 ? nsde : 0);
-  const size_t np = (size_t)(npoint > 0 ? npoint : 0), ne = (size_t)(max_events > 0 ? max_events : 0);
+  const size_t np = (size_t)(npoint > 0 ? npoint : 0),
+               ne = (size_t)(max_events > 0 ? max_events : 0);
   const size_t bytes = 2 * nd * sizeof(cd_peak) + 2 * ns * sizeof(cd_range[3]) +
                        (np + 2 * ns) * sizeof(double) + nd * sizeof(int);
   char *p = r->block = calloc(1, bytes ? bytes : 1);
@@ -54,14 +55,15 @@ int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_event
     return -1;
   }
   cd_summary *s = &r->summary;
-  s->drive = (cd_peak *)p, p += nd * sizeof(cd_peak);
-  s->drive_step = (cd_peak *)p, p += nd * sizeof(cd_peak);
-  s->sde = (cd_range(*)[3])p, p += ns * sizeof(cd_range[3]);
-  s->sde_step = (cd_range(*)[3])p, p += ns * sizeof(cd_range[3]);
-  s->point_excursion = (double *)p, p += np * sizeof(double);
-  s->sde_min_ratio = (double *)p, p += ns * sizeof(double);
-  s->t_sde_min_ratio = (double *)p, p += ns * sizeof(double);
-  r->drive_link = (int *)p;
+  size_t at = 0; /* every part but the last a multiple of 8 bytes: cd_take adds no padding */
+  s->drive = cd_take(p, &at, nd, sizeof(cd_peak));
+  s->drive_step = cd_take(p, &at, nd, sizeof(cd_peak));
+  s->sde = cd_take(p, &at, ns, sizeof(cd_range[3]));
+  s->sde_step = cd_take(p, &at, ns, sizeof(cd_range[3]));
+  s->point_excursion = cd_take(p, &at, np, sizeof(double));
+  s->sde_min_ratio = cd_take(p, &at, ns, sizeof(double));
+  s->t_sde_min_ratio = cd_take(p, &at, ns, sizeof(double));
+  r->drive_link = cd_take(p, &at, nd, sizeof(int));
   r->max_events = (int)ne;
   for (size_t k = 0; k < ns; k++)
     for (int a = 0; a < 3; a++) {

@@ -18,9 +18,10 @@ static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
   const size_t n2 = (size_t)m->nq * m->nq, kf = (size_t)(m->ndrive ? m->ndrive : 1) * m->nq;
   const size_t nq = (size_t)m->nq, nf = (size_t)m->nfull, ne = 3 * (size_t)m->spec.nsde;
   size_t at = 0;
-  double **sq[] = {&d->A, &d->J, &d->Jinv, &d->Jx, &d->Aff, &d->Ksde, &d->Csde, &d->eqK, &d->eqM,
-                   &d->eqV};
-  for (size_t i = 0; i < sizeof sq / sizeof *sq; i++) *sq[i] = cd_take(base, &at, n2, sizeof(double));
+  double **sq[] = {&d->A,    &d->J,    &d->Jinv, &d->Jx,  &d->Aff,
+                   &d->Ksde, &d->Csde, &d->eqK,  &d->eqM, &d->eqV};
+  for (size_t i = 0; i < sizeof sq / sizeof *sq; i++)
+    *sq[i] = cd_take(base, &at, n2, sizeof(double));
   d->eig = cd_take(base, &at, 3 * n2, sizeof(double));
   d->AKF = cd_take(base, &at, kf, sizeof(double));
   d->Akf = cd_take(base, &at, kf, sizeof(double));
@@ -93,8 +94,8 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
   const cd_spec *s = &m->spec;
   const double eps = 1e-9 * s->dt;
   const int n = sample_count(s, eps);
-  if (cd_result_alloc_series(m, r, n, opt && opt->max_events > 0 ? opt->max_events
-                                                                 : CD_DEFAULT_MAX_EVENTS) != 0) {
+  if (cd_result_alloc_series(
+          m, r, n, opt && opt->max_events > 0 ? opt->max_events : CD_DEFAULT_MAX_EVENTS) != 0) {
     r->failure.status = CD_ENOMEM;
     return CD_ENOMEM;
   }

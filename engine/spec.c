@@ -66,6 +66,7 @@ static void free_profile(cd_profile *p) {
 }
 
 int cd_spec_resize(cd_spec *s, int nlink, int nsde, int npoint, int nload) {
+  if (nlink < 0 || nsde < 0 || npoint < 0 || nload < 0) return -1;
   /* what goes away first (it cannot fail), then what grows */
   for (int i = nlink; i < s->nlink; i++) free(s->link[i].name), free_profile(&s->link[i].drive);
   for (int i = nsde; i < s->nsde; i++) free(s->sde[i].name);
@@ -674,8 +675,8 @@ cd_status cd_spec_parse(const char *json, size_t len, const cd_spec_limits *lim,
   }
   int before = err->n;
   cd_status st = CD_OK;
-  cJSON *root = cd_spec_defaults(s) != 0 ? NULL
-                                          : cd_json_parse(json ? json : "", json ? len : 0, err, &st);
+  cJSON *root =
+      cd_spec_defaults(s) != 0 ? NULL : cd_json_parse(json ? json : "", json ? len : 0, err, &st);
   if (!s->link) st = CD_ENOMEM;
   if (root) {
     rd r = {err};
@@ -740,7 +741,8 @@ int cd_spec_copy(cd_spec *dst, const cd_spec *src) {
     l->name = NULL;
     cd_profile *p = &l->drive;
     p->kt = p->kacc = p->kx = p->kv = NULL;
-    bad = copy_name(&l->name, src->link[i].name) || copy_doubles(&p->kt, src->link[i].drive.kt, p->nknots) ||
+    bad = copy_name(&l->name, src->link[i].name) ||
+          copy_doubles(&p->kt, src->link[i].drive.kt, p->nknots) ||
           copy_doubles(&p->kacc, src->link[i].drive.kacc, p->nknots);
   }
   for (int i = 0; !bad && i < src->nsde; i++) {

@@ -596,7 +596,7 @@ static int study_text(const cd_study *st, const cd_study_item *items, const cd_s
       double *per = calloc((size_t)(np > 0 ? np : 1), sizeof *per);
       const double all = per ? cd_result_deviation(items[i].r, tw->r, per) : -1;
       const cd_spec *s = cd_model_spec(items[i].m);
-      char *text = all >= 0 ? cd_study_deviation_json(s, per, np, all) : NULL;
+      char *text = per && all >= 0 ? cd_study_deviation_json(s, per, np, all) : NULL;
       if (text) {
         cd_buf_puts(&b, ",\"deviation_from_rigid\":");
         cd_buf_puts(&b, text);

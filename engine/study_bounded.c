@@ -22,8 +22,8 @@ typedef struct {
   cd_model *m;
   cd_result r;
   cd_status status;
-  int ran; /* r holds a run (maybe failed) */
-  char *message;  /* malloc'd when there is one (most runs have none) */
+  int ran;       /* r holds a run (maybe failed) */
+  char *message; /* malloc'd when there is one (most runs have none) */
   char *summary; /* result without series */
   char hash[65];
   char *devjson;
@@ -222,7 +222,9 @@ static void finish_variant(cd_study_runs *rs, int v, int t) {
 /* Run i has ended (run or skipped): its deviation and what it frees. */
 static void reduce(cd_study_runs *rs, int i, cd_status st);
 
-cd_status cd_study_runs_run(cd_study_runs *rs, int i) { return cd_study_runs_run_with(rs, i, NULL); }
+cd_status cd_study_runs_run(cd_study_runs *rs, int i) {
+  return cd_study_runs_run_with(rs, i, NULL);
+}
 
 cd_status cd_study_runs_run_with(cd_study_runs *rs, int i, const cd_run_opts *o) {
   slot *s = &rs->slot[i];

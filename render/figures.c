@@ -184,11 +184,12 @@ static int fig_profiles(cd_figure *f, const cd_spec *const *sp, const cd_result 
     base[r] = buf + off;
     for (int d = 0; d < R->ndrive; d++) {
       int link = R->drive_link[d];
-      const cd_profile *pr = link > 0 && link < sp[r]->nlink ? &sp[r]->link[link].drive : NULL;
+      const int driven = link > 0 && link < sp[r]->nlink;
       double *q = base[r] + (size_t)(d * 3) * R->n;
       for (int i = 0; i < R->n; i++) {
         double a = 0, b = 0, c = 0;
-        if (pr) cd_profile_eval(pr, R->t[i], 1, &a, &b, &c); /* value after a jump, as P */
+        if (driven) /* value after a jump, as P */
+          cd_profile_eval(&sp[r]->link[link].drive, R->t[i], 1, &a, &b, &c);
         q[i] = a, q[R->n + i] = b, q[2 * R->n + i] = c;
       }
     }

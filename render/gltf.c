@@ -328,11 +328,11 @@ int cd_render_gltf(const cd_model *m, const cd_result *res, double exaggerate, u
   /* per body and point its track; the frames of the links now and at the
    * start, the points, the first length of each support, the first frame
    * of each body */
-  track *tk = calloc((size_t)(nb + np), sizeof *tk);
+  track *tk = calloc((size_t)nb + (size_t)np, sizeof *tk);
   double(*B0)[12] = calloc((size_t)sp->nlink, sizeof *B0);
   double(*B)[12] = calloc((size_t)sp->nlink, sizeof *B);
-  double *pts = calloc((size_t)(3 * np + 1), sizeof *pts);
-  double *L0 = calloc((size_t)(sp->nsde + 1), sizeof *L0);
+  double *pts = calloc(3 * (size_t)np + 1, sizeof *pts);
+  double *L0 = calloc((size_t)sp->nsde + 1, sizeof *L0);
   double(*F0)[12] = calloc((size_t)nb, sizeof *F0);
   int rc = tk && B0 && B && pts && L0 && F0 ? 0 : -1;
   for (int b = 0; b < nb + np && tk; b++) {

@@ -348,7 +348,7 @@ typedef struct {
   cd_panel p[CD_CHART_MAX_PANELS];
   cd_series *s; /* (ns) malloc'd by cd_figure_build, cd_figure_free */
   int ns, caps;
-  int oom; /* a series did not fit in memory */
+  int oom;          /* a series did not fit in memory */
   char runs[8][64]; /* compare: run labels, line style = run index */
   int nruns;
 } cd_figure;

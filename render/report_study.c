@@ -182,12 +182,12 @@ static void deviation_table(rdoc *d, const cd_study *st, const cd_study_item *it
   for (int k = 0; k < np; k++) rdoc_cell(d, "%s [mm]", s0->point[k].name);
   for (int i = 0; i < st->nvariant; i++) {
     const int npi = items[i].r ? items[i].r->npoint : 0;
-    double *per = malloc(sizeof *per * (size_t)(npi + 1));
+    double *per = calloc((size_t)npi + 1, sizeof *per);
     rdoc_cell(d, "%d", i + 1);
     rdoc_cell(d, "%s", st->v[i].label);
     const double dev = per ? deviation(st, items, twins, i, per) : -1;
     for (int k = 0; k < np; k++)
-      if (dev >= 0 && k < items[i].r->npoint)
+      if (per && dev >= 0 && k < items[i].r->npoint) /* per: the analyzer does not follow dev */
         rdoc_cell(d, "%.2f", per[k] * 1000);
       else
         rdoc_cell(d, "%s", st->v[i].twin < 0 ? "rigid" : "-");

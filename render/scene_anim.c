@@ -75,9 +75,9 @@ int cd_anim_init(cd_anim *a, cd_scene *scratch, const cd_run_view *v, const cd_a
   if (res->n < 1 || !v->point) return -1;
   a->B0 = malloc(sizeof *a->B0 * (size_t)sp->nlink);
   a->B = malloc(sizeof *a->B * (size_t)sp->nlink);
-  a->pts = malloc(sizeof *a->pts * (size_t)(3 * sp->npoint + 1));
+  a->pts = malloc(sizeof *a->pts * (3 * (size_t)sp->npoint + 1));
   a->q = malloc(sizeof *a->q * (size_t)res->nfull);
-  a->F = calloc((size_t)(3 * sp->nsde + 1), sizeof *a->F);
+  a->F = calloc(3 * (size_t)sp->nsde + 1, sizeof *a->F);
   if (!a->B0 || !a->B || !a->pts || !a->q || !a->F) return -3;
   int rc =
       cd_scene_run_camera(scratch, &a->v, o->width, o->height, o->f, o->u, &a->cam, &a->ground);

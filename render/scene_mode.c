@@ -98,8 +98,7 @@ static int mode_phase(cd_scene *s, const cd_mode_view *v, const double *qeq, con
   }
   if (big == 0 || !isfinite(freq_hz)) return -3;
 
-  double(*B)[12] = room->B, (*B0)[12] = room->B0, *pts = room->pts, *q0 = room->q0,
-                   *qd = room->qd;
+  double(*B)[12] = room->B, (*B0)[12] = room->B0, *pts = room->pts, *q0 = room->q0, *qd = room->qd;
   memcpy(q0, qeq, sizeof(double) * (size_t)nfull);
   memcpy(q0, sp->base_q0, sizeof(double) * 6); /* pads where the base stood unloaded */
   v->frames(v->ctx, q0, B0);
@@ -183,7 +182,8 @@ int cd_scene_build_mode_phase(cd_scene *s, const cd_mode_view *v, const double *
                               const double f[3], const double u[3], const char *view_name,
                               double phase, int clip, double *scale_out) {
   const cd_spec *sp = v->spec;
-  const size_t nl = (size_t)(sp->nlink > 0 ? sp->nlink : 1), nf = (size_t)(v->nfull > 6 ? v->nfull : 6);
+  const size_t nl = (size_t)(sp->nlink > 0 ? sp->nlink : 1),
+               nf = (size_t)(v->nfull > 6 ? v->nfull : 6);
   mode_room r = {malloc(sizeof *r.B * nl), malloc(sizeof *r.B0 * nl),
                  malloc(sizeof *r.pts * (size_t)(3 * sp->npoint + 1)), malloc(sizeof *r.q0 * nf),
                  malloc(sizeof *r.qd * nf)};

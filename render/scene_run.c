@@ -168,7 +168,6 @@ void cd_run_base0(const cd_run_view *v, double (*B0)[12]) {
   free(q0);
 }
 
-
 /* Appends a copy of shape h (the ground) to s. */
 void cd_scene_push_copy(cd_scene *s, const cd_shape *h) {
   if (s->nsh == s->cap) {

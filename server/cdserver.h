@@ -42,13 +42,13 @@ typedef struct {
   double max_result_bytes; /* estimated bytes of one result (series, JSON, CSV) */
   double max_study_bytes;  /* series bytes of all the runs of one study */
   double max_study_wall;   /* s of wall time of one whole study, 0 = no limit */
-  const char *data_dir;   /* durable store DIR/cranedyn.db; NULL = memory only */
-  size_t cache_bytes;     /* bytes of results kept in memory (0 = no bound) */
-  int max_attempts;       /* starts of one job before it fails for good */
-  double keep_days;       /* finished jobs older than this removed (0 = kept) */
-  size_t keep_bytes;      /* oldest finished removed beyond this (0 = no bound) */
-  const char *database;   /* PostgreSQL URL of a shared store (a fleet), or NULL */
-  double lease_s;         /* a fleet's lease on a running job, s */
+  const char *data_dir;    /* durable store DIR/cranedyn.db; NULL = memory only */
+  size_t cache_bytes;      /* bytes of results kept in memory (0 = no bound) */
+  int max_attempts;        /* starts of one job before it fails for good */
+  double keep_days;        /* finished jobs older than this removed (0 = kept) */
+  size_t keep_bytes;       /* oldest finished removed beyond this (0 = no bound) */
+  const char *database;    /* PostgreSQL URL of a shared store (a fleet), or NULL */
+  double lease_s;          /* a fleet's lease on a running job, s */
 } cd_server_config;
 
 void cd_server_config_defaults(cd_server_config *c);

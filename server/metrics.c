@@ -28,10 +28,10 @@ static const char *const work_names[CD_NWORK] = {
     "study_run", "study_chart", "variant_json", "modes", "mode_picture", "report", "video"};
 
 static const char *const route_names[CD_NROUTE] = {
-    "health",      "examples",    "example",       "validate",  "simulations", "simulation",
-    "image",       "csv",         "openapi",       "metrics",   "static",      "studies",
-    "study",       "study_image", "study_variant", "study_csv", "modes",       "mode_image",
-    "reports",     "animation",   "mode_video",    "scene",     "schema",      "none"};
+    "health",  "examples",    "example",       "validate",  "simulations", "simulation",
+    "image",   "csv",         "openapi",       "metrics",   "static",      "studies",
+    "study",   "study_image", "study_variant", "study_csv", "modes",       "mode_image",
+    "reports", "animation",   "mode_video",    "scene",     "schema",      "none"};
 
 /* Zeroed counters. */
 cd_metrics *cd_metrics_new(void) { return calloc(1, sizeof(cd_metrics)); }

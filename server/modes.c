@@ -23,7 +23,8 @@ typedef struct {
 /* Frees the cache (the entry's ext). */
 static void modes_free(void *p) {
   modes_cache *mc = p;
-  for (int k = 0; k < mc->npng; k++) free(mc->png[k].buf);
+  for (int k = 0; mc->png && k < mc->npng; k++)
+    free(mc->png[k].buf); /* png NULL: its calloc failed */
   free(mc->png);
   cd_mode_set_free(&mc->ms);
   free(mc);
@@ -173,7 +174,8 @@ static void picture_job(void *arg, cd_renderer **r, const int size[2]) {
   int rc = -3;
   cd_render_opts o = {size[0], size[1], NULL};
   if (*r && full && cd_sim_need_result(s, 0) == 0 &&
-      cd_render_mode_shape_full(s->model, mc->ms.nfree, mc->ms.shapes, mc->ms.coord, a->k, full) == 0)
+      cd_render_mode_shape_full(s->model, mc->ms.nfree, mc->ms.shapes, mc->ms.coord, a->k, full) ==
+          0)
     rc = cd_render_mode_png(*r, s->model, s->res.q, full, mc->ms.freq_hz[a->k], a->k, &o, &png,
                             &len);
   free(full);

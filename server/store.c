@@ -101,16 +101,15 @@ static int evict_locked(cd_store *st, const cd_sim *keep, cd_sim **out, int max)
     st->bytes = 0;
     for (cd_sim *v = st->head; v; v = v->lru_next) st->bytes += cd_sim_bytes(v);
   }
-  for (cd_sim *v = st->tail;
-       v && nev < max &&
-       (st->count > st->capacity || (st->max_bytes && st->bytes > st->max_bytes));) {
-    cd_sim *prev = v->lru_prev;
+  cd_sim *prev;
+  for (cd_sim *v = st->tail; v && nev < max; v = prev) {
+    if (st->count <= st->capacity && !(st->max_bytes && st->bytes > st->max_bytes)) break;
+    prev = v->lru_prev;
     if (v != keep && finished(v)) {
       if (st->max_bytes) st->bytes -= cd_sim_bytes(v);
       unlink_locked(st, v);
       out[nev++] = v;
     }
-    v = prev;
   }
   return nev;
 }

@@ -525,7 +525,8 @@ static const cd_db_ops lite_ops = {
     "sqlite",      lite_close,    lite_job_add, lite_job_drop, lite_job_start,
     lite_job_end,  lite_job_fail, lite_job_get, lite_job_find, lite_unfinished,
     lite_blob_put, lite_blob_get, lite_retain,  lite_stats,    lite_ping,
-    NULL,          NULL,          NULL,         lite_progress, NULL,          NULL,
+    NULL,          NULL,          NULL,         lite_progress, NULL,
+    NULL,
 };
 
 /* One integer PRAGMA; -1 when the file cannot be read as a database. */
@@ -557,6 +558,13 @@ static int check_and_migrate(lite *l, char *err, size_t errlen) {
              "%s is an SQLite database of another application (application_id %#llx, %lld "
              "tables), not cranedyn's; point --data at another folder",
              f, app, tables);
+    return -1;
+  }
+  if (ver < 0) {
+    snprintf(err, errlen,
+             "%s: its schema version cannot be read (%s); restore a backup or move it away and "
+             "start again",
+             f, sqlite3_errmsg(l->h));
     return -1;
   }
   if (ver > CD_DB_SCHEMA) {

@@ -320,8 +320,8 @@ TEST(supports_rotation_matches_trace_form) {
       for (int i = 0; i < 6; i++)
         q[i] = m->qf0[i] + 0.02 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
       for (int i = 0; i < nq; i++) qd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
-      double t1[T_MAX_COORDS] = {0}, t2[T_MAX_COORDS] = {0}, f1[T_MAX_SDES * 3],
-             f2[T_MAX_SDES * 3], v1, v2, p1, p2;
+      double t1[T_MAX_COORDS] = {0}, t2[T_MAX_COORDS] = {0}, f1[T_MAX_SDES * 3], f2[T_MAX_SDES * 3],
+             v1, v2, p1, p2;
       TU_KIN(k1, m);
       TU_KIN(k2, m);
       cd_kin_motion(m, q, qd, qdd, 1, &k1);

@@ -28,10 +28,10 @@
 
 #define DIR "tests/engine/regression/"
 
-static const char *const cranes[] = {
-    "reference", "rigid",     "small",     "load-p1",   "hht",       "tipping",   "random-00",
-    "random-02", "random-03", "random-05", "random-06", "random-12", "random-13", "random-19",
-    "random-23"};
+static const char *const cranes[] = {"reference", "rigid",     "small",     "load-p1",
+                                     "hht",       "tipping",   "random-00", "random-02",
+                                     "random-03", "random-05", "random-06", "random-12",
+                                     "random-13", "random-19", "random-23"};
 
 /* About 50 rows per crane, always the first and the last sample. */
 static int row_stride(int n) { return (n + 49) / 50; }

@@ -83,8 +83,7 @@ TEST(store_db_retention_removes_the_oldest_finished_and_says_why) {
   long long bytes = 0;
   long unfinished = 0, running = -1;
   CHECK(db->ops->stats(db, &bytes, &unfinished, &running) == CD_DB_OK && unfinished == 1 &&
-        running == 0 &&
-        bytes == 3 * (4000 + 2) + 2);
+        running == 0 && bytes == 3 * (4000 + 2) + 2);
   char(*gone)[33] = NULL;
   int n = 0;
   /* room for two finished results: the oldest one goes */
