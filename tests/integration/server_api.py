@@ -430,15 +430,15 @@ def limits():
     try:
         # one running, one queued, the next refused with Retry-After; the
         # second is posted once the worker has taken the first (else both
-        # wait in the queue of 1), and each takes ~1 s, so none ends before
-        # the third is posted
+        # wait in the queue of 1), and each takes seconds (600,000 steps), so
+        # none ends before the third is posted, however fast the engine gets
         codes = []
-        long_run = short_spec(300.0)
-        long_run["simulation"]["output_dt"] = 0.1  # few samples: under --max-result-bytes
+        long_run = short_spec(600.0)
+        long_run["simulation"]["output_dt"] = 0.2  # few samples: under --max-result-bytes
         for i in range(4):
             st, h, b = srv.post_json("/api/v1/simulations?async=1", long_run)
             codes.append(st)
-            deadline = time.time() + 10
+            deadline = time.time() + 60
             while i == 0 and time.time() < deadline and json.loads(srv.get("/api/v1/health")[2])["queue"]["running"] < 1:
                 time.sleep(0.005)
             if st == 503:

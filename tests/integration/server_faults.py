@@ -165,15 +165,17 @@ def diverging(srv):
     ok(st == 422 and p.get("type") == "urn:cranedyn:problem:simulation-failed", "diverging run: 422 %s" % b[:200])
     st, _, b = srv.get(h.get("location", "/none"))
     ok(st == 200 and json.loads(b)["status"] == "failed", "diverging run's entry says failed")
-    deadline = time.time() + 5  # the worker counts the run just after it wakes the request
+    deadline = time.time() + 30  # the worker counts the run just after it wakes the request
     while metric(srv, "cranedyn_simulations_total", '{outcome="failed"}') == f0 and time.time() < deadline:
         time.sleep(0.02)
     ok(metric(srv, "cranedyn_simulations_total", '{outcome="failed"}') == f0 + 1, "counted as failed")
 
 
 def max_wall(srv):
-    spec = short_spec(900.0)  # 900,000 steps: 1-4 s of a worker, over --max-wall 0.2
-    spec["simulation"]["output_dt"] = 1.0  # few samples: the answer is small
+    # 9,000,000 steps: 10-40 s of a worker, far over --max-wall 0.2 however
+    # fast the engine gets (it stops at the limit: the length costs no time)
+    spec = short_spec(9000.0)
+    spec["simulation"]["output_dt"] = 10.0  # few samples: the answer is small
     t0 = time.time()
     st, h, b = srv.post_json("/api/v1/simulations", spec)
     dt = time.time() - t0
@@ -181,7 +183,7 @@ def max_wall(srv):
     ok(st == 422 and p.get("type") == "urn:cranedyn:problem:limit-exceeded" and "max-wall" in p.get("detail", ""),
        "a run over --max-wall 0.2: 422 limit-exceeded %s" % b[:200])
     # stopped part way (the failure's t), not run to its end
-    ok(p.get("t", 900) < 900, "stopped at the limit (%.1f s, at t = %s s)" % (dt, p.get("t")))
+    ok(p.get("t", 9000) < 9000, "stopped at the limit (%.1f s, at t = %s s)" % (dt, p.get("t")))
     st, _, b = srv.get(h.get("location", "/none"))
     ok(st == 200 and json.loads(b).get("failure", {}).get("status") == "limit", "its entry reports the limit: %s %s" % (st, b[:300]))
 
@@ -253,7 +255,7 @@ def main():
                  ("byte-a-second body", drip), ("diverging run", diverging)))
     # the 900,000-step run takes 1-4 s (the engine is quicker once the
     # crane is at rest): a limit of 0.2 s is hit every time
-    with_others(("--workers", "2", "--max-wall", "0.2", "--store", "1000"), (("--max-wall", max_wall),))
+    with_others(("--workers", "2", "--max-wall", "0.2", "--max-steps", "1e7", "--store", "1000"), (("--max-wall", max_wall),))
     sigterm()
 
 

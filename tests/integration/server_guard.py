@@ -7,6 +7,7 @@ a normal simulation that must succeed."""
 import json
 import os
 import re
+import select
 import socket
 import sys
 import threading
@@ -284,16 +285,23 @@ def keepalive_flood():
                     break
                 buf += c
             socks.append(s)
-        time.sleep(0.3)
-        alive = []
-        for s in socks:
-            s.setblocking(False)
-            try:
-                alive.append(s.recv(1) != b"")
-            except BlockingIOError:
-                alive.append(True)
-            except OSError:
-                alive.append(False)
+        def still_open():
+            alive = []
+            for s in socks:
+                s.setblocking(False)
+                try:
+                    alive.append(s.recv(1) != b"")
+                except BlockingIOError:
+                    alive.append(True)
+                except OSError:
+                    alive.append(False)
+            return alive
+        # until the closes the server made have arrived (bounded wait for a state)
+        alive = still_open()
+        deadline = time.time() + 10
+        while sum(alive) > 257 and time.time() < deadline:
+            time.sleep(0.05)
+            alive = still_open()
         n_alive = sum(alive)
         first_closed = alive.index(True) if True in alive else -1
         ok(n_alive <= 257 and all(alive[first_closed:]),
@@ -348,14 +356,21 @@ def limits():
         socks = [socket.create_connection(("::1", srv6.port), timeout=5) for _ in range(3)]
         for s in socks:
             s.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n")
-        time.sleep(0.3)
-        refused = 0
+        # until the refused one has its 503 (a state, bounded), then 0.3 s
+        # more for a second refusal that must not come
+        refused, pending = 0, list(socks)
+        deadline = time.time() + 30
+        while pending and time.time() < deadline:
+            readable, _, _ = select.select(pending, [], [], 0.05)
+            for s in readable:
+                try:
+                    refused += s.recv(100).startswith(b"HTTP/1.1 503")
+                except OSError:
+                    pass
+                pending.remove(s)
+            if refused and deadline > time.time() + 0.3:
+                deadline = time.time() + 0.3
         for s in socks:
-            s.settimeout(0.2)
-            try:
-                refused += s.recv(100).startswith(b"HTTP/1.1 503")
-            except OSError:
-                pass
             s.close()
         ok(refused == 1, "IPv6 per-client limit 2: 1 of 3 refused (%d)" % refused)
     finally:
@@ -537,14 +552,19 @@ def wall():
     limit is set from this machine's own cost of each job, measured first
     without a limit on one worker: a quarter of the quicker of the two, so
     that every job is well over it however fast the machine is; each then
-    answers 422 naming the limit within the limit plus a second."""
-    spec = short_spec(12.0)
-    spec["simulation"]["output_dt"] = 0.001
+    answers 422 naming the limit within the limit plus a second. Each job
+    has a spec of its own (12 s and 12.001 s of crane time): one job's
+    result, which the service stores and serves again (the pictures drawn
+    to their end after a 422 too), never makes another's cheap."""
+    def spec_of(k):
+        spec = short_spec(12.0 + 0.001 * k)
+        spec["simulation"]["output_dt"] = 0.001
+        return spec
     cases = (("/api/v1/simulations?images=inline", "inline pictures"),
              ("/api/v1/reports", "a PDF report"))
     srv = Server("--workers", "1", "--max-wall", "600")
     try:
-        cost = [timed_post(srv, path, spec, timeout=120) for path, _ in cases]
+        cost = [timed_post(srv, path, spec_of(k), timeout=120) for k, (path, _) in enumerate(cases)]
         cost = [(st, t) for st, _, _, t in cost]
     finally:
         srv.stop()
@@ -554,8 +574,8 @@ def wall():
     flag = "--max-wall %g" % limit
     srv = Server("--workers", "1", "--max-wall", "%g" % limit)
     try:
-        for path, what in cases:
-            st, _, b, dt = timed_post(srv, path, spec)
+        for k, (path, what) in enumerate(cases):
+            st, _, b, dt = timed_post(srv, path, spec_of(k))
             p = json.loads(b) if b.startswith(b"{") else {}
             print("%s with %s: %s in %.2f s" % (flag, what, st, dt), flush=True)
             ok(st == 422 and p.get("type") == "urn:cranedyn:problem:limit-exceeded"
@@ -621,9 +641,12 @@ def sigterm_study():
     deadline = time.time() + 20  # the parse of 1,000 variants comes first
     while metric(srv, "cranedyn_work_total", '{kind="study_run"}') < 50 and time.time() < deadline:
         time.sleep(0.05)
+    e0 = metric(srv, "cranedyn_store_entries")
     ts = threading.Thread(target=single)
     ts.start()
-    time.sleep(0.1)
+    # until the single simulation is in (its entry is listed just before its
+    # job is queued): a state, not a time
+    until(lambda: metric(srv, "cranedyn_store_entries") > e0)
     t0 = time.time()
     srv.proc.send_signal(15)
     tw.join()

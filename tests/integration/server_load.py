@@ -111,12 +111,16 @@ def shutdown():
     ok(q["length"] + q["running"] == 10, "10 jobs in: %s" % q)
     ok(q["length"] >= 5, "jobs still queued when the signal comes: %s" % q)
     srv.proc.send_signal(15)
-    time.sleep(0.05)
+    # until the listener is closed (a state: the signal is handled when the
+    # server gets to it, later on a loaded machine)
     refused = False
-    try:
-        socket.create_connection(("127.0.0.1", srv.port), timeout=2).close()
-    except OSError:
-        refused = True
+    deadline = time.time() + 30
+    while not refused and time.time() < deadline:
+        try:
+            socket.create_connection(("127.0.0.1", srv.port), timeout=2).close()
+            time.sleep(0.01)
+        except OSError:
+            refused = True
     ok(refused, "no new connection accepted after SIGTERM")
     for t in threads:
         t.join()

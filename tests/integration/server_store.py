@@ -198,8 +198,14 @@ def progress_restart():
         row = db.execute("SELECT state, progress FROM jobs WHERE id = ?", (jid,)).fetchone()
         stored = row[1] if row and row[0] == 1 else 0.0
         time.sleep(0.05)
+    # the writes before the progress: the bound below holds however far the
+    # run gets between the two requests (counted just after the write the
+    # file shows: waited for)
+    writes, deadline = 0, time.time() + 30
+    while writes < 1 and time.time() < deadline:
+        writes = metric(srv, "cranedyn_store_progress_writes_total")
+        time.sleep(0.01)
     seen = json.loads(srv.get(API + "/simulations/" + jid)[2])
-    writes = metric(srv, "cranedyn_store_progress_writes_total")
     m = {k: metric(srv, "cranedyn_" + k) for k in ("store_queue_depth", "store_jobs_running",
                                                     "job_attempts_total", "store_bytes")}
     ok(m["store_queue_depth"] == 0 and m["store_jobs_running"] == 1 and
@@ -243,7 +249,7 @@ def retention():
     for k in range(4):
         st, _, body = srv.post_json(API + "/simulations", short_spec(0.3 + 0.05 * k))
         ids.append(json.loads(body)["id"])
-    deadline, st = time.time() + 20, 200
+    deadline, st = time.time() + 60, 200
     while time.time() < deadline and st != 410:
         st, _, body = srv.get(API + "/simulations/" + ids[0])
         time.sleep(0.2)

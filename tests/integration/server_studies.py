@@ -33,15 +33,16 @@ def untimed(summary):
 
 
 def wait_study(srv, loc, seen):
-    """Polls a study until it ends; records every progress seen."""
-    for _ in range(2000):
+    """Polls a study until it ends (bounded by a deadline, not a count of
+    polls); records every progress seen."""
+    deadline = time.time() + 300
+    while True:
         st, _, b = srv.get(loc)
         doc = json.loads(b)
         seen.append(doc["progress"])
-        if doc["status"] in ("done", "failed"):
+        if doc["status"] in ("done", "failed") or time.time() > deadline:
             return doc
         time.sleep(0.02)
-    return doc
 
 
 def grid_equals_single_runs(srv):
@@ -245,6 +246,11 @@ def queue_full(srv):
     long_run = short_spec(600.0)
     long_run["simulation"]["output_dt"] = 1.0
     st1, h1, b1 = srv.post_json("/api/v1/simulations?async=1", long_run)
+    # the second once the worker has taken the first (else both wait for the
+    # one slot, and the second is refused): a state, however loaded the machine
+    deadline = time.time() + 60
+    while time.time() < deadline and json.loads(srv.get("/api/v1/health")[2])["queue"]["running"] < 1:
+        time.sleep(0.005)
     st2, h2, b2 = srv.post_json("/api/v1/simulations?async=1", long_run)
     ok(st1 == 202 and st2 == 202, "worker busy and queue full (%s %s)" % (st1, st2))
     sid = json.loads(b1)["id"]
