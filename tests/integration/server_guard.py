@@ -552,19 +552,14 @@ def wall():
     limit is set from this machine's own cost of each job, measured first
     without a limit on one worker: a quarter of the quicker of the two, so
     that every job is well over it however fast the machine is; each then
-    answers 422 naming the limit within the limit plus a second. Each job
-    has a spec of its own (12 s and 12.001 s of crane time): one job's
-    result, which the service stores and serves again (the pictures drawn
-    to their end after a 422 too), never makes another's cheap."""
-    def spec_of(k):
-        spec = short_spec(12.0 + 0.001 * k)
-        spec["simulation"]["output_dt"] = 0.001
-        return spec
+    answers 422 naming the limit within the limit plus a second."""
+    spec = short_spec(12.0)
+    spec["simulation"]["output_dt"] = 0.001
     cases = (("/api/v1/simulations?images=inline", "inline pictures"),
              ("/api/v1/reports", "a PDF report"))
     srv = Server("--workers", "1", "--max-wall", "600")
     try:
-        cost = [timed_post(srv, path, spec_of(k), timeout=120) for k, (path, _) in enumerate(cases)]
+        cost = [timed_post(srv, path, spec, timeout=120) for path, _ in cases]
         cost = [(st, t) for st, _, _, t in cost]
     finally:
         srv.stop()
@@ -574,8 +569,8 @@ def wall():
     flag = "--max-wall %g" % limit
     srv = Server("--workers", "1", "--max-wall", "%g" % limit)
     try:
-        for k, (path, what) in enumerate(cases):
-            st, _, b, dt = timed_post(srv, path, spec_of(k))
+        for path, what in cases:
+            st, _, b, dt = timed_post(srv, path, spec)
             p = json.loads(b) if b.startswith(b"{") else {}
             print("%s with %s: %s in %.2f s" % (flag, what, st, dt), flush=True)
             ok(st == 422 and p.get("type") == "urn:cranedyn:problem:limit-exceeded"
