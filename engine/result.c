@@ -49,7 +49,8 @@ int cd_result_init(cd_result *r, int ndrive, int nsde, int npoint, int max_event
   memset(r, 0, sizeof *r);
   r->failure.coord = -1;
   const size_t nd = (size_t)(ndrive > 0 ? ndrive : 0), ns = (size_t)(nsde > 0 ? nsde : 0);
-  const size_t np = (size_t)(npoint > 0 ? npoint : 0), ne = (size_t)(max_events > 0 ? max_events : 0);
+  const size_t np = (size_t)(npoint > 0 ? npoint : 0),
+               ne = (size_t)(max_events > 0 ? max_events : 0);
   const size_t bytes = 2 * nd * sizeof(cd_peak) + 2 * ns * sizeof(cd_range[3]) +
                        (np + 2 * ns) * sizeof(double) + nd * sizeof(int);
   char *p = r->block = calloc(1, bytes ? bytes : 1);

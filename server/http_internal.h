@@ -154,8 +154,8 @@ enum MHD_Result cd_http_send_kept(cd_req *rq, int status, cd_sim *owner, const v
  * keeps (a reference is held until sent), then tail (static): one body,
  * nothing copied (a study's comparison is tens of MB). */
 enum MHD_Result cd_http_send_wrapped(cd_req *rq, int status, cd_sim *owner, char *head,
-                                     size_t head_len, const void *buf, size_t len,
-                                     const char *tail, const char *type);
+                                     size_t head_len, const void *buf, size_t len, const char *tail,
+                                     const char *type);
 /* Queues 200 with doc (static storage, not copied) of content type type. */
 enum MHD_Result cd_http_static_doc(cd_req *rq, const char *doc, size_t len, const char *type);
 /* Queues a cJSON tree (freed). */

@@ -81,8 +81,8 @@ static void pieces_free(void *cls) {
 }
 
 enum MHD_Result cd_http_send_wrapped(cd_req *rq, int status, cd_sim *owner, char *head,
-                                     size_t head_len, const void *buf, size_t len,
-                                     const char *tail, const char *type) {
+                                     size_t head_len, const void *buf, size_t len, const char *tail,
+                                     const char *type) {
   pieces *p = malloc(sizeof *p);
   if (!p) {
     free(head);

@@ -7,6 +7,7 @@ a normal simulation that must succeed."""
 import json
 import os
 import re
+import select
 import socket
 import sys
 import threading
@@ -284,16 +285,23 @@ def keepalive_flood():
                     break
                 buf += c
             socks.append(s)
-        time.sleep(0.3)
-        alive = []
-        for s in socks:
-            s.setblocking(False)
-            try:
-                alive.append(s.recv(1) != b"")
-            except BlockingIOError:
-                alive.append(True)
-            except OSError:
-                alive.append(False)
+        def still_open():
+            alive = []
+            for s in socks:
+                s.setblocking(False)
+                try:
+                    alive.append(s.recv(1) != b"")
+                except BlockingIOError:
+                    alive.append(True)
+                except OSError:
+                    alive.append(False)
+            return alive
+        # until the closes the server made have arrived (bounded wait for a state)
+        alive = still_open()
+        deadline = time.time() + 10
+        while sum(alive) > 257 and time.time() < deadline:
+            time.sleep(0.05)
+            alive = still_open()
         n_alive = sum(alive)
         first_closed = alive.index(True) if True in alive else -1
         ok(n_alive <= 257 and all(alive[first_closed:]),
@@ -348,14 +356,21 @@ def limits():
         socks = [socket.create_connection(("::1", srv6.port), timeout=5) for _ in range(3)]
         for s in socks:
             s.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n")
-        time.sleep(0.3)
-        refused = 0
+        # until the refused one has its 503 (a state, bounded), then 0.3 s
+        # more for a second refusal that must not come
+        refused, pending = 0, list(socks)
+        deadline = time.time() + 30
+        while pending and time.time() < deadline:
+            readable, _, _ = select.select(pending, [], [], 0.05)
+            for s in readable:
+                try:
+                    refused += s.recv(100).startswith(b"HTTP/1.1 503")
+                except OSError:
+                    pass
+                pending.remove(s)
+            if refused and deadline > time.time() + 0.3:
+                deadline = time.time() + 0.3
         for s in socks:
-            s.settimeout(0.2)
-            try:
-                refused += s.recv(100).startswith(b"HTTP/1.1 503")
-            except OSError:
-                pass
             s.close()
         ok(refused == 1, "IPv6 per-client limit 2: 1 of 3 refused (%d)" % refused)
     finally:
@@ -624,9 +639,12 @@ def sigterm_study():
     deadline = time.time() + 20  # the parse of 1,000 variants comes first
     while metric(srv, "cranedyn_work_total", '{kind="study_run"}') < 50 and time.time() < deadline:
         time.sleep(0.05)
+    e0 = metric(srv, "cranedyn_store_entries")
     ts = threading.Thread(target=single)
     ts.start()
-    time.sleep(0.1)
+    # until the single simulation is in (its entry is listed just before its
+    # job is queued): a state, not a time
+    until(lambda: metric(srv, "cranedyn_store_entries") > e0)
     t0 = time.time()
     srv.proc.send_signal(15)
     tw.join()
