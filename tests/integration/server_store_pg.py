@@ -184,6 +184,9 @@ def db_restart(pg, srv):
     ok(all(c in (202, 503) for c in codes), "posts during the restart: 202 or 503 only (%r)"
        % sorted(set(codes)))
     seen = wait_all(srv, ids)
+    for i, d in seen.items():
+        if d[0] != d[1]:
+            print("    not the same bytes from both: %s\n      %r\n      %r" % (i, d[0][:600], d[1][:600]), flush=True)
     ok(len(seen) == len(ids) and all(d[0] == d[1] for d in seen.values()),
        "after the database restart every accepted job ended, the same from both (%d of %d)"
        % (len(seen), len(ids)))
