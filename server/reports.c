@@ -19,6 +19,7 @@ typedef struct {
   size_t len;
   cd_metrics *metrics;
   cd_persist *persist; /* keeps the document with its target */
+  int kept;            /* made before this request (the store's copy) */
 } report;
 
 /* Frees a report (the report entry's ext). */
@@ -192,6 +193,7 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
                                rp->persist, t->id, html ? "report.html" : "report.pdf", &rp->len)
                          : NULL;
   if (rp->bytes) {
+    rp->kept = 1;
     e->state = CD_SIM_DONE;
     return 0;
   }
@@ -205,12 +207,13 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
   return 0;
 }
 
-/* Has entry e's job published a result? */
-static int entry_done(cd_sim *e) {
-  pthread_mutex_lock(&e->mu);
-  int done = e->state == CD_SIM_DONE;
-  pthread_mutex_unlock(&e->mu);
-  return done;
+/* Is e a report kept from before this request (sent whatever its
+ * request's time: nothing is drawn for it)? A report drawn for this
+ * request and ended past its --max-wall is answered 422 like one still
+ * drawing, whichever the handler sees first (it was answered 200 when its
+ * end woke the handler before the deadline's sweep did). */
+static int kept_report(cd_sim *e) {
+  return e->kind == CD_ENTRY_REPORT && ((report *)e->ext)->kept;
 }
 
 /* POST /api/v1/reports[?format=pdf|html] */
@@ -227,7 +230,7 @@ enum MHD_Result cd_api_reports(cd_req *rq) {
      * pictures and the document */
     if (rq->sim->kind == CD_ENTRY_SIM) cd_http_deadline(rq, rq->srv->cfg.max_wall);
   }
-  if (cd_http_past_deadline(rq) && !(rq->sim->kind == CD_ENTRY_REPORT && entry_done(rq->sim)))
+  if (cd_http_past_deadline(rq) && !kept_report(rq->sim))
     return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the report");
   if (rq->sim->kind == CD_ENTRY_STUDY_PARSE && !cd_study_after_parse(rq, &ret)) return ret;
   if (rq->sim->kind != CD_ENTRY_REPORT) {

@@ -187,6 +187,7 @@ TEST(spec_hht_defaults) {
   CHECK_NEAR(s.beta, 1.1 * 1.1 / 4, 1e-16); /* a few ulp of 0.3025 */
   CHECK_NEAR(s.gamma, 0.6, 1e-16);
   cd_errors_free(&err);
+  cd_spec_free(&s);
   /* the bound alpha = -1/3 as a decimal still passes the stability rule */
   snprintf(txt, sizeof txt, MINIMAL,
            ", \"integrator\": {\"method\": \"hht\", \"alpha\": -0.3333333333333333}");
