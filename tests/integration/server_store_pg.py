@@ -184,9 +184,24 @@ def db_restart(pg, srv):
     ok(all(c in (202, 503) for c in codes), "posts during the restart: 202 or 503 only (%r)"
        % sorted(set(codes)))
     seen = wait_all(srv, ids)
-    for i, d in seen.items():
-        if d[0] != d[1]:
-            print("    not the same bytes from both: %s\n      %r\n      %r" % (i, d[0][:600], d[1][:600]), flush=True)
+    # an instance whose end write is being retried while the database is
+    # away answers its own run (its measured times differ) until the write
+    # lands or is fenced by a newer attempt; then both answer the store's
+    # bytes: wait for that (the end's retries last up to 60 s)
+    differ = [i for i, d in seen.items() if d[0] != d[1]]
+    if differ:
+        print("    %d of %d ids answered differently at first (an end write being retried)"
+              % (len(differ), len(seen)), flush=True)
+    deadline = time.time() + 90
+    while differ and time.time() < deadline:
+        time.sleep(0.5)
+        for i in list(differ):
+            seen[i] = [s.get(API + "/simulations/" + i)[2] for s in srv]
+            if seen[i][0] == seen[i][1]:
+                differ.remove(i)
+    for i in differ:
+        print("    not the same bytes from both: %s\n      %r\n      %r" % (i, seen[i][0][:600], seen[i][1][:600]),
+              flush=True)
     ok(len(seen) == len(ids) and all(d[0] == d[1] for d in seen.values()),
        "after the database restart every accepted job ended, the same from both (%d of %d)"
        % (len(seen), len(ids)))
