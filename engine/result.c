@@ -705,20 +705,8 @@ static void copy_cell(buf *b, rd_col *c) {
   c->p = e + 1; /* past the comma (or the closing bracket, at the end) */
 }
 
-/* The CSV of m's run from its result JSON (NUL-terminated, malloc'd), or
- * NULL: not a result of m's shape, or out of memory. */
-static char *csv_of_json(const cd_model *m, cd_result shape, const char *json, size_t json_len,
-                         size_t *len);
-char *cd_result_csv_of_json(const cd_model *m, const char *json, size_t json_len, size_t *len) {
-  cd_result shape;
-  if (cd_result_init(&shape, m->ndrive, 0, 0, 0) != 0) return NULL;
-  cd_result_shape(m, &shape);
-  char *csv = csv_of_json(m, shape, json, json_len, len);
-  cd_result_free(&shape);
-  return csv;
-}
-
-/* cd_result_csv_of_json with shape, m's result without series. */
+/* cd_result_csv_of_json with shape, m's result without series (its drive
+ * links sized, as cd_result_init makes them). */
 static char *csv_of_json(const cd_model *m, cd_result shape, const char *json, size_t json_len,
                          size_t *len) {
   const cd_spec *s = cd_model_spec(m);
@@ -770,4 +758,15 @@ static char *csv_of_json(const cd_model *m, cd_result shape, const char *json, s
   free(row);
   free(col);
   return cd_buf_take(&b, len);
+}
+
+/* The CSV of m's run from its result JSON (NUL-terminated, malloc'd), or
+ * NULL: not a result of m's shape, or out of memory. */
+char *cd_result_csv_of_json(const cd_model *m, const char *json, size_t json_len, size_t *len) {
+  cd_result shape;
+  if (cd_result_init(&shape, m->ndrive, 0, 0, 0) != 0) return NULL;
+  cd_result_shape(m, &shape);
+  char *csv = csv_of_json(m, shape, json, json_len, len);
+  cd_result_free(&shape);
+  return csv;
 }
