@@ -6,13 +6,13 @@
 void cli_usage(void);
 /* The options of every subcommand (cranesim --help lists them). */
 typedef struct {
-  const char *out;      /* -o, --output (NULL: standard output) */
-  const char *csv;      /* --csv */
-  const char *study;    /* --study */
-  const char *format;   /* --format */
-  int pretty;           /* --pretty */
-  int threads;          /* -j, --jobs (default: one per core) */
-  char **arg;           /* the positional arguments */
+  const char *out;    /* -o, --output (NULL: standard output) */
+  const char *csv;    /* --csv */
+  const char *study;  /* --study */
+  const char *format; /* --format */
+  int pretty;         /* --pretty */
+  int threads;        /* -j, --jobs (default: one per core) */
+  char **arg;         /* the positional arguments */
   int narg;
 } cli_opts;
 /* Parses a subcommand's arguments as main hands them on (argv[0] its first

@@ -18,26 +18,27 @@
 
 /* The usage, with the defaults of d. */
 static void usage(FILE *f, const cd_server_config *d) {
-  fprintf(f,
-    "usage: cranesim worker --database URL [options]\n"
-    "Joins a fleet's shared PostgreSQL store as a worker without HTTP: it claims\n"
-    "simulations and runs of spread studies like an instance's workers, and stops on\n"
-    "SIGINT/SIGTERM (finishing what it claimed) or, with --exit-when-idle, once the\n"
-    "queue is empty. Options (--name=VALUE or --name VALUE), as crane-server's:\n"
-    "  --database URL         the fleet's store, postgresql://... (default: CRANEDYN_DATABASE)\n"
-    "  -j, --jobs N           worker threads, 1..256 (default: one per core)\n"
-    "  --lease S              its lease on a running job, renewed while it runs (default %g)\n"
-    "  --exit-when-idle       stop once the queue is empty (default: run until a signal)\n"
-    "  --max-wall S           seconds of wall time per job; beyond: the run fails with the\n"
-    "                         limit (default %g)\n"
-    "  --max-result-bytes B   estimated size of one study run's result; beyond: not run\n"
-    "                         (default %g)\n"
-    "  --max-attempts N       starts of a job cut short by a crash before it fails for good\n"
-    "                         (default %d)\n"
-    "  -h, --help             this text\n"
-    "A study's --max-study-wall is the one of the instance it was posted to (kept with\n"
-    "the study), not the worker's. Prints the number of jobs it ran on exit.\n",
-          d->lease_s, d->max_wall, d->max_result_bytes, d->max_attempts);
+  fprintf(
+      f,
+      "usage: cranesim worker --database URL [options]\n"
+      "Joins a fleet's shared PostgreSQL store as a worker without HTTP: it claims\n"
+      "simulations and runs of spread studies like an instance's workers, and stops on\n"
+      "SIGINT/SIGTERM (finishing what it claimed) or, with --exit-when-idle, once the\n"
+      "queue is empty. Options (--name=VALUE or --name VALUE), as crane-server's:\n"
+      "  --database URL         the fleet's store, postgresql://... (default: CRANEDYN_DATABASE)\n"
+      "  -j, --jobs N           worker threads, 1..256 (default: one per core)\n"
+      "  --lease S              its lease on a running job, renewed while it runs (default %g)\n"
+      "  --exit-when-idle       stop once the queue is empty (default: run until a signal)\n"
+      "  --max-wall S           seconds of wall time per job; beyond: the run fails with the\n"
+      "                         limit (default %g)\n"
+      "  --max-result-bytes B   estimated size of one study run's result; beyond: not run\n"
+      "                         (default %g)\n"
+      "  --max-attempts N       starts of a job cut short by a crash before it fails for good\n"
+      "                         (default %d)\n"
+      "  -h, --help             this text\n"
+      "A study's --max-study-wall is the one of the instance it was posted to (kept with\n"
+      "the study), not the worker's. Prints the number of jobs it ran on exit.\n",
+      d->lease_s, d->max_wall, d->max_result_bytes, d->max_attempts);
 }
 
 /* A number of flag name in [lo, hi] from text, into *x; 0 ok. */

@@ -55,11 +55,13 @@ static void usage(FILE *f) {
 }
 
 int cli_parse(int argc, char **argv, const char *allowed, int minarg, int maxarg, cli_opts *o) {
-  static const struct option all[] = {
-      {"output", required_argument, NULL, 'o'},   {"csv", required_argument, NULL, 'c'},
-      {"pretty", no_argument, NULL, 'p'},         {"jobs", required_argument, NULL, 'j'},
-      {"study", required_argument, NULL, 's'},    {"format", required_argument, NULL, 'f'},
-      {0, 0, 0, 0}};
+  static const struct option all[] = {{"output", required_argument, NULL, 'o'},
+                                      {"csv", required_argument, NULL, 'c'},
+                                      {"pretty", no_argument, NULL, 'p'},
+                                      {"jobs", required_argument, NULL, 'j'},
+                                      {"study", required_argument, NULL, 's'},
+                                      {"format", required_argument, NULL, 'f'},
+                                      {0, 0, 0, 0}};
   memset(o, 0, sizeof *o);
   o->threads = (int)sysconf(_SC_NPROCESSORS_ONLN);
   optind = 0; /* a fresh scan */

@@ -212,9 +212,7 @@ static int start_report(cd_req *rq, int html, enum MHD_Result *ret) {
  * request and ended past its --max-wall is answered 422 like one still
  * drawing, whichever the handler sees first (it was answered 200 when its
  * end woke the handler before the deadline's sweep did). */
-static int kept_report(cd_sim *e) {
-  return e->kind == CD_ENTRY_REPORT && ((report *)e->ext)->kept;
-}
+static int kept_report(cd_sim *e) { return e->kind == CD_ENTRY_REPORT && ((report *)e->ext)->kept; }
 
 /* POST /api/v1/reports[?format=pdf|html] */
 enum MHD_Result cd_api_reports(cd_req *rq) {

@@ -666,10 +666,10 @@ static int pg_study_parts(cd_db *db, const char *study, int *ended, int *failed,
 }
 
 static const cd_db_ops pg_ops = {
-    "postgresql", pg_close,    pg_job_add,    pg_job_drop, pg_job_start, pg_job_end, pg_job_fail,
-    pg_job_get,   pg_job_find, pg_unfinished, pg_blob_put, pg_blob_get,  pg_retain,  pg_stats,
-    pg_ping,      pg_claim,    pg_renew,      pg_wait,     pg_progress,  pg_study_add,
-    pg_study_parts,
+    "postgresql", pg_close,     pg_job_add,     pg_job_drop,   pg_job_start, pg_job_end,
+    pg_job_fail,  pg_job_get,   pg_job_find,    pg_unfinished, pg_blob_put,  pg_blob_get,
+    pg_retain,    pg_stats,     pg_ping,        pg_claim,      pg_renew,     pg_wait,
+    pg_progress,  pg_study_add, pg_study_parts,
 };
 
 /* The URL without its password, for messages. */

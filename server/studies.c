@@ -72,10 +72,10 @@ typedef struct {
   size_t csv_len;
   cd_png png[NCHART]; /* (mu) */
   cd_persist *persist;
-  int overlay_n;    /* runs the charts overlay (set when done) */
-  int runs_missing; /* (runs_mu) loaded from the store without its runs */
-  int from_store;   /* ended when loaded: its runs are made again only as needed */
-  stored_run *stored; /* (runs_mu) of its comparison, read on first need (n) */
+  int overlay_n;                /* runs the charts overlay (set when done) */
+  int runs_missing;             /* (runs_mu) loaded from the store without its runs */
+  int from_store;               /* ended when loaded: its runs are made again only as needed */
+  stored_run *stored;           /* (runs_mu) of its comparison, read on first need (n) */
   cd_study_run ov[MAX_OVERLAY]; /* (runs_mu) the runs its charts overlay, made again */
   int ov_idx[MAX_OVERLAY], nov, ov_made; /* (runs_mu) */
   pthread_mutex_t runs_mu;
