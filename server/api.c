@@ -301,6 +301,15 @@ static int complete(cd_sim *s, int inline_images) {
   return ended && all;
 }
 
+/* Has the run of s ended here with its end not yet committed to the
+ * durable store (which it is published after)? */
+static int ending(cd_sim *s) {
+  pthread_mutex_lock(&s->mu);
+  int e = s->ending;
+  pthread_mutex_unlock(&s->mu);
+  return e;
+}
+
 /* POST /api/v1/simulations[?async=1][&images=inline]. */
 static enum MHD_Result simulations(cd_req *rq) {
   const char *inl = cd_http_arg(rq, "images");
@@ -363,7 +372,12 @@ static enum MHD_Result simulations(cd_req *rq) {
     cd_http_deadline(rq, rq->srv->cfg.max_wall);
   }
   if (cd_http_past_deadline(rq) && !complete(rq->sim, inline_images))
-    return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
+    return ending(rq->sim)
+               ? cd_http_problem(rq, 503, "store-unavailable", "Service Unavailable",
+                                 "the run ended, but the result store has not taken its end "
+                                 "yet: GET the Location later",
+                                 NULL, NULL)
+               : cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
   if (!cd_http_ended_or_wait(rq, rq->sim)) return MHD_YES;
   if (rq->sim->state == CD_SIM_FAILED) return failed_run(rq, rq->sim);
   if (inline_images && !images_or_wait(rq, rq->sim)) return MHD_YES;

@@ -115,6 +115,7 @@ typedef struct cd_sim {
   int samples;            /* samples of the run, also when res is not loaded */
   int remote;             /* (mu) a job of a shared queue not run here (yet) */
   int claimed;            /* this process claimed it (the claim was its start) */
+  int ending;             /* (mu) its run ended here, the end not yet committed */
   int res_missing;        /* (res_mu) loaded from the store without its series */
   pthread_mutex_t res_mu; /* guards reloading res */
 } cd_sim;
@@ -207,8 +208,14 @@ void cd_pool_free(cd_pool *p);
 typedef void (*cd_job_fn)(void *arg, cd_renderer **r, const int size[2]);
 /* Queues fn(arg). 0 ok, -1 queue full or closed (arg stays the caller's). */
 int cd_pool_call(cd_pool *p, cd_job_fn fn, void *arg);
-/* Runs one simulation job in the calling thread (the worker's body). */
-void cd_job_simulate(cd_sim *s, double max_wall);
+/* Runs one simulation job in the calling thread (the worker's body) and
+ * returns the state its end is to publish (done or failed); the entry
+ * still shows it running. */
+cd_sim_state cd_job_run(cd_sim *s, double max_wall);
+/* Publishes that end (the state, progress 1 when done) and wakes the
+ * waiters; with owe_pictures the pictures of a render_all run are marked
+ * owed first (the caller draws them). */
+void cd_job_publish(cd_sim *s, cd_sim_state st, int owe_pictures);
 /* Renders image k of s into s->png[k] (the worker's body). */
 void cd_job_render(cd_sim *s, cd_renderer **renderer, int k, const int size[2]);
 
@@ -216,7 +223,16 @@ void cd_job_render(cd_sim *s, cd_renderer **renderer, int k, const int size[2]);
 /* What the workers tell the durable store (store_persist.c); each does
  * nothing for an entry that is not a durable job. */
 void cd_persist_started(cd_persist *p, cd_sim *s);
-void cd_persist_ended(cd_persist *p, cd_sim *s);
+/* The end of the run of s (state end, of cd_job_run): published at once
+ * when s is not a durable job; else written to the store first, and
+ * published once committed (a write that fails for good on a single
+ * process's store, or while the server stops, publishes it anyway). On a
+ * shared queue a fenced write (a newer attempt won) drops this run's
+ * result and the entry follows the store's, and a write the database does
+ * not take is tried again by the janitor until it lands or is fenced, the
+ * entry showing the run as running meanwhile. 1 when this run's end was
+ * published (its owed pictures are the caller's to draw), 0 if not. */
+int cd_persist_ended(cd_persist *p, cd_sim *s, cd_sim_state end);
 void cd_persist_png(cd_persist *p, cd_sim *s, int k);
 /* Queues the simulation job s: on the pool, or for a shared queue in the
  * database (any instance's worker claims it). 0 ok, -1 queue full. */

@@ -67,11 +67,11 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
   pthread_mutex_unlock(&s->mu);
 }
 
-/* Runs the simulation of s, writes its JSON (the CSV is made from it when
- * asked for: cd_sim_csv), then publishes the final
- * state (with every picture marked owed if all are asked for) and wakes the
- * waiters. */
-void cd_job_simulate(cd_sim *s, double max_wall) {
+/* Runs the simulation of s and writes its JSON (the CSV is made from it
+ * when asked for: cd_sim_csv); returns the state its end is to publish
+ * (done or failed), which cd_job_publish does: nobody sees the run as
+ * ended before that. */
+cd_sim_state cd_job_run(cd_sim *s, double max_wall) {
   pthread_mutex_lock(&s->mu);
   s->state = CD_SIM_RUNNING;
   pthread_mutex_unlock(&s->mu);
@@ -112,17 +112,25 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   s->samples = s->res.n;
   s->engine_s = t1 - t0;
   s->json_s = t2 - t1;
-  pthread_mutex_lock(&s->mu);
-  s->state = (st == CD_OK && s->json) ? CD_SIM_DONE : CD_SIM_FAILED;
   if (st == CD_OK && !s->json) {
     s->status = CD_ENOMEM;
     snprintf(s->res.failure.message, sizeof s->res.failure.message,
              "result writer ran out of memory");
   }
-  if (s->state == CD_SIM_DONE) atomic_store(&s->progress, 1.0);
+  return st == CD_OK && s->json ? CD_SIM_DONE : CD_SIM_FAILED;
+}
+
+/* Publishes the end of the run of s (state st, of cd_job_run) and wakes
+ * the waiters; with owe_pictures every picture is first marked owed when
+ * all are asked for (the caller draws them). */
+void cd_job_publish(cd_sim *s, cd_sim_state st, int owe_pictures) {
+  pthread_mutex_lock(&s->mu);
+  s->state = st;
+  s->ending = 0;
+  if (st == CD_SIM_DONE) atomic_store(&s->progress, 1.0);
   /* the pictures are owed before anyone can see the run as done, so that a
    * request for one waits for it instead of queuing it again */
-  if (s->state == CD_SIM_DONE && s->render_all) {
+  if (st == CD_SIM_DONE && s->render_all && owe_pictures) {
     int n = 0;
     cd_render_names(&n);
     for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++) s->png[k].pending = !s->png[k].buf;
@@ -193,13 +201,14 @@ static void *worker(void *arg) {
       j.fn(j.arg, &r, size);
     } else if (j.kind == CD_JOB_SIMULATE) {
       cd_persist_started(p->opts.persist, j.sim);
-      cd_job_simulate(j.sim, p->opts.max_wall);
-      cd_persist_ended(p->opts.persist, j.sim);
+      const cd_sim_state end = cd_job_run(j.sim, p->opts.max_wall);
+      /* published at once in memory; a durable job once its end is
+       * committed, or replaced by the store's (cd_persist_ended) */
+      const int published = cd_persist_ended(p->opts.persist, j.sim, end);
       if (p->metrics)
-        cd_metrics_simulation(p->metrics, j.sim->state == CD_SIM_DONE, j.sim->engine_s,
-                              j.sim->json_s);
+        cd_metrics_simulation(p->metrics, end == CD_SIM_DONE, j.sim->engine_s, j.sim->json_s);
       if (p->metrics && j.sim->status == CD_ENOMEM) cd_metrics_oom(p->metrics, 1);
-      if (j.sim->state == CD_SIM_DONE && j.sim->render_all) render_all(p, j.sim, &r, size);
+      if (published && end == CD_SIM_DONE && j.sim->render_all) render_all(p, j.sim, &r, size);
     } else {
       draw_one(p, j.sim, &r, j.image, size);
       if (j.then >= 0) draw_one(p, j.sim, &r, j.then, size);

@@ -24,6 +24,14 @@ typedef struct {
   double saved;
 } live_job;
 
+/* The end of a run the database did not take (a shared queue's, away)
+ * for a minute: the janitor writes it again until it lands or is fenced
+ * (write_owed). */
+typedef struct {
+  cd_sim *s; /* a reference */
+  cd_sim_state end;
+} owed_end;
+
 /* How often and how much: the janitor writes the progress of the running
  * simulations at most every PROGRESS_EVERY s; on a shared queue every
  * change (other instances read it), on a store of one process each 5 %
@@ -31,6 +39,8 @@ typedef struct {
 #define PROGRESS_EVERY 0.25
 #define PROGRESS_STEP_SHARED 0.001
 #define PROGRESS_STEP_LOCAL 0.05
+/* How often the janitor writes an owed end again (write_owed). */
+#define OWED_EVERY 0.5
 
 struct cd_persist {
   cd_db *db;
@@ -54,6 +64,9 @@ struct cd_persist {
   live_job *live; /* the simulations this process runs (mu) */
   int nlive, live_cap;
   double progress_at; /* cd_clock_s of the last progress write (janitor) */
+  owed_end *owed;     /* ends the janitor writes again (mu) */
+  int nowed;
+  atomic_int unsaved; /* ends of runs done here that the database has not taken yet */
   atomic_long attempts, recovered, given_up, write_errors, stale, removed, hits, progress_writes;
   atomic_long runs; /* runs of spread studies this process ran */
 };
@@ -264,51 +277,40 @@ int cd_persist_end_job(cd_persist *p, const char *id, int attempt, int state, co
   return rc;
 }
 
+/* Writes the end of s's attempt `attempt` (cd_persist_end_job when patient, else
+ * once). A job whose start the store could not record (a full disk) is
+ * still queued there, so its end matches no running attempt: not a newer
+ * attempt elsewhere but an unsaved one (CD_DB_ERROR then): this process
+ * keeps its answer and the store runs the job again after a restart. */
+static int end_attempt(cd_persist *p, cd_sim *s, int attempt, int state, const char *error,
+                       const cd_db_blob *b, int nblob, int patient) {
+  int rc = patient ? cd_persist_end_job(p, s->id, attempt, state, error, b, nblob)
+                   : p->db->ops->job_end(p->db, s->id, attempt, state, error, b, nblob);
+  if (rc == CD_DB_STALE && s->start_unsaved) rc = CD_DB_ERROR;
+  return rc;
+}
+
+/* A newer attempt (elsewhere) owns the job of s: its bytes are the answer,
+ * so this process forgets its own entry and reads the store's next time. */
+static void forget(cd_persist *p, cd_sim *s) {
+  if (!p->cache) return;
+  cd_store *c = s->kind == CD_ENTRY_STUDY ? p->studies : p->cache;
+  cd_sim *e = cd_store_get(c, s->id);
+  if (e == s) cd_store_remove(c, s);
+  cd_sim_unref(e);
+}
+
 void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,
                     int nblob) {
   if (!p || !s->persist) return;
-  int rc = cd_persist_end_job(p, s->id, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED,
-                              done ? NULL : error, b, nblob);
-  /* a job whose start the store could not record (a full disk) is still
-   * queued there, so its end matches no running attempt: not a newer
-   * attempt elsewhere but an unsaved one; this process keeps its answer
-   * and the store runs the job again after a restart */
-  if (rc == CD_DB_STALE && s->start_unsaved) rc = CD_DB_ERROR;
+  int rc = end_attempt(p, s, s->attempt, done ? CD_DB_DONE : CD_DB_FAILED, done ? NULL : error, b,
+                       nblob, 1);
   wake_dispatcher(p);
-  if (rc == CD_DB_STALE && p->cache) {
-    /* a newer attempt (elsewhere) owns the job: its bytes are the answer,
-     * so this process forgets its own and reads the store's next time */
-    cd_store *c = s->kind == CD_ENTRY_STUDY ? p->studies : p->cache;
-    cd_sim *e = cd_store_get(c, s->id);
-    if (e == s) cd_store_remove(c, s);
-    cd_sim_unref(e);
-  }
+  if (rc == CD_DB_STALE) forget(p, s);
   if (rc == CD_DB_STALE)
     atomic_fetch_add(&p->stale, 1);
   else if (rc != CD_DB_OK)
     write_failed(p, "end", s->id, rc);
-}
-
-void cd_persist_ended(cd_persist *p, cd_sim *s) {
-  if (!p || !s->persist) return;
-  /* a failed run keeps the fraction it reached: written first, so that
-   * every instance shows the one this one does */
-  if (s->state != CD_SIM_DONE) write_progress(p, s);
-  untrack(p, s);
-  char *meta = meta_json(s);
-  /* no CSV: it is made from the result when asked for (cd_sim_csv) */
-  cd_db_blob b[2] = {{"result", s->json, s->json_len}, {"meta", meta, meta ? strlen(meta) : 0}};
-  char error[512] = "";
-  const int done = s->state == CD_SIM_DONE;
-  if (!done)
-    snprintf(error, sizeof error, "%s at t = %g s: %s", cd_status_name(s->status), s->res.failure.t,
-             s->res.failure.message);
-  if (meta)
-    cd_persist_end(p, s, done, error, b, 2);
-  else
-    write_failed(p, "end (out of memory)", s->id, CD_DB_ERROR);
-  free(meta);
-  cd_store_trim(p->cache);
 }
 
 void cd_persist_png(cd_persist *p, cd_sim *s, int k) {
@@ -612,12 +614,163 @@ static void retain(cd_persist *p) {
   free(ids);
 }
 
+/* This run's result, dropped unseen (the entry never showed it ended):
+ * the entry follows the store from now on like one running elsewhere
+ * (caller holds s->mu; nobody reads the result of a running entry). */
+static void drop_own_locked(cd_sim *s) {
+  free(s->json);
+  s->json = NULL;
+  s->json_len = 0;
+  cd_result_free(&s->res);
+  memset(&s->res, 0, sizeof s->res);
+  s->remote = 1;
+  s->claimed = 0;
+  s->ending = 0;
+}
+
+/* Writes the end of the run of s (state end, of cd_job_run) with its
+ * result and meta, fenced on its attempt (once). Fenced by a newer
+ * attempt: if that attempt is this process's own (claim_work took the job
+ * up again while its end was owed here), the run is that attempt's and
+ * its end is written again under it; else (CD_DB_STALE) on a shared queue
+ * this run's result is dropped (drop_own_locked), in the same step as the
+ * check, so that a claim here after it runs the job again. */
+static int write_end(cd_persist *p, cd_sim *s, cd_sim_state end) {
+  char *meta = meta_json(s);
+  if (!meta) return CD_DB_ERROR; /* out of memory: as a failed write */
+  /* no CSV: it is made from the result when asked for (cd_sim_csv) */
+  cd_db_blob b[2] = {{"result", s->json, s->json_len}, {"meta", meta, strlen(meta)}};
+  char error[512] = "";
+  const int done = end == CD_SIM_DONE;
+  if (!done)
+    snprintf(error, sizeof error, "%s at t = %g s: %s", cd_status_name(s->status), s->res.failure.t,
+             s->res.failure.message);
+  int rc, again;
+  do {
+    pthread_mutex_lock(&s->mu);
+    const int attempt = s->attempt;
+    pthread_mutex_unlock(&s->mu);
+    rc = end_attempt(p, s, attempt, done ? CD_DB_DONE : CD_DB_FAILED, done ? NULL : error, b, 2, 0);
+    pthread_mutex_lock(&s->mu);
+    again = rc == CD_DB_STALE && s->attempt != attempt;
+    if (rc == CD_DB_STALE && !again && p->shared) drop_own_locked(s);
+    pthread_mutex_unlock(&s->mu);
+  } while (again);
+  free(meta);
+  return rc;
+}
+
+/* Is the server stopping (its pool draining, or the store closing)? */
+static int stopping(cd_persist *p) {
+  pthread_mutex_lock(&p->mu);
+  int st = p->stopping;
+  pthread_mutex_unlock(&p->mu);
+  return st || (p->pool && cd_pool_closing(p->pool));
+}
+
+/* Keeps the end of s for the janitor to write again (write_owed); -1
+ * when out of memory (then published as a write that failed for good). */
+static int owe(cd_persist *p, cd_sim *s, cd_sim_state end) {
+  pthread_mutex_lock(&p->mu);
+  owed_end *g = realloc(p->owed, (size_t)(p->nowed + 1) * sizeof *g);
+  if (g) {
+    cd_sim_ref(s);
+    p->owed = g;
+    p->owed[p->nowed++] = (owed_end){s, end};
+  }
+  pthread_mutex_unlock(&p->mu);
+  return g ? 0 : -1;
+}
+
+/* What the written end of s (rc of write_end) makes of the entry: this
+ * run's end published (1), or not (0): the store's followed instead (a
+ * newer attempt won), or kept for the janitor to write again (a shared
+ * queue's database did not take it; not while the server stops, which
+ * publishes this run's end as the answer, as before). A write that fails
+ * for good on a single process's store publishes this run's end too: no
+ * other process can answer the id, and a restart runs the job again. From
+ * the worker (first), the owed pictures are its own to draw, and a failed
+ * write is logged; from the janitor only what finally comes of it.
+ * counted: the end is counted in unsaved (a write of it failed). */
+static int settle(cd_persist *p, cd_sim *s, cd_sim_state end, int rc, int first, int counted) {
+  wake_dispatcher(p);
+  if (rc == CD_DB_ERROR && p->shared && !stopping(p)) {
+    if (first) {
+      write_failed(p, "end", s->id, rc);
+      fprintf(stderr,
+              "crane-server: store: the end of %s is tried again until the database "
+              "takes it; the run shows running meanwhile\n",
+              s->id);
+    }
+    if (owe(p, s, end) == 0) return 0;
+  }
+  if (counted) atomic_fetch_sub(&p->unsaved, 1); /* settled, one way or the other */
+  if (rc == CD_DB_STALE) atomic_fetch_add(&p->stale, 1);
+  if (rc == CD_DB_STALE && p->shared) {
+    refresh(p, s); /* its result dropped (write_end): the store's now */
+    return 0;
+  }
+  if (rc == CD_DB_STALE)
+    forget(p, s); /* not shared: the store's bytes are the answer next time */
+  else if (rc != CD_DB_OK)
+    write_failed(p, "end", s->id, rc);
+  cd_job_publish(s, end, first);
+  return 1;
+}
+
+int cd_persist_ended(cd_persist *p, cd_sim *s, cd_sim_state end) {
+  if (!p || !s->persist) { /* memory only: published at once */
+    cd_job_publish(s, end, 1);
+    return 1;
+  }
+  /* a failed run keeps the fraction it reached: written first, so that
+   * every instance shows the one this one does */
+  if (end != CD_SIM_DONE) write_progress(p, s);
+  untrack(p, s);
+  pthread_mutex_lock(&s->mu);
+  s->ending = 1;
+  pthread_mutex_unlock(&s->mu);
+  int rc = write_end(p, s, end), counted = 0;
+  if (rc == CD_DB_ERROR && p->shared) {
+    /* the database may be restarting: tried again here for a minute (so
+     * that the worker still draws the run's owed pictures), then by the
+     * janitor; the run shows running meanwhile */
+    counted = 1;
+    atomic_fetch_add(&p->unsaved, 1);
+    for (int t = 0; rc == CD_DB_ERROR && t < 240; t++) {
+      usleep(250000);
+      rc = write_end(p, s, end);
+    }
+  }
+  const int mine = settle(p, s, end, rc, 1, counted);
+  cd_store_trim(p->cache);
+  return mine;
+}
+
+/* The janitor's turn at the owed ends: each written once more; what the
+ * database takes (or fences) is settled, the rest stays owed (published
+ * as this run's once the server stops). */
+static void write_owed(cd_persist *p) {
+  pthread_mutex_lock(&p->mu);
+  owed_end *o = p->owed;
+  int n = p->nowed;
+  p->owed = NULL;
+  p->nowed = 0;
+  pthread_mutex_unlock(&p->mu);
+  for (int i = 0; i < n; i++) {
+    settle(p, o[i].s, o[i].end, write_end(p, o[i].s, o[i].end), 0, 1);
+    cd_sim_unref(o[i].s);
+  }
+  free(o);
+}
+
 /* The janitor: feeds the jobs taken up at start as the queue makes room,
- * writes the progress of the running simulations (write_progress) and
- * applies retention every 2 s. */
+ * writes the progress of the running simulations (write_progress) and the
+ * owed ends (write_owed, every OWED_EVERY s) and applies retention every
+ * 2 s. */
 static void *janitor(void *arg) {
   cd_persist *p = arg;
-  double retained = cd_clock_s();
+  double retained = cd_clock_s(), owed_at = 0;
   pthread_mutex_lock(&p->mu);
   while (!p->stopping) {
     /* 200 ms, or less when a progress write is due sooner */
@@ -641,6 +794,12 @@ static void *janitor(void *arg) {
       p->progress_at = now;
       pthread_mutex_unlock(&p->mu);
       write_progress(p, NULL);
+      pthread_mutex_lock(&p->mu);
+    }
+    if (p->nowed > 0 && now - owed_at >= OWED_EVERY) {
+      owed_at = now;
+      pthread_mutex_unlock(&p->mu);
+      write_owed(p);
       pthread_mutex_lock(&p->mu);
     }
     if (now - retained >= 2.0) {
@@ -683,12 +842,19 @@ static void claim_work(cd_persist *p) {
     if (s) {
       raise_progress(s, j.progress); /* as far as an earlier attempt got */
       pthread_mutex_lock(&s->mu);
-      s->remote = 0;
-      s->claimed = 1;
+      /* its lease ran out here while its end was owed (the database
+       * away): that end, a whole run of this process, is the new
+       * attempt's, written by whoever retries it; not run again */
+      const int owed = s->ending;
+      if (!owed) {
+        s->remote = 0;
+        s->claimed = 1;
+      }
       s->attempt = j.attempts;
       pthread_mutex_unlock(&s->mu);
-      int rc = j.kind == CD_DB_STUDY ? cd_study_resume(s)
-                                     : cd_pool_submit(p->pool, CD_JOB_SIMULATE, s, -1);
+      int rc = owed                    ? 0
+               : j.kind == CD_DB_STUDY ? cd_study_resume(s)
+                                       : cd_pool_submit(p->pool, CD_JOB_SIMULATE, s, -1);
       if (rc != 0) /* no room after all: its lease runs out, then it is claimed again */
         fprintf(stderr, "crane-server: store: no room for the claimed job %s\n", j.id);
       cd_sim_unref(s);
@@ -772,6 +938,7 @@ void cd_persist_quiesce(cd_persist *p) {
   pthread_mutex_unlock(&p->mu);
   if (p->running) pthread_join(p->janitor, NULL);
   p->running = 0;
+  write_owed(p); /* a last try; what the database does not take is published as this run's */
   wake_dispatcher(p);
   if (p->dispatching) pthread_join(p->dispatcher, NULL);
   p->dispatching = 0;
@@ -782,6 +949,7 @@ void cd_persist_quiesce(cd_persist *p) {
 void cd_persist_close(cd_persist *p) {
   if (!p) return;
   cd_persist_quiesce(p);
+  write_owed(p); /* those a worker owed during the quiesce */
   for (int i = 0; i < p->npending; i++) cd_sim_unref(p->pending[i]);
   free(p->pending);
   for (int i = 0; i < p->nlive; i++) cd_sim_unref(p->live[i].s);
@@ -873,11 +1041,14 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len) {
             "# HELP cranedyn_store_progress_writes_total Progress records of running "
             "simulations written to the store (throttled).\n"
             "# TYPE cranedyn_store_progress_writes_total counter\n"
-            "cranedyn_store_progress_writes_total %ld\n",
+            "cranedyn_store_progress_writes_total %ld\n"
+            "# HELP cranedyn_store_ends_owed Ends of runs done here that the database has not "
+            "taken yet (tried again; the runs show running meanwhile).\n"
+            "# TYPE cranedyn_store_ends_owed gauge\ncranedyn_store_ends_owed %d\n",
             bytes, unfinished - running, running, atomic_load(&p->attempts),
             atomic_load(&p->recovered), atomic_load(&p->given_up), atomic_load(&p->write_errors),
             atomic_load(&p->stale), atomic_load(&p->removed), atomic_load(&p->hits),
-            atomic_load(&p->progress_writes));
+            atomic_load(&p->progress_writes), atomic_load(&p->unsaved));
   fclose(f);
   *len = n;
   return t;

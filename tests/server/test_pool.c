@@ -90,11 +90,30 @@ TEST(sim_notify_wakes_each_waiter_once) {
   cd_sim_wait_locked(s, &c.w);
   cd_sim_unwait_locked(s, &b.w); /* b left (its request ended) */
   pthread_mutex_unlock(&s->mu);
-  cd_job_simulate(s, 0);
+  cd_job_publish(s, cd_job_run(s, 0), 1);
   CHECK(s->state == CD_SIM_DONE);
   /* the first change (running) wakes and unlists them; a woken request
    * waits again if it must, so the second change (done) finds nobody */
   CHECK(a.woken == 1 && b.woken == 0 && c.woken == 1);
   CHECK(s->waiters == NULL);
+  cd_sim_unref(s);
+}
+
+/* A run's end is not seen before it is published: cd_job_run leaves the
+ * entry running (its result written, nobody woken for it); without a
+ * durable store cd_persist_ended publishes it at once. */
+TEST(job_run_publishes_nothing_until_its_end_is_published) {
+  cd_sim *s = reference_sim(0.05);
+  CHECK(s != NULL);
+  if (!s) return;
+  const cd_sim_state end = cd_job_run(s, 0);
+  counter a = {{NULL, count_wake}, 0};
+  pthread_mutex_lock(&s->mu);
+  CHECK(end == CD_SIM_DONE && s->state == CD_SIM_RUNNING && s->json != NULL);
+  cd_sim_wait_locked(s, &a.w);
+  pthread_mutex_unlock(&s->mu);
+  CHECK(a.woken == 0);
+  CHECK(cd_persist_ended(NULL, s, end) == 1);
+  CHECK(s->state == CD_SIM_DONE && atomic_load(&s->progress) == 1.0 && a.woken == 1);
   cd_sim_unref(s);
 }
