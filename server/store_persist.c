@@ -343,11 +343,20 @@ cd_status cd_status_of(const char *name) {
 }
 
 /* Fills an ended entry from its blobs: result, meta, pictures (the CSV is
- * made from the result when asked for). */
-static void load_ended(cd_persist *p, cd_sim *s, const cd_db_job *j) {
-  s->json = blob(p, s->id, "result", &s->json_len);
-  size_t ml = 0;
-  char *meta = blob(p, s->id, "meta", &ml);
+ * made from the result when asked for). -1, s untouched, when the result
+ * or the meta could not be read (the database away: not read as absent,
+ * which would make the run look failed or untimed for good). */
+static int load_ended(cd_persist *p, cd_sim *s, const cd_db_job *j) {
+  char *json = NULL, *meta = NULL;
+  size_t jl = 0, ml = 0;
+  if (p->db->ops->blob_get(p->db, s->id, "result", &json, &jl) == CD_DB_ERROR ||
+      p->db->ops->blob_get(p->db, s->id, "meta", &meta, &ml) == CD_DB_ERROR) {
+    free(json);
+    free(meta);
+    return -1;
+  }
+  s->json = json;
+  s->json_len = jl;
   cJSON *o = meta ? cJSON_Parse(meta) : NULL;
   free(meta);
   if (o) {
@@ -377,12 +386,15 @@ static void load_ended(cd_persist *p, cd_sim *s, const cd_db_job *j) {
     s->png[k].buf = (unsigned char *)blob(p, s->id, name, &s->png[k].len);
   }
   if (s->state == CD_SIM_DONE && !s->json) s->state = CD_SIM_FAILED;
+  return 0;
 }
 
 /* An entry for job j (a simulation), compiled from its spec text; ended
  * ones with their stored bytes. NULL if the spec no longer compiles (the
- * message in why). */
-static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t whylen) {
+ * message in why), or with *unreadable set if those bytes could not be
+ * read. */
+static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t whylen,
+                        int *unreadable) {
   cd_spec spec;
   cd_errors e;
   cd_errors_init(&e);
@@ -411,13 +423,18 @@ static cd_sim *load_sim(cd_persist *p, const cd_db_job *j, char *why, size_t why
   /* an unfinished job shows how far it got (also when it is queued again
    * after a restart) */
   atomic_store(&s->progress, j->state == CD_DB_DONE ? 1.0 : j->progress);
-  if (j->state == CD_DB_DONE || j->state == CD_DB_FAILED) load_ended(p, s, j);
+  if ((j->state == CD_DB_DONE || j->state == CD_DB_FAILED) && load_ended(p, s, j) != 0) {
+    snprintf(why, whylen, "the store could not be read");
+    *unreadable = 1;
+    cd_sim_unref(s);
+    return NULL;
+  }
   return s;
 }
 
 /* The entry of job j from the store. */
-static cd_sim *load(cd_persist *p, const cd_db_job *j, char *why, size_t whylen) {
-  if (j->kind == CD_DB_SIM) return load_sim(p, j, why, whylen);
+static cd_sim *load(cd_persist *p, const cd_db_job *j, char *why, size_t whylen, int *unreadable) {
+  if (j->kind == CD_DB_SIM) return load_sim(p, j, why, whylen, unreadable);
   return cd_study_from_store(p, j, p->pool, p->metrics, &p->cfg, why, whylen);
 }
 
@@ -444,8 +461,7 @@ static void refresh(cd_persist *p, cd_sim *s) {
     const int ended = j.state == CD_DB_DONE || j.state == CD_DB_FAILED;
     if (todo && ended && s->kind == CD_ENTRY_STUDY) {
       cd_study_fill(p, s, &j);
-    } else if (todo && ended) {
-      load_ended(p, s, &j);
+    } else if (todo && ended && load_ended(p, s, &j) == 0) { /* else: the next refresh */
       atomic_store(&s->progress, j.state == CD_DB_DONE ? 1.0 : j.progress);
       pthread_mutex_lock(&s->mu);
       s->state = s->json && j.state == CD_DB_DONE ? CD_SIM_DONE : CD_SIM_FAILED;
@@ -491,8 +507,10 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
     return NULL;
   }
   char why[256];
-  s = j.kind == kind ? load(p, &j, why, sizeof why) : NULL;
+  int unreadable = 0;
+  s = j.kind == kind ? load(p, &j, why, sizeof why, &unreadable) : NULL;
   cd_db_job_free(&j);
+  if (!s && unreadable) *status = 503;
   if (!s) return NULL;
   atomic_fetch_add(&p->hits, 1);
   if (p->shared && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED) {
@@ -556,13 +574,14 @@ static int recover(cd_persist *p, char *err, size_t errlen) {
     char why[600] = "";
     if (j->state == CD_DB_RUNNING) atomic_fetch_add(&p->recovered, 1);
     cd_sim *s = NULL;
+    int unreadable = 0; /* unfinished: no stored bytes to read */
     if (j->attempts >= p->max_attempts)
       snprintf(why, sizeof why,
                "gave up after %d attempts (--max-attempts %d): each time the process running "
                "it stopped before the run ended",
                j->attempts, p->max_attempts);
     else
-      s = load(p, j, why, sizeof why);
+      s = load(p, j, why, sizeof why, &unreadable);
     if (s && j->kind == CD_DB_STUDY) {
       cd_store_put(p->studies, s);
       if (cd_study_resume(s) != 0) {
@@ -825,6 +844,7 @@ static void claim_work(cd_persist *p) {
     cd_store *cache = j.kind == CD_DB_STUDY ? p->studies : p->cache;
     char why[600] = "";
     cd_sim *s = NULL;
+    int unreadable = 0; /* claimed, so unfinished: no stored bytes to read */
     const int part = j.kind == CD_DB_RUN || (j.kind == CD_DB_STUDY && j.parts > 0);
     if (j.attempts > p->max_attempts)
       snprintf(why, sizeof why,
@@ -837,7 +857,7 @@ static void claim_work(cd_persist *p) {
         fprintf(stderr, "crane-server: store: no room for the claimed job %s\n", j.id);
       cd_db_job_free(&j);
       continue;
-    } else if (!(s = cd_store_get(cache, j.id)) && (s = load(p, &j, why, sizeof why)))
+    } else if (!(s = cd_store_get(cache, j.id)) && (s = load(p, &j, why, sizeof why, &unreadable)))
       cd_store_put(cache, s);
     if (s) {
       raise_progress(s, j.progress); /* as far as an earlier attempt got */
