@@ -4,7 +4,11 @@ round-robin while one instance is kill -9ed in the middle: every accepted
 id finishes, and a GET of each from each surviving instance gives the same
 bytes; the work is shared (each instance's /metrics counts the runs its own
 workers did, and they add up); the database restarted under load: the
-instances reconnect and nothing accepted is lost; the database stopped:
+instances reconnect and nothing accepted is lost, and both answer the
+same bytes as soon as both say a job ended; an instance whose run ends
+while the database is away answers it running until its end is stored,
+and once fenced (another instance ran it meanwhile) the winner's bytes;
+the database stopped:
 health says so and new jobs get 503; a study posted to one
 instance is served the same by all; a `cranesim worker` started during a
 backlog takes a share and stops when the queue is empty; a long run's
@@ -74,6 +78,13 @@ def wait_all(servers, ids, timeout=180):
         if left:
             time.sleep(0.2)
     return seen
+
+
+def where_differ(x, y):
+    """Where two answers first differ, with a little of each around it."""
+    k = next((i for i in range(min(len(x), len(y))) if x[i] != y[i]), min(len(x), len(y)))
+    return "from byte %d (of %d and %d): %r / %r" % (k, len(x), len(y), x[max(0, k - 80):k + 120],
+                                                      y[max(0, k - 80):k + 120])
 
 
 def fleet(pg):
@@ -183,30 +194,86 @@ def db_restart(pg, srv):
        "jobs accepted before (%d) and after the restart (%d)" % (before, len(ids) - before))
     ok(all(c in (202, 503) for c in codes), "posts during the restart: 202 or 503 only (%r)"
        % sorted(set(codes)))
+    # an instance publishes a job's end only once the store has taken it,
+    # so both answer the stored bytes as soon as both say it ended: no
+    # waiting for them to agree
     seen = wait_all(srv, ids)
-    # an instance whose end write is being retried while the database is
-    # away answers its own run (its measured times differ) until the write
-    # lands or is fenced by a newer attempt; then both answer the store's
-    # bytes: wait for that (the end's retries last up to 60 s)
     differ = [i for i, d in seen.items() if d[0] != d[1]]
-    if differ:
-        print("    %d of %d ids answered differently at first (an end write being retried)"
-              % (len(differ), len(seen)), flush=True)
-    deadline = time.time() + 90
-    while differ and time.time() < deadline:
-        time.sleep(0.5)
-        for i in list(differ):
-            seen[i] = [s.get(API + "/simulations/" + i)[2] for s in srv]
-            if seen[i][0] == seen[i][1]:
-                differ.remove(i)
-    for i in differ:
-        print("    not the same bytes from both: %s\n      %r\n      %r" % (i, seen[i][0][:600], seen[i][1][:600]),
-              flush=True)
-    ok(len(seen) == len(ids) and all(d[0] == d[1] for d in seen.values()),
-       "after the database restart every accepted job ended, the same from both (%d of %d)"
-       % (len(seen), len(ids)))
+    for i in differ[:3]:
+        print("    not the same bytes from both: %s\n      %s" % (i, where_differ(*seen[i])), flush=True)
+    ok(len(seen) == len(ids) and not differ,
+       "after the database restart every accepted job ended, the same bytes from both as soon as "
+       "both say it ended (%d of %d ended, %d differ)" % (len(seen), len(ids), len(differ)))
     h = [json.loads(s.get(API + "/health")[2])["store"] for s in srv]
     ok(all(x["backend"] == "postgresql" and x["reachable"] for x in h), "both reconnected: %r" % h)
+
+
+def end_in_outage(pg, srv):
+    """The database stops while instance A runs a job and stays away past
+    A's lease; A, paused (SIGSTOP) once its end write has failed, cannot
+    renew, so B takes the job over and ends it first; A's end is then
+    fenced. A must never answer the job ended with its own run's bytes
+    (its measured times differ from B's): while its end is not committed
+    it answers the job running, with its progress, then the stored bytes,
+    the same as B's the moment both say it ended."""
+    a, b = srv
+    stale0 = metric(a, "cranedyn_store_stale_writes_total")
+    # B paused while A claims the job, so that A runs it; A paused once it
+    # holds it, while the database stops
+    b.proc.send_signal(signal.SIGSTOP)
+    try:
+        st, _, body = a.post_json(API + "/simulations?async=1&fresh=1", long_spec(970))
+        jid = json.loads(body)["id"] if st == 202 else ""
+        deadline = time.time() + 30
+        while time.time() < deadline and pg.psql(
+                "SELECT owner LIKE '%%:%d:%%' FROM jobs WHERE id = '%s'" % (a.proc.pid, jid)) != "t":
+            time.sleep(0.02)
+        a.proc.send_signal(signal.SIGSTOP)
+        pg.stop()
+        a.proc.send_signal(signal.SIGCONT)
+        # its run ends during the outage: the end write fails and is
+        # retried (cranedyn_store_ends_owed), or (before the fix) the run
+        # was published done at once
+        deadline, doc = time.time() + 60, {}
+        while time.time() < deadline:
+            doc = json.loads(a.get(API + "/simulations/" + jid)[2])
+            if doc.get("status") in ("done", "failed") or metric(a, "cranedyn_store_ends_owed") >= 1:
+                break
+            time.sleep(0.1)
+        ok(doc.get("status") == "running" and doc.get("progress") == 1 and "result" not in doc,
+           "the run ended on A with the database away: A answers it running (progress %r), its "
+           "result unpublished until the store takes its end (%r)" % (doc.get("progress"),
+                                                                      doc.get("status")))
+        a.proc.send_signal(signal.SIGSTOP)
+        pg.start()
+    finally:
+        b.proc.send_signal(signal.SIGCONT)
+    # A's lease has run out: B claims the job (attempt 2) and ends it
+    deadline = time.time() + 60
+    while time.time() < deadline and pg.psql(
+            "SELECT attempts = 2 AND state = 2 FROM jobs WHERE id = '%s'" % jid) != "t":
+        time.sleep(0.1)
+    won = b.get(API + "/simulations/" + jid)[2]
+    ok(json.loads(won)["status"] == "done", "B took the job over and ended it (attempt 2)")
+    a.proc.send_signal(signal.SIGCONT)
+    # from A's resumption on: whenever both say it ended, the same bytes
+    deadline, polls, bad, mine = time.time() + 90, 0, 0, b""
+    while time.time() < deadline:
+        mine, theirs = a.get(API + "/simulations/" + jid)[2], b.get(API + "/simulations/" + jid)[2]
+        ended = [json.loads(d)["status"] in ("done", "failed") for d in (mine, theirs)]
+        polls += 1
+        if all(ended) and mine != theirs:
+            bad += 1
+            print("    A and B both say ended, with other bytes:\n      %s"
+                  % where_differ(mine, theirs), flush=True)
+        if all(ended) and metric(a, "cranedyn_store_ends_owed") == 0:
+            break
+        time.sleep(0.05)
+    ok(bad == 0 and mine == won, "resumed, A answers B's bytes whenever both say the job ended "
+       "(%d of %d polls differed), and in the end B's (%s)" % (bad, polls, mine == won))
+    ok(metric(a, "cranedyn_store_stale_writes_total") > stale0 and
+       metric(a, "cranedyn_store_ends_owed") == 0,
+       "A's end was fenced (a stale write), none left owed")
 
 
 def unreachable(pg, srv):
@@ -673,6 +740,7 @@ with Cluster("fleet") as pg:
     alive = fleet(pg)
     t1 = time.time()
     db_restart(pg, alive)
+    end_in_outage(pg, alive)
     unreachable(pg, alive)
     t2 = time.time()
     worker(pg, alive)
