@@ -2,7 +2,8 @@
  * in-memory cache on one side and a cd_db backend on the other. It
  * commits a job before its 201/202, records every start (the attempt is
  * the lease the end is fenced on), the progress of a running simulation
- * (throttled: write_progress) and the end with the result's bytes, keeps
+ * (throttled: write_progress) and the end with the result's bytes (the
+ * run published only once that end is committed: cd_persist_ended), keeps
  * the pictures once drawn, loads what the cache no longer holds, takes the
  * unfinished jobs up again at start (failing those that used up
  * --max-attempts), and removes old results (--keep-days, --keep-bytes)
