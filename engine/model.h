@@ -175,7 +175,15 @@ struct cd_data {
   cd_kin kin;
   double *zero;        /* (nfull) zeros, never written */
   double *ws[CD_WS_N]; /* (nfull each) scratch, see CD_WS_* */
-  double *stab;        /* (4 nsde) scratch of cd_stability_step */
+  /* cd_stability_step's (stability.c): the z force of every SDE now and
+   * at rest (sample 0), the line constants of the pair (stab_a, stab_b) of
+   * most loaded supports they were formed for (stab_a -1: none) and
+   * whether the rest forces are loaded (5 nsde + 3) */
+  double *stab;
+  int stab_a, stab_b, stab_rest;
+  /* cd_summary_step's (sample.c): the step ranges sde_step by element
+   * (d->fel's order), min and max (3 nsde each) */
+  double *rng_lo, *rng_hi;
   /* workspace: the matrices below point into one block sized from the
    * model (nq x nq each, A_KF ndrive x nfree) by cd_data_new, so that a run
    * allocates nothing and a long chain costs memory as its size */

@@ -127,28 +127,50 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
   r->n = j + 1;
 }
 
+/* The step ranges of the support elements at the forces of the last
+ * evaluation: element e's is sde_step[sde][axis], copied by element into
+ * d->rng_lo, d->rng_hi (from the summary's at the run's first call) and
+ * compared with d->fel. */
+static void step_ranges(const cd_model *m, cd_data *d, cd_result *r) {
+  cd_summary *s = &r->summary;
+  const double t = d->t, *fel = d->fel;
+  const int ne = m->nel;
+  double *lo = d->rng_lo, *hi = d->rng_hi;
+  if (r->n == 0)
+    for (int e = 0; e < ne; e++) {
+      const cd_range *g = &s->sde_step[m->el[e].sde][m->el[e].axis];
+      lo[e] = g->min, hi[e] = g->max;
+    }
+  for (int e = 0; e < ne; e++) {
+    const double v = fel[e];
+    if (v < lo[e]) {
+      cd_range *g = &s->sde_step[m->el[e].sde][m->el[e].axis];
+      lo[e] = g->min = v, g->t_min = t;
+    }
+    if (v > hi[e]) {
+      cd_range *g = &s->sde_step[m->el[e].sde][m->el[e].axis];
+      hi[e] = g->max = v, g->t_max = t;
+    }
+  }
+}
+
 /* Updates the step peaks with the current state of d (called after every
  * step and after every re-solve at a jump), reusing the support forces and
  * the base rotation of the last evaluation (see cd_sample_record). Also
  * refreshes d->p_diss and d->p_work, the powers at this state. */
 void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r) {
-  cd_summary *s = &r->summary;
+  const double t = d->t, *P = d->P, *qd = d->qd;
+  const int *dq = m->drive_q;
+  cd_peak *pk = r->summary.drive_step;
   double pw = 0;
   for (int k = 0; k < m->ndrive; k++) {
-    peak_update(&s->drive_step[k], d->P[k], d->t);
-    pw += d->P[k] * d->qd[m->drive_q[k]];
+    const double v = P[k];
+    pw += v * qd[dq[k]];
+    peak_update(&pk[k], v, t);
   }
   d->p_work = pw;
   d->p_diss = d->p_diss_eval;
   if (m->rigid) return;
-  /* slot 3 k + axis of SDE k is sde_step[k][axis] */
-  const double t = d->t;
-  cd_range *g = &s->sde_step[0][0];
-  for (int sl = 0; sl < 3 * m->spec.nsde; sl++) {
-    const int e = m->slot_el[sl];
-    if (e < 0) continue;
-    const double v = d->fel[e];
-    if (v < g[sl].min || v > g[sl].max) range_update(&g[sl], v, t); /* seldom */
-  }
+  step_ranges(m, d, r);
   cd_stability_step(m, d, r, d->fel);
 }

@@ -36,7 +36,9 @@ static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
   d->acc = cd_take(base, &at, nd, sizeof(double));
   d->acc_lo = cd_take(base, &at, nd, sizeof(double));
   d->acc_hi = cd_take(base, &at, nd, sizeof(double));
-  d->stab = cd_take(base, &at, 4 * ne / 3, sizeof(double));
+  d->stab = cd_take(base, &at, 5 * ne / 3 + 3, sizeof(double));
+  d->rng_lo = cd_take(base, &at, ne, sizeof(double));
+  d->rng_hi = cd_take(base, &at, ne, sizeof(double));
   d->fel = cd_take(base, &at, ne, sizeof(double));
   d->contact = cd_take(base, &at, ne, sizeof(char));
   at += cd_kin_layout(m, &d->kin, base ? base + at : NULL);

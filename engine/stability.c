@@ -6,48 +6,71 @@
 
 #include <math.h>
 
-/* World (x, y) of SDE k's z element point (or its location if it has none),
- * with the base rotation in d->kin (at d->q: cd_summary_step computes it). */
-static void support_xy(const cd_model *m, const cd_data *d, int k, double xy[2]) {
-  const double *b = m->sde_z[k], *L = d->kin.L;
-  for (int i = 0; i < 2; i++)
-    xy[i] = d->q[i] + L[3 * i] * b[0] + L[3 * i + 1] * b[1] + L[3 * i + 2] * b[2];
+/* The restoring moment about the line through supports a and b. With P
+ * the top two rows l0, l1 of the base rotation L and p_k the base point of
+ * SDE k's z element (m->sde_z), support k stands at (x, y) + P p_k in {O},
+ * so its distance from the line is |(P e_k) x (P e)| / |P e| with e_k =
+ * p_k - p_a, e = p_b - p_a, and (P e_k) x (P e) = (l0 x l1) . (e_k x e)
+ * (Binet-Cauchy): c_k = e_k x e depends on the pair only, the pose enters
+ * through l0 x l1. The stab layout: Fz (n), Fz0 (n), e (3), c (3 n). */
+static void line_constants(const cd_model *m, cd_data *d, int a, int b) {
+  const int n = m->spec.nsde;
+  double *e = d->stab + 2 * n, (*c)[3] = (double(*)[3])(d->stab + 2 * n + 3);
+  const double *pa = m->sde_z[a], *pb = m->sde_z[b];
+  for (int i = 0; i < 3; i++) e[i] = pb[i] - pa[i];
+  for (int k = 0; k < n; k++) {
+    const double *pk = m->sde_z[k];
+    const double x[3] = {pk[0] - pa[0], pk[1] - pa[1], pk[2] - pa[2]};
+    c[k][0] = x[1] * e[2] - x[2] * e[1];
+    c[k][1] = x[2] * e[0] - x[0] * e[2];
+    c[k][2] = x[0] * e[1] - x[1] * e[0];
+  }
+  d->stab_a = a, d->stab_b = b;
 }
 
-/* Moments about the line through supports a and b of the reactions -F
- * (F the reported z forces, compression negative) of all the other
- * supports, for two sets of forces at once (the current Fz, the static
- * Fz0: each support's distance from the line computed once): *M, *M0. */
-static void restoring_moments(const double xy[][2], const double *Fz, const double *Fz0, int n,
-                              int a, int b, double *M, double *M0) {
-  const double ux = xy[b][0] - xy[a][0], uy = xy[b][1] - xy[a][1];
-  const double len = sqrt(ux * ux + uy * uy);
+/* The ratio M / M0 of the moments about the line through supports a and b
+ * of the reactions -F (F the reported z forces, compression negative) of
+ * all the other supports, for the current Fz and the static Fz0 (the same
+ * distances; their common 1 / |P e| cancels), into *ratio when M0 > 0 (and
+ * the line has a length): 1 if so, else 0. L the base rotation. */
+static int moment_ratio(const cd_model *m, cd_data *d, const double *L, const double *Fz,
+                        const double *Fz0, int a, int b, double *ratio) {
+  const int n = m->spec.nsde;
+  if (a != d->stab_a || b != d->stab_b) line_constants(m, d, a, b); /* seldom */
+  const double *e = d->stab + 2 * n, (*c)[3] = (const double(*)[3])(d->stab + 2 * n + 3);
+  const double ux = L[0] * e[0] + L[1] * e[1] + L[2] * e[2];
+  const double uy = L[3] * e[0] + L[4] * e[1] + L[5] * e[2];
+  if (!(ux * ux + uy * uy > 0)) return 0;
+  const double nz[3] = {L[1] * L[5] - L[2] * L[4], L[2] * L[3] - L[0] * L[5],
+                        L[0] * L[4] - L[1] * L[3]}; /* l0 x l1 */
   double s = 0, s0 = 0;
-  if (len > 0)
-    for (int k = 0; k < n; k++) {
-      if (k == a || k == b) continue;
-      const double dist = fabs((xy[k][0] - xy[a][0]) * uy - (xy[k][1] - xy[a][1]) * ux) / len;
-      s += (-Fz[k] > 0 ? -Fz[k] : 0) * dist;
-      s0 += (-Fz0[k] > 0 ? -Fz0[k] : 0) * dist;
-    }
-  *M = s, *M0 = s0;
+  for (int k = 0; k < n; k++) {
+    if (k == a || k == b) continue;
+    const double dist = fabs(nz[0] * c[k][0] + nz[1] * c[k][1] + nz[2] * c[k][2]);
+    s += (-Fz[k] > 0 ? -Fz[k] : 0) * dist;
+    s0 += (-Fz0[k] > 0 ? -Fz0[k] : 0) * dist;
+  }
+  if (!(s0 > 0)) return 0;
+  *ratio = s / s0;
+  return 1;
 }
 
 /* fel: the force of every support element and d->kin.L the base rotation,
  * both of the last evaluation (cd_eval_tau). The static forces are those of
- * sample 0 (r->sde, recorded at t = 0 after the first call). */
+ * sample 0 (r->sde, recorded at t = 0 after the first call, from the same
+ * fel). */
 void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *fel) {
   const int n = m->spec.nsde;
   cd_summary *s = &r->summary;
   if (n == 0) return;
-  double *Fz = d->stab, *Fz0 = d->stab + n, (*xy)[2] = (double(*)[2])(d->stab + 2 * n);
+  double *Fz = d->stab, *Fz0 = d->stab + n;
   for (int k = 0; k < n; k++) {
     const int ez = m->slot_el[3 * k + 2];
     Fz[k] = ez >= 0 ? fel[ez] : 0;
-    Fz0[k] = r->n > 0 ? r->sde[3 * k + 2] : Fz[k];
-    support_xy(m, d, k, xy[k]);
   }
   if (r->n == 0) {
+    for (int k = 0; k < n; k++) Fz0[k] = Fz[k];
+    d->stab_rest = 0, d->stab_a = d->stab_b = -1;
     s->min_load_share = s->tipping_ratio = 1;
     for (int k = 0; k < n; k++) s->sde_min_ratio[k] = 1;
     /* a unilateral support already off the ground at rest: tipped */
@@ -56,28 +79,29 @@ void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double
         s->min_load_share = s->sde_min_ratio[m->el[e].sde] = 0;
         s->tipping_flag = 1;
       }
+  } else if (!d->stab_rest) {
+    for (int k = 0; k < n; k++) Fz0[k] = r->sde[3 * k + 2];
+    d->stab_rest = 1;
   }
+  const double t = d->t;
+  double share = s->min_load_share;
+  int a = -1, b = -1; /* the two most loaded supports */
   for (int k = 0; k < n; k++) {
-    if (!(Fz0[k] < 0)) continue; /* carries nothing at rest */
-    const double ratio = Fz[k] / Fz0[k];
-    if (ratio < s->sde_min_ratio[k]) s->sde_min_ratio[k] = ratio, s->t_sde_min_ratio[k] = d->t;
-    if (ratio < s->min_load_share) s->min_load_share = ratio, s->t_min_load_share = d->t;
-  }
-  if (n >= 3) {
-    int a = -1, b = -1;
-    for (int k = 0; k < n; k++) {
-      if (a < 0 || Fz[k] < Fz[a])
-        b = a, a = k;
-      else if (b < 0 || Fz[k] < Fz[b])
-        b = k;
+    const double f = Fz[k], f0 = Fz0[k];
+    if (f0 < 0) { /* carries something at rest */
+      const double ratio = f / f0;
+      if (ratio < s->sde_min_ratio[k]) s->sde_min_ratio[k] = ratio, s->t_sde_min_ratio[k] = t;
+      if (ratio < share) share = ratio, s->t_min_load_share = t;
     }
-    double M, M0;
-    restoring_moments(xy, Fz, Fz0, n, a, b, &M, &M0);
-    if (M0 > 0) {
-      const double ratio = M / M0;
-      if (ratio < s->tipping_ratio) s->tipping_ratio = ratio, s->t_tipping_ratio = d->t;
-    }
+    if (a < 0 || f < Fz[a])
+      b = a, a = k;
+    else if (b < 0 || f < Fz[b])
+      b = k;
   }
+  s->min_load_share = share;
+  double ratio;
+  if (n >= 3 && moment_ratio(m, d, d->kin.L, Fz, Fz0, a, b, &ratio) && ratio < s->tipping_ratio)
+    s->tipping_ratio = ratio, s->t_tipping_ratio = d->t;
   /* contact changes of unilateral elements */
   for (int u = 0; u < m->nuni; u++) {
     const int e = m->uni_el[u], k = m->el[e].sde, ax = m->el[e].axis;
