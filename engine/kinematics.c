@@ -268,6 +268,81 @@ void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *
   }
 }
 
+/* Kinetic energy 1/2 tr(B'_p H_p B'_p^T) of link p when B'_p = B_p [[w]x,
+ * v; 0, 0] (an orthogonal rotation): w, v the angular velocity of link p
+ * and the velocity of its origin, in its own frame. The integral of 1/2
+ * |w x r + v|^2 over the link: 1/2 m v.v + v.(w x h) + 1/2 w^T Io w, with
+ * h the first moment (column 4 of H_p) and Io the inertia about the origin. */
+static double link_kinetic(const cd_model *m, int p, const double w[3], const double v[3]) {
+  const double *H = m->H[p], *I = m->Io[p];
+  const double wh[3] = {w[1] * H[11] - w[2] * H[7], w[2] * H[3] - w[0] * H[11],
+                        w[0] * H[7] - w[1] * H[3]};
+  double wIw; /* w^T Io w; a diagonal Io (io_diag) without its zero products */
+  if (m->io_diag[p])
+    wIw = w[0] * (I[0] * w[0]) + w[1] * (I[4] * w[1]) + w[2] * (I[8] * w[2]);
+  else
+    wIw = w[0] * (I[0] * w[0] + I[1] * w[1] + I[2] * w[2]) +
+          w[1] * (I[3] * w[0] + I[4] * w[1] + I[5] * w[2]) +
+          w[2] * (I[6] * w[0] + I[7] * w[1] + I[8] * w[2]);
+  return 0.5 * H[15] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) +
+         (v[0] * wh[0] + v[1] * wh[1] + v[2] * wh[2]) + 0.5 * wIw;
+}
+
+/* Frames of all links at the full pose qf and the kinetic energy sum_p 1/2
+ * tr(B'_p H_p B'_p^T) at the generalised rates qd, for an orthogonal base
+ * rotation (large angles; not the linearised small-angle base, whose
+ * B'_p is not of this form): the samples' points and energies without the
+ * frame derivatives of cd_kin_rates. The motion of each link in its own
+ * frame out from the base (as in recursive.c): w_0 = L^T w and v_0 = L^T
+ * x' (w the world angular velocity of the base, 0 for a rigid one); w_p =
+ * R~^T w_{p-1} [+ e3 q'_p, revolute], v_p = R~^T (v_{p-1} + w_{p-1} x r)
+ * [+ e3 q'_p, prismatic] with R~ = RotX(alpha) RotZ(theta) and r =
+ * RotX(alpha) (a, 0, d) the origin of link p in frame p-1. Fills k->B,
+ * k->L, k->sc; returns the kinetic energy. */
+double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *qd, cd_kin *k) {
+  for (int i = 0; i < 3; i++) cd_trig_sc(&k->trig, 3 + i, qf[3 + i], &k->sc[i][0], &k->sc[i][1]);
+  base_rotation_sc(0, qf + 3, (const double(*)[2])k->sc, k->L, NULL);
+  const double *L = k->L;
+  for (int r = 0; r < 3; r++) {
+    for (int c = 0; c < 3; c++) k->B[0][F(r, c)] = L[3 * r + c];
+    k->B[0][F(r, 3)] = qf[r];
+  }
+  double w[3] = {0, 0, 0}, v[3] = {0, 0, 0};
+  if (!m->rigid) {
+    double ww[3], al[3];
+    cd_base_rates(k, qd + 3, ww, al);
+    for (int i = 0; i < 3; i++) {
+      w[i] = L[i] * ww[0] + L[3 + i] * ww[1] + L[6 + i] * ww[2];
+      v[i] = L[i] * qd[0] + L[3 + i] * qd[1] + L[6 + i] * qd[2];
+    }
+  }
+  double T = link_kinetic(m, 0, w, v);
+  for (int p = 1; p < m->nlink; p++) {
+    const double u = qd[m->nb + p - 1];
+    cd_kin_joint(m, k, p, qf[5 + p]);
+    compose_local(m, k, p, k->B[p - 1], k->B[p]);
+    const int qt = m->quarter[p];
+    const double ca = m->ca[p], sa = m->sa[p], s = k->sct[p][0], c = k->sct[p][1];
+    double r[3] = {m->dh_a[p], 0, 0};
+    cd_rotx_col(qt, ca, sa, 0, k->sct[p][2], &r[1], &r[2]);
+    const double x[3] = {v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2],
+                         v[2] + w[0] * r[1] - w[1] * r[0]};
+    /* y = R~^T y of frame p-1 for y = w, x */
+    double w1, w2, x1, x2;
+    cd_rotx_row(qt, ca, sa, w[1], w[2], &w1, &w2);
+    cd_rotx_row(qt, ca, sa, x[1], x[2], &x1, &x2);
+    const double w0 = c * w[0] + s * w1;
+    w[1] = c * w1 - s * w[0], w[0] = w0, w[2] = w2;
+    v[0] = c * x[0] + s * x1, v[1] = c * x1 - s * x[0], v[2] = x2;
+    if (m->prismatic[p])
+      v[2] += u;
+    else
+      w[2] += u;
+    T += link_kinetic(m, p, w, v);
+  }
+  return T;
+}
+
 /* Frames and their first and second time derivatives for generalised q, q',
  * q''. with_gravity adds g e3 e4^T to every B'' so that the dynamics sees
  * gravity as an upward acceleration of the base (d'Alembert). Chain link p

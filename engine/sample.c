@@ -91,17 +91,24 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
   r->t[j] = d->t;
   memcpy(r->q + (size_t)j * m->nfull, qf, m->nfull * sizeof(double));
   memcpy(r->qd + (size_t)j * m->nfull, qdf, m->nfull * sizeof(double));
-  cd_kin_rates(m, d->q, d->qd, &d->kin);
+  /* the frames and the kinetic energy: with the link motions in their own
+   * frames for an orthogonal base rotation, else from the frame rates */
+  double T;
+  if (m->small) {
+    cd_kin_rates(m, d->q, d->qd, &d->kin);
+    T = kinetic_energy(m, &d->kin);
+  } else {
+    T = cd_kin_frames_kinetic(m, qf, d->qd, &d->kin);
+  }
   for (int k = 0; k < m->npoint; k++) {
-    const double *T = d->kin.B[m->point_link[k]], *x = m->point_at[k];
+    const double *B = d->kin.B[m->point_link[k]], *x = m->point_at[k];
     double *o = r->points + ((size_t)j * m->npoint + k) * 3;
     for (int i = 0; i < 3; i++)
-      o[i] = T[F(i, 0)] * x[0] + T[F(i, 1)] * x[1] + T[F(i, 2)] * x[2] + T[F(i, 3)];
+      o[i] = B[F(i, 0)] * x[0] + B[F(i, 1)] * x[1] + B[F(i, 2)] * x[2] + B[F(i, 3)];
   }
   memcpy(r->P + (size_t)j * m->ndrive, d->P, m->ndrive * sizeof(double));
   const double Vs = d->v_spring;
   if (r->nsde) sde_slots(m, d, r->sde + (size_t)j * r->nsde * 3);
-  const double T = kinetic_energy(m, &d->kin);
   double *e = r->energy + (size_t)j * CD_NENERGY;
   e[CD_E_KINETIC] = T;
   e[CD_E_GRAVITY] = cd_dyn_gravity_energy(m, &d->kin);
@@ -120,7 +127,8 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
   for (int k = 0; k < m->npoint; k++) {
     const double *p0 = r->points + (size_t)k * 3, *p = r->points + ((size_t)j * m->npoint + k) * 3;
     const double dx = p[0] - p0[0], dy = p[1] - p0[1], dz = p[2] - p0[2];
-    s->point_excursion[k] = fmax(s->point_excursion[k], sqrt(dx * dx + dy * dy + dz * dz));
+    const double dist = sqrt(dx * dx + dy * dy + dz * dz);
+    if (dist > s->point_excursion[k]) s->point_excursion[k] = dist; /* fmax: NaN left out */
   }
   const double db = fabs(e[CD_E_BALANCE] - r->energy[CD_E_BALANCE]);
   s->energy_balance_error = fmax(s->energy_balance_error, db);

@@ -379,3 +379,43 @@ TEST(dyn_mass_recursive_matches_trace_form) {
     cd_model_free(m);
   }
 }
+
+/* The samples' frames and kinetic energy from the link motions in their
+ * own frames (cd_kin_frames_kinetic) against the frame rates (cd_kin_rates)
+ * and the trace 1/2 sum_p tr(B'_p H_p B'_p^T) at random states: the same
+ * frames to the bit, the same energy to 1e-13 relative, for the cranes of
+ * dyn_recursive_matches_kinetic_energy_trace. */
+TEST(kin_frames_kinetic_matches_trace) {
+  unsigned seed = 23;
+  for (size_t f = 0; f < NFAST; f++) {
+    cd_model *m = fast_crane(f);
+    if (!m) continue;
+    const int nq = cd_model_ncoord(m);
+    double et = 0;
+    for (int trial = 0; trial < 10; trial++) {
+      double qf[T_MAX_COORDS] = {0}, q[T_MAX_COORDS], qd[T_MAX_COORDS];
+      random_pose(m, &seed, qf);
+      for (int i = 0; i < nq; i++) {
+        q[i] = qf[m->rigid ? i + 6 : i];
+        qd[i] = 2 * ((double)rand_r(&seed) / RAND_MAX - 0.5);
+      }
+      TU_KIN(k1, m);
+      TU_KIN(k2, m);
+      cd_kin_rates(m, q, qd, &k1);
+      double trace = 0;
+      for (int p = 0; p < m->nlink; p++)
+        for (int a = 0; a < 3; a++)
+          for (int i = 0; i < 4; i++)
+            for (int j = 0; j < 4; j++)
+              trace += k1.Bd[p][4 * a + i] * m->H[p][4 * i + j] * k1.Bd[p][4 * a + j];
+      cd_model_full_pose(m, q, qf);
+      const double T = cd_kin_frames_kinetic(m, qf, qd, &k2);
+      CHECK(memcmp(k1.B, k2.B, sizeof *k1.B * m->nlink) == 0);
+      CHECK(memcmp(k1.L, k2.L, sizeof k1.L) == 0);
+      et = fmax(et, fabs(T - 0.5 * trace) / (0.5 * trace));
+    }
+    CHECK_MSG(et <= 1e-13, "crane %zu: kinetic energy off by %.3g relative", f, et);
+    printf("    crane %zu: largest relative difference %.2g\n", f, et);
+    cd_model_free(m);
+  }
+}
