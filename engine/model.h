@@ -177,9 +177,11 @@ struct cd_data {
   double *ws[CD_WS_N]; /* (nfull each) scratch, see CD_WS_* */
   /* cd_stability_step's (stability.c): the z force of every SDE now and
    * at rest (sample 0), the line constants of the pair (stab_a, stab_b) of
-   * most loaded supports they were formed for (stab_a -1: none) and
-   * whether the rest forces are loaded (5 nsde + 3) */
+   * most loaded supports they were formed for (stab_a -1: none) with the
+   * other supports of that pair (stab_other), whether the rest forces are
+   * loaded (6 nsde + 3 doubles, nsde ints) */
   double *stab;
+  int *stab_other;
   int stab_a, stab_b, stab_rest;
   /* cd_summary_step's (sample.c): the step ranges sde_step by element
    * (d->fel's order), min and max (3 nsde each) */

@@ -42,10 +42,19 @@ static void range_update(cd_range *g, double v, double t) {
 }
 
 /* The support element forces of the last evaluation (d->fel) into per-SDE
- * x/y/z slots (absent elements 0). */
-static void sde_slots(const cd_model *m, const cd_data *d, double *out) {
-  for (int s = 0; s < 3 * m->spec.nsde; s++)
-    out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
+ * x/y/z slots (absent elements 0), and the sample ranges g (the summary's
+ * sde, by slot) of the present ones at time t. */
+static void sde_slots(const cd_model *m, const cd_data *d, double *out, cd_range *g, double t) {
+  for (int sl = 0; sl < 3 * m->spec.nsde; sl++) {
+    const int e = m->slot_el[sl];
+    if (e < 0) {
+      out[sl] = 0;
+      continue;
+    }
+    const double v = d->fel[e];
+    out[sl] = v;
+    range_update(&g[sl], v, t);
+  }
 }
 
 /* Base tilt: angle between the base's z axis (third column of the base
@@ -108,7 +117,8 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
   }
   memcpy(r->P + (size_t)j * m->ndrive, d->P, m->ndrive * sizeof(double));
   const double Vs = d->v_spring;
-  if (r->nsde) sde_slots(m, d, r->sde + (size_t)j * r->nsde * 3);
+  cd_summary *s = &r->summary;
+  if (r->nsde) sde_slots(m, d, r->sde + (size_t)j * r->nsde * 3, &s->sde[0][0], d->t);
   double *e = r->energy + (size_t)j * CD_NENERGY;
   e[CD_E_KINETIC] = T;
   e[CD_E_GRAVITY] = cd_dyn_gravity_energy(m, &d->kin);
@@ -116,12 +126,7 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
   e[CD_E_DISSIPATED] = d->e_diss;
   e[CD_E_WORK] = d->e_work;
   e[CD_E_BALANCE] = T + e[CD_E_GRAVITY] + Vs + d->e_diss - d->e_work;
-  cd_summary *s = &r->summary;
   for (int k = 0; k < m->ndrive; k++) peak_update(&s->drive[k], d->P[k], d->t);
-  for (int l = 0; l < m->nel; l++) {
-    const int k = m->el[l].sde, a = m->el[l].axis;
-    range_update(&s->sde[k][a], r->sde[((size_t)j * r->nsde + k) * 3 + a], d->t);
-  }
   const double tilt = base_tilt(m, &d->kin);
   if (tilt > s->max_tilt) s->max_tilt = tilt, s->t_max_tilt = d->t;
   for (int k = 0; k < m->npoint; k++) {

@@ -36,7 +36,8 @@ static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
   d->acc = cd_take(base, &at, nd, sizeof(double));
   d->acc_lo = cd_take(base, &at, nd, sizeof(double));
   d->acc_hi = cd_take(base, &at, nd, sizeof(double));
-  d->stab = cd_take(base, &at, 5 * ne / 3 + 3, sizeof(double));
+  d->stab = cd_take(base, &at, 2 * ne + 3, sizeof(double));
+  d->stab_other = cd_take(base, &at, ne / 3, sizeof(int));
   d->rng_lo = cd_take(base, &at, ne, sizeof(double));
   d->rng_hi = cd_take(base, &at, ne, sizeof(double));
   d->fel = cd_take(base, &at, ne, sizeof(double));

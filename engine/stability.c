@@ -12,18 +12,22 @@
  * so its distance from the line is |(P e_k) x (P e)| / |P e| with e_k =
  * p_k - p_a, e = p_b - p_a, and (P e_k) x (P e) = (l0 x l1) . (e_k x e)
  * (Binet-Cauchy): c_k = e_k x e depends on the pair only, the pose enters
- * through l0 x l1. The stab layout: Fz (n), Fz0 (n), e (3), c (3 n). */
+ * through l0 x l1. The stab layout: Fz, Fz0, W0 = max(-Fz0, 0) (n each),
+ * e (3), then c_k of the other supports d->stab_other[i] (3 each). */
 static void line_constants(const cd_model *m, cd_data *d, int a, int b) {
   const int n = m->spec.nsde;
-  double *e = d->stab + 2 * n, (*c)[3] = (double(*)[3])(d->stab + 2 * n + 3);
+  double *e = d->stab + 3 * n, (*c)[3] = (double(*)[3])(d->stab + 3 * n + 3);
   const double *pa = m->sde_z[a], *pb = m->sde_z[b];
   for (int i = 0; i < 3; i++) e[i] = pb[i] - pa[i];
+  int no = 0;
   for (int k = 0; k < n; k++) {
+    if (k == a || k == b) continue;
     const double *pk = m->sde_z[k];
     const double x[3] = {pk[0] - pa[0], pk[1] - pa[1], pk[2] - pa[2]};
-    c[k][0] = x[1] * e[2] - x[2] * e[1];
-    c[k][1] = x[2] * e[0] - x[0] * e[2];
-    c[k][2] = x[0] * e[1] - x[1] * e[0];
+    c[no][0] = x[1] * e[2] - x[2] * e[1];
+    c[no][1] = x[2] * e[0] - x[0] * e[2];
+    c[no][2] = x[0] * e[1] - x[1] * e[0];
+    d->stab_other[no++] = k;
   }
   d->stab_a = a, d->stab_b = b;
 }
@@ -33,26 +37,55 @@ static void line_constants(const cd_model *m, cd_data *d, int a, int b) {
  * all the other supports, for the current Fz and the static Fz0 (the same
  * distances; their common 1 / |P e| cancels), into *ratio when M0 > 0 (and
  * the line has a length): 1 if so, else 0. L the base rotation. */
-static int moment_ratio(const cd_model *m, cd_data *d, const double *L, const double *Fz,
-                        const double *Fz0, int a, int b, double *ratio) {
+static int moment_ratio(const cd_model *m, cd_data *d, const double *L, int a, int b,
+                        double *ratio) {
   const int n = m->spec.nsde;
   if (a != d->stab_a || b != d->stab_b) line_constants(m, d, a, b); /* seldom */
-  const double *e = d->stab + 2 * n, (*c)[3] = (const double(*)[3])(d->stab + 2 * n + 3);
+  const double *Fz = d->stab, *W0 = d->stab + 2 * n, *e = d->stab + 3 * n;
+  const double(*c)[3] = (const double(*)[3])(d->stab + 3 * n + 3);
   const double ux = L[0] * e[0] + L[1] * e[1] + L[2] * e[2];
   const double uy = L[3] * e[0] + L[4] * e[1] + L[5] * e[2];
   if (!(ux * ux + uy * uy > 0)) return 0;
   const double nz[3] = {L[1] * L[5] - L[2] * L[4], L[2] * L[3] - L[0] * L[5],
                         L[0] * L[4] - L[1] * L[3]}; /* l0 x l1 */
   double s = 0, s0 = 0;
-  for (int k = 0; k < n; k++) {
-    if (k == a || k == b) continue;
-    const double dist = fabs(nz[0] * c[k][0] + nz[1] * c[k][1] + nz[2] * c[k][2]);
+  for (int i = 0; i < n - 2; i++) {
+    const int k = d->stab_other[i];
+    const double dist = fabs(nz[0] * c[i][0] + nz[1] * c[i][1] + nz[2] * c[i][2]);
     s += (-Fz[k] > 0 ? -Fz[k] : 0) * dist;
-    s0 += (-Fz0[k] > 0 ? -Fz0[k] : 0) * dist;
+    s0 += W0[k] * dist;
   }
   if (!(s0 > 0)) return 0;
   *ratio = s / s0;
   return 1;
+}
+
+/* The z forces Fz of the supports at the run's first call (r->n == 0:
+ * also the rest forces Fz0 and the figures' starting values) and the rest
+ * forces of sample 0 (r->sde) at the next. */
+static void rest_forces(const cd_model *m, cd_data *d, cd_result *r, const double *fel) {
+  const int n = m->spec.nsde;
+  cd_summary *s = &r->summary;
+  double *Fz = d->stab, *Fz0 = d->stab + n, *W0 = d->stab + 2 * n;
+  if (r->n == 0) {
+    for (int k = 0; k < n; k++) {
+      const int ez = m->slot_el[3 * k + 2];
+      Fz0[k] = Fz[k] = ez >= 0 ? fel[ez] : 0;
+    }
+    d->stab_rest = 0, d->stab_a = d->stab_b = -1;
+    s->min_load_share = s->tipping_ratio = 1;
+    for (int k = 0; k < n; k++) s->sde_min_ratio[k] = 1;
+    /* a unilateral support already off the ground at rest: tipped */
+    for (int e = 0; e < m->nel; e++)
+      if (m->el[e].unilateral && m->el[e].axis == 2 && !(Fz[m->el[e].sde] < 0)) {
+        s->min_load_share = s->sde_min_ratio[m->el[e].sde] = 0;
+        s->tipping_flag = 1;
+      }
+  } else {
+    for (int k = 0; k < n; k++) Fz0[k] = r->sde[3 * k + 2];
+    d->stab_rest = 1;
+  }
+  for (int k = 0; k < n; k++) W0[k] = -Fz0[k] > 0 ? -Fz0[k] : 0;
 }
 
 /* fel: the force of every support element and d->kin.L the base rotation,
@@ -63,45 +96,30 @@ void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double
   const int n = m->spec.nsde;
   cd_summary *s = &r->summary;
   if (n == 0) return;
-  double *Fz = d->stab, *Fz0 = d->stab + n;
+  if (r->n == 0 || !d->stab_rest) rest_forces(m, d, r, fel); /* the first two calls */
+  double *Fz = d->stab;
+  const double *Fz0 = d->stab + n, t = d->t;
+  double share = s->min_load_share, *ratio_k = s->sde_min_ratio;
+  int a = -1, b = -1; /* the two most loaded supports, Fz[a] = fa, Fz[b] = fb */
+  double fa = 0, fb = 0;
   for (int k = 0; k < n; k++) {
     const int ez = m->slot_el[3 * k + 2];
-    Fz[k] = ez >= 0 ? fel[ez] : 0;
-  }
-  if (r->n == 0) {
-    for (int k = 0; k < n; k++) Fz0[k] = Fz[k];
-    d->stab_rest = 0, d->stab_a = d->stab_b = -1;
-    s->min_load_share = s->tipping_ratio = 1;
-    for (int k = 0; k < n; k++) s->sde_min_ratio[k] = 1;
-    /* a unilateral support already off the ground at rest: tipped */
-    for (int e = 0; e < m->nel; e++)
-      if (m->el[e].unilateral && m->el[e].axis == 2 && !(Fz[m->el[e].sde] < 0)) {
-        s->min_load_share = s->sde_min_ratio[m->el[e].sde] = 0;
-        s->tipping_flag = 1;
-      }
-  } else if (!d->stab_rest) {
-    for (int k = 0; k < n; k++) Fz0[k] = r->sde[3 * k + 2];
-    d->stab_rest = 1;
-  }
-  const double t = d->t;
-  double share = s->min_load_share;
-  int a = -1, b = -1; /* the two most loaded supports */
-  for (int k = 0; k < n; k++) {
-    const double f = Fz[k], f0 = Fz0[k];
+    const double f = ez >= 0 ? fel[ez] : 0, f0 = Fz0[k];
+    Fz[k] = f;
     if (f0 < 0) { /* carries something at rest */
       const double ratio = f / f0;
-      if (ratio < s->sde_min_ratio[k]) s->sde_min_ratio[k] = ratio, s->t_sde_min_ratio[k] = t;
+      if (ratio < ratio_k[k]) ratio_k[k] = ratio, s->t_sde_min_ratio[k] = t;
       if (ratio < share) share = ratio, s->t_min_load_share = t;
     }
-    if (a < 0 || f < Fz[a])
-      b = a, a = k;
-    else if (b < 0 || f < Fz[b])
-      b = k;
+    if (a < 0 || f < fa)
+      b = a, fb = fa, a = k, fa = f;
+    else if (b < 0 || f < fb)
+      b = k, fb = f;
   }
   s->min_load_share = share;
   double ratio;
-  if (n >= 3 && moment_ratio(m, d, d->kin.L, Fz, Fz0, a, b, &ratio) && ratio < s->tipping_ratio)
-    s->tipping_ratio = ratio, s->t_tipping_ratio = d->t;
+  if (n >= 3 && moment_ratio(m, d, d->kin.L, a, b, &ratio) && ratio < s->tipping_ratio)
+    s->tipping_ratio = ratio, s->t_tipping_ratio = t;
   /* contact changes of unilateral elements */
   for (int u = 0; u < m->nuni; u++) {
     const int e = m->uni_el[u], k = m->el[e].sde, ax = m->el[e].axis;
