@@ -37,9 +37,8 @@ static void line_constants(const cd_model *m, cd_data *d, int a, int b) {
  * all the other supports, for the current Fz and the static Fz0 (the same
  * distances; their common 1 / |P e| cancels), into *ratio when M0 > 0 (and
  * the line has a length): 1 if so, else 0. L the base rotation. */
-static int moment_ratio(const cd_model *m, cd_data *d, const double *L, int a, int b,
-                        double *ratio) {
-  const int n = m->spec.nsde;
+static inline __attribute__((always_inline)) int
+moment_ratio(const cd_model *m, cd_data *d, int n, const double *L, int a, int b, double *ratio) {
   if (a != d->stab_a || b != d->stab_b) line_constants(m, d, a, b); /* seldom */
   const double *Fz = d->stab, *W0 = d->stab + 2 * n, *e = d->stab + 3 * n;
   const double(*c)[3] = (const double(*)[3])(d->stab + 3 * n + 3);
@@ -88,15 +87,11 @@ static void rest_forces(const cd_model *m, cd_data *d, cd_result *r, const doubl
   for (int k = 0; k < n; k++) W0[k] = -Fz0[k] > 0 ? -Fz0[k] : 0;
 }
 
-/* fel: the force of every support element and d->kin.L the base rotation,
- * both of the last evaluation (cd_eval_tau). The static forces are those of
- * sample 0 (r->sde, recorded at t = 0 after the first call, from the same
- * fel). */
-void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *fel) {
-  const int n = m->spec.nsde;
+/* The load shares and the tipping ratio at the z forces of fel for n
+ * supports (n a constant in the copy for four, the usual outriggers). */
+static inline __attribute__((always_inline)) void shares(const cd_model *m, cd_data *d,
+                                                         cd_result *r, const double *fel, int n) {
   cd_summary *s = &r->summary;
-  if (n == 0) return;
-  if (r->n == 0 || !d->stab_rest) rest_forces(m, d, r, fel); /* the first two calls */
   double *Fz = d->stab;
   const double *Fz0 = d->stab + n, t = d->t;
   double share = s->min_load_share, *ratio_k = s->sde_min_ratio;
@@ -118,8 +113,23 @@ void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double
   }
   s->min_load_share = share;
   double ratio;
-  if (n >= 3 && moment_ratio(m, d, d->kin.L, a, b, &ratio) && ratio < s->tipping_ratio)
+  if (n >= 3 && moment_ratio(m, d, n, d->kin.L, a, b, &ratio) && ratio < s->tipping_ratio)
     s->tipping_ratio = ratio, s->t_tipping_ratio = t;
+}
+
+/* fel: the force of every support element and d->kin.L the base rotation,
+ * both of the last evaluation (cd_eval_tau). The static forces are those of
+ * sample 0 (r->sde, recorded at t = 0 after the first call, from the same
+ * fel). */
+void cd_stability_step(const cd_model *m, cd_data *d, cd_result *r, const double *fel) {
+  const int n = m->spec.nsde;
+  cd_summary *s = &r->summary;
+  if (n == 0) return;
+  if (r->n == 0 || !d->stab_rest) rest_forces(m, d, r, fel); /* the first two calls */
+  if (n == 4)
+    shares(m, d, r, fel, 4);
+  else
+    shares(m, d, r, fel, n);
   /* contact changes of unilateral elements */
   for (int u = 0; u < m->nuni; u++) {
     const int e = m->uni_el[u], k = m->el[e].sde, ax = m->el[e].axis;
