@@ -298,8 +298,11 @@ static double link_kinetic(const cd_model *m, int p, const double w[3], const do
  * R~^T w_{p-1} [+ e3 q'_p, revolute], v_p = R~^T (v_{p-1} + w_{p-1} x r)
  * [+ e3 q'_p, prismatic] with R~ = RotX(alpha) RotZ(theta) and r =
  * RotX(alpha) (a, 0, d) the origin of link p in frame p-1. Fills k->B,
- * k->L, k->sc; returns the kinetic energy. */
-double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *qd, cd_kin *k) {
+ * k->L, k->sc; returns the kinetic energy, *gravity the potential of
+ * gravity (cd_dyn_gravity_energy's sum, link by link as the frames are
+ * made). */
+double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *qd, cd_kin *k,
+                             double *gravity) {
   for (int i = 0; i < 3; i++) cd_trig_sc(&k->trig, 3 + i, qf[3 + i], &k->sc[i][0], &k->sc[i][1]);
   base_rotation_sc(0, qf + 3, (const double(*)[2])k->sc, k->L, NULL);
   const double *L = k->L;
@@ -316,11 +319,13 @@ double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *
       v[i] = L[i] * qd[0] + L[3 + i] * qd[1] + L[6 + i] * qd[2];
     }
   }
-  double T = link_kinetic(m, 0, w, v);
+  double T = link_kinetic(m, 0, w, v), V = 0;
+  for (int s = 0; s < 4; s++) V += k->B[0][F(2, s)] * m->H[0][4 * s + 3];
   for (int p = 1; p < m->nlink; p++) {
     const double u = qd[m->nb + p - 1];
     cd_kin_joint(m, k, p, qf[5 + p]);
     compose_local(m, k, p, k->B[p - 1], k->B[p]);
+    for (int i = 0; i < 4; i++) V += k->B[p][F(2, i)] * m->H[p][4 * i + 3];
     const int qt = m->quarter[p];
     const double ca = m->ca[p], sa = m->sa[p], s = k->sct[p][0], c = k->sct[p][1];
     double r[3] = {m->dh_a[p], 0, 0};
@@ -340,6 +345,7 @@ double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *
       w[2] += u;
     T += link_kinetic(m, p, w, v);
   }
+  *gravity = m->g * V;
   return T;
 }
 

@@ -162,8 +162,6 @@ enum {
   CD_WS_EQ_STEP,
   CD_WS_EQ_QT,
   CD_WS_MODES_W, /* modes.c */
-  CD_WS_SAMPLE_QF,
-  CD_WS_SAMPLE_QDF, /* sample.c */
   CD_WS_N
 };
 
@@ -349,7 +347,8 @@ void cd_kin_init(cd_kin *k);
 void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);
 void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k);
-double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *qd, cd_kin *k);
+double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *qd, cd_kin *k,
+                             double *gravity);
 void cd_kin_local(const cd_model *m, const cd_kin *k, int p, double *T);
 void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const double *qdd,
                    int with_gravity, cd_kin *k);

@@ -92,22 +92,24 @@ static double kinetic_energy(const cd_model *m, const cd_kin *k) {
  * last correction, at most tol; or the re-solve at that very state after a
  * jump and at t = 0). */
 void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
-  double *qf = d->ws[CD_WS_SAMPLE_QF], *qdf = d->ws[CD_WS_SAMPLE_QDF];
-  memset(qdf, 0, sizeof(double) * m->nfull);
+  /* the full pose and rates (a rigid base's rates 0) into the series */
+  double *qf = r->q + (size_t)j * m->nfull, *qdf = r->qd + (size_t)j * m->nfull;
   cd_model_full_pose(m, d->q, qf);
-  if (!m->rigid) memcpy(qdf, d->qd, 6 * sizeof(double));
+  if (m->rigid)
+    memset(qdf, 0, 6 * sizeof(double));
+  else
+    memcpy(qdf, d->qd, 6 * sizeof(double));
   memcpy(qdf + 6, d->qd + m->nb, m->nchain * sizeof(double));
   r->t[j] = d->t;
-  memcpy(r->q + (size_t)j * m->nfull, qf, m->nfull * sizeof(double));
-  memcpy(r->qd + (size_t)j * m->nfull, qdf, m->nfull * sizeof(double));
   /* the frames and the kinetic energy: with the link motions in their own
    * frames for an orthogonal base rotation, else from the frame rates */
-  double T;
+  double T, Vg;
   if (m->small) {
     cd_kin_rates(m, d->q, d->qd, &d->kin);
     T = kinetic_energy(m, &d->kin);
+    Vg = cd_dyn_gravity_energy(m, &d->kin);
   } else {
-    T = cd_kin_frames_kinetic(m, qf, d->qd, &d->kin);
+    T = cd_kin_frames_kinetic(m, qf, d->qd, &d->kin, &Vg);
   }
   for (int k = 0; k < m->npoint; k++) {
     const double *B = d->kin.B[m->point_link[k]], *x = m->point_at[k];
@@ -121,7 +123,7 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
   if (r->nsde) sde_slots(m, d, r->sde + (size_t)j * r->nsde * 3, &s->sde[0][0], d->t);
   double *e = r->energy + (size_t)j * CD_NENERGY;
   e[CD_E_KINETIC] = T;
-  e[CD_E_GRAVITY] = cd_dyn_gravity_energy(m, &d->kin);
+  e[CD_E_GRAVITY] = Vg;
   e[CD_E_SPRING] = Vs;
   e[CD_E_DISSIPATED] = d->e_diss;
   e[CD_E_WORK] = d->e_work;
@@ -142,18 +144,11 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
 
 /* The step ranges of the support elements at the forces of the last
  * evaluation: element e's is sde_step[sde][axis], copied by element into
- * d->rng_lo, d->rng_hi (from the summary's at the run's first call) and
- * compared with d->fel. */
-static void step_ranges(const cd_model *m, cd_data *d, cd_result *r) {
-  cd_summary *s = &r->summary;
-  const double t = d->t, *fel = d->fel;
-  const int ne = m->nel;
-  double *lo = d->rng_lo, *hi = d->rng_hi;
-  if (r->n == 0)
-    for (int e = 0; e < ne; e++) {
-      const cd_range *g = &s->sde_step[m->el[e].sde][m->el[e].axis];
-      lo[e] = g->min, hi[e] = g->max;
-    }
+ * lo, hi (d->rng_lo, d->rng_hi) and compared with fel (ne elements: a
+ * constant in the copy for twelve, four supports with x, y and z). */
+static inline __attribute__((always_inline)) void ranges_of(const cd_model *m, cd_summary *s,
+                                                            const double *fel, double *lo,
+                                                            double *hi, int ne, double t) {
   for (int e = 0; e < ne; e++) {
     const double v = fel[e];
     if (v < lo[e]) {
@@ -165,6 +160,21 @@ static void step_ranges(const cd_model *m, cd_data *d, cd_result *r) {
       hi[e] = g->max = v, g->t_max = t;
     }
   }
+}
+
+static void step_ranges(const cd_model *m, cd_data *d, cd_result *r) {
+  cd_summary *s = &r->summary;
+  const int ne = m->nel;
+  double *lo = d->rng_lo, *hi = d->rng_hi;
+  if (r->n == 0) /* the copies from the summary's at the run's first call */
+    for (int e = 0; e < ne; e++) {
+      const cd_range *g = &s->sde_step[m->el[e].sde][m->el[e].axis];
+      lo[e] = g->min, hi[e] = g->max;
+    }
+  if (ne == 12)
+    ranges_of(m, s, d->fel, lo, hi, 12, d->t);
+  else
+    ranges_of(m, s, d->fel, lo, hi, ne, d->t);
 }
 
 /* Updates the step peaks with the current state of d (called after every

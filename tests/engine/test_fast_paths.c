@@ -409,7 +409,9 @@ TEST(kin_frames_kinetic_matches_trace) {
             for (int j = 0; j < 4; j++)
               trace += k1.Bd[p][4 * a + i] * m->H[p][4 * i + j] * k1.Bd[p][4 * a + j];
       cd_model_full_pose(m, q, qf);
-      const double T = cd_kin_frames_kinetic(m, qf, qd, &k2);
+      double Vg;
+      const double T = cd_kin_frames_kinetic(m, qf, qd, &k2, &Vg);
+      CHECK(Vg == cd_dyn_gravity_energy(m, &k1));
       CHECK(memcmp(k1.B, k2.B, sizeof *k1.B * m->nlink) == 0);
       CHECK(memcmp(k1.L, k2.L, sizeof k1.L) == 0);
       et = fmax(et, fabs(T - 0.5 * trace) / (0.5 * trace));
