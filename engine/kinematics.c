@@ -288,6 +288,31 @@ static double link_kinetic(const cd_model *m, int p, const double w[3], const do
          (v[0] * wh[0] + v[1] * wh[1] + v[2] * wh[2]) + 0.5 * wIw;
 }
 
+/* Link p's frame B_p = B_{p-1} B~_p and its motion w, v in its own frame
+ * from its parent's (in w, v on entry) at joint rate u, for a fixed quarter
+ * turn qt of alpha (one copy per case, as compose_local). */
+static inline __attribute__((always_inline)) void
+link_frame_motion(int qt, const cd_model *m, cd_kin *k, int p, double u, double w[3], double v[3]) {
+  const double ca = m->ca[p], sa = m->sa[p], a = m->dh_a[p];
+  const double s = k->sct[p][0], c = k->sct[p][1], d = k->sct[p][2];
+  compose_rows(qt, ca, sa, a, s, c, d, k->B[p - 1], k->B[p]);
+  double r[3] = {a, 0, 0};
+  cd_rotx_col(qt, ca, sa, 0, d, &r[1], &r[2]);
+  const double x[3] = {v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2],
+                       v[2] + w[0] * r[1] - w[1] * r[0]};
+  /* y = R~^T y of frame p-1 for y = w, x */
+  double w1, w2, x1, x2;
+  cd_rotx_row(qt, ca, sa, w[1], w[2], &w1, &w2);
+  cd_rotx_row(qt, ca, sa, x[1], x[2], &x1, &x2);
+  const double w0 = c * w[0] + s * w1;
+  w[1] = c * w1 - s * w[0], w[0] = w0, w[2] = w2;
+  v[0] = c * x[0] + s * x1, v[1] = c * x1 - s * x[0], v[2] = x2;
+  if (m->prismatic[p])
+    v[2] += u;
+  else
+    w[2] += u;
+}
+
 /* Frames of all links at the full pose qf and the kinetic energy sum_p 1/2
  * tr(B'_p H_p B'_p^T) at the generalised rates qd, for an orthogonal base
  * rotation (large angles; not the linearised small-angle base, whose
@@ -322,27 +347,15 @@ double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *
   double T = link_kinetic(m, 0, w, v), V = 0;
   for (int s = 0; s < 4; s++) V += k->B[0][F(2, s)] * m->H[0][4 * s + 3];
   for (int p = 1; p < m->nlink; p++) {
-    const double u = qd[m->nb + p - 1];
     cd_kin_joint(m, k, p, qf[5 + p]);
-    compose_local(m, k, p, k->B[p - 1], k->B[p]);
+    switch (m->quarter[p]) {
+    case 0: link_frame_motion(0, m, k, p, qd[m->nb + p - 1], w, v); break;
+    case 1: link_frame_motion(1, m, k, p, qd[m->nb + p - 1], w, v); break;
+    case 2: link_frame_motion(2, m, k, p, qd[m->nb + p - 1], w, v); break;
+    case 3: link_frame_motion(3, m, k, p, qd[m->nb + p - 1], w, v); break;
+    default: link_frame_motion(-1, m, k, p, qd[m->nb + p - 1], w, v); break;
+    }
     for (int i = 0; i < 4; i++) V += k->B[p][F(2, i)] * m->H[p][4 * i + 3];
-    const int qt = m->quarter[p];
-    const double ca = m->ca[p], sa = m->sa[p], s = k->sct[p][0], c = k->sct[p][1];
-    double r[3] = {m->dh_a[p], 0, 0};
-    cd_rotx_col(qt, ca, sa, 0, k->sct[p][2], &r[1], &r[2]);
-    const double x[3] = {v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2],
-                         v[2] + w[0] * r[1] - w[1] * r[0]};
-    /* y = R~^T y of frame p-1 for y = w, x */
-    double w1, w2, x1, x2;
-    cd_rotx_row(qt, ca, sa, w[1], w[2], &w1, &w2);
-    cd_rotx_row(qt, ca, sa, x[1], x[2], &x1, &x2);
-    const double w0 = c * w[0] + s * w1;
-    w[1] = c * w1 - s * w[0], w[0] = w0, w[2] = w2;
-    v[0] = c * x[0] + s * x1, v[1] = c * x1 - s * x[0], v[2] = x2;
-    if (m->prismatic[p])
-      v[2] += u;
-    else
-      w[2] += u;
     T += link_kinetic(m, p, w, v);
   }
   *gravity = m->g * V;
