@@ -272,11 +272,20 @@ void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *
  * v; 0, 0] (an orthogonal rotation): w, v the angular velocity of link p
  * and the velocity of its origin, in its own frame. The integral of 1/2
  * |w x r + v|^2 over the link: 1/2 m v.v + v.(w x h) + 1/2 w^T Io w, with
- * h the first moment (column 4 of H_p) and Io the inertia about the origin. */
+ * h the first moment (column 4 of H_p) and Io the inertia about the origin;
+ * v.(w x h) = h.(v x w). */
 static double link_kinetic(const cd_model *m, int p, const double w[3], const double v[3]) {
   const double *H = m->H[p], *I = m->Io[p];
-  const double wh[3] = {w[1] * H[11] - w[2] * H[7], w[2] * H[3] - w[0] * H[11],
-                        w[0] * H[7] - w[1] * H[3]};
+  double vwh; /* v.(w x h); h on one axis of the link frame (h_axis) without the zeros */
+  switch (m->h_axis[p]) {
+  case 0: vwh = H[3] * (v[1] * w[2] - v[2] * w[1]); break;
+  case 1: vwh = H[7] * (v[2] * w[0] - v[0] * w[2]); break;
+  case 2: vwh = H[11] * (v[0] * w[1] - v[1] * w[0]); break;
+  default:
+    vwh = v[0] * (w[1] * H[11] - w[2] * H[7]) + v[1] * (w[2] * H[3] - w[0] * H[11]) +
+          v[2] * (w[0] * H[7] - w[1] * H[3]);
+    break;
+  }
   double wIw; /* w^T Io w; a diagonal Io (io_diag) without its zero products */
   if (m->io_diag[p])
     wIw = w[0] * (I[0] * w[0]) + w[1] * (I[4] * w[1]) + w[2] * (I[8] * w[2]);
@@ -284,8 +293,7 @@ static double link_kinetic(const cd_model *m, int p, const double w[3], const do
     wIw = w[0] * (I[0] * w[0] + I[1] * w[1] + I[2] * w[2]) +
           w[1] * (I[3] * w[0] + I[4] * w[1] + I[5] * w[2]) +
           w[2] * (I[6] * w[0] + I[7] * w[1] + I[8] * w[2]);
-  return 0.5 * H[15] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) +
-         (v[0] * wh[0] + v[1] * wh[1] + v[2] * wh[2]) + 0.5 * wIw;
+  return 0.5 * H[15] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + vwh + 0.5 * wIw;
 }
 
 /* Link p's frame B_p = B_{p-1} B~_p and its motion w, v in its own frame

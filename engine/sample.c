@@ -63,7 +63,8 @@ static double base_tilt(const cd_model *m, const cd_kin *k) {
   if (m->rigid) return 0;
   const double *L = k->L;
   const double n = sqrt(L[2] * L[2] + L[5] * L[5] + L[8] * L[8]);
-  return acos(fmin(1, fmax(-1, L[8] / n)));
+  const double c = L[8] / n;
+  return acos(c > 1 ? 1 : !(c >= -1) ? -1 : c); /* fmin(1, fmax(-1, c)) */
 }
 
 /* Kinetic energy sum_p 1/2 tr(B'_p H_p B'_p^T) from the frame rates of k:
