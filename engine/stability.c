@@ -103,8 +103,12 @@ static inline __attribute__((always_inline)) void shares(const cd_model *m, cd_d
     Fz[k] = f;
     if (f0 < 0) { /* carries something at rest */
       const double ratio = f / f0;
-      if (ratio < ratio_k[k]) ratio_k[k] = ratio, s->t_sde_min_ratio[k] = t;
-      if (ratio < share) share = ratio, s->t_min_load_share = t;
+      /* share <= ratio_k[k] (the smallest of them, both from 1 or 0 at the
+       * first call): a new share is a new ratio_k[k] */
+      if (ratio < ratio_k[k]) {
+        ratio_k[k] = ratio, s->t_sde_min_ratio[k] = t;
+        if (ratio < share) share = ratio, s->t_min_load_share = t;
+      }
     }
     if (a < 0 || f < fa)
       b = a, fb = fa, a = k, fa = f;
