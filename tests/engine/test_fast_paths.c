@@ -412,8 +412,11 @@ TEST(kin_frames_kinetic_matches_trace) {
       double Vg;
       const double T = cd_kin_frames_kinetic(m, qf, qd, &k2, &Vg);
       CHECK(Vg == cd_dyn_gravity_energy(m, &k1));
-      CHECK(memcmp(k1.B, k2.B, sizeof *k1.B * m->nlink) == 0);
-      CHECK(memcmp(k1.L, k2.L, sizeof k1.L) == 0);
+      int same = 1;
+      for (int p = 0; p < m->nlink; p++)
+        for (int e = 0; e < 12; e++) same &= k1.B[p][e] == k2.B[p][e];
+      for (int e = 0; e < 9; e++) same &= k1.L[e] == k2.L[e];
+      CHECK(same);
       et = fmax(et, fabs(T - 0.5 * trace) / (0.5 * trace));
     }
     CHECK_MSG(et <= 1e-13, "crane %zu: kinetic energy off by %.3g relative", f, et);
