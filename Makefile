@@ -121,7 +121,7 @@ $(SRCLIST): FORCE
 # The engine's time-step loop is compiled with -O3 (measured ~10 % faster,
 # bitwise the same results: no fast-math, no -march); only with the default
 # OPT, so that OPT=-O0 or the sanitizer build keep their level.
-ENGINE_HOT := kinematics dynamics recursive supports evaluate newmark sample simulate stability
+ENGINE_HOT := kinematics dynamics recursive supports evaluate newmark sample simulate stability linalg
 ifeq ($(OPT)$(SANITIZE),-O2)
 $(ENGINE_HOT:%=$(B)/engine/%.o): CFLAGS_ALL += -O3
 # the trace form (the small-angle base), the samples and the tipping

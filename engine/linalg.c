@@ -25,6 +25,70 @@ int cd_chol(double *a, int n, int lda) {
   return 0;
 }
 
+/* four doubles side by side (GCC/clang vector extension) */
+typedef double v4 __attribute__((vector_size(32)));
+
+/* y[j] = y[j] - u x[j] for j in [lo, ld) (lo, ld multiples of 4), four
+ * entries side by side. */
+static inline void row_sub(double *restrict y, double u, const double *restrict x, int lo, int ld) {
+  for (int j = lo; j < ld; j += 4) {
+    v4 yv, xv;
+    memcpy(&yv, y + j, sizeof yv);
+    memcpy(&xv, x + j, sizeof xv);
+    yv -= u * xv;
+    memcpy(y + j, &yv, sizeof yv);
+  }
+}
+
+/* The inverse inv of the symmetric positive definite a (n x n, row-major,
+ * leading dimension ld, a multiple of 4 >= n; the entries of a row past n
+ * zero) by way of its Cholesky factor a = U^T U (U = L^T: the upper
+ * triangle of a afterwards, the entries below the diagonal of a become
+ * scratch) and X = U^-T = L^-1 (lower triangular, in x): inv = X^T X, the
+ * entries past n of x's and inv's rows zero. Only the upper triangle of
+ * a is read. Row by row, four entries side by side (from the block of
+ * four that holds the diagonal), each entry by the same operations in the
+ * same order as cd_chol of the lower triangle (a right-looking form: a_ij
+ * less L_ik L_jk for k = 0, 1, ... as cd_chol's sum), then the forward
+ * substitution L X = E (X_rc = (E_rc - sum_{k<r} L_rk X_kc) / L_rr, the
+ * zeros above the diagonal of X taking part as exact zeros) and
+ * inv_ij = sum_{k >= i} X_ki X_kj (whose terms with k < j are zeros; a
+ * difference with -X_ki, the same rounding), so bitwise the inverse
+ * the scalar forms give. 0 ok, -1 if a is not positive definite. */
+static inline __attribute__((always_inline)) int
+chol_inverse(double *a, int n, int ld, double *restrict x, double *restrict inv) {
+  for (int k = 0; k < n; k++) {
+    double *ak = a + (size_t)ld * k;
+    const double p = ak[k];
+    if (!(p > 0)) return -1;
+    const double d = sqrt(p), s = 1 / d;
+    for (int j = k & ~3; j < ld; j++) ak[j] *= s;
+    ak[k] = d;
+    for (int i = k + 1; i < n; i++) row_sub(a + (size_t)ld * i, ak[i], ak, i & ~3, ld);
+  }
+  for (int r = 0; r < n; r++) {
+    double *xr = x + (size_t)ld * r;
+    for (int c = 0; c < ld; c++) xr[c] = c == r;
+    for (int k = 0; k < r; k++) row_sub(xr, a[(size_t)ld * k + r], x + (size_t)ld * k, 0, ld);
+    const double d = a[(size_t)ld * r + r];
+    for (int c = 0; c < ld; c++) xr[c] /= d;
+  }
+  for (int i = 0; i < n; i++) {
+    double *y = inv + (size_t)ld * i;
+    for (int j = 0; j < ld; j++) y[j] = 0;
+    for (int k = i; k < n; k++) row_sub(y, -x[(size_t)ld * k + i], x + (size_t)ld * k, 0, ld);
+  }
+  return 0;
+}
+
+/* (rows of one or two blocks with their loops unrolled: the iteration
+ * matrices of most cranes) */
+CD_HOT int cd_chol_inverse(double *a, int n, int ld, double *x, double *inv) {
+  if (ld == 4) return chol_inverse(a, n, 4, x, inv);
+  if (ld == 8) return chol_inverse(a, n, 8, x, inv);
+  return chol_inverse(a, n, ld, x, inv);
+}
+
 /* Solves L L^T x = b in place (b becomes x). */
 void cd_chol_solve(const double *l, int n, int lda, double *b) {
   for (int i = 0; i < n; i++) {

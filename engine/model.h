@@ -18,6 +18,10 @@
  * accelerations of a Newmark step (newmark.c). */
 #define CD_PRED_MAX 5
 
+/* The leading dimension of Newmark's n x n matrices J, J^-1 (newmark.c,
+ * cd_chol_inverse): rows padded to whole blocks of four. */
+#define CD_LD(n) (((n) + 3) & ~3)
+
 /* One spring-damper element acting along a fixed axis of {O}. */
 typedef struct {
   int sde, axis; /* SDE index, 0/1/2 = x/y/z */
@@ -174,16 +178,16 @@ struct cd_data {
   double *P;            /* (nlink) */
   cd_kin kin;
   double *zero;        /* (nfull) zeros, never written */
-  double *ws[CD_WS_N]; /* (nfull each) scratch, see CD_WS_* */
+  double *ws[CD_WS_N]; /* (CD_LD(nfull) each) scratch, see CD_WS_* */
   double *stab;        /* (4 nsde) scratch of cd_stability_step */
   /* workspace: the matrices below point into one block sized from the
    * model (nq x nq each, A_KF ndrive x nfree) by cd_data_new, so that a run
    * allocates nothing and a long chain costs memory as its size */
   double *A; /* mass matrix (nq x nq) */
   /* Newmark's iteration matrix J (Cholesky factor), its inverse (nfree x
-   * nfree), the scratch of the inversion and the driven rows A_KF (ndrive
-   * x nfree) of the mass matrix it was formed with; only cd_newmark_step
-   * writes them */
+   * nfree, leading dimension CD_LD(nfree)), the scratch of the inversion
+   * and the driven rows A_KF (ndrive x nfree) of the mass matrix it was
+   * formed with; only cd_newmark_step writes them */
   double *J, *Jinv, *Jx, *AKF; /* AKF by columns: nfree x ndrive */
   /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
   double *Aff, *Akf;
@@ -365,6 +369,7 @@ double cd_profile_acc_before(const cd_profile *p, double t, double *lo, double *
 
 /* linalg.c */
 int cd_chol(double *a, int n, int lda);
+int cd_chol_inverse(double *a, int n, int ld, double *x, double *inv);
 void cd_chol_solve(const double *l, int n, int lda, double *b);
 int cd_sym_eig(double *a, int n, double *w, double *v);
 int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v, double *work);

@@ -92,44 +92,29 @@ static inline __attribute__((always_inline)) int push_history(const cd_model *m,
   return best == kmax && kmax < CD_PRED_MAX ? kmax + 1 : best;
 }
 
-/* Inverse of J from its Cholesky factor L (lower triangle of d->J):
- * J^-1 = L^-T L^-1, so that each correction is one product. */
-static void invert_J(cd_data *d, int n) {
-  double *X = d->Jx; /* L^-1: only its lower triangle is used */
-  const double *L = d->J;
-  for (int c = 0; c < n; c++) {
-    X[n * c + c] = 1 / L[n * c + c];
-    for (int r = c + 1; r < n; r++) {
-      double s = 0;
-      for (int k = c; k < r; k++) s -= L[n * r + k] * X[n * k + c];
-      X[n * r + c] = s / L[n * r + r];
-    }
-  }
-  for (int i = 0; i < n; i++)
-    for (int j = i; j < n; j++) {
-      double s = 0;
-      for (int k = j; k < n; k++) s += X[n * k + i] * X[n * k + j];
-      d->Jinv[n * i + j] = d->Jinv[n * j + i] = s;
-    }
-}
-
 /* Iteration matrix J = A_FF + gamma h C_FF + beta h^2 K_FF with A at the
- * positions of d->kin, factorised and inverted; A_KF (driven rows) kept
+ * positions of d->kin, factorised and inverted (J^-1 = L^-T L^-1, so that
+ * each correction is one product); A_KF (driven rows) kept
  * for the driving forces. K and C are the supports' linearised
  * stiffness and damping: they only make the iteration converge faster. */
 static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, double gh, double bh2) {
-  const int n = m->nfree, nq = m->nq;
+  const int n = m->nfree, nq = m->nq, ld = CD_LD(n);
+  const int *restrict fq = m->free_q;
+  double *restrict J = d->J;
   cd_eval_mass(m, d, q);
-  for (int i = 0; i < n; i++)
-    for (int j = 0; j < n; j++) {
-      const int a = m->free_q[i], b = m->free_q[j];
-      d->J[n * i + j] = d->A[nq * a + b] + gh * d->Csde[nq * a + b] + bh2 * d->Ksde[nq * a + b];
+  /* J with rows ld long (zeros past n), both triangles from the entries
+   * of the lower one (i >= j): cd_chol_inverse reads the upper triangle,
+   * and A, C, K need not be bitwise symmetric */
+  for (int i = 0; i < n; i++) {
+    for (int j = 0; j <= i; j++) {
+      const int ab = nq * fq[i] + fq[j];
+      J[ld * i + j] = J[ld * j + i] = d->A[ab] + gh * d->Csde[ab] + bh2 * d->Ksde[ab];
     }
+    for (int j = n; j < ld; j++) J[ld * i + j] = 0;
+  }
   for (int k = 0; k < m->ndrive; k++)
-    for (int j = 0; j < n; j++) d->AKF[m->ndrive * j + k] = d->A[nq * m->drive_q[k] + m->free_q[j]];
-  if (cd_chol(d->J, n, n) != 0) return -1;
-  invert_J(d, n);
-  return 0;
+    for (int j = 0; j < n; j++) d->AKF[m->ndrive * j + k] = d->A[nq * m->drive_q[k] + fq[j]];
+  return cd_chol_inverse(J, n, ld, d->Jx, d->Jinv);
 }
 
 /* y_j = sum_g Mt[ld g + j] x_g (j < n, g < ng), each sum from 0 in the
@@ -283,7 +268,7 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
     /* corr = -J^-1 r (J^-1 symmetric: its rows are its columns; a sum of
      * products with -r_g is the difference of those with r_g) */
     for (int f = 0; f < nf; f++) r[f] = -tau[m->free_q[f]];
-    rows_dot(nf, nf, d->Jinv, nf, r, corr);
+    rows_dot(nf, nf, d->Jinv, CD_LD(nf), r, corr);
     dmax = 0;
     for (int f = 0; f < nf; f++) {
       const double c = corr[f], ac = fabs(c);

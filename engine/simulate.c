@@ -18,10 +18,13 @@ static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
   const size_t n2 = (size_t)m->nq * m->nq, kf = (size_t)(m->ndrive ? m->ndrive : 1) * m->nq;
   const size_t nq = (size_t)m->nq, nf = (size_t)m->nfull, ne = 3 * (size_t)m->spec.nsde;
   size_t at = 0;
-  double **sq[] = {&d->A,    &d->J,    &d->Jinv, &d->Jx,  &d->Aff,
-                   &d->Ksde, &d->Csde, &d->eqK,  &d->eqM, &d->eqV};
+  double **sq[] = {&d->A, &d->Aff, &d->Ksde, &d->Csde, &d->eqK, &d->eqM, &d->eqV};
   for (size_t i = 0; i < sizeof sq / sizeof *sq; i++)
     *sq[i] = cd_take(base, &at, n2, sizeof(double));
+  /* Newmark's, rows padded to blocks of four */
+  double **sp[] = {&d->J, &d->Jinv, &d->Jx};
+  for (size_t i = 0; i < sizeof sp / sizeof *sp; i++)
+    *sp[i] = cd_take(base, &at, (size_t)m->nq * CD_LD(m->nq), sizeof(double));
   d->eig = cd_take(base, &at, 3 * n2, sizeof(double));
   d->AKF = cd_take(base, &at, kf, sizeof(double));
   d->Akf = cd_take(base, &at, kf, sizeof(double));
@@ -30,7 +33,7 @@ static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
   d->qdd = cd_take(base, &at, nq, sizeof(double));
   d->P = cd_take(base, &at, (size_t)m->nlink, sizeof(double));
   d->zero = cd_take(base, &at, nf, sizeof(double));
-  for (int i = 0; i < CD_WS_N; i++) d->ws[i] = cd_take(base, &at, nf, sizeof(double));
+  for (int i = 0; i < CD_WS_N; i++) d->ws[i] = cd_take(base, &at, CD_LD(nf), sizeof(double));
   for (int l = 0; l <= CD_PRED_MAX; l++) d->pred[l] = cd_take(base, &at, nq, sizeof(double));
   const size_t nd = (size_t)(m->ndrive ? m->ndrive : 1);
   d->acc = cd_take(base, &at, nd, sizeof(double));
