@@ -208,6 +208,7 @@ struct cd_data {
   /* drive k's acceleration just before a time in (acc_lo, acc_hi]
    * (cd_profile_acc_before; acc_hi = -inf: none yet) */
   double *acc, *acc_lo, *acc_hi; /* (ndrive each) */
+  double acc_span[2];            /* the intersection of the (acc_lo, acc_hi] */
   char *contact;                 /* (3 nsde) unilateral element in contact */
   long iter_total, steps;
   int iter_max;

@@ -24,15 +24,6 @@
 /* four doubles side by side (GCC/clang vector extension) */
 typedef double v4 __attribute__((vector_size(32)));
 
-/* The first iterate of the free accelerations: the polynomial of order k
- * through those of the last k + 1 steps extrapolated one step ahead, kept
- * in the table (push_history). */
-static void predict(const cd_model *m, const cd_data *d, int k, double *a) {
-  const int nf = m->nfree, *restrict fq = m->free_q;
-  const double *restrict p = d->pred[k];
-  for (int f = 0; f < nf; f++) a[fq[f]] = p[f];
-}
-
 /* Takes the accelerations a of a new step into the table of predictions
  * and returns the order for the next one: the order that would have
  * predicted a best (max norm over the free coordinates), one higher if
@@ -151,27 +142,100 @@ drive_forces(const cd_model *m, cd_data *d, const double *tau, const double *da)
   for (int k = 0; k < nd; k++) P[k] = tau[dq[k]] + P[k];
 }
 
-/* The parts of q_{n+1}, q'_{n+1} known at t_n (qs, qds) and the
- * accelerations a = q''_n to start from (every vector n long, no two the
- * same). */
-static void newmark_start(int n, double h, double beta, double gamma, const double *restrict q0,
-                          const double *restrict qd0, const double *restrict qdd0,
-                          double *restrict qs, double *restrict qds, double *restrict a) {
-  for (int i = 0; i < n; i++) {
-    qs[i] = q0[i] + h * qd0[i] + h * h * (0.5 - beta) * qdd0[i];
-    qds[i] = qd0[i] + h * (1 - gamma) * qdd0[i];
-    a[i] = qdd0[i];
+/* The parts of q_{n+1}, q'_{n+1} known at t_n: qs = q_n + h q'_n +
+ * h^2 (1/2 - beta) q''_n, qds = q'_n + h (1 - gamma) q''_n (every vector n
+ * long, no two the same; four entries side by side, the same operations
+ * per entry). */
+static inline __attribute__((always_inline)) void
+newmark_start(int n, double h, double beta, double gamma, const double *restrict q0,
+              const double *restrict qd0, const double *restrict qdd0, double *restrict qs,
+              double *restrict qds) {
+  const double c0 = h * h * (0.5 - beta), c1 = h * (1 - gamma);
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    v4 x, v, acc;
+    memcpy(&x, q0 + i, sizeof x);
+    memcpy(&v, qd0 + i, sizeof v);
+    memcpy(&acc, qdd0 + i, sizeof acc);
+    const v4 s = x + h * v + c0 * acc, sd = v + c1 * acc;
+    memcpy(qs + i, &s, sizeof s);
+    memcpy(qds + i, &sd, sizeof sd);
+  }
+  for (; i < n; i++) {
+    qs[i] = q0[i] + h * qd0[i] + c0 * qdd0[i];
+    qds[i] = qd0[i] + c1 * qdd0[i];
   }
 }
 
-/* The state q = qs + beta h^2 a, q' = qds + gamma h a of the accelerations a. */
-static void newmark_state(int n, const double *restrict qs, const double *restrict qds, double bh2,
-                          double gh, const double *restrict a, double *restrict q,
-                          double *restrict qd) {
-  for (int i = 0; i < n; i++) {
-    q[i] = qs[i] + bh2 * a[i];
-    qd[i] = qds[i] + gh * a[i];
+/* Coordinate i's acceleration ai and its state q_i = qs_i + beta h^2 ai,
+ * q'_i = qds_i + gamma h ai. */
+static inline __attribute__((always_inline)) void
+set_acc(int i, double ai, const double *restrict qs, const double *restrict qds, double bh2,
+        double gh, double *restrict a, double *restrict q, double *restrict qd) {
+  a[i] = ai;
+  q[i] = qs[i] + bh2 * ai;
+  qd[i] = qds[i] + gh * ai;
+}
+
+/* The drives' accelerations just before t1 into d->acc, looked up where
+ * t1 is past a drive's segment (acc_lo, acc_hi]; d->acc_span the
+ * intersection of the segments. */
+static void drive_accelerations(const cd_model *m, cd_data *d, double t1) {
+  double lo = -INFINITY, hi = INFINITY;
+  for (int k = 0; k < m->ndrive; k++) {
+    if (!(t1 > d->acc_lo[k] && t1 <= d->acc_hi[k]))
+      d->acc[k] =
+          cd_profile_acc_before(m->profile[m->drive_q[k]], t1, &d->acc_lo[k], &d->acc_hi[k]);
+    lo = d->acc_lo[k] > lo ? d->acc_lo[k] : lo;
+    hi = d->acc_hi[k] < hi ? d->acc_hi[k] : hi;
   }
+  d->acc_span[0] = lo, d->acc_span[1] = hi;
+}
+
+/* The largest |c_f| of the correction c (the coordinate worst of the
+ * first largest; a NaN taken as the largest). */
+static double largest(const cd_model *m, const double *c, int *worst) {
+  double dmax = 0;
+  for (int f = 0; f < m->nfree; f++) {
+    const double ac = fabs(c[f]);
+    if (!(ac <= dmax)) dmax = ac, *worst = m->free_q[f];
+  }
+  return dmax;
+}
+
+/* corr = -J^-1 tau_F (J^-1 symmetric: its rows are its columns; rows ld
+ * long, zeros past n): corr_j = sum_g Jinv_gj (-tau_F(g)), each sum from 0
+ * in the order of g, four rows at a time, and the largest |corr_j|
+ * (without a NaN; *nan set if there is one). */
+static inline __attribute__((always_inline)) double
+correction(int n, int ld, const double *restrict Jinv, const int *restrict fq,
+           const double *restrict tau, double *restrict corr, int *nan) {
+  for (int j = 0; j < ld; j++) corr[j] = 0;
+  for (int g = 0; g < n; g++) {
+    const double x = -tau[fq[g]];
+    for (int j = 0; j < ld; j += 4) {
+      v4 m0, s0;
+      memcpy(&m0, Jinv + ld * g + j, sizeof m0);
+      memcpy(&s0, corr + j, sizeof s0);
+      s0 += m0 * x;
+      memcpy(corr + j, &s0, sizeof s0);
+    }
+  }
+  typedef long long v4i __attribute__((vector_size(32)));
+  const v4i sign = {INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN};
+  v4 mx = {0, 0, 0, 0};
+  v4i un = {0, 0, 0, 0};
+  for (int j = 0; j < ld; j += 4) {
+    v4 c;
+    memcpy(&c, corr + j, sizeof c);
+    const v4 ac = (v4)((v4i)c & ~sign);
+    const v4i gt = ac > mx;
+    mx = (v4)(((v4i)ac & gt) | ((v4i)mx & ~gt));
+    un |= c != c;
+  }
+  *nan = (un[0] | un[1] | un[2] | un[3]) != 0;
+  const double m01 = mx[0] > mx[1] ? mx[0] : mx[1], m23 = mx[2] > mx[3] ? mx[2] : mx[3];
+  return m01 > m23 ? m01 : m23;
 }
 
 /* sum_i (q_i + q'_i), four lanes of partial sums (the order of the terms
@@ -196,34 +260,33 @@ static inline __attribute__((always_inline)) double state_sum(int n, const doubl
  * profile's values just before t1 (eq. 10.2). */
 CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_failure *fail) {
   const cd_spec *s = &m->spec;
-  const int nq = m->nq, nf = m->nfree;
+  const int nq = m->nq, nf = m->nfree, ld = CD_LD(nf);
   const double h = t1 - d->t, beta = s->beta, gamma = s->gamma;
   const int hht = s->method == CD_METHOD_HHT;
   const double alpha = hht ? s->alpha : 0;
   double *qs = d->ws[CD_WS_NM_QS], *qds = d->ws[CD_WS_NM_QDS], *a = d->ws[CD_WS_NM_A];
   double *q = d->ws[CD_WS_NM_Q], *qd = d->ws[CD_WS_NM_QD], *tau = d->ws[CD_WS_NM_TAU];
   double *fo_n = d->ws[CD_WS_NM_FON], *fo = d->ws[CD_WS_NM_FO];
+  const int *restrict fq = m->free_q, *restrict dq = m->drive_q;
   if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
+  const double bh2 = beta * h * h, gh = gamma * h;
   /* Newmark predictor: the parts of q_{n+1}, q'_{n+1} known at t_n */
-  newmark_start(nq, h, beta, gamma, d->q, d->qd, d->qdd, qs, qds, a);
-  /* the first iterate of a: the accelerations extrapolated from the last
-   * steps (a better start saves iterations; the converged answer is the
-   * same) */
+  newmark_start(nq, h, beta, gamma, d->q, d->qd, d->qdd, qs, qds);
+  /* the first iterate of a and its state: the free accelerations
+   * extrapolated from the last steps (a better start saves iterations;
+   * the converged answer is the same), the drives' prescribed ones (their
+   * state stays for the step) */
   if (d->nhist == 0) {
     /* (re)start the history from the current accelerations */
     for (int l = 0; l <= CD_PRED_MAX; l++) memset(d->pred[l], 0, sizeof(double) * nq);
-    for (int f = 0; f < nf; f++) d->pred[0][f] = d->qdd[m->free_q[f]];
+    for (int f = 0; f < nf; f++) d->pred[0][f] = d->qdd[fq[f]];
   }
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
-  predict(m, d, d->pred_order, a);
-  for (int k = 0; k < m->ndrive; k++) {
-    if (!(t1 > d->acc_lo[k] && t1 <= d->acc_hi[k]))
-      d->acc[k] =
-          cd_profile_acc_before(m->profile[m->drive_q[k]], t1, &d->acc_lo[k], &d->acc_hi[k]);
-    a[m->drive_q[k]] = d->acc[k];
-  }
-  const double bh2 = beta * h * h, gh = gamma * h;
+  const double *restrict pk = d->pred[d->pred_order];
+  for (int f = 0; f < nf; f++) set_acc(fq[f], pk[f], qs, qds, bh2, gh, a, q, qd);
+  if (!(t1 > d->acc_span[0] && t1 <= d->acc_span[1])) drive_accelerations(m, d, t1);
+  for (int k = 0; k < m->ndrive; k++) set_acc(dq[k], d->acc[k], qs, qds, bh2, gh, a, q, qd);
   /* the iteration matrix at the predicted state (the first iterate), kept
    * for some steps; formed afresh when the predictor has no history (after
    * an acceleration jump or a change of step size: a poorer first iterate,
@@ -243,7 +306,6 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   for (it = 1; it <= s->max_iter; it++) {
     /* corrector: the residual of the equations of motion at the state
      * the current iterate a gives */
-    newmark_state(nq, qs, qds, bh2, gh, a, q, qd);
     cd_eval_tau(m, d, q, qd, a, tau); /* sets every entry of tau */
     if (it == 1 && refresh) {
       if (iteration_matrix(m, d, q, gh, bh2) != 0) {
@@ -264,22 +326,25 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
         tau[i] += alpha * (fo[i] - fo_n[i]);
       }
     }
-    double *r = d->ws[CD_WS_NM_R];
-    /* corr = -J^-1 r (J^-1 symmetric: its rows are its columns; a sum of
-     * products with -r_g is the difference of those with r_g) */
-    for (int f = 0; f < nf; f++) r[f] = -tau[m->free_q[f]];
-    rows_dot(nf, nf, d->Jinv, CD_LD(nf), r, corr);
-    dmax = 0;
+    int nan;
+    /* (rows of one or two blocks with their loops unrolled: most cranes) */
+    if (ld == 8)
+      dmax = correction(nf, 8, d->Jinv, fq, tau, corr, &nan);
+    else if (ld == 4)
+      dmax = correction(nf, 4, d->Jinv, fq, tau, corr, &nan);
+    else
+      dmax = correction(nf, ld, d->Jinv, fq, tau, corr, &nan);
+    if (nan) dmax = largest(m, corr, &worst);
+    /* the next iterate and its state */
     for (int f = 0; f < nf; f++) {
-      const double c = corr[f], ac = fabs(c);
-      const int i = m->free_q[f];
-      a[i] += c;
-      if (!(ac <= dmax)) dmax = ac, worst = i;
+      const int i = fq[f];
+      set_acc(i, a[i] + corr[f], qs, qds, bh2, gh, a, q, qd);
     }
     if (!isfinite(dmax)) break;
     if (dmax <= s->tol) break;
   }
   if (!isfinite(dmax) || it > s->max_iter) {
+    largest(m, corr, &worst);
     fail->status = isfinite(dmax) ? CD_ENOCONV : CD_ENAN;
     fail->t = t1;
     fail->coord = worst;
@@ -298,8 +363,10 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
    * last evaluation, which lacks the last correction */
   drive_forces(m, d, tau, corr);
   d->pred_order = push_history(m, d, a, d->nhist);
-  newmark_state(nq, qs, qds, bh2, gh, a, d->q, d->qd);
-  memcpy(d->qdd, a, sizeof(double) * nq);
+  /* the accepted state: the last iterate's (the scratch vectors and the
+   * state trade places) */
+  d->ws[CD_WS_NM_Q] = d->q, d->ws[CD_WS_NM_QD] = d->qd, d->ws[CD_WS_NM_A] = d->qdd;
+  d->q = q, d->qd = qd, d->qdd = a;
   if (d->nhist < CD_PRED_MAX) d->nhist++;
   d->h_last = h;
   d->t = t1;

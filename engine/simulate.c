@@ -114,6 +114,7 @@ cd_status cd_simulate(const cd_model *m, cd_data *d, cd_result *r, const cd_run_
   d->iter_max = 0;
   d->J_valid = 0; /* no iteration matrix formed yet for this run */
   for (int k = 0; k < m->ndrive; k++) d->acc_lo[k] = d->acc_hi[k] = -INFINITY;
+  d->acc_span[0] = d->acc_span[1] = -INFINITY;
   cd_status st = CD_OK;
   if (s->initial_state == CD_INIT_EQUILIBRIUM) {
     memset(d->qd, 0, sizeof(double) * m->nq);
