@@ -199,7 +199,7 @@ struct cd_data {
   /* the predictions of the free accelerations of the next step by the
    * polynomials of order l = 0..nhist through those of the last l + 1
    * steps (newmark.c) */
-  double *pred[CD_PRED_MAX + 1]; /* (nq each) */
+  double *pred[CD_PRED_MAX + 1]; /* (CD_LD(nq) each; zeros past nfree) */
   int nhist;                     /* how many of them are valid (same step size) */
   int pred_order;                /* order of the next prediction, <= nhist */
   double h_last;                 /* s, size of the last step */

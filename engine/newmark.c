@@ -21,8 +21,18 @@
 #define J_MAX_ITER 2 /* a step that needed more iterations refreshes it */
 #endif
 
-/* four doubles side by side (GCC/clang vector extension) */
+/* four doubles side by side (GCC/clang vector extension), the bits of
+ * four, the sign bits */
 typedef double v4 __attribute__((vector_size(32)));
+typedef long long v4i __attribute__((vector_size(32)));
+#define SIGN ((v4i){INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN})
+
+/* max(x, y) lane by lane for x, y without NaNs (y where they are equal) */
+#define VMAX(x, y) ((v4)(((v4i)(x) & ((x) > (y))) | ((v4i)(y) & ~((x) > (y)))))
+
+#if CD_PRED_MAX != 5
+#error "push_history reduces six orders' errors"
+#endif
 
 /* Takes the accelerations a of a new step into the table of predictions
  * and returns the order for the next one: the order that would have
@@ -35,19 +45,15 @@ typedef double v4 __attribute__((vector_size(32)));
  * after the step (order l needs the orders below l of the step before);
  * every order is updated (a fixed count, unrolled), those not yet valid
  * are not used. */
-static inline __attribute__((always_inline)) int push_history(const cd_model *m, cd_data *d,
-                                                              const double *a, int kmax) {
-  typedef long long v4i __attribute__((vector_size(32)));
-  const int nf = m->nfree, *restrict fq = m->free_q;
-  double *restrict x = d->ws[CD_WS_NM_R], *pred[CD_PRED_MAX + 1];
-  for (int f = 0; f < nf; f++) x[f] = a[fq[f]];
+static inline __attribute__((always_inline)) int push_history(cd_data *d, const double *restrict x,
+                                                              int kmax, int ld) {
+  double *pred[CD_PRED_MAX + 1];
   for (int l = 0; l <= CD_PRED_MAX; l++) pred[l] = d->pred[l];
-  /* four coordinates side by side (each lane the loop below), the largest
-   * errors per lane */
+  /* four coordinates side by side (x and the table ld long, zeros past
+   * the free coordinates: their errors are zeros), the largest errors per
+   * lane (of the first block, then of those before and this one) */
   v4 ev[CD_PRED_MAX + 1] = {{0}};
-  const v4i sign = {INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN};
-  int f = 0;
-  for (; f + 4 <= nf; f += 4) {
+  for (int f = 0; f < ld; f += 4) {
     v4 xv, p;
     memcpy(&xv, x + f, sizeof xv);
     p = xv;
@@ -57,26 +63,22 @@ static inline __attribute__((always_inline)) int push_history(const cd_model *m,
       const v4 el = xv - pl;
       memcpy(pred[l] + f, &p, sizeof p);
       p += el;
-      const v4 ax = (v4)((v4i)el & ~sign);
-      const v4i gt = ax > ev[l];
-      ev[l] = (v4)(((v4i)ax & gt) | ((v4i)ev[l] & ~gt));
+      const v4 ax = (v4)((v4i)el & ~SIGN);
+      ev[l] = f == 0 ? ax : VMAX(ax, ev[l]);
     }
   }
-  double e[CD_PRED_MAX + 1];
-  for (int l = 0; l <= CD_PRED_MAX; l++) {
-    e[l] = 0;
-    for (int i = 0; i < 4; i++) e[l] = ev[l][i] > e[l] ? ev[l][i] : e[l];
-  }
-  for (; f < nf; f++) {
-    double p = x[f];
-    for (int l = 0; l <= CD_PRED_MAX; l++) {
-      const double el = x[f] - pred[l][f];
-      pred[l][f] = p;
-      p += el;
-      const double ax = fabs(el);
-      e[l] = ax > e[l] ? ax : e[l];
-    }
-  }
+  /* the largest of each ev[l]'s lanes: e[l] = lane l of e03 (l < 4) or of
+   * e45 (lanes 0 and 1) */
+  const v4 t01 = VMAX(__builtin_shufflevector(ev[0], ev[1], 0, 4, 2, 6),
+                      __builtin_shufflevector(ev[0], ev[1], 1, 5, 3, 7));
+  const v4 t23 = VMAX(__builtin_shufflevector(ev[2], ev[3], 0, 4, 2, 6),
+                      __builtin_shufflevector(ev[2], ev[3], 1, 5, 3, 7));
+  const v4 t45 = VMAX(__builtin_shufflevector(ev[4], ev[5], 0, 4, 2, 6),
+                      __builtin_shufflevector(ev[4], ev[5], 1, 5, 3, 7));
+  const v4 e03 = VMAX(__builtin_shufflevector(t01, t23, 0, 1, 4, 5),
+                      __builtin_shufflevector(t01, t23, 2, 3, 6, 7));
+  const v4 e45 = VMAX(t45, __builtin_shufflevector(t45, t45, 2, 3, 0, 1));
+  const double e[CD_PRED_MAX + 1] = {e03[0], e03[1], e03[2], e03[3], e45[0], e45[1]};
   int best = 0;
   for (int k = 1; k <= kmax; k++)
     if (e[k] < e[best]) best = k;
@@ -221,16 +223,12 @@ correction(int n, int ld, const double *restrict Jinv, const int *restrict fq,
       memcpy(corr + j, &s0, sizeof s0);
     }
   }
-  typedef long long v4i __attribute__((vector_size(32)));
-  const v4i sign = {INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN};
   v4 mx = {0, 0, 0, 0};
   v4i un = {0, 0, 0, 0};
   for (int j = 0; j < ld; j += 4) {
     v4 c;
     memcpy(&c, corr + j, sizeof c);
-    const v4 ac = (v4)((v4i)c & ~sign);
-    const v4i gt = ac > mx;
-    mx = (v4)(((v4i)ac & gt) | ((v4i)mx & ~gt));
+    mx = VMAX((v4)((v4i)c & ~SIGN), mx);
     un |= c != c;
   }
   *nan = (un[0] | un[1] | un[2] | un[3]) != 0;
@@ -267,6 +265,7 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   double *qs = d->ws[CD_WS_NM_QS], *qds = d->ws[CD_WS_NM_QDS], *a = d->ws[CD_WS_NM_A];
   double *q = d->ws[CD_WS_NM_Q], *qd = d->ws[CD_WS_NM_QD], *tau = d->ws[CD_WS_NM_TAU];
   double *fo_n = d->ws[CD_WS_NM_FON], *fo = d->ws[CD_WS_NM_FO];
+  double *af = d->ws[CD_WS_NM_R]; /* the free entries of a, ld long (zeros past nf) */
   const int *restrict fq = m->free_q, *restrict dq = m->drive_q;
   if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
@@ -279,12 +278,16 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
    * state stays for the step) */
   if (d->nhist == 0) {
     /* (re)start the history from the current accelerations */
-    for (int l = 0; l <= CD_PRED_MAX; l++) memset(d->pred[l], 0, sizeof(double) * nq);
+    for (int l = 0; l <= CD_PRED_MAX; l++) memset(d->pred[l], 0, sizeof(double) * CD_LD(nq));
     for (int f = 0; f < nf; f++) d->pred[0][f] = d->qdd[fq[f]];
   }
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
   const double *restrict pk = d->pred[d->pred_order];
-  for (int f = 0; f < nf; f++) set_acc(fq[f], pk[f], qs, qds, bh2, gh, a, q, qd);
+  for (int f = 0; f < nf; f++) {
+    af[f] = pk[f];
+    set_acc(fq[f], pk[f], qs, qds, bh2, gh, a, q, qd);
+  }
+  for (int f = nf; f < ld; f++) af[f] = 0;
   if (!(t1 > d->acc_span[0] && t1 <= d->acc_span[1])) drive_accelerations(m, d, t1);
   for (int k = 0; k < m->ndrive; k++) set_acc(dq[k], d->acc[k], qs, qds, bh2, gh, a, q, qd);
   /* the iteration matrix at the predicted state (the first iterate), kept
@@ -337,8 +340,8 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
     if (nan) dmax = largest(m, corr, &worst);
     /* the next iterate and its state */
     for (int f = 0; f < nf; f++) {
-      const int i = fq[f];
-      set_acc(i, a[i] + corr[f], qs, qds, bh2, gh, a, q, qd);
+      af[f] += corr[f];
+      set_acc(fq[f], af[f], qs, qds, bh2, gh, a, q, qd);
     }
     if (!isfinite(dmax)) break;
     if (dmax <= s->tol) break;
@@ -362,7 +365,7 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   /* the driving forces (Lagrange multipliers) from the driven rows of the
    * last evaluation, which lacks the last correction */
   drive_forces(m, d, tau, corr);
-  d->pred_order = push_history(m, d, a, d->nhist);
+  d->pred_order = push_history(d, af, d->nhist, ld);
   /* the accepted state: the last iterate's (the scratch vectors and the
    * state trade places) */
   d->ws[CD_WS_NM_Q] = d->q, d->ws[CD_WS_NM_QD] = d->qd, d->ws[CD_WS_NM_A] = d->qdd;

@@ -34,7 +34,7 @@ static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
   d->P = cd_take(base, &at, (size_t)m->nlink, sizeof(double));
   d->zero = cd_take(base, &at, nf, sizeof(double));
   for (int i = 0; i < CD_WS_N; i++) d->ws[i] = cd_take(base, &at, CD_LD(nf), sizeof(double));
-  for (int l = 0; l <= CD_PRED_MAX; l++) d->pred[l] = cd_take(base, &at, nq, sizeof(double));
+  for (int l = 0; l <= CD_PRED_MAX; l++) d->pred[l] = cd_take(base, &at, CD_LD(nq), sizeof(double));
   const size_t nd = (size_t)(m->ndrive ? m->ndrive : 1);
   d->acc = cd_take(base, &at, nd, sizeof(double));
   d->acc_lo = cd_take(base, &at, nd, sizeof(double));
