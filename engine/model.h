@@ -174,7 +174,7 @@ enum {
 struct cd_data {
   const cd_model *m;
   double t;
-  double *q, *qd, *qdd; /* (nq) */
+  double *q, *qd, *qdd; /* (nq; CD_LD(nfull) long, zeros past nq) */
   double *P;            /* (nlink) */
   cd_kin kin;
   double *zero;        /* (nfull) zeros, never written */

@@ -144,39 +144,42 @@ drive_forces(const cd_model *m, cd_data *d, const double *tau, const double *da)
   for (int k = 0; k < nd; k++) P[k] = tau[dq[k]] + P[k];
 }
 
-/* The parts of q_{n+1}, q'_{n+1} known at t_n: qs = q_n + h q'_n +
- * h^2 (1/2 - beta) q''_n, qds = q'_n + h (1 - gamma) q''_n (every vector n
- * long, no two the same; four entries side by side, the same operations
- * per entry). */
+/* Newmark's state at the end of the step of the accelerations a: the
+ * parts known at t_n, qs = q_n + h q'_n + h^2 (1/2 - beta) q''_n and
+ * qds = q'_n + h (1 - gamma) q''_n (with start; else as they are), then
+ * q = qs + beta h^2 a, q' = qds + gamma h a. Every vector n long rounded up
+ * to whole blocks of four (CD_LD(n); entries past n zeros), no two the
+ * same; four entries side by side, the same operations per entry. *sum:
+ * the sum of q + q' in four lanes of partial sums (the order of the terms
+ * does not matter: only whether it is finite is asked). */
 static inline __attribute__((always_inline)) void
-newmark_start(int n, double h, double beta, double gamma, const double *restrict q0,
-              const double *restrict qd0, const double *restrict qdd0, double *restrict qs,
-              double *restrict qds) {
-  const double c0 = h * h * (0.5 - beta), c1 = h * (1 - gamma);
-  int i = 0;
-  for (; i + 4 <= n; i += 4) {
-    v4 x, v, acc;
-    memcpy(&x, q0 + i, sizeof x);
-    memcpy(&v, qd0 + i, sizeof v);
-    memcpy(&acc, qdd0 + i, sizeof acc);
-    const v4 s = x + h * v + c0 * acc, sd = v + c1 * acc;
-    memcpy(qs + i, &s, sizeof s);
-    memcpy(qds + i, &sd, sizeof sd);
+newmark_state(int start, int n, double h, double beta, double gamma, const double *restrict q0,
+              const double *restrict qd0, const double *restrict qdd0, const double *restrict a,
+              double *restrict qs, double *restrict qds, double *restrict q, double *restrict qd,
+              v4 *sum) {
+  const double c0 = h * h * (0.5 - beta), c1 = h * (1 - gamma), bh2 = beta * h * h, gh = gamma * h;
+  v4 t = {0, 0, 0, 0};
+  for (int i = 0; i < n; i += 4) {
+    v4 s, sd, acc;
+    if (start) {
+      v4 x, v, acc0;
+      memcpy(&x, q0 + i, sizeof x);
+      memcpy(&v, qd0 + i, sizeof v);
+      memcpy(&acc0, qdd0 + i, sizeof acc0);
+      s = x + h * v + c0 * acc0, sd = v + c1 * acc0;
+      memcpy(qs + i, &s, sizeof s);
+      memcpy(qds + i, &sd, sizeof sd);
+    } else {
+      memcpy(&s, qs + i, sizeof s);
+      memcpy(&sd, qds + i, sizeof sd);
+    }
+    memcpy(&acc, a + i, sizeof acc);
+    const v4 x1 = s + bh2 * acc, v1 = sd + gh * acc;
+    memcpy(q + i, &x1, sizeof x1);
+    memcpy(qd + i, &v1, sizeof v1);
+    t += x1 + v1;
   }
-  for (; i < n; i++) {
-    qs[i] = q0[i] + h * qd0[i] + c0 * qdd0[i];
-    qds[i] = qd0[i] + c1 * qdd0[i];
-  }
-}
-
-/* Coordinate i's acceleration ai and its state q_i = qs_i + beta h^2 ai,
- * q'_i = qds_i + gamma h ai. */
-static inline __attribute__((always_inline)) void
-set_acc(int i, double ai, const double *restrict qs, const double *restrict qds, double bh2,
-        double gh, double *restrict a, double *restrict q, double *restrict qd) {
-  a[i] = ai;
-  q[i] = qs[i] + bh2 * ai;
-  qd[i] = qds[i] + gh * ai;
+  *sum = t;
 }
 
 /* The drives' accelerations just before t1 into d->acc, looked up where
@@ -236,23 +239,6 @@ correction(int n, int ld, const double *restrict Jinv, const int *restrict fq,
   return m01 > m23 ? m01 : m23;
 }
 
-/* sum_i (q_i + q'_i), four lanes of partial sums (the order of the terms
- * does not matter: only whether the sum is finite is asked). */
-static inline __attribute__((always_inline)) double state_sum(int n, const double *restrict q,
-                                                              const double *restrict qd) {
-  v4 s = {0, 0, 0, 0};
-  int i = 0;
-  for (; i + 4 <= n; i += 4) {
-    v4 x, y;
-    memcpy(&x, q + i, sizeof x);
-    memcpy(&y, qd + i, sizeof y);
-    s += x + y;
-  }
-  double t = (s[0] + s[1]) + (s[2] + s[3]);
-  for (; i < n; i++) t += q[i] + qd[i];
-  return t;
-}
-
 /* Advances d from d->t to t1. d->qdd holds the accelerations at the start of
  * the step (after any jump); the drives' accelerations at the end are the
  * profile's values just before t1 (eq. 10.2). */
@@ -270,26 +256,23 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
   const double bh2 = beta * h * h, gh = gamma * h;
-  /* Newmark predictor: the parts of q_{n+1}, q'_{n+1} known at t_n */
-  newmark_start(nq, h, beta, gamma, d->q, d->qd, d->qdd, qs, qds);
-  /* the first iterate of a and its state: the free accelerations
-   * extrapolated from the last steps (a better start saves iterations;
-   * the converged answer is the same), the drives' prescribed ones (their
-   * state stays for the step) */
+  /* the first iterate of a: the free accelerations extrapolated from the
+   * last steps (a better start saves iterations; the converged answer is
+   * the same), the drives' prescribed ones */
   if (d->nhist == 0) {
     /* (re)start the history from the current accelerations */
     for (int l = 0; l <= CD_PRED_MAX; l++) memset(d->pred[l], 0, sizeof(double) * CD_LD(nq));
     for (int f = 0; f < nf; f++) d->pred[0][f] = d->qdd[fq[f]];
+    for (int f = nf; f < ld; f++) af[f] = 0;
   }
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
   const double *restrict pk = d->pred[d->pred_order];
-  for (int f = 0; f < nf; f++) {
-    af[f] = pk[f];
-    set_acc(fq[f], pk[f], qs, qds, bh2, gh, a, q, qd);
-  }
-  for (int f = nf; f < ld; f++) af[f] = 0;
+  for (int f = 0; f < nf; f++) a[fq[f]] = af[f] = pk[f];
   if (!(t1 > d->acc_span[0] && t1 <= d->acc_span[1])) drive_accelerations(m, d, t1);
-  for (int k = 0; k < m->ndrive; k++) set_acc(dq[k], d->acc[k], qs, qds, bh2, gh, a, q, qd);
+  for (int k = 0; k < m->ndrive; k++) a[dq[k]] = d->acc[k];
+  /* Newmark predictor: the state of the first iterate */
+  v4 sum;
+  newmark_state(1, nq, h, beta, gamma, d->q, d->qd, d->qdd, a, qs, qds, q, qd, &sum);
   /* the iteration matrix at the predicted state (the first iterate), kept
    * for some steps; formed afresh when the predictor has no history (after
    * an acceleration jump or a change of step size: a poorer first iterate,
@@ -341,8 +324,9 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
     /* the next iterate and its state */
     for (int f = 0; f < nf; f++) {
       af[f] += corr[f];
-      set_acc(fq[f], af[f], qs, qds, bh2, gh, a, q, qd);
+      a[fq[f]] = af[f];
     }
+    newmark_state(0, nq, h, beta, gamma, NULL, NULL, NULL, a, qs, qds, q, qd, &sum);
     if (!isfinite(dmax)) break;
     if (dmax <= s->tol) break;
   }
@@ -380,7 +364,7 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   /* a non-finite coordinate makes the sum of the accepted state
    * non-finite in any order of the terms (an overflowing sum of finite
    * ones too: then the search finds none) */
-  if (!isfinite(state_sum(nq, d->q, d->qd)))
+  if (!isfinite((sum[0] + sum[1]) + (sum[2] + sum[3])))
     for (int i = 0; i < nq; i++)
       if (!isfinite(d->q[i]) || !isfinite(d->qd[i])) {
         fail->status = CD_ENAN;

@@ -28,9 +28,10 @@ static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
   d->eig = cd_take(base, &at, 3 * n2, sizeof(double));
   d->AKF = cd_take(base, &at, kf, sizeof(double));
   d->Akf = cd_take(base, &at, kf, sizeof(double));
-  d->q = cd_take(base, &at, nq, sizeof(double));
-  d->qd = cd_take(base, &at, nq, sizeof(double));
-  d->qdd = cd_take(base, &at, nq, sizeof(double));
+  /* (as long as Newmark's scratch vectors: they trade places) */
+  d->q = cd_take(base, &at, CD_LD(nf), sizeof(double));
+  d->qd = cd_take(base, &at, CD_LD(nf), sizeof(double));
+  d->qdd = cd_take(base, &at, CD_LD(nf), sizeof(double));
   d->P = cd_take(base, &at, (size_t)m->nlink, sizeof(double));
   d->zero = cd_take(base, &at, nf, sizeof(double));
   for (int i = 0; i < CD_WS_N; i++) d->ws[i] = cd_take(base, &at, CD_LD(nf), sizeof(double));
