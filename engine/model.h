@@ -175,7 +175,7 @@ struct cd_data {
   const cd_model *m;
   double t;
   double *q, *qd, *qdd; /* (nq; CD_LD(nfull) long, zeros past nq) */
-  double *P;            /* (nlink) */
+  double *P;            /* (nlink; CD_LD(nlink) long) */
   cd_kin kin;
   double *zero;        /* (nfull) zeros, never written */
   double *ws[CD_WS_N]; /* (CD_LD(nfull) each) scratch, see CD_WS_* */
@@ -188,7 +188,7 @@ struct cd_data {
    * nfree, leading dimension CD_LD(nfree)), the scratch of the inversion
    * and the driven rows A_KF (ndrive x nfree) of the mass matrix it was
    * formed with; only cd_newmark_step writes them */
-  double *J, *Jinv, *Jx, *AKF; /* AKF by columns: nfree x ndrive */
+  double *J, *Jinv, *Jx, *AKF; /* AKF by columns: nfree x CD_LD(ndrive) */
   /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
   double *Aff, *Akf;
   double *Ksde, *Csde; /* constant support stiffness and damping */

@@ -92,55 +92,80 @@ static inline __attribute__((always_inline)) int push_history(cd_data *d, const 
  * stiffness and damping: they only make the iteration converge faster. */
 static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, double gh, double bh2) {
   const int n = m->nfree, nq = m->nq, ld = CD_LD(n);
-  const int *restrict fq = m->free_q;
-  double *restrict J = d->J;
+  const int *restrict fq = m->free_q, *restrict dq = m->drive_q;
+  double *restrict J = d->J, *restrict AKF = d->AKF;
   cd_eval_mass(m, d, q);
+  const double *restrict A = d->A, *restrict C = d->Csde, *restrict K = d->Ksde;
   /* J with rows ld long (zeros past n), both triangles from the entries
    * of the lower one (i >= j): cd_chol_inverse reads the upper triangle,
    * and A, C, K need not be bitwise symmetric */
   for (int i = 0; i < n; i++) {
     for (int j = 0; j <= i; j++) {
       const int ab = nq * fq[i] + fq[j];
-      J[ld * i + j] = J[ld * j + i] = d->A[ab] + gh * d->Csde[ab] + bh2 * d->Ksde[ab];
+      J[ld * i + j] = J[ld * j + i] = A[ab] + gh * C[ab] + bh2 * K[ab];
     }
     for (int j = n; j < ld; j++) J[ld * i + j] = 0;
   }
-  for (int k = 0; k < m->ndrive; k++)
-    for (int j = 0; j < n; j++) d->AKF[m->ndrive * j + k] = d->A[nq * m->drive_q[k] + fq[j]];
+  const int nd = m->ndrive, ldk = CD_LD(nd);
+  for (int j = 0; j < n; j++) {
+    for (int k = 0; k < nd; k++) AKF[ldk * j + k] = A[nq * dq[k] + fq[j]];
+    for (int k = nd; k < ldk; k++) AKF[ldk * j + k] = 0;
+  }
   return cd_chol_inverse(J, n, ld, d->Jx, d->Jinv);
 }
 
-/* y_j = sum_g Mt[ld g + j] x_g (j < n, g < ng), each sum from 0 in the
- * order of g: the dot product of x with row j of M = Mt^T, bitwise, four
- * rows at a time (the same operations in the same order side by side;
- * GCC/clang vector extension, AVX2 where there is one). */
-static inline __attribute__((always_inline)) void rows_dot(int n, int ng, const double *restrict Mt,
-                                                           int ld, const double *restrict x,
+/* y = sum_g x_g M_g over the rows M_g = M[ld g .. ld g + ld) (g < ng; ld a
+ * multiple of 4), x_g = sg x[ix[g]] (sg = -1 or 1; ix NULL: x[g]): each
+ * entry's sum from 0 in the order of g (the product of x with M^T, or with
+ * M where M is symmetric), four entries side by side; with up to eight
+ * entries (ld a constant where inlined) in registers. */
+static inline __attribute__((always_inline)) void rows_sum(int ng, int ld, const double *restrict M,
+                                                           double sg, const double *restrict x,
+                                                           const int *restrict ix,
                                                            double *restrict y) {
-  int j = 0;
-  for (; j + 4 <= n; j += 4) {
-    v4 s0 = {0, 0, 0, 0};
+  if (ld <= 8) {
+    v4 s0 = {0, 0, 0, 0}, s1 = {0, 0, 0, 0};
     for (int g = 0; g < ng; g++) {
+      const double xg = sg * x[ix ? ix[g] : g];
       v4 m0;
-      memcpy(&m0, Mt + ld * g + j, sizeof m0);
-      s0 += m0 * x[g];
+      memcpy(&m0, M + ld * g, sizeof m0);
+      s0 += m0 * xg;
+      if (ld == 8) {
+        v4 m1;
+        memcpy(&m1, M + ld * g + 4, sizeof m1);
+        s1 += m1 * xg;
+      }
     }
-    memcpy(y + j, &s0, sizeof s0);
+    if (ld >= 4) memcpy(y, &s0, sizeof s0);
+    if (ld == 8) memcpy(y + 4, &s1, sizeof s1);
+    return;
   }
-  for (; j < n; j++) {
-    double s0 = 0;
-    for (int g = 0; g < ng; g++) s0 += Mt[ld * g + j] * x[g];
-    y[j] = s0;
+  for (int j = 0; j < ld; j++) y[j] = 0;
+  for (int g = 0; g < ng; g++) {
+    const double xg = sg * x[ix ? ix[g] : g];
+    for (int j = 0; j < ld; j += 4) {
+      v4 m0, s0;
+      memcpy(&m0, M + ld * g + j, sizeof m0);
+      memcpy(&s0, y + j, sizeof s0);
+      s0 += m0 * xg;
+      memcpy(y + j, &s0, sizeof s0);
+    }
   }
 }
 
 /* The driving forces P_k = tau_K(k) + (A_KF da)_k as in cd_drive_forces
- * (A_KF kept by columns, d->AKF nfree x ndrive). */
+ * (A_KF kept by columns, d->AKF nfree x CD_LD(ndrive), zeros past
+ * ndrive; d->P CD_LD(nlink) long). */
 static inline __attribute__((always_inline)) void
-drive_forces(const cd_model *m, cd_data *d, const double *tau, const double *da) {
-  const int nd = m->ndrive, *restrict dq = m->drive_q;
+drive_forces(const cd_model *m, cd_data *d, const double *restrict tau, const double *restrict da) {
+  const int nd = m->ndrive, ldk = CD_LD(nd), *restrict dq = m->drive_q;
   double *restrict P = d->P;
-  rows_dot(nd, m->nfree, d->AKF, nd, da, P);
+  if (ldk == 4)
+    rows_sum(m->nfree, 4, d->AKF, 1, da, NULL, P);
+  else if (ldk == 8)
+    rows_sum(m->nfree, 8, d->AKF, 1, da, NULL, P);
+  else
+    rows_sum(m->nfree, ldk, d->AKF, 1, da, NULL, P);
   for (int k = 0; k < nd; k++) P[k] = tau[dq[k]] + P[k];
 }
 
@@ -215,17 +240,7 @@ static double largest(const cd_model *m, const double *c, int *worst) {
 static inline __attribute__((always_inline)) double
 correction(int n, int ld, const double *restrict Jinv, const int *restrict fq,
            const double *restrict tau, double *restrict corr, int *nan) {
-  for (int j = 0; j < ld; j++) corr[j] = 0;
-  for (int g = 0; g < n; g++) {
-    const double x = -tau[fq[g]];
-    for (int j = 0; j < ld; j += 4) {
-      v4 m0, s0;
-      memcpy(&m0, Jinv + ld * g + j, sizeof m0);
-      memcpy(&s0, corr + j, sizeof s0);
-      s0 += m0 * x;
-      memcpy(corr + j, &s0, sizeof s0);
-    }
-  }
+  rows_sum(n, ld, Jinv, -1, tau, fq, corr);
   v4 mx = {0, 0, 0, 0};
   v4i un = {0, 0, 0, 0};
   for (int j = 0; j < ld; j += 4) {
@@ -248,10 +263,13 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   const double h = t1 - d->t, beta = s->beta, gamma = s->gamma;
   const int hht = s->method == CD_METHOD_HHT;
   const double alpha = hht ? s->alpha : 0;
-  double *qs = d->ws[CD_WS_NM_QS], *qds = d->ws[CD_WS_NM_QDS], *a = d->ws[CD_WS_NM_A];
-  double *q = d->ws[CD_WS_NM_Q], *qd = d->ws[CD_WS_NM_QD], *tau = d->ws[CD_WS_NM_TAU];
+  double *restrict qs = d->ws[CD_WS_NM_QS], *restrict qds = d->ws[CD_WS_NM_QDS];
+  double *restrict a = d->ws[CD_WS_NM_A], *restrict q = d->ws[CD_WS_NM_Q];
+  double *restrict qd = d->ws[CD_WS_NM_QD], *restrict tau = d->ws[CD_WS_NM_TAU];
   double *fo_n = d->ws[CD_WS_NM_FON], *fo = d->ws[CD_WS_NM_FO];
-  double *af = d->ws[CD_WS_NM_R]; /* the free entries of a, ld long (zeros past nf) */
+  /* the free entries of a, ld long (zeros past nf) */
+  double *restrict af = d->ws[CD_WS_NM_R];
+  const double *restrict acc = d->acc;
   const int *restrict fq = m->free_q, *restrict dq = m->drive_q;
   if (hht) cd_eval_rest(m, d, d->q, d->qd, fo_n);
   if (fabs(h - d->h_last) > 1e-9 * h) d->nhist = d->pred_order = 0;
@@ -267,9 +285,11 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   }
   if (d->pred_order > d->nhist) d->pred_order = d->nhist;
   const double *restrict pk = d->pred[d->pred_order];
+#pragma GCC unroll 4
   for (int f = 0; f < nf; f++) a[fq[f]] = af[f] = pk[f];
   if (!(t1 > d->acc_span[0] && t1 <= d->acc_span[1])) drive_accelerations(m, d, t1);
-  for (int k = 0; k < m->ndrive; k++) a[dq[k]] = d->acc[k];
+#pragma GCC unroll 4
+  for (int k = 0; k < m->ndrive; k++) a[dq[k]] = acc[k];
   /* Newmark predictor: the state of the first iterate */
   v4 sum;
   newmark_state(1, nq, h, beta, gamma, d->q, d->qd, d->qdd, a, qs, qds, q, qd, &sum);
@@ -286,7 +306,7 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
   const int refresh = !d->J_valid || d->J_age >= J_MAX_AGE ||
                       (d->iter_last > J_MAX_ITER && d->J_age > 4) || d->nhist == 0;
   d->J_age++;
-  double *corr = d->ws[CD_WS_NM_CORR];
+  double *restrict corr = d->ws[CD_WS_NM_CORR];
   int it, worst = -1;
   double dmax = 0;
   for (it = 1; it <= s->max_iter; it++) {
@@ -321,11 +341,9 @@ CD_HOT cd_status cd_newmark_step(const cd_model *m, cd_data *d, double t1, cd_fa
     else
       dmax = correction(nf, ld, d->Jinv, fq, tau, corr, &nan);
     if (nan) dmax = largest(m, corr, &worst);
-    /* the next iterate and its state */
-    for (int f = 0; f < nf; f++) {
-      af[f] += corr[f];
-      a[fq[f]] = af[f];
-    }
+      /* the next iterate and its state */
+#pragma GCC unroll 4
+    for (int f = 0; f < nf; f++) a[fq[f]] = af[f] += corr[f];
     newmark_state(0, nq, h, beta, gamma, NULL, NULL, NULL, a, qs, qds, q, qd, &sum);
     if (!isfinite(dmax)) break;
     if (dmax <= s->tol) break;

@@ -15,7 +15,7 @@
  * and returns the bytes they take: everything a run needs, sized from the
  * model, so that the run itself allocates nothing. */
 static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
-  const size_t n2 = (size_t)m->nq * m->nq, kf = (size_t)(m->ndrive ? m->ndrive : 1) * m->nq;
+  const size_t n2 = (size_t)m->nq * m->nq, kf = (size_t)CD_LD(m->ndrive ? m->ndrive : 1) * m->nq;
   const size_t nq = (size_t)m->nq, nf = (size_t)m->nfull, ne = 3 * (size_t)m->spec.nsde;
   size_t at = 0;
   double **sq[] = {&d->A, &d->Aff, &d->Ksde, &d->Csde, &d->eqK, &d->eqM, &d->eqV};
@@ -32,7 +32,7 @@ static size_t data_layout(const cd_model *m, cd_data *d, char *base) {
   d->q = cd_take(base, &at, CD_LD(nf), sizeof(double));
   d->qd = cd_take(base, &at, CD_LD(nf), sizeof(double));
   d->qdd = cd_take(base, &at, CD_LD(nf), sizeof(double));
-  d->P = cd_take(base, &at, (size_t)m->nlink, sizeof(double));
+  d->P = cd_take(base, &at, (size_t)CD_LD(m->nlink), sizeof(double));
   d->zero = cd_take(base, &at, nf, sizeof(double));
   for (int i = 0; i < CD_WS_N; i++) d->ws[i] = cd_take(base, &at, CD_LD(nf), sizeof(double));
   for (int l = 0; l <= CD_PRED_MAX; l++) d->pred[l] = cd_take(base, &at, CD_LD(nq), sizeof(double));
