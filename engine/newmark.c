@@ -107,10 +107,12 @@ static int iteration_matrix(const cd_model *m, cd_data *d, const double *q, doub
     for (int j = n; j < ld; j++) J[ld * i + j] = 0;
   }
   const int nd = m->ndrive, ldk = CD_LD(nd);
-  for (int j = 0; j < n; j++) {
-    for (int k = 0; k < nd; k++) AKF[ldk * j + k] = A[nq * dq[k] + fq[j]];
-    for (int k = nd; k < ldk; k++) AKF[ldk * j + k] = 0;
+  for (int k = 0; k < nd; k++) {
+    const double *restrict Ak = A + (size_t)nq * dq[k];
+    for (int j = 0; j < n; j++) AKF[ldk * j + k] = Ak[fq[j]];
   }
+  for (int k = nd; k < ldk; k++)
+    for (int j = 0; j < n; j++) AKF[ldk * j + k] = 0;
   return cd_chol_inverse(J, n, ld, d->Jx, d->Jinv);
 }
 
