@@ -184,8 +184,9 @@ struct cd_data {
    * model (nq x nq each, A_KF ndrive x nfree) by cd_data_new, so that a run
    * allocates nothing and a long chain costs memory as its size */
   double *A; /* mass matrix (nq x nq) */
-  /* Newmark's iteration matrix J (Cholesky factor), its inverse (nfree x
-   * nfree, leading dimension CD_LD(nfree)), the scratch of the inversion
+  /* Newmark's iteration matrix J (its Cholesky factor U = L^T in the upper
+   * triangle), its inverse (nfree x nfree, leading dimension CD_LD(nfree),
+   * the space of nq x CD_LD(nq)), the scratch of the inversion
    * and the driven rows A_KF (ndrive x nfree) of the mass matrix it was
    * formed with; only cd_newmark_step writes them */
   double *J, *Jinv, *Jx, *AKF; /* AKF by columns: nfree x CD_LD(ndrive) */
