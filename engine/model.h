@@ -18,6 +18,10 @@
  * accelerations of a Newmark step (newmark.c). */
 #define CD_PRED_MAX 5
 
+/* The leading dimension of Newmark's n x n matrices J, J^-1 (newmark.c,
+ * cd_chol_inverse): rows padded to whole blocks of four. */
+#define CD_LD(n) (((n) + 3) & ~3)
+
 /* One spring-damper element acting along a fixed axis of {O}. */
 typedef struct {
   int sde, axis; /* SDE index, 0/1/2 = x/y/z */
@@ -162,29 +166,38 @@ enum {
   CD_WS_EQ_STEP,
   CD_WS_EQ_QT,
   CD_WS_MODES_W, /* modes.c */
-  CD_WS_SAMPLE_QF,
-  CD_WS_SAMPLE_QDF, /* sample.c */
   CD_WS_N
 };
 
 struct cd_data {
   const cd_model *m;
   double t;
-  double *q, *qd, *qdd; /* (nq) */
-  double *P;            /* (nlink) */
+  double *q, *qd, *qdd; /* (nq; CD_LD(nfull) long, zeros past nq) */
+  double *P;            /* (nlink; CD_LD(nlink) long) */
   cd_kin kin;
   double *zero;        /* (nfull) zeros, never written */
-  double *ws[CD_WS_N]; /* (nfull each) scratch, see CD_WS_* */
-  double *stab;        /* (4 nsde) scratch of cd_stability_step */
+  double *ws[CD_WS_N]; /* (CD_LD(nfull) each) scratch, see CD_WS_* */
+  /* cd_stability_step's (stability.c): the z force of every SDE now and
+   * at rest (sample 0), the line constants of the pair (stab_a, stab_b) of
+   * most loaded supports they were formed for (stab_a -1: none) with the
+   * other supports of that pair (stab_other), whether the rest forces are
+   * loaded (6 nsde + 3 doubles, nsde ints) */
+  double *stab;
+  int *stab_other;
+  int stab_a, stab_b, stab_rest;
+  /* cd_summary_step's (sample.c): the step ranges sde_step by element
+   * (d->fel's order), min and max (3 nsde each) */
+  double *rng_lo, *rng_hi;
   /* workspace: the matrices below point into one block sized from the
    * model (nq x nq each, A_KF ndrive x nfree) by cd_data_new, so that a run
    * allocates nothing and a long chain costs memory as its size */
   double *A; /* mass matrix (nq x nq) */
-  /* Newmark's iteration matrix J (Cholesky factor), its inverse (nfree x
-   * nfree), the scratch of the inversion and the driven rows A_KF (ndrive
-   * x nfree) of the mass matrix it was formed with; only cd_newmark_step
-   * writes them */
-  double *J, *Jinv, *Jx, *AKF; /* AKF by columns: nfree x ndrive */
+  /* Newmark's iteration matrix J (its Cholesky factor U = L^T in the upper
+   * triangle), its inverse (nfree x nfree, leading dimension CD_LD(nfree),
+   * the space of nq x CD_LD(nq)), the scratch of the inversion
+   * and the driven rows A_KF (ndrive x nfree) of the mass matrix it was
+   * formed with; only cd_newmark_step writes them */
+  double *J, *Jinv, *Jx, *AKF; /* AKF by columns: nfree x CD_LD(ndrive) */
   /* cd_solve_acc's own: the factorised A_FF and A_KF at the state solved */
   double *Aff, *Akf;
   double *Ksde, *Csde; /* constant support stiffness and damping */
@@ -195,7 +208,7 @@ struct cd_data {
   /* the predictions of the free accelerations of the next step by the
    * polynomials of order l = 0..nhist through those of the last l + 1
    * steps (newmark.c) */
-  double *pred[CD_PRED_MAX + 1]; /* (nq each) */
+  double *pred[CD_PRED_MAX + 1]; /* (CD_LD(nq) each; zeros past nfree) */
   int nhist;                     /* how many of them are valid (same step size) */
   int pred_order;                /* order of the next prediction, <= nhist */
   double h_last;                 /* s, size of the last step */
@@ -204,6 +217,7 @@ struct cd_data {
   /* drive k's acceleration just before a time in (acc_lo, acc_hi]
    * (cd_profile_acc_before; acc_hi = -inf: none yet) */
   double *acc, *acc_lo, *acc_hi; /* (ndrive each) */
+  double acc_span[2];            /* the intersection of the (acc_lo, acc_hi] */
   char *contact;                 /* (3 nsde) unilateral element in contact */
   long iter_total, steps;
   int iter_max;
@@ -339,6 +353,8 @@ void cd_kin_init(cd_kin *k);
 void cd_kin_base(const cd_model *m, const double a[3], cd_kin *k);
 void cd_kin_frames(const cd_model *m, const double *qf, cd_kin *k);
 void cd_kin_rates(const cd_model *m, const double *q, const double *qd, cd_kin *k);
+double cd_kin_frames_kinetic(const cd_model *m, const double *qf, const double *qd, cd_kin *k,
+                             double *gravity);
 void cd_kin_local(const cd_model *m, const cd_kin *k, int p, double *T);
 void cd_kin_motion(const cd_model *m, const double *q, const double *qd, const double *qdd,
                    int with_gravity, cd_kin *k);
@@ -365,6 +381,7 @@ double cd_profile_acc_before(const cd_profile *p, double t, double *lo, double *
 
 /* linalg.c */
 int cd_chol(double *a, int n, int lda);
+int cd_chol_inverse(double *a, int n, int ld, double *x, double *inv);
 void cd_chol_solve(const double *l, int n, int lda, double *b);
 int cd_sym_eig(double *a, int n, double *w, double *v);
 int cd_gen_eig(const double *K, const double *M, int n, double *w, double *v, double *work);
