@@ -47,6 +47,7 @@ typedef struct {
   int max_attempts;        /* starts of one job before it fails for good */
   double keep_days;        /* finished jobs older than this removed (0 = kept) */
   size_t keep_bytes;       /* oldest finished removed beyond this (0 = no bound) */
+  double keep_grace;       /* s: a job ended less long ago is never removed by retention */
   const char *database;    /* PostgreSQL URL of a shared store (a fleet), or NULL */
   double lease_s;          /* a fleet's lease on a running job, s */
 } cd_server_config;
@@ -117,6 +118,11 @@ typedef struct cd_sim {
   int claimed;            /* this process claimed it (the claim was its start) */
   int ending;             /* (mu) its run ended here, the end not yet committed */
   int res_missing;        /* (res_mu) loaded from the store without its series */
+  /* (mu) the job left the store (retention, a removal by hand) before this
+   * process saw it end: the requests waiting on it answer 410 */
+  int gone;
+  double gone_at; /* Unix s */
+  char gone_why[160];
   pthread_mutex_t res_mu; /* guards reloading res */
 } cd_sim;
 

@@ -43,6 +43,7 @@ void cd_server_config_defaults(cd_server_config *c) {
   c->cache_bytes = (size_t)256 << 20;
   c->max_attempts = 3;
   c->lease_s = 10;
+  c->keep_grace = 60;
 }
 
 /* Adds the CORS headers when the request's Origin is the allowed one. */
@@ -131,7 +132,22 @@ void cd_http_wait(cd_req *rq, cd_sim *s) {
   rq->w.wake = wake;
   atomic_fetch_add(&rq->srv->suspended, 1);
   cd_sim_wait_locked(s, &rq->w);
+  cd_sim_ref(s);
+  if (rq->waited) cd_sim_unref(rq->waited); /* not reached: cleared when it runs again */
+  rq->waited = s;
   MHD_suspend_connection(rq->conn);
+}
+
+/* Runs again after a wait: the 410 if the entry it waited on left the
+ * store meanwhile (the handler is not called: it would wait again on a job
+ * that no process follows any more). Returns 1 when answered. */
+static int resumed_gone(cd_req *rq, enum MHD_Result *ret) {
+  cd_sim *s = rq->waited;
+  if (!s) return 0;
+  rq->waited = NULL;
+  const int gone = cd_http_answer_gone(rq, s, ret);
+  cd_sim_unref(s);
+  return gone;
 }
 
 /* Method bit of an HTTP method name, 0 for the others. */
@@ -282,6 +298,8 @@ static enum MHD_Result handler(void *cls, struct MHD_Connection *conn, const cha
     snprintf(d, sizeof d, "the body exceeds --max-body %zu", srv->cfg.max_body);
     return cd_http_problem(rq, 413, "body-too-large", "Content Too Large", d, NULL, NULL);
   }
+  enum MHD_Result ret;
+  if (resumed_gone(rq, &ret)) return ret;
   return cd_api_dispatch(rq);
 }
 
@@ -297,6 +315,12 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
   cd_metrics_request(srv->metrics, rq->route ? rq->route->route : CD_ROUTE_NONE,
                      rq->answered ? rq->status
                                   : (toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? 0 : 499));
+  if (rq->waited) { /* it waited on this one (rq->sim or another) */
+    pthread_mutex_lock(&rq->waited->mu);
+    cd_sim_unwait_locked(rq->waited, &rq->w);
+    pthread_mutex_unlock(&rq->waited->mu);
+    cd_sim_unref(rq->waited);
+  }
   if (rq->sim) {
     pthread_mutex_lock(&rq->sim->mu);
     cd_sim_unwait_locked(rq->sim, &rq->w);

@@ -44,6 +44,7 @@ typedef struct cd_req {
   double deadline;        /* s, monotonic: the job's wall limit (0 = none) */
   struct watch *watch[2]; /* wake-ups at the deadline (guard.c) */
   cd_sim *sim;            /* referenced while the request lives */
+  cd_sim *waited;         /* the entry it is suspended on (referenced), until it runs again */
   char location[96];      /* Location header of the answer, if set */
 } cd_req;
 
@@ -205,6 +206,9 @@ char *cd_persist_metrics(cd_persist *p, size_t cache_bytes, size_t *len);
  * NULL with the 404 / 410 Gone / 503 queued in *ret. */
 cd_sim *cd_http_find_sim(cd_req *rq, const char *id, enum MHD_Result *ret);
 cd_sim *cd_http_find_study(cd_req *rq, const char *id, enum MHD_Result *ret);
+/* Did s leave the store while rq waited on it (cd_sim.gone)? Then 1 with
+ * its 410 queued in *ret. */
+int cd_http_answer_gone(cd_req *rq, cd_sim *s, enum MHD_Result *ret);
 /* Publishes the end of the durable job s with its blobs, fenced on its
  * attempt. */
 void cd_persist_end(cd_persist *p, cd_sim *s, int done, const char *error, const cd_db_blob *b,

@@ -78,6 +78,9 @@ static int flags(cd_server_config *c, flag *f) {
        "remove finished jobs older than D days (0 = keep)"},
       {"keep-bytes", "N", F_SIZE, &c->keep_bytes, 0, 1e15,
        "remove the oldest finished jobs beyond N bytes (0 = no bound)"},
+      {"keep-grace", "S", F_DBL, &c->keep_grace, 0, 1e7,
+       "never remove a job that ended less than S seconds ago (the database's clock): its "
+       "waiting requests and its poster still find it"},
   };
   const int n = (int)(sizeof all / sizeof all[0]);
   if (f) memcpy(f, all, sizeof all);

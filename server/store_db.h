@@ -95,9 +95,12 @@ typedef struct cd_db_ops {
   int (*blob_get)(cd_db *db, const char *id, const char *name, char **buf, size_t *len);
   /* Removes finished jobs finished before `before` (Unix s; 0 = none),
    * then the oldest finished ones while the bytes kept exceed keep_bytes
-   * (0 = no limit); never an unfinished job. Their ids go to *ids
-   * (malloc'd, 33 bytes each) for the caller's cache. */
-  int (*retain)(cd_db *db, double before, long long keep_bytes, char (**ids)[33], int *n);
+   * (0 = no limit); never an unfinished job, nor one that finished less
+   * than grace_s seconds ago by the database's clock (those still count
+   * in the bytes kept). Their ids go to *ids (malloc'd, 33 bytes each)
+   * for the caller's cache. */
+  int (*retain)(cd_db *db, double before, long long keep_bytes, double grace_s, char (**ids)[33],
+                int *n);
   /* Bytes of spec text and blobs kept, jobs queued or running, and of
    * them those running. */
   int (*stats)(cd_db *db, long long *bytes, long *unfinished, long *running);

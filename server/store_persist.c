@@ -46,7 +46,7 @@ typedef struct {
 struct cd_persist {
   cd_db *db;
   int max_attempts;
-  double keep_days;
+  double keep_days, keep_grace;
   long long keep_bytes;
   cd_store *cache, *studies;
   cd_pool *pool;
@@ -90,6 +90,7 @@ cd_persist *cd_persist_open(const cd_server_config *c, char *err, size_t errlen)
   p->max_attempts = c->max_attempts > 0 ? c->max_attempts : 3;
   p->keep_days = c->keep_days;
   p->keep_bytes = c->keep_bytes;
+  p->keep_grace = c->keep_grace;
   p->cfg = *c;
   p->shared = db->ops->claim != NULL;
   p->wake_fd[0] = p->wake_fd[1] = -1;
@@ -444,6 +445,27 @@ static void raise_progress(cd_sim *s, double f) {
   if (f > atomic_load(&s->progress)) atomic_store(&s->progress, f);
 }
 
+/* The job of s left the store (removed by retention, here or on another
+ * instance, or by hand) before this process saw it end: the entry says
+ * when and why (g's, when read as CD_DB_GONE; else now and "no longer in
+ * the store") and the requests waiting on it are woken to answer 410. An
+ * entry that has ended keeps what it holds: its waiters are answered from
+ * it. */
+static void mark_gone(cd_sim *s, const cd_db_job *g) {
+  struct timespec now;
+  clock_gettime(CLOCK_REALTIME, &now);
+  pthread_mutex_lock(&s->mu);
+  const int todo = !s->gone && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED;
+  if (todo) {
+    s->gone = 1;
+    s->gone_at = g ? g->removed : (double)now.tv_sec;
+    snprintf(s->gone_why, sizeof s->gone_why, "%s",
+             g ? g->removed_why : "the job is no longer in the store");
+  }
+  pthread_mutex_unlock(&s->mu);
+  if (todo) cd_sim_notify(s);
+}
+
 /* Brings an entry of a shared queue that runs elsewhere up to date: its
  * state, and once ended its bytes (filled in place, so that the requests
  * waiting on it are woken with them). */
@@ -485,6 +507,8 @@ static void refresh(cd_persist *p, cd_sim *s) {
     return;
   }
   pthread_mutex_unlock(&s->res_mu);
+  /* gone before this process saw it end: never left waiting */
+  if (rc == CD_DB_GONE || rc == CD_DB_ABSENT) mark_gone(s, rc == CD_DB_GONE ? &j : NULL);
 }
 
 /* The entry id of this kind from its cache or the store (a new reference),
@@ -619,13 +643,19 @@ static void retain(cd_persist *p) {
   double before = p->keep_days > 0 ? (double)now.tv_sec - p->keep_days * 86400.0 : 0;
   char(*ids)[33] = NULL;
   int n = 0;
-  if (p->db->ops->retain(p->db, before, p->keep_bytes, &ids, &n) != CD_DB_OK) return;
+  if (p->db->ops->retain(p->db, before, p->keep_bytes, p->keep_grace, &ids, &n) != CD_DB_OK)
+    return;
   for (int i = 0; i < n; i++) {
     for (int c = 0; c < 2; c++) {
       cd_store *st = c ? p->studies : p->cache;
       cd_sim *s = cd_store_get(st, ids[i]);
       if (s) {
         cd_store_remove(st, s);
+        /* one this process had not seen end (its end's news not read yet,
+         * past the grace): its waiters, no longer refreshed, answer 410 */
+        cd_db_job g;
+        if (!cd_http_ended(s) && p->db->ops->job_get(p->db, s->id, &g) == CD_DB_GONE)
+          mark_gone(s, &g);
         cd_sim_unref(s);
       }
     }
@@ -1095,6 +1125,33 @@ long cd_persist_runs(cd_persist *p) { return p ? atomic_load(&p->runs) : 0; }
 
 /* ------------------------------------------------------------ the routes */
 
+/* The 410 of the `what` id removed from the store at removed (Unix s), why;
+ * waited: a request that was waiting on it. */
+static enum MHD_Result gone_problem(cd_req *rq, const char *what, const char *id, double removed,
+                                    const char *why, int waited) {
+  char d[480], when[64], extra[160];
+  time_t t = (time_t)removed;
+  struct tm tm;
+  gmtime_r(&t, &tm);
+  strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  snprintf(d, sizeof d, "this %s was removed at %s%s: %s", what, when,
+           waited ? " while this request waited for it" : "", why);
+  snprintf(extra, sizeof extra, "{\"id\":\"%s\",\"removed_at\":\"%s\"}", id, when);
+  return cd_http_problem(rq, 410, "gone", "Gone", d, NULL, extra);
+}
+
+int cd_http_answer_gone(cd_req *rq, cd_sim *s, enum MHD_Result *ret) {
+  pthread_mutex_lock(&s->mu);
+  const int gone = s->gone;
+  const double at = s->gone_at;
+  char why[sizeof s->gone_why];
+  memcpy(why, s->gone_why, sizeof why);
+  pthread_mutex_unlock(&s->mu);
+  if (gone)
+    *ret = gone_problem(rq, s->kind == CD_ENTRY_STUDY ? "study" : "simulation", s->id, at, why, 1);
+  return gone;
+}
+
 /* The simulation {id} of a route (a new reference), or NULL with the 404,
  * 410 or 503 queued in *ret. */
 static cd_sim *find(cd_req *rq, int kind, const char *id, enum MHD_Result *ret) {
@@ -1106,14 +1163,7 @@ static cd_sim *find(cd_req *rq, int kind, const char *id, enum MHD_Result *ret) 
                   &status, &gone);
   if (s) return s;
   if (status == 410) {
-    char d[400], when[64], extra[160];
-    time_t t = (time_t)gone.removed;
-    struct tm tm;
-    gmtime_r(&t, &tm);
-    strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    snprintf(d, sizeof d, "this %s was removed at %s: %s", what, when, gone.removed_why);
-    snprintf(extra, sizeof extra, "{\"id\":\"%s\",\"removed_at\":\"%s\"}", gone.id, when);
-    *ret = cd_http_problem(rq, 410, "gone", "Gone", d, NULL, extra);
+    *ret = gone_problem(rq, what, gone.id, gone.removed, gone.removed_why, 0);
   } else if (status == 503) {
     *ret = cd_http_problem(rq, 503, "store-unavailable", "Service Unavailable",
                            "the result store cannot be read; retry later", NULL, NULL);

@@ -359,7 +359,8 @@ static int take_ids(PGresult *r, char (**ids)[33], int *n) {
   return 0;
 }
 
-static int pg_retain(cd_db *db, double before, long long keep_bytes, char (**ids)[33], int *n) {
+static int pg_retain(cd_db *db, double before, long long keep_bytes, double grace_s,
+                     char (**ids)[33], int *n) {
   pg *g = (pg *)db;
   *ids = NULL;
   *n = 0;
@@ -369,9 +370,10 @@ static int pg_retain(cd_db *db, double before, long long keep_bytes, char (**ids
     params p = {0};
     pdbl(&p, before);
     ptext(&p, "finished longer ago than this server keeps results (--keep-days)");
+    pdbl(&p, grace_s);
     PGresult *r = q(g,
                     "WITH d AS (DELETE FROM jobs WHERE state IN (2, 3) AND finished < $1"
-                    " AND parent IS NULL"
+                    " AND finished < " NOW " - $3 AND parent IS NULL"
                     " RETURNING id), g AS (INSERT INTO gone(id, removed, reason) SELECT id, " NOW
                     ", $2 FROM d ON CONFLICT (id) DO NOTHING) SELECT id FROM d",
                     &p);
@@ -382,16 +384,18 @@ static int pg_retain(cd_db *db, double before, long long keep_bytes, char (**ids
     params p = {0};
     pint(&p, keep_bytes);
     ptext(&p, "the oldest finished results were removed to stay within --keep-bytes");
+    pdbl(&p, grace_s);
     PGresult *r =
         q(g,
-          /* a spread study's runs count with their study (and go with it) */
+          /* a spread study's runs count with their study (and go with it);
+           * one that ended within the grace counts, but stays */
           "WITH u AS (SELECT coalesce(sum(x.bytes), 0) AS b FROM jobs x LEFT JOIN jobs s ON"
           " s.id = x.parent WHERE coalesce(s.state, x.state) IN (0, 1)),"
-          " t AS (SELECT j.id, sum(j.bytes + coalesce((SELECT sum(r.bytes) FROM jobs r WHERE"
-          " r.parent = j.id), 0)) OVER (ORDER BY j.finished DESC, j.id DESC) AS upto FROM jobs j"
-          " WHERE j.state IN (2, 3) AND j.parent IS NULL),"
-          " d AS (DELETE FROM jobs WHERE id IN (SELECT t.id FROM t, u WHERE u.b + t.upto > $1)"
-          " RETURNING id),"
+          " t AS (SELECT j.id, j.finished < " NOW " - $3 AS old, sum(j.bytes + coalesce((SELECT"
+          " sum(r.bytes) FROM jobs r WHERE r.parent = j.id), 0)) OVER (ORDER BY j.finished DESC,"
+          " j.id DESC) AS upto FROM jobs j WHERE j.state IN (2, 3) AND j.parent IS NULL),"
+          " d AS (DELETE FROM jobs WHERE id IN (SELECT t.id FROM t, u WHERE t.old AND"
+          " u.b + t.upto > $1) RETURNING id),"
           " g AS (INSERT INTO gone(id, removed, reason) SELECT id, " NOW
           ", $2 FROM d ON CONFLICT (id) DO NOTHING) SELECT id FROM d",
           &p);

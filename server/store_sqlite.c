@@ -436,24 +436,28 @@ static int bury(lite *l, char (*ids)[33], int from, int n, const char *reason) {
   return rc;
 }
 
-static int lite_retain(cd_db *db, double before, long long keep_bytes, char (**ids)[33], int *n) {
+static int lite_retain(cd_db *db, double before, long long keep_bytes, double grace_s,
+                       char (**ids)[33], int *n) {
   lite *l = (lite *)db;
   *ids = NULL;
   *n = 0;
   int cap = 0;
+  /* one process: the database's clock is this one */
+  const double recent = unix_now() - grace_s;
   pthread_mutex_lock(&l->mu);
   int rc = exec(l, "BEGIN IMMEDIATE");
   if (rc == CD_DB_OK && before > 0)
-    rc = collect(l, "SELECT id, bytes FROM jobs WHERE state IN (2, 3) AND finished < ?", before, 0,
-                 ids, n, &cap);
+    rc = collect(l, "SELECT id, bytes FROM jobs WHERE state IN (2, 3) AND finished < ?",
+                 before < recent ? before : recent, 0, ids, n, &cap);
   if (rc == CD_DB_OK)
     rc = bury(l, *ids, 0, *n, "finished longer ago than this server keeps results (--keep-days)");
   const int by_age = *n;
   if (rc == CD_DB_OK && keep_bytes > 0)
     rc = collect(l,
-                 "SELECT id, bytes FROM jobs WHERE state IN (2, 3) AND finished >= ?"
+                 /* one that ended within the grace counts, but stays */
+                 "SELECT id, bytes FROM jobs WHERE state IN (2, 3) AND finished < ?"
                  " ORDER BY finished, id",
-                 0, keep_bytes, ids, n, &cap);
+                 recent, keep_bytes, ids, n, &cap);
   if (rc == CD_DB_OK)
     rc = bury(l, *ids, by_age, *n,
               "the oldest finished results were removed to stay within --keep-bytes");

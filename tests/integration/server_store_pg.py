@@ -570,10 +570,9 @@ def retention(pg):
     """--keep-bytes on the fleet: a spread study counts with its runs' bytes
     and goes with them (410 for the study, its runs deleted, none of them
     named in the gone table)."""
-    s = Server("--database", pg.url, "--workers", "2", "--keep-bytes", "150000")
-    study = {"base": short_spec(0.3), "vary": [{"path": "base.sdes[*].z.c", "values": [1e6, 5e5]},
-                                               {"path": "loads[0].mass", "values": [100, 200]}]}
-    st, _, body = s.post_json(API + "/studies?wait=1", study, timeout=120)
+    s = Server("--database", pg.url, "--workers", "2", "--keep-bytes", "150000",
+               "--keep-grace", "1")
+    st, _, body = s.post_json(API + "/studies?wait=1", small_study(0), timeout=120)
     sid = json.loads(body)["id"]
     run_ids = pg.psql("SELECT string_agg(quote_literal(id), ',') FROM jobs WHERE parent = '%s'"
                       % sid)
@@ -589,6 +588,86 @@ def retention(pg):
     ok(st == 201 and runs0 == "6" and code == 410 and left == "0" and named == "0",
        "--keep-bytes: the oldest, a spread study, answers 410 and its 6 runs went with it (%d, "
        "%s runs, then %d, %s left)" % (st, runs0, code, left))
+    rc, _ = s.stop()
+    ok(rc == 0, "it stops cleanly (%d)" % rc)
+
+
+def small_study(k):
+    """A study of 4 variants and 2 rigid twins (6 runs), the k-th of its kind."""
+    return {"base": short_spec(0.3), "vary": [
+        {"path": "base.sdes[*].z.c", "values": [1e6, 5e5]},
+        {"path": "loads[0].mass", "values": [100 + k, 200 + k]}]}
+
+
+def posted(srv, path, obj, timeout=60):
+    """(status, document) of a POST; (0, {}) when no answer came in timeout s."""
+    try:
+        st, _, body = srv.post_json(path, obj, timeout=timeout)
+    except OSError:
+        return 0, {}
+    try:
+        return st, json.loads(body)
+    except ValueError:
+        return st, {}
+
+
+def retention_waiters(pg):
+    """Retention never takes what a request waits for nor what ended just
+    now (--keep-grace, 60 s by default, on the database's clock): with
+    --keep-bytes 1 (every finished job is over it) each spread study and
+    each simulation posted with ?wait=1 is answered with its document, and
+    a GET right after finds it. Before, the first study's request hung (the
+    study was removed right after its end, before that request was woken)
+    and the server aborted at its stop. A job removed from the store while a
+    request waits on it (by hand: the API has no DELETE) answers that
+    request 410 at once, saying so."""
+    s = Server("--database", pg.url, "--workers", "2", "--keep-bytes", "1")
+    got = []
+    for k in range(4):
+        st, doc = posted(s, API + "/studies?wait=1", small_study(10 + k))
+        again = s.get(API + "/studies/" + doc["id"])[0] if "id" in doc else 0
+        got.append((st, doc.get("status"), "result" in doc, again))
+        if st == 0:
+            break
+    ok(got == [(201, "done", True, 200)] * 4,
+       "--keep-bytes 1: four spread studies posted with ?wait=1, each answered 201 with its "
+       "comparison, and found by a GET after (%r)" % got)
+    got = []
+    for k in range(4):
+        st, doc = posted(s, API + "/simulations?wait=1", short_spec(0.33 + 0.01 * k))
+        again = s.get(API + "/simulations/" + doc["id"])[0] if "id" in doc else 0
+        got.append((st, doc.get("status"), again))
+        if st == 0:
+            break
+    ok(got == [(201, "done", 200)] * 4,
+       "--keep-bytes 1: four simulations posted with ?wait=1, each answered 201 done and found "
+       "by a GET after (%r)" % got)
+    rc, _ = s.stop()
+    ok(rc == 0, "it stops cleanly (%d)" % rc)
+    # removed by hand while a request waits on it: a run of seconds (4e6 steps of 1 ms; 1e6
+    # under the sanitizers), found by its t_end
+    s = Server("--database", pg.url, "--workers", "1", "--max-steps", "1e7", "--max-wall", "600")
+    spec = short_spec(1000.5 if SAN else 4000.5)
+    spec["simulation"]["output_dt"] = 1.0
+    answer = {}
+    t = threading.Thread(target=lambda: answer.update(
+        r=posted(s, API + "/simulations?wait=1", spec, timeout=300)))
+    t.start()
+    deadline, jid = time.time() + 60, ""
+    while time.time() < deadline and not jid:
+        jid = pg.psql("SELECT id FROM jobs WHERE state = 1 AND kind = 0 AND convert_from(spec, "
+                      "'UTF8') LIKE '%%%s%%'" % spec["simulation"]["t_end"])
+        time.sleep(0.05)
+    pg.psql("WITH d AS (DELETE FROM jobs WHERE id = '%s' RETURNING id) INSERT INTO gone(id, "
+            "removed, reason) SELECT id, extract(epoch from now()), 'removed by hand (the test)' "
+            "FROM d" % jid)
+    t.join(310)
+    st, doc = answer.get("r", (0, {}))
+    ok(jid and st == 410 and doc.get("id") == jid and "removed_at" in doc and
+       "while this request waited" in doc.get("detail", "") and
+       "by hand" in doc.get("detail", ""),
+       "a job removed from the store while a request waits on it: that request answered 410 "
+       "saying so (%d %r)" % (st, doc.get("detail", str(doc)[:200])))
     rc, _ = s.stop()
     ok(rc == 0, "it stops cleanly (%d)" % rc)
 
@@ -751,6 +830,7 @@ with Cluster("fleet") as pg:
     spread(pg, alive)
     study_wall(pg)
     retention(pg)
+    retention_waiters(pg)
     print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s, spread study"
           " %.1f s" % (t1 - t0, t2 - t1, t3 - t2, t4 - t3, time.time() - t4))
     for s in alive:

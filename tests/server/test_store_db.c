@@ -86,8 +86,13 @@ TEST(store_db_retention_removes_the_oldest_finished_and_says_why) {
         running == 0 && bytes == 3 * (4000 + 2) + 2);
   char(*gone)[33] = NULL;
   int n = 0;
+  /* within the grace (an hour) nothing goes, whatever the bound */
+  CHECK(db->ops->retain(db, 0, 1, 3600, &gone, &n) == CD_DB_OK && n == 0);
+  free(gone);
+  CHECK(db->ops->retain(db, 1e12, 0, 3600, &gone, &n) == CD_DB_OK && n == 0);
+  free(gone);
   /* room for two finished results: the oldest one goes */
-  CHECK(db->ops->retain(db, 0, 2 * 4002 + 2, &gone, &n) == CD_DB_OK && n == 1 &&
+  CHECK(db->ops->retain(db, 0, 2 * 4002 + 2, 0, &gone, &n) == CD_DB_OK && n == 1 &&
         !strcmp(gone[0], "j0"));
   free(gone);
   cd_db_job j;
@@ -96,7 +101,7 @@ TEST(store_db_retention_removes_the_oldest_finished_and_says_why) {
   CHECK(db->ops->job_get(db, "j1", &j) == CD_DB_OK);
   cd_db_job_free(&j);
   /* no bound small enough removes the unfinished one */
-  CHECK(db->ops->retain(db, 0, 1, &gone, &n) == CD_DB_OK && n == 2);
+  CHECK(db->ops->retain(db, 0, 1, 0, &gone, &n) == CD_DB_OK && n == 2);
   free(gone);
   CHECK(db->ops->job_get(db, "j3", &j) == CD_DB_OK && j.state == CD_DB_QUEUED);
   cd_db_job_free(&j);
