@@ -177,6 +177,9 @@ cd_sim *cd_store_get(cd_store *st, const char *id);
 /* Unlists s if present (drops the store's reference). */
 void cd_store_remove(cd_store *st, cd_sim *s);
 int cd_store_count(cd_store *st);
+/* The entries for which want(s) is true (want is called under the store's
+ * lock), each with a new reference, in a malloc'd array; their number. */
+int cd_store_select(cd_store *st, int (*want)(cd_sim *s), cd_sim ***out);
 /* Bytes the finished entries hold (as of the last put or trim). */
 size_t cd_store_bytes(cd_store *st);
 /* Evicts finished entries beyond the bounds (entries grow as they end). */

@@ -184,6 +184,21 @@ void cd_store_remove(cd_store *st, cd_sim *s) {
   if (found) cd_sim_unref(s);
 }
 
+int cd_store_select(cd_store *st, int (*want)(cd_sim *s), cd_sim ***out) {
+  *out = NULL;
+  pthread_mutex_lock(&st->mu);
+  cd_sim **v = st->count ? malloc((size_t)st->count * sizeof *v) : NULL;
+  int n = 0;
+  for (cd_sim *s = st->head; v && s; s = s->lru_next)
+    if (want(s)) {
+      cd_sim_ref(s);
+      v[n++] = s;
+    }
+  pthread_mutex_unlock(&st->mu);
+  *out = v;
+  return n;
+}
+
 /* Entries listed now. */
 int cd_store_count(cd_store *st) {
   pthread_mutex_lock(&st->mu);

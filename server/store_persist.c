@@ -635,6 +635,31 @@ static int recover(cd_persist *p, char *err, size_t errlen) {
   return 0;
 }
 
+/* Is s followed from the store (a shared queue's entry not run here, not
+ * ended) with requests waiting on it? */
+static int followed_waited(cd_sim *s) {
+  pthread_mutex_lock(&s->mu);
+  const int w = s->remote && s->waiters && s->state != CD_SIM_DONE && s->state != CD_SIM_FAILED;
+  pthread_mutex_unlock(&s->mu);
+  return w;
+}
+
+/* Brings every entry that requests wait on and that runs elsewhere up to
+ * date (the janitor, every 2 s): the news of its end may have been missed
+ * (the database restarted, its NOTIFY lost) and a job removed without an
+ * end (by hand) sends none; either way its waiters are answered. */
+static void refresh_waited(cd_persist *p) {
+  for (int c = 0; c < 2; c++) {
+    cd_sim **v = NULL;
+    const int n = cd_store_select(c ? p->studies : p->cache, followed_waited, &v);
+    for (int i = 0; i < n; i++) {
+      refresh(p, v[i]);
+      cd_sim_unref(v[i]);
+    }
+    free(v);
+  }
+}
+
 /* Removes what retention asks for and drops it from the cache. */
 static void retain(cd_persist *p) {
   if (p->keep_days <= 0 && p->keep_bytes <= 0) return;
@@ -816,8 +841,9 @@ static void write_owed(cd_persist *p) {
 
 /* The janitor: feeds the jobs taken up at start as the queue makes room,
  * writes the progress of the running simulations (write_progress) and the
- * owed ends (write_owed, every OWED_EVERY s) and applies retention every
- * 2 s. */
+ * owed ends (write_owed, every OWED_EVERY s), and every 2 s refreshes the
+ * entries requests wait on that run elsewhere (refresh_waited) and applies
+ * retention. */
 static void *janitor(void *arg) {
   cd_persist *p = arg;
   double retained = cd_clock_s(), owed_at = 0;
@@ -855,6 +881,7 @@ static void *janitor(void *arg) {
     if (now - retained >= 2.0) {
       retained = now;
       pthread_mutex_unlock(&p->mu);
+      if (p->shared) refresh_waited(p);
       retain(p);
       pthread_mutex_lock(&p->mu);
     }

@@ -255,7 +255,7 @@ def progress_restart():
 
 def retention():
     d = folder("keep")
-    srv = Server("--data", d, "--keep-bytes", "200000")
+    srv = Server("--data", d, "--keep-bytes", "200000", "--keep-grace", "1")
     ids = []
     for k in range(4):
         st, _, body = srv.post_json(API + "/simulations", short_spec(0.3 + 0.05 * k))
@@ -270,6 +270,29 @@ def retention():
     st, _, _ = srv.get(API + "/simulations/" + ids[-1])
     ok(st == 200, "the newest is kept (%d)" % st)
     srv.stop()
+
+
+def retention_grace():
+    """--keep-bytes 1 (every finished result is over it): each simulation
+    posted with ?wait=1 is answered 201 with its result, and GETs of it
+    for the next 5 s (past two rounds of retention, every 2 s) still find
+    it: a job that ended less than --keep-grace (60 s by default) ago is
+    never removed."""
+    srv = Server("--data", folder("grace"), "--keep-bytes", "1")
+    got = []
+    for k in range(3):
+        st, _, body = srv.post_json(API + "/simulations?wait=1", short_spec(0.31 + 0.01 * k))
+        doc = json.loads(body)
+        got.append((st, doc.get("status"), "result" in doc))
+    seen, until = set(), time.time() + 5
+    while time.time() < until:
+        seen.add(srv.get(API + "/simulations/" + doc["id"])[0])
+        time.sleep(0.2)
+    ok(got == [(201, "done", True)] * 3 and seen == {200},
+       "--keep-bytes 1: each simulation posted with ?wait=1 answered 201 with its result, and "
+       "found by every GET for 5 s after (%r, %r)" % (got, seen))
+    rc, _ = srv.stop()
+    ok(rc == 0, "clean stop (%d)" % rc)
 
 
 def refused_files():
@@ -362,6 +385,7 @@ d, some = crash_and_restart()
 max_attempts(d, some)
 progress_restart()
 retention()
+retention_grace()
 refused_files()
 full_disk()
 T.finish()

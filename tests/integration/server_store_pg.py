@@ -592,9 +592,12 @@ def retention(pg):
     ok(rc == 0, "it stops cleanly (%d)" % rc)
 
 
-def small_study(k):
+def small_study(k, t_end=0.3):
     """A study of 4 variants and 2 rigid twins (6 runs), the k-th of its kind."""
-    return {"base": short_spec(0.3), "vary": [
+    base = short_spec(t_end)
+    if t_end > 1:
+        base["simulation"]["output_dt"] = 1.0
+    return {"base": base, "vary": [
         {"path": "base.sdes[*].z.c", "values": [1e6, 5e5]},
         {"path": "loads[0].mass", "values": [100 + k, 200 + k]}]}
 
@@ -609,6 +612,25 @@ def posted(srv, path, obj, timeout=60):
         return st, json.loads(body)
     except ValueError:
         return st, {}
+
+
+def posted_aside(srv, path, obj, timeout):
+    """A POST sent from a thread: (the thread, a dict whose "r" is its
+    (status, document) once the thread is joined)."""
+    answer = {}
+    t = threading.Thread(target=lambda: answer.update(r=posted(srv, path, obj, timeout=timeout)))
+    t.start()
+    return t, answer
+
+
+def job_named(pg, where, text):
+    """The id of the job whose spec holds text (WHERE where), polled for up to 60 s ("" if none)."""
+    deadline, jid = time.time() + 60, ""
+    while time.time() < deadline and not jid:
+        jid = pg.psql("SELECT id FROM jobs WHERE %s AND convert_from(spec, 'UTF8') LIKE '%%%s%%'"
+                      % (where, text))
+        time.sleep(0.02)
+    return jid
 
 
 def retention_waiters(pg):
@@ -644,20 +666,26 @@ def retention_waiters(pg):
        "by a GET after (%r)" % got)
     rc, _ = s.stop()
     ok(rc == 0, "it stops cleanly (%d)" % rc)
-    # removed by hand while a request waits on it: a run of seconds (4e6 steps of 1 ms; 1e6
-    # under the sanitizers), found by its t_end
-    s = Server("--database", pg.url, "--workers", "1", "--max-steps", "1e7", "--max-wall", "600")
-    spec = short_spec(1000.5 if SAN else 4000.5)
-    spec["simulation"]["output_dt"] = 1.0
-    answer = {}
-    t = threading.Thread(target=lambda: answer.update(
-        r=posted(s, API + "/simulations?wait=1", spec, timeout=300)))
-    t.start()
-    deadline, jid = time.time() + 60, ""
-    while time.time() < deadline and not jid:
-        jid = pg.psql("SELECT id FROM jobs WHERE state = 1 AND kind = 0 AND convert_from(spec, "
-                      "'UTF8') LIKE '%%%s%%'" % spec["simulation"]["t_end"])
-        time.sleep(0.05)
+    # removed by hand while a request waits on it: two runs of many seconds (2e7 steps of 1
+    # ms; 4e6 under the sanitizers), found by their t_end: the first runs on this instance
+    # (one worker) or another, the second is queued behind it (no news of its removal reaches
+    # the instance: the janitor's round reads it gone) or runs on another instance
+    s = Server("--database", pg.url, "--workers", "1", "--max-steps", "1e8", "--max-wall", "600")
+    spec, second = short_spec(4000.5 if SAN else 20000.5), short_spec(4000.25 if SAN else 20000.25)
+    spec["simulation"]["output_dt"] = second["simulation"]["output_dt"] = 10.0
+    t, answer = posted_aside(s, API + "/simulations?wait=1", spec, 300)
+    jid = job_named(pg, "state = 1 AND kind = 0", spec["simulation"]["t_end"])
+    tq, queued = posted_aside(s, API + "/simulations?wait=1", second, 60)
+    qid = job_named(pg, "kind = 0", second["simulation"]["t_end"])
+    pg.psql("WITH d AS (DELETE FROM jobs WHERE id = '%s' RETURNING id) INSERT INTO gone(id, "
+            "removed, reason) SELECT id, extract(epoch from now()), 'removed by hand (the test)' "
+            "FROM d" % qid)
+    tq.join(70)
+    st, doc = queued.get("r", (0, {}))
+    ok(qid and st == 410 and doc.get("id") == qid and "while this request waited" in
+       doc.get("detail", ""),
+       "a job removed from the store by hand before it ran here while a request waits on it: "
+       "that request answered 410 (%d %r)" % (st, doc.get("detail", str(doc)[:200])))
     pg.psql("WITH d AS (DELETE FROM jobs WHERE id = '%s' RETURNING id) INSERT INTO gone(id, "
             "removed, reason) SELECT id, extract(epoch from now()), 'removed by hand (the test)' "
             "FROM d" % jid)
@@ -670,6 +698,55 @@ def retention_waiters(pg):
        "saying so (%d %r)" % (st, doc.get("detail", str(doc)[:200])))
     rc, _ = s.stop()
     ok(rc == 0, "it stops cleanly (%d)" % rc)
+
+
+def fleet_retention(pg):
+    """Another instance's retention and a request waiting on this one: a
+    study posted with ?wait=1 to A, which is then stopped (SIGSTOP) while B
+    (--keep-bytes 1) runs it to its end and applies its retention; A,
+    continued, reads the news of the end. By default (--keep-grace 60) B
+    kept the study: A answers 201 with its comparison (before, B removed it
+    and A's request hung). With --keep-grace 0 on B the study is removed:
+    A's request is answered 410 at once, saying it was removed while it
+    waited."""
+    a = Server("--database", pg.url, "--workers", "1", "--lease", LEASE)
+    for k, grace in enumerate((None, "0")):
+        b = Server("--database", pg.url, "--workers", "2", "--lease", LEASE, "--keep-bytes", "1",
+                   *(("--keep-grace", grace) if grace else ()))
+        # runs of 9e5 steps: the study lasts past A's stop
+        study = small_study(20 + k, 900)
+        study["name"] = "waited-%d-%d" % (os.getpid(), k)
+        t, answer = posted_aside(a, API + "/studies?wait=1", study, 120)
+        sid = job_named(pg, "kind = 1", study["name"])
+        a.proc.send_signal(signal.SIGSTOP)
+        at_stop = pg.psql("SELECT state FROM jobs WHERE id = '%s'" % sid)
+        # B runs it (A's leases run out) and ends it; its retention runs every 2 s
+        deadline, ended = time.time() + 120, None
+        while time.time() < deadline:
+            state = pg.psql("SELECT state FROM jobs WHERE id = '%s'" % sid)
+            if state in ("2", "3", "") and ended is None:
+                ended = time.time()
+            if state == "" or (ended and time.time() - ended > 5):
+                break
+            time.sleep(0.1)
+        a.proc.send_signal(signal.SIGCONT)
+        t.join(130)
+        st, doc = answer.get("r", (0, {}))
+        if grace is None:
+            ok(sid and at_stop == "0" and state == "2" and st == 201 and
+               doc.get("status") == "done" and "result" in doc,
+               "a study waited for on A, run and ended by B (--keep-bytes 1): B kept it within "
+               "--keep-grace, A answers 201 with its comparison (%r %r, %d %s)" % (
+                   at_stop, state, st, doc.get("status")))
+        else:
+            ok(sid and at_stop == "0" and state == "" and st == 410 and doc.get("id") == sid and
+               "while this request waited" in doc.get("detail", ""),
+               "with --keep-grace 0, B removed it at once: A's waiting request answered 410 "
+               "(%r %r, %d %r)" % (at_stop, state, st, doc.get("detail", str(doc)[:200])))
+        rc, _ = b.stop()
+        ok(rc == 0, "B stops cleanly (%d)" % rc)
+    rc, _ = a.stop()
+    ok(rc == 0, "A stops cleanly (%d)" % rc)
 
 
 def worker(pg, srv):
@@ -831,6 +908,7 @@ with Cluster("fleet") as pg:
     study_wall(pg)
     retention(pg)
     retention_waiters(pg)
+    fleet_retention(pg)
     print("fleet %.1f s, database restart %.1f s, worker %.1f s, study %.1f s, spread study"
           " %.1f s" % (t1 - t0, t2 - t1, t3 - t2, t4 - t3, time.time() - t4))
     for s in alive:
