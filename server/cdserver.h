@@ -118,12 +118,12 @@ typedef struct cd_sim {
   int claimed;            /* this process claimed it (the claim was its start) */
   int ending;             /* (mu) its run ended here, the end not yet committed */
   int res_missing;        /* (res_mu) loaded from the store without its series */
+  pthread_mutex_t res_mu; /* guards reloading res */
   /* (mu) the job left the store (retention, a removal by hand) before this
    * process saw it end: the requests waiting on it answer 410 */
   int gone;
   double gone_at; /* Unix s */
   char gone_why[160];
-  pthread_mutex_t res_mu; /* guards reloading res */
 } cd_sim;
 
 /* New entry (kind CD_ENTRY_SIM) with a random id, state QUEUED, one

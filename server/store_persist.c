@@ -668,8 +668,7 @@ static void retain(cd_persist *p) {
   double before = p->keep_days > 0 ? (double)now.tv_sec - p->keep_days * 86400.0 : 0;
   char(*ids)[33] = NULL;
   int n = 0;
-  if (p->db->ops->retain(p->db, before, p->keep_bytes, p->keep_grace, &ids, &n) != CD_DB_OK)
-    return;
+  if (p->db->ops->retain(p->db, before, p->keep_bytes, p->keep_grace, &ids, &n) != CD_DB_OK) return;
   for (int i = 0; i < n; i++) {
     for (int c = 0; c < 2; c++) {
       cd_store *st = c ? p->studies : p->cache;
