@@ -49,6 +49,14 @@ struct cd_model {
   double (*Fx)[12];       /* RotX(alpha) TransX(a) of chain link p */
   double *ca, *sa, *dh_a; /* cos, sin alpha; a */
   int *quarter;           /* alpha = quarter * 90 deg exactly, or -1 */
+  /* the kind of chain link p for recursive.c's passes: 6 (quarter, or 4
+   * for a general alpha) + 4 + (a != 0) for a prismatic joint, (a != 0) +
+   * 2 (d != 0) for a revolute one (which products with r = RotX (a, 0, d)
+   * are left out: they are zero) */
+  int *rne_link;
+  /* the load kind of link p (recursive.c): 2 hmask + io_diag, bit i of
+   * hmask set when component i of the first moment h = m c is nonzero */
+  int *rne_load;
   double *theta0, *d0;
   int *prismatic;
   /* coordinates */
@@ -103,6 +111,12 @@ typedef struct {
   double w[3], wd[3], ao[3];
 } cd_link_motion;
 
+/* The d'Alembert force f and moment n about the origin of a link, in its
+ * own frame (recursive.c: formed on the way out, summed on the way in). */
+typedef struct {
+  double f[3], n[3];
+} cd_link_load;
+
 /* Kinematic state of all links for one (q, q', q'') (the workspace of the
  * dynamics stages). Its arrays are sized from the model: cd_kin_alloc (or
  * a cd_data's, made with it); cd_kin_init forgets the cached sines. */
@@ -118,7 +132,7 @@ typedef struct {
   double (*Bdd)[12];  /* (nlink) second time derivatives (+ gravity) */
   double (*sct)[3];   /* (nlink) sin, cos of theta and d of the local
                        * transform B~ of each chain link */
-  cd_link_motion *lm; /* (nlink) recursive.c */
+  cd_link_load *load; /* (nlink) recursive.c */
   double *qf;         /* (nfull) scratch: the full pose (kinematics.c, recursive.c) */
   double (*Hc)[16];   /* (nlink) scratch of cd_dyn_mass: composite inertias */
   double (*Bt)[12];   /* (nlink) scratch of cd_dyn_mass: local transforms */
@@ -265,20 +279,28 @@ static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c)
 }
 
 /* sin, cos of theta and d of the local transform B~_p at joint value qj
- * (a prismatic joint's constant theta from the cache as it is). */
-static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
+ * of a revolute joint p (theta0 + qj, d0) and of a prismatic one (its
+ * constant theta0 from the cache as it is, d0 + qj); cd_kin_joint for
+ * either. */
+static inline void cd_kin_joint_rev(const cd_model *m, cd_kin *k, int p, double qj) {
+  double *sct = k->sct[p];
+  cd_trig_sc(&k->trig, 5 + p, m->theta0[p] + qj, &sct[0], &sct[1]);
+  sct[2] = m->d0[p];
+}
+static inline void cd_kin_joint_prism(const cd_model *m, cd_kin *k, int p, double qj) {
   double *sct = k->sct[p];
   const int i = 5 + p;
-  if (m->prismatic[p]) {
-    if (k->trig.ok[i] && k->trig.x[i] == m->theta0[p])
-      sct[0] = k->trig.s[i], sct[1] = k->trig.c[i];
-    else
-      cd_trig_sc(&k->trig, i, m->theta0[p], &sct[0], &sct[1]);
-    sct[2] = m->d0[p] + qj;
-  } else {
-    cd_trig_sc(&k->trig, i, m->theta0[p] + qj, &sct[0], &sct[1]);
-    sct[2] = m->d0[p];
-  }
+  if (k->trig.ok[i] && k->trig.x[i] == m->theta0[p])
+    sct[0] = k->trig.s[i], sct[1] = k->trig.c[i];
+  else
+    cd_trig_sc(&k->trig, i, m->theta0[p], &sct[0], &sct[1]);
+  sct[2] = m->d0[p] + qj;
+}
+static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
+  if (m->prismatic[p])
+    cd_kin_joint_prism(m, k, p, qj);
+  else
+    cd_kin_joint_rev(m, k, p, qj);
 }
 
 /* The hot stages of the evaluation and the Newmark step are also compiled for AVX2 and the

@@ -17,55 +17,62 @@ static inline __attribute__((always_inline)) void cross(const double a[3], const
   c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+/* Products left out where the model's structure makes a factor zero: a
+ * mask says which components of a 3-vector may be nonzero (bit i for
+ * component i, 7 for any vector). a b - c d without the products known
+ * to be zero (pa: a b may be nonzero, pb: c d) is the same number as the
+ * full expression (up to the sign of a zero result). */
+#define NZ(mask, i) (((mask) >> (i)) & 1)
+static inline __attribute__((always_inline)) double diff_nz(int pa, int pb, double a, double b,
+                                                            double c, double d) {
+  if (pa && pb) return a * b - c * d;
+  if (pa) return a * b;
+  if (pb) return -(c * d);
+  return 0;
+}
+
+/* o = a x b for a with mask ma and b with mask mb; cross_mask is the mask
+ * of the product. */
+static inline __attribute__((always_inline)) void cross_nz(int ma, int mb, const double *a,
+                                                           const double *b, double *o) {
+  o[0] = diff_nz(NZ(ma, 1) && NZ(mb, 2), NZ(ma, 2) && NZ(mb, 1), a[1], b[2], a[2], b[1]);
+  o[1] = diff_nz(NZ(ma, 2) && NZ(mb, 0), NZ(ma, 0) && NZ(mb, 2), a[2], b[0], a[0], b[2]);
+  o[2] = diff_nz(NZ(ma, 0) && NZ(mb, 1), NZ(ma, 1) && NZ(mb, 0), a[0], b[1], a[1], b[0]);
+}
+static inline __attribute__((always_inline)) int cross_mask(int ma, int mb) {
+  int o = 0;
+  for (int i = 0; i < 3; i++) {
+    const int j = (i + 1) % 3, l = (i + 2) % 3;
+    if ((NZ(ma, j) && NZ(mb, l)) || (NZ(ma, l) && NZ(mb, j))) o |= 1 << i;
+  }
+  return o;
+}
+
+/* o[i] += t[i] for the components of t that mask mt allows. */
+static inline __attribute__((always_inline)) void add_nz(int mt, const double *t, double *o) {
+  for (int i = 0; i < 3; i++)
+    if (NZ(mt, i)) o[i] += t[i];
+}
+
 /* The local rotation R~ = RotX(alpha) RotZ(theta) of link p and the
  * origin r = RotX(alpha) (a, 0, d) of link p in the frame of link p-1, for
  * a fixed quarter turn qt of alpha (one copy per case, as in
- * kinematics.c). For a quarter turn RotX(alpha) e3 is +-e2 or +-e3, so
- * r[1] = 0 (qt even) or r[2] = 0 (qt odd): cross_r and r_cross skip those
- * products (the same numbers as the full cross product). */
+ * kinematics.c). For a quarter turn RotX(alpha) e3 is +-e3 (qt even) or
+ * +-e2 (qt odd), so r has the mask r_mask(qt, ha, hd) with ha, hd: a, d
+ * may be nonzero. */
 typedef struct {
   double ca, sa, s, c, r[3];
 } local_rot;
+
+static inline __attribute__((always_inline)) int r_mask(int qt, int ha, int hd) {
+  return ha | (hd ? (qt < 0 ? 6 : qt % 2 ? 2 : 4) : 0);
+}
 
 static inline __attribute__((always_inline)) local_rot local(int qt, const cd_model *m,
                                                              const cd_kin *k, int p) {
   local_rot t = {m->ca[p], m->sa[p], k->sct[p][0], k->sct[p][1], {m->dh_a[p], 0, 0}};
   cd_rotx_col(qt, t.ca, t.sa, 0, k->sct[p][2], &t.r[1], &t.r[2]);
   return t;
-}
-
-/* o = w x r (r the origin of a link_rot of quarter turn qt). */
-static inline __attribute__((always_inline)) void cross_r(int qt, const double *w, const double *r,
-                                                          double *o) {
-  if (qt == 0 || qt == 2) { /* r[1] = 0 */
-    o[0] = w[1] * r[2];
-    o[1] = w[2] * r[0] - w[0] * r[2];
-    o[2] = -(w[1] * r[0]);
-  } else if (qt == 1 || qt == 3) { /* r[2] = 0 */
-    o[0] = -(w[2] * r[1]);
-    o[1] = w[2] * r[0];
-    o[2] = w[0] * r[1] - w[1] * r[0];
-  } else {
-    cross(w, r, o);
-  }
-}
-
-/* o += r x f (r as in cross_r). */
-static inline __attribute__((always_inline)) void add_r_cross(int qt, const double *r,
-                                                              const double *f, double *o) {
-  if (qt == 0 || qt == 2) {
-    o[0] -= r[2] * f[1];
-    o[1] += r[2] * f[0] - r[0] * f[2];
-    o[2] += r[0] * f[1];
-  } else if (qt == 1 || qt == 3) {
-    o[0] += r[1] * f[2];
-    o[1] -= r[0] * f[2];
-    o[2] += r[0] * f[1] - r[1] * f[0];
-  } else {
-    double t[3];
-    cross(r, f, t);
-    for (int i = 0; i < 3; i++) o[i] += t[i];
-  }
 }
 
 /* y = R~^T x = RotZ(theta)^T RotX(alpha)^T x: a vector of frame p-1 in the
@@ -87,86 +94,63 @@ static inline __attribute__((always_inline)) void to_parent(int qt, const local_
   cd_rotx_col(qt, t->ca, t->sa, t->s * x[0] + t->c * x[1], x[2], &y[1], &y[2]);
 }
 
-/* Link p's motion b from its parent's a: with r the origin of p in frame
- * p-1, ao_p = R~^T (ao + wd x r + w x (w x r)) [+ 2 w_p x e3 v + e3 u,
- * prismatic], w_p = R~^T w [+ e3 v], wd_p = R~^T wd [+ e3 u + (R~^T w) x
- * e3 v, revolute]; v, u the joint's rate and acceleration. */
-static inline __attribute__((always_inline)) void link_out(int qt, const cd_model *m,
-                                                           const cd_kin *k, int p, double v,
-                                                           double u, const cd_link_motion *a,
-                                                           cd_link_motion *b) {
-  const local_rot t = local(qt, m, k, p);
-  const cd_link_motion x = *a;        /* copies: b may alias any memory */
-  cd_link_motion y = {{0}, {0}, {0}}; /* all written by to_child below */
-  double t1[3], t2[3], t3[3], acc[3];
-  cross_r(qt, x.wd, t.r, t1);
-  cross_r(qt, x.w, t.r, t2);
-  cross(x.w, t2, t3);
-  for (int i = 0; i < 3; i++) acc[i] = x.ao[i] + t1[i] + t3[i];
-  to_child(qt, &t, acc, y.ao);
-  to_child(qt, &t, x.w, y.w);
-  to_child(qt, &t, x.wd, y.wd);
-  if (m->prismatic[p]) {
-    y.ao[0] += 2 * v * y.w[1];
-    y.ao[1] -= 2 * v * y.w[0];
-    y.ao[2] += u;
-  } else {
-    y.wd[0] += v * y.w[1];
-    y.wd[1] -= v * y.w[0];
-    y.wd[2] += u;
-    y.w[2] += v;
-  }
-  *b = y;
-}
-
-/* F += R~ f, N += R~ n + r x R~ f: the force f and moment n (about its
- * origin) that child link p passes to its parent, in the parent's frame. */
-static inline __attribute__((always_inline)) void link_in(int qt, const cd_model *m,
-                                                          const cd_kin *k, int p, const double *f,
-                                                          const double *n, double *F, double *N) {
-  const local_rot t = local(qt, m, k, p);
-  double fc[3], nc[3];
-  to_parent(qt, &t, f, fc);
-  to_parent(qt, &t, n, nc);
-  for (int i = 0; i < 3; i++) F[i] += fc[i], N[i] += nc[i];
-  add_r_cross(qt, t.r, fc, N);
-}
-
-/* o = a x h and o = h x a for the first moment h of a link whose centre of
- * mass lies on axis hx of its frame (h has one nonzero component; hx < 0:
- * any h). The same numbers as the full cross products. */
-static inline __attribute__((always_inline)) void cross_h(int hx, const double *a, const double *h,
-                                                          double *o) {
-  switch (hx) {
-  case 0: o[0] = 0, o[1] = a[2] * h[0], o[2] = -(a[1] * h[0]); break;
-  case 1: o[0] = -(a[2] * h[1]), o[1] = 0, o[2] = a[0] * h[1]; break;
-  case 2: o[0] = a[1] * h[2], o[1] = -(a[0] * h[2]), o[2] = 0; break;
-  default: cross(a, h, o); break;
-  }
-}
-static inline __attribute__((always_inline)) void h_cross(int hx, const double *h, const double *a,
-                                                          double *o) {
-  switch (hx) {
-  case 0: o[0] = 0, o[1] = -(h[0] * a[2]), o[2] = h[0] * a[1]; break;
-  case 1: o[0] = h[1] * a[2], o[1] = 0, o[2] = -(h[1] * a[0]); break;
-  case 2: o[0] = -(h[2] * a[1]), o[1] = h[2] * a[0], o[2] = 0; break;
-  default: cross(h, a, o); break;
-  }
-}
-
-/* Link p's d'Alembert force F = m ao + wd x h + w x (w x h) and moment
- * about its origin N = Io wd + w x (Io w) + h x ao (h = m c the first
- * moment; hx as in cross_h). */
+/* Link p's motion y from its parent's x (both the caller's locals): with
+ * r the origin of p in frame p-1, ao_p = R~^T (ao + wd x r + w x (w x r))
+ * [+ 2 w_p x e3 v + e3 u, prismatic], w_p = R~^T w [+ e3 v], wd_p = R~^T
+ * wd [+ e3 u + (R~^T w) x e3 v, revolute]; v, u the joint's rate and
+ * acceleration; the joint's sine, cosine and d first (cd_kin_joint). qt,
+ * pr (prismatic), ha, hd (a, d may be nonzero): the link's rne_link kind. */
 static inline __attribute__((always_inline)) void
-link_load(int hx, const cd_model *m, int p, const cd_link_motion *b, double *F, double *N) {
+link_out(int qt, int pr, int ha, int hd, const cd_model *m, cd_kin *k, int p, double qj, double v,
+         double u, const cd_link_motion *x, cd_link_motion *y) {
+  if (pr)
+    cd_kin_joint_prism(m, k, p, qj);
+  else
+    cd_kin_joint_rev(m, k, p, qj);
+  const local_rot t = local(qt, m, k, p);
+  const int rm = r_mask(qt, ha, hd);
+  double acc[3] = {x->ao[0], x->ao[1], x->ao[2]};
+  if (rm) {
+    double t1[3], t2[3], t3[3];
+    cross_nz(7, rm, x->wd, t.r, t1);
+    cross_nz(7, rm, x->w, t.r, t2);
+    cross_nz(7, cross_mask(7, rm), x->w, t2, t3);
+    add_nz(cross_mask(7, rm), t1, acc);
+    add_nz(cross_mask(7, cross_mask(7, rm)), t3, acc);
+  }
+  to_child(qt, &t, acc, y->ao);
+  to_child(qt, &t, x->w, y->w);
+  to_child(qt, &t, x->wd, y->wd);
+  if (pr) {
+    y->ao[0] += 2 * v * y->w[1];
+    y->ao[1] -= 2 * v * y->w[0];
+    y->ao[2] += u;
+  } else {
+    y->wd[0] += v * y->w[1];
+    y->wd[1] -= v * y->w[0];
+    y->wd[2] += u;
+    y->w[2] += v;
+  }
+}
+
+/* Link p's d'Alembert force f = m ao + wd x h + w x (w x h) and moment
+ * about its origin n = Io wd + w x (Io w) + h x ao (h = m c the first
+ * moment with mask hm; diag: Io diagonal): the link's rne_load kind. */
+static inline __attribute__((always_inline)) void
+link_load(int hm, int diag, const cd_model *m, int p, const cd_link_motion *b, cd_link_load *out) {
   const double *H = m->H[p], *Io = m->Io[p];
   const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
-  double t1[3], t2[3], t3[3], Iw[3], Iwd[3];
-  cross_h(hx, b->wd, h, t1);
-  cross_h(hx, b->w, h, t2);
-  cross(b->w, t2, t3);
-  for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i] + t1[i] + t3[i];
-  if (m->io_diag[p]) /* the zero products left out: the same sums */
+  double *F = out->f, *N = out->n, Iw[3], Iwd[3], t1[3];
+  for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i];
+  if (hm) {
+    double t2[3], t3[3];
+    cross_nz(7, hm, b->wd, h, t1);
+    cross_nz(7, hm, b->w, h, t2);
+    cross_nz(7, cross_mask(7, hm), b->w, t2, t3);
+    add_nz(cross_mask(7, hm), t1, F);
+    add_nz(cross_mask(7, cross_mask(7, hm)), t3, F);
+  }
+  if (diag) /* the zero products left out: the same sums */
     for (int i = 0; i < 3; i++) Iw[i] = Io[4 * i] * b->w[i], Iwd[i] = Io[4 * i] * b->wd[i];
   else
     for (int i = 0; i < 3; i++) {
@@ -174,9 +158,67 @@ link_load(int hx, const cd_model *m, int p, const cd_link_motion *b, double *F, 
       Iwd[i] = Io[3 * i] * b->wd[0] + Io[3 * i + 1] * b->wd[1] + Io[3 * i + 2] * b->wd[2];
     }
   cross(b->w, Iw, t1);
-  h_cross(hx, h, b->ao, t2);
-  for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i] + t2[i];
+  for (int i = 0; i < 3; i++) N[i] = Iwd[i] + t1[i];
+  if (hm) {
+    double t2[3];
+    cross_nz(hm, 7, h, b->ao, t2);
+    add_nz(cross_mask(hm, 7), t2, N);
+  }
 }
+
+/* f, n (the force and moment that link p passes to its parent, about its
+ * origin, in frame p) moved into frame p-1 and added to the parent's own
+ * load ld: f <- ld.f + R~ f, n <- ld.n + R~ n + r x R~ f. qt, ha, hd as in
+ * link_out. */
+static inline __attribute__((always_inline)) void link_in_nz(int qt, int ha, int hd,
+                                                             const cd_model *m, const cd_kin *k,
+                                                             int p, const cd_link_load *ld,
+                                                             double *f, double *n) {
+  const local_rot t = local(qt, m, k, p);
+  const int rm = r_mask(qt, ha, hd);
+  double fc[3], nc[3];
+  to_parent(qt, &t, f, fc);
+  to_parent(qt, &t, n, nc);
+  for (int i = 0; i < 3; i++) f[i] = ld->f[i] + fc[i], n[i] = ld->n[i] + nc[i];
+  if (rm) {
+    double rf[3];
+    cross_nz(rm, 7, t.r, fc, rf);
+    add_nz(cross_mask(rm, 7), rf, n);
+  }
+}
+
+/* F += R~ f, N += R~ n + r x R~ f: the force f and moment n (about its
+ * origin) that child link p passes to its parent, in the parent's frame
+ * (any a and d). */
+static inline __attribute__((always_inline)) void link_in(int qt, const cd_model *m,
+                                                          const cd_kin *k, int p, const double *f,
+                                                          const double *n, double *F, double *N) {
+  const cd_link_load ld = {{F[0], F[1], F[2]}, {N[0], N[1], N[2]}};
+  double fo[3] = {f[0], f[1], f[2]}, no[3] = {n[0], n[1], n[2]};
+  link_in_nz(qt, 1, 1, m, k, p, &ld, fo, no);
+  for (int i = 0; i < 3; i++) F[i] = fo[i], N[i] = no[i];
+}
+
+/* One case per rne_link kind K (model.h), each calling RNE_LINK(qt, pr,
+ * ha, hd) with constants (the caller defines RNE_LINK). */
+#define RNE_LINK_CASE(K)                                                                           \
+  case (K):                                                                                        \
+    RNE_LINK(((K) / 6 == 4 ? -1 : (K) / 6), ((K) % 6 >= 4), ((K) % 2), ((K) % 6 >= 2));            \
+    break;
+#define RNE_LINK_CASES6(K)                                                                         \
+  RNE_LINK_CASE((K))                                                                               \
+  RNE_LINK_CASE((K) + 1) RNE_LINK_CASE((K) + 2) RNE_LINK_CASE((K) + 3) RNE_LINK_CASE((K) + 4)      \
+      RNE_LINK_CASE((K) + 5)
+#define RNE_LINK_CASES                                                                             \
+  RNE_LINK_CASES6(0) RNE_LINK_CASES6(6) RNE_LINK_CASES6(12) RNE_LINK_CASES6(18) RNE_LINK_CASES6(24)
+/* One case per rne_load kind K, each calling RNE_LOAD(hm, diag). */
+#define RNE_LOAD_CASE(K)                                                                           \
+  case (K):                                                                                        \
+    RNE_LOAD((K) / 2, (K) % 2);                                                                    \
+    break;
+#define RNE_LOAD_CASES4(K)                                                                         \
+  RNE_LOAD_CASE((K)) RNE_LOAD_CASE((K) + 1) RNE_LOAD_CASE((K) + 2) RNE_LOAD_CASE((K) + 3)
+#define RNE_LOAD_CASES RNE_LOAD_CASES4(0) RNE_LOAD_CASES4(4) RNE_LOAD_CASES4(8) RNE_LOAD_CASES4(12)
 
 /* k->L and k->sc at the base angles of q (the given ones for a rigid base):
  * what cd_kin_base gives for large angles, without the partials L_k. */
@@ -213,7 +255,7 @@ static inline __attribute__((always_inline)) void base_project(const cd_kin *k, 
 CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd,
                              const double *qdd, cd_kin *k, double *tau) {
   const int nl = m->nlink, nb = m->nb;
-  cd_link_motion *lm = k->lm;
+  cd_link_load *ld = k->load;
   base_rotation(m, q, k);
   /* the base: w = sum_k u_k a'_k, angular acceleration sum_k u_k a''_k + al
    * (world), origin acceleration x'' + g e3; in the base frame */
@@ -230,44 +272,50 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
     wd[2] = al[2] + add[0] + L[6] * add[2];
     for (int i = 0; i < 3; i++) ao[i] += qdd[i];
   }
-  base_in(k->L, w, lm[0].w);
-  base_in(k->L, wd, lm[0].wd);
-  base_in(k->L, ao, lm[0].ao);
-  /* out along the chain (link_out) */
+  /* out along the chain: each link's motion (link_out) from its parent's
+   * and at once its load (link_load), which is all the way back needs */
+  cd_link_motion x, y;
+  base_in(k->L, w, x.w);
+  base_in(k->L, wd, x.wd);
+  base_in(k->L, ao, x.ao);
+#define RNE_LOAD(hm, diag) link_load(hm, diag, m, p, &x, &ld[p])
+  if (!m->rigid) { /* a rigid base's own load acts on no coordinate */
+    const int p = 0;
+    switch (m->rne_load[0]) {
+      RNE_LOAD_CASES
+    default: __builtin_unreachable();
+    }
+  }
+#define RNE_LINK(qt, pr, ha, hd) link_out(qt, pr, ha, hd, m, k, p, q[j], qd[j], qdd[j], &x, &y)
   for (int p = 1; p < nl; p++) {
     const int j = nb + p - 1;
-    cd_kin_joint(m, k, p, q[j]);
-    switch (m->quarter[p]) {
-    case 0: link_out(0, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
-    case 1: link_out(1, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
-    case 2: link_out(2, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
-    case 3: link_out(3, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
-    default: link_out(-1, m, k, p, qd[j], qdd[j], &lm[p - 1], &lm[p]); break;
+    switch (m->rne_link[p]) {
+      RNE_LINK_CASES
+    default: __builtin_unreachable();
+    }
+    x = y;
+    switch (m->rne_load[p]) {
+      RNE_LOAD_CASES
+    default: __builtin_unreachable();
     }
   }
-  /* back in: F = m ao + wd x h + w x (w x h), N = Io wd + w x (Io w) + h x ao
-   * (about the origin, h = m c the first moment), f_p = F + R~ f_{p+1},
-   * n_p = N + R~ n_{p+1} + r_{p+1} x R~ f_{p+1}; tau = e3 . n (revolute) or
-   * e3 . f (prismatic) */
-  double f[3] = {0}, n[3] = {0};
-  for (int p = nl - 1; p >= 0; p--) {
-    double F[3], N[3];
-    switch (m->h_axis[p]) {
-    case 0: link_load(0, m, p, &lm[p], F, N); break;
-    case 1: link_load(1, m, p, &lm[p], F, N); break;
-    case 2: link_load(2, m, p, &lm[p], F, N); break;
-    default: link_load(-1, m, p, &lm[p], F, N); break;
+#undef RNE_LINK
+#undef RNE_LOAD
+  /* back in: f_p = F_p + R~ f_{p+1}, n_p = N_p + R~ n_{p+1} + r_{p+1} x R~
+   * f_{p+1} (F, N the loads); tau = e3 . n (revolute) or e3 . f
+   * (prismatic) */
+  double f[3], n[3];
+  for (int i = 0; i < 3; i++) f[i] = ld[nl - 1].f[i], n[i] = ld[nl - 1].n[i];
+#define RNE_LINK(qt, pr, ha, hd)                                                                   \
+  do {                                                                                             \
+    tau[nb + p - 1] = (pr) ? f[2] : n[2];                                                          \
+    if (p > 1 || !m->rigid) link_in_nz(qt, ha, hd, m, k, p, &ld[p - 1], f, n);                     \
+  } while (0)
+  for (int p = nl - 1; p >= 1; p--) switch (m->rne_link[p]) {
+      RNE_LINK_CASES
+    default: __builtin_unreachable();
     }
-    if (p + 1 < nl) switch (m->quarter[p + 1]) {
-      case 0: link_in(0, m, k, p + 1, f, n, F, N); break;
-      case 1: link_in(1, m, k, p + 1, f, n, F, N); break;
-      case 2: link_in(2, m, k, p + 1, f, n, F, N); break;
-      case 3: link_in(3, m, k, p + 1, f, n, F, N); break;
-      default: link_in(-1, m, k, p + 1, f, n, F, N); break;
-      }
-    for (int i = 0; i < 3; i++) f[i] = F[i], n[i] = N[i];
-    if (p > 0) tau[m->nb + p - 1] = m->prismatic[p] ? f[2] : n[2];
-  }
+#undef RNE_LINK
   if (!m->rigid) base_project(k, f, n, tau);
 }
 
