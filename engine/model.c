@@ -234,6 +234,7 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
           for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
           for (int i = 0; i < 3; i++) m->el_p[i][n] = el->p[i];
           m->el_r0[n] = el->r0, m->el_c[n] = el->c, m->el_b[n] = el->b;
+          if (!u && el->b != 0) m->el_bi_damped = 1;
         }
         if (u == 0) m->el_bi[a] = m->nel;
       }

@@ -81,6 +81,9 @@ struct cd_model {
    * supports.c) */
   int el_bi[3], el_uni[3];
   double *el_p[3], *el_r0, *el_c, *el_b;
+  /* some bilateral element has damping (b != 0); else supports.c leaves
+   * out their rates d' (b d' and the power (f - c d) d' are zero) */
+  int el_bi_damped;
   /* joint springs on free joints: coordinate, c, b, q0 */
   int nspring;
   int *spring_q; /* (nlink) */

@@ -207,8 +207,8 @@ static inline __attribute__((always_inline)) void link_in(int qt, const cd_model
     break;
 #define RNE_LINK_CASES6(K)                                                                         \
   RNE_LINK_CASE((K))                                                                               \
-  RNE_LINK_CASE((K) + 1) RNE_LINK_CASE((K) + 2) RNE_LINK_CASE((K) + 3) RNE_LINK_CASE((K) + 4)      \
-      RNE_LINK_CASE((K) + 5)
+  RNE_LINK_CASE((K) + 1)                                                                           \
+  RNE_LINK_CASE((K) + 2) RNE_LINK_CASE((K) + 3) RNE_LINK_CASE((K) + 4) RNE_LINK_CASE((K) + 5)
 #define RNE_LINK_CASES                                                                             \
   RNE_LINK_CASES6(0) RNE_LINK_CASES6(6) RNE_LINK_CASES6(12) RNE_LINK_CASES6(18) RNE_LINK_CASES6(24)
 /* One case per rne_load kind K, each calling RNE_LOAD(hm, diag). */

@@ -56,44 +56,64 @@ static inline v2d load2(const double *x) {
 
 /* The bilateral elements n0 .. n1 along one axis (row l of L, row ld of L',
  * q_a, q'_a), two at a time: element() for uni = 0 on the model's
- * contiguous copies of p, r0, c, b; f of each into f[n]. */
-static inline __attribute__((always_inline)) void bilateral2(const cd_model *m, int n0, int n1,
-                                                             double qa, double qda, const double *l,
-                                                             const double *ld, double *f,
-                                                             double sum[6]) {
+ * contiguous copies of p, r0, c, b; f of each into f[n]. damped = 0 (no
+ * bilateral element has b != 0, m->el_bi_damped): f = c d, the rates d'
+ * and the dissipated power (zero) left out, ld and qda not read. */
+static inline __attribute__((always_inline)) void bilateral2(int damped, const cd_model *m, int n0,
+                                                             int n1, double qa, double qda,
+                                                             const double *l, const double *ld,
+                                                             double *f, double sum[6]) {
   v2d s[6] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}};
   const v2d l0 = {l[0], l[0]}, l1 = {l[1], l[1]}, l2 = {l[2], l[2]};
-  const v2d d0 = {ld[0], ld[0]}, d1 = {ld[1], ld[1]}, d2 = {ld[2], ld[2]};
-  const v2d q2 = {qa, qa}, qd2 = {qda, qda};
+  const v2d q2 = {qa, qa};
+  v2d d0 = {0, 0}, d1 = d0, d2 = d0, qd2 = d0;
+  if (damped) d0 = (v2d){ld[0], ld[0]}, d1 = (v2d){ld[1], ld[1]}, d2 = (v2d){ld[2], ld[2]};
+  if (damped) qd2 = (v2d){qda, qda};
   int n = n0;
   for (; n + 2 <= n1; n += 2) {
     const v2d p0 = load2(&m->el_p[0][n]), p1 = load2(&m->el_p[1][n]), p2 = load2(&m->el_p[2][n]);
     const v2d d = q2 + l0 * p0 + l1 * p1 + l2 * p2 - load2(&m->el_r0[n]);
-    const v2d dd = qd2 + d0 * p0 + d1 * p1 + d2 * p2;
-    const v2d fs = load2(&m->el_c[n]) * d, fv = fs + load2(&m->el_b[n]) * dd;
+    const v2d fs = load2(&m->el_c[n]) * d;
+    v2d fv = fs;
+    if (damped) {
+      const v2d dd = qd2 + d0 * p0 + d1 * p1 + d2 * p2;
+      fv = fs + load2(&m->el_b[n]) * dd;
+      s[5] += (fv - fs) * dd;
+    }
     s[0] += fv, s[1] += fv * p0, s[2] += fv * p1, s[3] += fv * p2;
-    s[4] += fs * d, s[5] += (fv - fs) * dd;
+    s[4] += fs * d;
     memcpy(&f[n], &fv, sizeof fv);
   }
-  for (int i = 0; i < 6; i++) sum[i] += s[i][0] + s[i][1];
-  for (; n < n1; n++) element(0, &m->el[n], qa, qda, l, ld, &f[n], sum);
+  for (int i = 0; i < (damped ? 6 : 5); i++) sum[i] += s[i][0] + s[i][1];
+  for (; n < n1; n++) {
+    if (damped) {
+      element(0, &m->el[n], qa, qda, l, ld, &f[n], sum);
+      continue;
+    }
+    const cd_sde_el *e = &m->el[n];
+    const double d = qa + l[0] * e->p[0] + l[1] * e->p[1] + l[2] * e->p[2] - e->r0;
+    const double fs = e->c * d;
+    sum[0] += fs, sum[1] += fs * e->p[0], sum[2] += fs * e->p[1], sum[3] += fs * e->p[2];
+    sum[4] += fs * d;
+    f[n] = fs;
+  }
 }
 
-/* The SDE elements at base rotation L and its rate Ld = L': fel[e] = c d
+/* The SDE elements at base rotation L and its rate Ld = L' (not read when
+ * no element needs it: damped = 0 and no unilateral ones): fel[e] = c d
  * + b d' of every element (the reported force, > 0 when the point moved in
  * +axis; never NULL: the callers pass their kin's scratch), their sum ft[a] = sum f along each axis
  * a of {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power. Axis by axis (the
  * model's order), the bilateral elements first. */
-static inline __attribute__((always_inline)) void elements(const cd_model *m, const double *q,
-                                                           const double *qd, const double *L,
-                                                           const double *Ld, double *ft, double *S,
-                                                           double *fel, double *V, double *Pd) {
+static inline __attribute__((always_inline)) void
+elements(int damped, const cd_model *m, const double *q, const double *qd, const double *L,
+         const double *Ld, double *ft, double *S, double *fel, double *V, double *Pd) {
   double v = 0, pd = 0, *f = fel;
   int n = 0;
   for (int a = 0; a < 3; a++) {
     double sum[6] = {0};
     const double *l = L + 3 * a, *ld = Ld + 3 * a;
-    bilateral2(m, n, m->el_bi[a], q[a], qd[a], l, ld, f, sum);
+    bilateral2(damped, m, n, m->el_bi[a], q[a], qd[a], l, ld, f, sum);
     for (n = m->el_bi[a]; n < m->el_uni[a]; n++)
       element(1, &m->el[n], q[a], qd[a], l, ld, &f[n], sum);
     ft[a] += sum[0], S[3 * a] += sum[1], S[3 * a + 1] += sum[2], S[3 * a + 2] += sum[3];
@@ -101,6 +121,19 @@ static inline __attribute__((always_inline)) void elements(const cd_model *m, co
   }
   *V += 0.5 * v;
   *Pd += pd;
+}
+
+/* Whether the elements read L' (some bilateral element damped, or a
+ * unilateral one), and elements() for the model's damping. */
+static int needs_rates(const cd_model *m) { return m->el_bi_damped || m->nuni > 0; }
+static const double no_rates[9]; /* what they get when they do not */
+static inline __attribute__((always_inline)) void
+elements_of(const cd_model *m, const double *q, const double *qd, const double *L, const double *Ld,
+            double *ft, double *S, double *fel, double *V, double *Pd) {
+  if (m->el_bi_damped)
+    elements(1, m, q, qd, L, Ld, ft, S, fel, V, Pd);
+  else
+    elements(0, m, q, qd, L, Ld, ft, S, fel, V, Pd);
 }
 
 /* The joint springs c (q - q0) + b q': tau, *V, *Pd as above. */
@@ -125,9 +158,10 @@ void cd_supports_forces(const cd_model *m, const double *q, const double *qd, co
   double V = 0, Pd = 0;
   if (!m->rigid) {
     double Ld[9], S[9] = {0}, ft[3] = {0};
-    for (int e = 0; e < 9; e++)
+    const int rates = needs_rates(m);
+    for (int e = 0; rates && e < 9; e++)
       Ld[e] = k->Lk[0][e] * qd[3] + k->Lk[1][e] * qd[4] + k->Lk[2][e] * qd[5];
-    elements(m, q, qd, k->L, Ld, ft, S, fel ? fel : k->fel, &V, &Pd);
+    elements_of(m, q, qd, k->L, rates ? Ld : no_rates, ft, S, fel ? fel : k->fel, &V, &Pd);
     for (int j = 0; j < 3; j++) {
       double t = 0;
       for (int e = 0; e < 9; e++) t += k->Lk[j][e] * S[e];
@@ -155,12 +189,13 @@ CD_HOT void cd_supports_rotation(const cd_model *m, const double *q, const doubl
   if (!m->rigid) {
     const double *L = k->L, *w = k->w0;
     double Ld[9], S[9] = {0}, ft[3] = {0};
-    for (int c = 0; c < 3; c++) {
+    const int rates = needs_rates(m);
+    for (int c = 0; rates && c < 3; c++) {
       Ld[c] = w[1] * L[6 + c] - w[2] * L[3 + c];
       Ld[3 + c] = w[2] * L[c] - w[0] * L[6 + c];
       Ld[6 + c] = w[0] * L[3 + c] - w[1] * L[c];
     }
-    elements(m, q, qd, L, Ld, ft, S, fel ? fel : k->fel, &V, &Pd);
+    elements_of(m, q, qd, L, rates ? Ld : no_rates, ft, S, fel ? fel : k->fel, &V, &Pd);
     /* G_ij = S_i . L_j (rows) */
 #define G(i, j)                                                                                    \
   (S[3 * (i)] * L[3 * (j)] + S[3 * (i) + 1] * L[3 * (j) + 1] + S[3 * (i) + 2] * L[3 * (j) + 2])
