@@ -21,9 +21,7 @@ size_t cd_kin_layout(const cd_model *m, cd_kin *k, char *base) {
   size_t at = 0;
   k->nfull = m->nfull;
   k->trig.x = cd_take(base, &at, nf, sizeof *k->trig.x);
-  k->trig.s = cd_take(base, &at, nf, sizeof *k->trig.s);
-  k->trig.c = cd_take(base, &at, nf, sizeof *k->trig.c);
-  k->trig.ok = cd_take(base, &at, nf, sizeof *k->trig.ok);
+  k->trig.sc = cd_take(base, &at, nf, sizeof *k->trig.sc);
   k->B = cd_take(base, &at, nl, sizeof *k->B);
   k->Bd = cd_take(base, &at, nl, sizeof *k->Bd);
   k->Bdd = cd_take(base, &at, nl, sizeof *k->Bdd);
@@ -36,6 +34,7 @@ size_t cd_kin_layout(const cd_model *m, cd_kin *k, char *base) {
   k->ch = cd_take(base, &at, nl, sizeof *k->ch);
   k->cI = cd_take(base, &at, nl, sizeof *k->cI);
   k->fel = cd_take(base, &at, 3 * (size_t)m->spec.nsde, sizeof *k->fel);
+  if (base) cd_kin_init(k);
   return at;
 }
 
@@ -52,7 +51,9 @@ void cd_kin_free(cd_kin *k) {
   memset(k, 0, sizeof *k);
 }
 
-void cd_kin_init(cd_kin *k) { memset(k->trig.ok, 0, (size_t)k->nfull * sizeof *k->trig.ok); }
+void cd_kin_init(cd_kin *k) {
+  for (int i = 0; i < k->nfull; i++) k->trig.x[i] = INFINITY;
+}
 
 /* Rotation L and its partial derivatives from the sines and cosines sc of
  * psi, theta, phi (large angles) or the angles a themselves (small). */

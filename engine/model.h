@@ -11,6 +11,7 @@
 #include "cranedyn.h"
 
 #include <math.h>
+#include <string.h>
 
 #define F(r, c) ((r)*4 + (c))
 
@@ -103,8 +104,8 @@ struct cd_model {
  * call with a nearby angle (Newmark iterations, the next step) is exact from
  * these by the angle-sum formula, without calling sincos. */
 typedef struct {
-  double *x, *s, *c; /* (nfull) */
-  int *ok;           /* (nfull) */
+  double *x;       /* (nfull) the angle; +inf: none yet (cd_kin_init) */
+  double (*sc)[2]; /* (nfull) its sine and cosine */
 } cd_trig;
 
 /* Motion of a link in its own frame for the recursive evaluation
@@ -258,12 +259,13 @@ static inline void cd_rotx_col(int quarter, double ca, double sa, double v1, dou
  * of sin e to e^7 and cos e to e^8 err by less than e^9/9! < 6e-18, below
  * the rounding of sincos. */
 static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c) {
-  const double e = x - t->x[i];
-  if (t->ok[i] && fabs(e) < 0.05) {
+  typedef double v2 __attribute__((vector_size(16)));
+  const double e = x - t->x[i]; /* +-inf or NaN when there is none */
+  if (fabs(e) < 0.05) {
     /* ce = 1 - e2 (1/2 - e2 (1/24 - e2 (1/720 - e2/40320))) and se = e (1 -
      * e2 (1/6 - e2 (1/120 - e2/5040))) side by side (the same operations
-     * in the same order), then s = s0 ce + c0 se, c = c0 ce - s0 se */
-    typedef double v2 __attribute__((vector_size(16)));
+     * in the same order), then (s, c) = (s0, c0) ce + (c0, s0) (se, -se):
+     * s = s0 ce + c0 se, c = c0 ce - s0 se */
     const double e2 = e * e;
     const v2 ee = {e2, e2};
     v2 h = {1.0 / 40320, 1.0 / 5040};
@@ -271,14 +273,16 @@ static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c)
     h = (v2){1.0 / 24, 1.0 / 6} - ee * h;
     h = (v2){1.0 / 2, 1} - ee * h;
     h = (v2){1, 0} - (v2){e2, -e} * h; /* (ce, se) */
-    const double s0 = t->s[i], c0 = t->c[i];
-    const v2 a = (v2){s0, c0} * h[0], b = (v2){c0, s0} * h[1];
-    *s = a[0] + b[0];
-    *c = a[1] - b[1];
+    v2 sc0;
+    memcpy(&sc0, t->sc[i], sizeof sc0);
+    const v2 cs0 = {sc0[1], sc0[0]};
+    const v2 r = sc0 * (v2){h[0], h[0]} + cs0 * (v2){h[1], -h[1]};
+    *s = r[0];
+    *c = r[1];
     return;
   }
   sincos(x, s, c);
-  t->x[i] = x, t->s[i] = *s, t->c[i] = *c, t->ok[i] = 1;
+  t->x[i] = x, t->sc[i][0] = *s, t->sc[i][1] = *c;
 }
 
 /* sin, cos of theta and d of the local transform B~_p at joint value qj
@@ -293,8 +297,8 @@ static inline void cd_kin_joint_rev(const cd_model *m, cd_kin *k, int p, double 
 static inline void cd_kin_joint_prism(const cd_model *m, cd_kin *k, int p, double qj) {
   double *sct = k->sct[p];
   const int i = 5 + p;
-  if (k->trig.ok[i] && k->trig.x[i] == m->theta0[p])
-    sct[0] = k->trig.s[i], sct[1] = k->trig.c[i];
+  if (k->trig.x[i] == m->theta0[p])
+    sct[0] = k->trig.sc[i][0], sct[1] = k->trig.sc[i][1];
   else
     cd_trig_sc(&k->trig, i, m->theta0[p], &sct[0], &sct[1]);
   sct[2] = m->d0[p] + qj;
@@ -355,7 +359,7 @@ void cd_model_full_pose(const cd_model *m, const double *q, double *qf);
 
 /* kinematics.c */
 void cd_base_rotation(int small, const double a[3], double L[9], double Lk[3][9]);
-/* Points k's arrays into base (or, base NULL, only counts) and returns
+/* Points k's arrays into base (no sines cached yet; base NULL: only counts) and returns
  * the bytes they take; cd_kin_alloc allocates them, cd_kin_free frees. */
 size_t cd_kin_layout(const cd_model *m, cd_kin *k, char *base);
 int cd_kin_alloc(const cd_model *m, cd_kin *k); /* 0 ok, -1 out of memory */
