@@ -78,8 +78,7 @@ static size_t layout(cd_model *m, char *base) {
   m->sa = cd_take(base, &at, nl, sizeof *m->sa);
   m->dh_a = cd_take(base, &at, nl, sizeof *m->dh_a);
   m->quarter = cd_take(base, &at, nl, sizeof *m->quarter);
-  m->rne_link = cd_take(base, &at, nl, sizeof *m->rne_link);
-  m->rne_load = cd_take(base, &at, nl, sizeof *m->rne_load);
+  m->rne = cd_take(base, &at, nl, sizeof *m->rne);
   m->theta0 = cd_take(base, &at, nl, sizeof *m->theta0);
   m->d0 = cd_take(base, &at, nl, sizeof *m->d0);
   m->prismatic = cd_take(base, &at, nl, sizeof *m->prismatic);
@@ -152,7 +151,10 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     for (int a = 0; a < 3; a++)
       if (H[4 * a + 3] != 0 && H[4 * ((a + 1) % 3) + 3] == 0 && H[4 * ((a + 2) % 3) + 3] == 0)
         m->h_axis[p] = a;
-    m->rne_load[p] = 2 * ((H[3] != 0) + 2 * (H[7] != 0) + 4 * (H[11] != 0)) + m->io_diag[p];
+    cd_rne_link *rl = &m->rne[p];
+    rl->load = 2 * ((H[3] != 0) + 2 * (H[7] != 0) + 4 * (H[11] != 0)) + m->io_diag[p];
+    rl->mass = H[15], rl->h[0] = H[3], rl->h[1] = H[7], rl->h[2] = H[11];
+    memcpy(rl->Io, m->Io[p], sizeof rl->Io);
     if (p == 0) continue;
     /* alpha a whole multiple of 90 degrees (within rounding of the degree
      * conversion): cos and sin exactly 0 or +-1, RotX a signed permutation */
@@ -170,8 +172,9 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     m->theta0[p] = l->theta;
     m->d0[p] = l->d;
     m->prismatic[p] = l->joint == CD_JOINT_PRISMATIC;
-    m->rne_link[p] = 6 * (m->quarter[p] < 0 ? 4 : m->quarter[p]) +
-                     (m->prismatic[p] ? 4 + (l->a != 0) : (l->a != 0) + 2 * (l->d != 0));
+    rl->kind = 6 * (m->quarter[p] < 0 ? 4 : m->quarter[p]) +
+               (m->prismatic[p] ? 4 + (l->a != 0) : (l->a != 0) + 2 * (l->d != 0));
+    rl->ca = ca, rl->sa = sa, rl->a = l->a, rl->theta0 = l->theta, rl->d0 = l->d;
   }
 
   /* coordinates, drives, the initial full pose */

@@ -28,6 +28,19 @@ typedef struct {
   int unilateral;
 } cd_sde_el;
 
+/* The constants of link p that recursive.c's passes read, side by side.
+ * kind: 6 (quarter turn of alpha, or 4 for a general alpha) + 4 + (a != 0)
+ * for a prismatic joint, (a != 0) + 2 (d != 0) for a revolute one (which
+ * products with r = RotX (a, 0, d) are left out: they are zero); load: 2
+ * hmask + (Io diagonal), bit i of hmask set when component i of the first
+ * moment h = m c is nonzero. The others as in cd_model (H: mass H[15], h
+ * = (H[3], H[7], H[11])). */
+typedef struct {
+  int kind, load;
+  double ca, sa, a, theta0, d0;
+  double mass, h[3], Io[9];
+} cd_rne_link;
+
 /* The arrays are sized from the spec and point into one block (cd_model_new):
  * per link (nlink), per full or generalised coordinate (nfull >= nq), per
  * support element slot (3 nsde), per point (npoint). */
@@ -50,15 +63,8 @@ struct cd_model {
   double (*Fx)[12];       /* RotX(alpha) TransX(a) of chain link p */
   double *ca, *sa, *dh_a; /* cos, sin alpha; a */
   int *quarter;           /* alpha = quarter * 90 deg exactly, or -1 */
-  /* the kind of chain link p for recursive.c's passes: 6 (quarter, or 4
-   * for a general alpha) + 4 + (a != 0) for a prismatic joint, (a != 0) +
-   * 2 (d != 0) for a revolute one (which products with r = RotX (a, 0, d)
-   * are left out: they are zero) */
-  int *rne_link;
-  /* the load kind of link p (recursive.c): 2 hmask + io_diag, bit i of
-   * hmask set when component i of the first moment h = m c is nonzero */
-  int *rne_load;
   double *theta0, *d0;
+  cd_rne_link *rne; /* (nlink) recursive.c's copies of the per-link constants */
   int *prismatic;
   /* coordinates */
   int ndrive, nfree;
@@ -286,28 +292,28 @@ static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c)
 }
 
 /* sin, cos of theta and d of the local transform B~_p at joint value qj
- * of a revolute joint p (theta0 + qj, d0) and of a prismatic one (its
+ * of a revolute joint p (theta0 + qj, d0: the link's constants) and of a prismatic one (its
  * constant theta0 from the cache as it is, d0 + qj); cd_kin_joint for
  * either. */
-static inline void cd_kin_joint_rev(const cd_model *m, cd_kin *k, int p, double qj) {
+static inline void cd_kin_joint_rev(cd_kin *k, int p, double theta0, double d0, double qj) {
   double *sct = k->sct[p];
-  cd_trig_sc(&k->trig, 5 + p, m->theta0[p] + qj, &sct[0], &sct[1]);
-  sct[2] = m->d0[p];
+  cd_trig_sc(&k->trig, 5 + p, theta0 + qj, &sct[0], &sct[1]);
+  sct[2] = d0;
 }
-static inline void cd_kin_joint_prism(const cd_model *m, cd_kin *k, int p, double qj) {
+static inline void cd_kin_joint_prism(cd_kin *k, int p, double theta0, double d0, double qj) {
   double *sct = k->sct[p];
   const int i = 5 + p;
-  if (k->trig.x[i] == m->theta0[p])
+  if (k->trig.x[i] == theta0)
     sct[0] = k->trig.sc[i][0], sct[1] = k->trig.sc[i][1];
   else
-    cd_trig_sc(&k->trig, i, m->theta0[p], &sct[0], &sct[1]);
-  sct[2] = m->d0[p] + qj;
+    cd_trig_sc(&k->trig, i, theta0, &sct[0], &sct[1]);
+  sct[2] = d0 + qj;
 }
 static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
   if (m->prismatic[p])
-    cd_kin_joint_prism(m, k, p, qj);
+    cd_kin_joint_prism(k, p, m->theta0[p], m->d0[p], qj);
   else
-    cd_kin_joint_rev(m, k, p, qj);
+    cd_kin_joint_rev(k, p, m->theta0[p], m->d0[p], qj);
 }
 
 /* The hot stages of the evaluation and the Newmark step are also compiled for AVX2 and the

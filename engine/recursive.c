@@ -68,10 +68,10 @@ static inline __attribute__((always_inline)) int r_mask(int qt, int ha, int hd) 
   return ha | (hd ? (qt < 0 ? 6 : qt % 2 ? 2 : 4) : 0);
 }
 
-static inline __attribute__((always_inline)) local_rot local(int qt, const cd_model *m,
-                                                             const cd_kin *k, int p) {
-  local_rot t = {m->ca[p], m->sa[p], k->sct[p][0], k->sct[p][1], {m->dh_a[p], 0, 0}};
-  cd_rotx_col(qt, t.ca, t.sa, 0, k->sct[p][2], &t.r[1], &t.r[2]);
+static inline __attribute__((always_inline)) local_rot local(int qt, const cd_rne_link *c,
+                                                             const double *sct) {
+  local_rot t = {c->ca, c->sa, sct[0], sct[1], {c->a, 0, 0}};
+  cd_rotx_col(qt, t.ca, t.sa, 0, sct[2], &t.r[1], &t.r[2]);
   return t;
 }
 
@@ -101,13 +101,13 @@ static inline __attribute__((always_inline)) void to_parent(int qt, const local_
  * acceleration; the joint's sine, cosine and d first (cd_kin_joint). qt,
  * pr (prismatic), ha, hd (a, d may be nonzero): the link's rne_link kind. */
 static inline __attribute__((always_inline)) void
-link_out(int qt, int pr, int ha, int hd, const cd_model *m, cd_kin *k, int p, double qj, double v,
-         double u, const cd_link_motion *x, cd_link_motion *y) {
+link_out(int qt, int pr, int ha, int hd, const cd_rne_link *c, cd_kin *k, int p, double qj,
+         double v, double u, const cd_link_motion *x, cd_link_motion *y) {
   if (pr)
-    cd_kin_joint_prism(m, k, p, qj);
+    cd_kin_joint_prism(k, p, c->theta0, c->d0, qj);
   else
-    cd_kin_joint_rev(m, k, p, qj);
-  const local_rot t = local(qt, m, k, p);
+    cd_kin_joint_rev(k, p, c->theta0, c->d0, qj);
+  const local_rot t = local(qt, c, k->sct[p]);
   const int rm = r_mask(qt, ha, hd);
   double acc[3] = {x->ao[0], x->ao[1], x->ao[2]};
   if (rm) {
@@ -137,9 +137,8 @@ link_out(int qt, int pr, int ha, int hd, const cd_model *m, cd_kin *k, int p, do
  * about its origin n = Io wd + w x (Io w) + h x ao (h = m c the first
  * moment with mask hm; diag: Io diagonal): the link's rne_load kind. */
 static inline __attribute__((always_inline)) void
-link_load(int hm, int diag, const cd_model *m, int p, const cd_link_motion *b, cd_link_load *out) {
-  const double *H = m->H[p], *Io = m->Io[p];
-  const double h[3] = {H[3], H[7], H[11]}, mass = H[15];
+link_load(int hm, int diag, const cd_rne_link *c, const cd_link_motion *b, cd_link_load *out) {
+  const double *h = c->h, *Io = c->Io, mass = c->mass;
   double *F = out->f, *N = out->n, Iw[3], Iwd[3], t1[3];
   for (int i = 0; i < 3; i++) F[i] = mass * b->ao[i];
   if (hm) {
@@ -170,11 +169,10 @@ link_load(int hm, int diag, const cd_model *m, int p, const cd_link_motion *b, c
  * origin, in frame p) moved into frame p-1 and added to the parent's own
  * load ld: f <- ld.f + R~ f, n <- ld.n + R~ n + r x R~ f. qt, ha, hd as in
  * link_out. */
-static inline __attribute__((always_inline)) void link_in_nz(int qt, int ha, int hd,
-                                                             const cd_model *m, const cd_kin *k,
-                                                             int p, const cd_link_load *ld,
-                                                             double *f, double *n) {
-  const local_rot t = local(qt, m, k, p);
+static inline __attribute__((always_inline)) void
+link_in_nz(int qt, int ha, int hd, const cd_rne_link *c, const double *sct, const cd_link_load *ld,
+           double *f, double *n) {
+  const local_rot t = local(qt, c, sct);
   const int rm = r_mask(qt, ha, hd);
   double fc[3], nc[3];
   to_parent(qt, &t, f, fc);
@@ -195,7 +193,7 @@ static inline __attribute__((always_inline)) void link_in(int qt, const cd_model
                                                           const double *n, double *F, double *N) {
   const cd_link_load ld = {{F[0], F[1], F[2]}, {N[0], N[1], N[2]}};
   double fo[3] = {f[0], f[1], f[2]}, no[3] = {n[0], n[1], n[2]};
-  link_in_nz(qt, 1, 1, m, k, p, &ld, fo, no);
+  link_in_nz(qt, 1, 1, &m->rne[p], k->sct[p], &ld, fo, no);
   for (int i = 0; i < 3; i++) F[i] = fo[i], N[i] = no[i];
 }
 
@@ -255,7 +253,9 @@ static inline __attribute__((always_inline)) void base_project(const cd_kin *k, 
 CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *qd,
                              const double *qdd, cd_kin *k, double *tau) {
   const int nl = m->nlink, nb = m->nb;
+  const cd_rne_link *rl = m->rne;
   cd_link_load *ld = k->load;
+  double(*sct)[3] = k->sct;
   base_rotation(m, q, k);
   /* the base: w = sum_k u_k a'_k, angular acceleration sum_k u_k a''_k + al
    * (world), origin acceleration x'' + g e3; in the base frame */
@@ -278,23 +278,23 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
   base_in(k->L, w, x.w);
   base_in(k->L, wd, x.wd);
   base_in(k->L, ao, x.ao);
-#define RNE_LOAD(hm, diag) link_load(hm, diag, m, p, &x, &ld[p])
+#define RNE_LOAD(hm, diag) link_load(hm, diag, &rl[p], &x, &ld[p])
   if (!m->rigid) { /* a rigid base's own load acts on no coordinate */
     const int p = 0;
-    switch (m->rne_load[0]) {
+    switch (rl[0].load) {
       RNE_LOAD_CASES
     default: __builtin_unreachable();
     }
   }
-#define RNE_LINK(qt, pr, ha, hd) link_out(qt, pr, ha, hd, m, k, p, q[j], qd[j], qdd[j], &x, &y)
+#define RNE_LINK(qt, pr, ha, hd) link_out(qt, pr, ha, hd, &rl[p], k, p, q[j], qd[j], qdd[j], &x, &y)
   for (int p = 1; p < nl; p++) {
     const int j = nb + p - 1;
-    switch (m->rne_link[p]) {
+    switch (rl[p].kind) {
       RNE_LINK_CASES
     default: __builtin_unreachable();
     }
     x = y;
-    switch (m->rne_load[p]) {
+    switch (rl[p].load) {
       RNE_LOAD_CASES
     default: __builtin_unreachable();
     }
@@ -309,9 +309,9 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
 #define RNE_LINK(qt, pr, ha, hd)                                                                   \
   do {                                                                                             \
     tau[nb + p - 1] = (pr) ? f[2] : n[2];                                                          \
-    if (p > 1 || !m->rigid) link_in_nz(qt, ha, hd, m, k, p, &ld[p - 1], f, n);                     \
+    if (p > 1 || !m->rigid) link_in_nz(qt, ha, hd, &rl[p], sct[p], &ld[p - 1], f, n);              \
   } while (0)
-  for (int p = nl - 1; p >= 1; p--) switch (m->rne_link[p]) {
+  for (int p = nl - 1; p >= 1; p--) switch (rl[p].kind) {
       RNE_LINK_CASES
     default: __builtin_unreachable();
     }
@@ -327,7 +327,7 @@ static inline __attribute__((always_inline)) void composite_in(int qt, const cd_
                                                                const cd_kin *k, int p, double cm,
                                                                const double *ch, const double *cI,
                                                                double *h, double *I) {
-  const local_rot t = local(qt, m, k, p);
+  const local_rot t = local(qt, &m->rne[p], k->sct[p]);
   double X[9], col[3], y[3], g[3];
   /* X = R~ cI (column by column), then R~ cI R~^T row i = R~ (row i of X) */
   for (int c = 0; c < 3; c++) {
