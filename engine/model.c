@@ -131,6 +131,11 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     return NULL;
   }
   layout(m, m->block);
+  if (m->rigid) {
+    for (int i = 0; i < 3; i++) sincos(s->base_q0[3 + i], &m->rigid_sc[i][0], &m->rigid_sc[i][1]);
+    cd_rotation_zyx((const double(*)[2])m->rigid_sc, m->rigid_L);
+    for (int i = 0; i < 3; i++) m->rigid_ao[i] = m->rigid_L[6 + i] * m->g;
+  }
 
   link_mass_com(s, m->mass, m->com);
   for (int p = 0; p < s->nlink; p++) {

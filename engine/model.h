@@ -45,15 +45,19 @@ typedef struct {
  * per link (nlink), per full or generalised coordinate (nfull >= nq), per
  * support element slot (3 nsde), per point (npoint). */
 struct cd_model {
-  cd_spec spec;           /* deep copy, SI units */
-  int nlink;              /* base + chain */
-  int nchain;             /* nlink - 1 */
-  int rigid;              /* base fixed */
-  int small;              /* linearised base rotation (eq. 5.2) */
-  int nb;                 /* 6 if flexible, 0 if rigid */
-  int nq;                 /* generalised coordinates: nb + nchain */
-  int nfull;              /* 6 + nchain */
-  double g;               /* m/s^2 */
+  cd_spec spec; /* deep copy, SI units */
+  int nlink;    /* base + chain */
+  int nchain;   /* nlink - 1 */
+  int rigid;    /* base fixed */
+  int small;    /* linearised base rotation (eq. 5.2) */
+  int nb;       /* 6 if flexible, 0 if rigid */
+  int nq;       /* generalised coordinates: nb + nchain */
+  int nfull;    /* 6 + nchain */
+  double g;     /* m/s^2 */
+  /* a rigid base: its rotation L at the given angles, their sines and
+   * cosines, gravity's upward acceleration g L^T e3 in its frame
+   * (recursive.c) */
+  double rigid_L[9], rigid_sc[3][2], rigid_ao[3];
   double (*H)[16];        /* pseudo-inertia, link frame, with loads */
   double (*Io)[9];        /* inertia tensor about the link origin, tr(J) E - J */
   int *io_diag;           /* Io diagonal (axes of the link principal at its origin) */

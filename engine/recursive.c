@@ -10,6 +10,8 @@
  * form. */
 #include "model.h"
 
+#include <string.h>
+
 static inline __attribute__((always_inline)) void cross(const double a[3], const double b[3],
                                                         double c[3]) {
   c[0] = a[1] * b[2] - a[2] * b[1];
@@ -256,13 +258,19 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
   const cd_rne_link *rl = m->rne;
   cd_link_load *ld = k->load;
   double(*sct)[3] = k->sct;
-  base_rotation(m, q, k);
-  /* the base: w = sum_k u_k a'_k, angular acceleration sum_k u_k a''_k + al
-   * (world), origin acceleration x'' + g e3; in the base frame */
-  double *w = k->w0, wd[3] = {0}, ao[3] = {0, 0, m->g};
+  /* the base's motion in its own frame: w = sum_k u_k a'_k, angular
+   * acceleration sum_k u_k a''_k + al (world), origin acceleration x'' +
+   * g e3 (a rigid base: at rest, its L and g L^T e3 from the model) */
+  cd_link_motion x, y;
+  double *w = k->w0;
   w[0] = w[1] = w[2] = 0;
-  if (!m->rigid) {
-    double al[3];
+  if (m->rigid) {
+    memcpy(k->L, m->rigid_L, sizeof k->L);
+    memcpy(k->sc, m->rigid_sc, sizeof k->sc);
+    for (int i = 0; i < 3; i++) x.w[i] = 0, x.wd[i] = 0, x.ao[i] = m->rigid_ao[i];
+  } else {
+    double al[3], wd[3], ao[3];
+    base_rotation(m, q, k);
     const double *add = qdd + 3, *L = k->L;
     cd_base_rates(k, qd + 3, w, al);
     /* u_psi = e_z, u_theta = (-sin psi, cos psi, 0), u_phi = L e_x */
@@ -270,14 +278,14 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
     wd[0] = al[0] - sps * add[1] + L[0] * add[2];
     wd[1] = al[1] + cps * add[1] + L[3] * add[2];
     wd[2] = al[2] + add[0] + L[6] * add[2];
-    for (int i = 0; i < 3; i++) ao[i] += qdd[i];
+    for (int i = 0; i < 3; i++) ao[i] = qdd[i];
+    ao[2] += m->g;
+    base_in(L, w, x.w);
+    base_in(L, wd, x.wd);
+    base_in(L, ao, x.ao);
   }
   /* out along the chain: each link's motion (link_out) from its parent's
    * and at once its load (link_load), which is all the way back needs */
-  cd_link_motion x, y;
-  base_in(k->L, w, x.w);
-  base_in(k->L, wd, x.wd);
-  base_in(k->L, ao, x.ao);
 #define RNE_LOAD(hm, diag) link_load(hm, diag, &rl[p], &x, &ld[p])
   if (!m->rigid) { /* a rigid base's own load acts on no coordinate */
     const int p = 0;
