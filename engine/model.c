@@ -93,10 +93,7 @@ static size_t layout(cd_model *m, char *base) {
   m->slot_el = cd_take(base, &at, ne, sizeof *m->slot_el);
   m->sde_z = cd_take(base, &at, ne / 3, sizeof *m->sde_z);
   m->uni_el = cd_take(base, &at, ne, sizeof *m->uni_el);
-  for (int a = 0; a < 3; a++) m->el_p[a] = cd_take(base, &at, ne, sizeof(double));
-  m->el_r0 = cd_take(base, &at, ne, sizeof(double));
-  m->el_c = cd_take(base, &at, ne, sizeof(double));
-  m->el_b = cd_take(base, &at, ne, sizeof(double));
+  m->el_row = cd_take(base, &at, ne / 3, sizeof *m->el_row);
   m->spring_q = cd_take(base, &at, nl, sizeof *m->spring_q);
   m->spring_c = cd_take(base, &at, nl, sizeof *m->spring_c);
   m->spring_b = cd_take(base, &at, nl, sizeof *m->spring_b);
@@ -240,14 +237,24 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
           for (int i = 0; i < 3; i++) el->p[i] = s->sde[k].at[i] + e->point[i];
           el->r0 = s->base_q0[a];
           for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
-          for (int i = 0; i < 3; i++) m->el_p[i][n] = el->p[i];
-          m->el_r0[n] = el->r0, m->el_c[n] = el->c, m->el_b[n] = el->b;
           if (!u && el->b != 0) m->el_bi_damped = 1;
         }
         if (u == 0) m->el_bi[a] = m->nel;
       }
       m->el_uni[a] = m->nel;
     }
+    /* the bilateral ones by rows, lane a the axis */
+    for (int r = 0; r < s->nsde; r++)
+      for (int a = 0; a < 4; a++) m->el_row[r].n[a] = -1;
+    for (int a = 0; a < 3; a++)
+      for (int n = a ? m->el_uni[a - 1] : 0; n < m->el_bi[a]; n++) {
+        const int r = n - (a ? m->el_uni[a - 1] : 0);
+        cd_el_row *row = &m->el_row[r];
+        const cd_sde_el *el = &m->el[n];
+        for (int i = 0; i < 3; i++) row->p[i][a] = el->p[i];
+        row->r0[a] = el->r0, row->c[a] = el->c, row->b[a] = el->b, row->n[a] = n;
+        if (r + 1 > m->el_rows) m->el_rows = r + 1;
+      }
     /* the unilateral elements in the order of the SDEs (their events) */
     for (int k = 0; k < s->nsde; k++)
       for (int a = 0; a < 3; a++)

@@ -41,6 +41,12 @@ typedef struct {
   double mass, h[3], Io[9];
 } cd_rne_link;
 
+/* One row of bilateral support elements, one a lane (model.h, cd_model.el_row). */
+typedef struct {
+  double p[3][4], r0[4], c[4], b[4];
+  int n[4]; /* the element (index into el and the forces fel) or -1 */
+} cd_el_row;
+
 /* The arrays are sized from the spec and point into one block (cd_model_new):
  * per link (nlink), per full or generalised coordinate (nfull >= nq), per
  * support element slot (3 nsde), per point (npoint). */
@@ -87,11 +93,13 @@ struct cd_model {
   int nuni, *uni_el;  /* (3 nsde) the unilateral elements */
   /* el is grouped by axis (x, y, z), the bilateral elements of each axis
    * first: el[el_uni[a - 1] .. el_bi[a]) bilateral along a (el_uni[-1] read
-   * as 0), then unilateral up to el_uni[a]; their points, r0, c and b also
-   * one array each (3 nsde each; contiguous, for the two-wide loop of
-   * supports.c) */
+   * as 0), then unilateral up to el_uni[a]. The bilateral ones also by
+   * rows for supports.c's four-wide loop: row i holds the i-th bilateral
+   * element of each axis in lane x, y, z (lane 3 and the lanes of an axis
+   * with fewer elements empty: c = b = 0, element -1) */
   int el_bi[3], el_uni[3];
-  double *el_p[3], *el_r0, *el_c, *el_b;
+  int el_rows;
+  cd_el_row *el_row; /* (nsde) */
   /* some bilateral element has damping (b != 0); else supports.c leaves
    * out their rates d' (b d' and the power (f - c d) d' are zero) */
   int el_bi_damped;

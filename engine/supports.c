@@ -46,78 +46,71 @@ static inline __attribute__((always_inline)) void element(int uni, const cd_sde_
   *fi = f;
 }
 
-/* Two doubles at once (SSE2 on x86-64, GCC/clang vector extension). */
-typedef double v2d __attribute__((vector_size(16)));
-static inline v2d load2(const double *x) {
-  v2d v;
-  memcpy(&v, x, sizeof v);
-  return v;
-}
+/* Four doubles at once (AVX in the AVX2 clone, two SSE2 halves otherwise;
+ * GCC/clang vector extension). */
+typedef double v4d __attribute__((vector_size(32)));
+#define LOAD4(v, x) memcpy(&(v), (x), sizeof(v4d))
 
-/* The bilateral elements n0 .. n1 along one axis (row l of L, row ld of L',
- * q_a, q'_a), two at a time: element() for uni = 0 on the model's
- * contiguous copies of p, r0, c, b; f of each into f[n]. damped = 0 (no
- * bilateral element has b != 0, m->el_bi_damped): f = c d, the rates d'
- * and the dissipated power (zero) left out, ld and qda not read. */
-static inline __attribute__((always_inline)) void bilateral2(int damped, const cd_model *m, int n0,
-                                                             int n1, double qa, double qda,
-                                                             const double *l, const double *ld,
-                                                             double *f, double sum[6]) {
-  v2d s[6] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}};
-  const v2d l0 = {l[0], l[0]}, l1 = {l[1], l[1]}, l2 = {l[2], l[2]};
-  const v2d q2 = {qa, qa};
-  v2d d0 = {0, 0}, d1 = d0, d2 = d0, qd2 = d0;
-  if (damped) d0 = (v2d){ld[0], ld[0]}, d1 = (v2d){ld[1], ld[1]}, d2 = (v2d){ld[2], ld[2]};
-  if (damped) qd2 = (v2d){qda, qda};
-  int n = n0;
-  for (; n + 2 <= n1; n += 2) {
-    const v2d p0 = load2(&m->el_p[0][n]), p1 = load2(&m->el_p[1][n]), p2 = load2(&m->el_p[2][n]);
-    const v2d d = q2 + l0 * p0 + l1 * p1 + l2 * p2 - load2(&m->el_r0[n]);
-    const v2d fs = load2(&m->el_c[n]) * d;
-    v2d fv = fs;
+/* The bilateral elements row by row (m->el_row), the three axes side by
+ * side: lane a is element() for uni = 0 along axis a (row a of L and L',
+ * q_a, q'_a); f of each into fel, the sums of each axis into sum[a] (the
+ * empty lanes add zeros). damped = 0 (no bilateral element has b != 0,
+ * m->el_bi_damped): f = c d, the rates d' and the dissipated power (zero)
+ * left out, Ld and qd not read. */
+static inline __attribute__((always_inline)) void bilateral_rows(int damped, const cd_model *m,
+                                                                 const double *q, const double *qd,
+                                                                 const double *L, const double *Ld,
+                                                                 double *fel, double sum[3][6]) {
+  const v4d Q = {q[0], q[1], q[2], 0};
+  const v4d L0 = {L[0], L[3], L[6], 0}, L1 = {L[1], L[4], L[7], 0}, L2 = {L[2], L[5], L[8], 0};
+  v4d QD = {0, 0, 0, 0}, D0 = QD, D1 = QD, D2 = QD;
+  if (damped) {
+    QD = (v4d){qd[0], qd[1], qd[2], 0};
+    D0 = (v4d){Ld[0], Ld[3], Ld[6], 0}, D1 = (v4d){Ld[1], Ld[4], Ld[7], 0};
+    D2 = (v4d){Ld[2], Ld[5], Ld[8], 0};
+  }
+  v4d s[6] = {{0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}};
+  for (int r = 0; r < m->el_rows; r++) {
+    const cd_el_row *row = &m->el_row[r];
+    v4d p0, p1, p2, r0, c, b;
+    LOAD4(p0, row->p[0]), LOAD4(p1, row->p[1]), LOAD4(p2, row->p[2]);
+    LOAD4(r0, row->r0), LOAD4(c, row->c);
+    const v4d d = Q + L0 * p0 + L1 * p1 + L2 * p2 - r0;
+    const v4d fs = c * d;
+    v4d f = fs;
     if (damped) {
-      const v2d dd = qd2 + d0 * p0 + d1 * p1 + d2 * p2;
-      fv = fs + load2(&m->el_b[n]) * dd;
-      s[5] += (fv - fs) * dd;
+      LOAD4(b, row->b);
+      const v4d dd = QD + D0 * p0 + D1 * p1 + D2 * p2;
+      f = fs + b * dd;
+      s[5] += (f - fs) * dd;
     }
-    s[0] += fv, s[1] += fv * p0, s[2] += fv * p1, s[3] += fv * p2;
+    s[0] += f, s[1] += f * p0, s[2] += f * p1, s[3] += f * p2;
     s[4] += fs * d;
-    memcpy(&f[n], &fv, sizeof fv);
+    for (int a = 0; a < 3; a++)
+      if (row->n[a] >= 0) fel[row->n[a]] = f[a];
   }
-  for (int i = 0; i < (damped ? 6 : 5); i++) sum[i] += s[i][0] + s[i][1];
-  for (; n < n1; n++) {
-    if (damped) {
-      element(0, &m->el[n], qa, qda, l, ld, &f[n], sum);
-      continue;
-    }
-    const cd_sde_el *e = &m->el[n];
-    const double d = qa + l[0] * e->p[0] + l[1] * e->p[1] + l[2] * e->p[2] - e->r0;
-    const double fs = e->c * d;
-    sum[0] += fs, sum[1] += fs * e->p[0], sum[2] += fs * e->p[1], sum[3] += fs * e->p[2];
-    sum[4] += fs * d;
-    f[n] = fs;
-  }
+  for (int a = 0; a < 3; a++)
+    for (int i = 0; i < 6; i++) sum[a][i] = s[i][a];
 }
 
 /* The SDE elements at base rotation L and its rate Ld = L' (not read when
  * no element needs it: damped = 0 and no unilateral ones): fel[e] = c d
  * + b d' of every element (the reported force, > 0 when the point moved in
  * +axis; never NULL: the callers pass their kin's scratch), their sum ft[a] = sum f along each axis
- * a of {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power. Axis by axis (the
- * model's order), the bilateral elements first. */
+ * a of {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power. Axis by axis, the
+ * bilateral elements (all axes at once) first. */
 static inline __attribute__((always_inline)) void
 elements(int damped, const cd_model *m, const double *q, const double *qd, const double *L,
          const double *Ld, double *ft, double *S, double *fel, double *V, double *Pd) {
-  double v = 0, pd = 0, *f = fel;
-  int n = 0;
+  double v = 0, pd = 0, sum[3][6];
+  bilateral_rows(damped, m, q, qd, L, Ld, fel, sum);
   for (int a = 0; a < 3; a++) {
-    double sum[6] = {0};
     const double *l = L + 3 * a, *ld = Ld + 3 * a;
-    bilateral2(damped, m, n, m->el_bi[a], q[a], qd[a], l, ld, f, sum);
-    for (n = m->el_bi[a]; n < m->el_uni[a]; n++)
-      element(1, &m->el[n], q[a], qd[a], l, ld, &f[n], sum);
-    ft[a] += sum[0], S[3 * a] += sum[1], S[3 * a + 1] += sum[2], S[3 * a + 2] += sum[3];
-    v += sum[4], pd += sum[5];
+    for (int n = m->el_bi[a]; n < m->el_uni[a]; n++)
+      element(1, &m->el[n], q[a], qd[a], l, ld, &fel[n], sum[a]);
+    ft[a] += sum[a][0], S[3 * a] += sum[a][1], S[3 * a + 1] += sum[a][2];
+    S[3 * a + 2] += sum[a][3];
+    v += sum[a][4], pd += sum[a][5];
   }
   *V += 0.5 * v;
   *Pd += pd;
@@ -153,8 +146,9 @@ static void joint_springs(const cd_model *m, const double *q, const double *qd, 
  * may be NULL. L' = sum_k L_k a'_k; the elements' generalised forces f
  * dd/dq are summed as the force sum f e_a on the translations and sum_k
  * tr(L_k^T S) on angle k (any L: the small-angle base too). */
-void cd_supports_forces(const cd_model *m, const double *q, const double *qd, const cd_kin *k,
-                        double *tau, double *fel, double *energy, double *pdiss) {
+CD_HOT void cd_supports_forces(const cd_model *m, const double *q, const double *qd,
+                               const cd_kin *k, double *tau, double *fel, double *energy,
+                               double *pdiss) {
   double V = 0, Pd = 0;
   if (!m->rigid) {
     double Ld[9], S[9] = {0}, ft[3] = {0};
