@@ -187,18 +187,6 @@ link_in_nz(int qt, int ha, int hd, const cd_rne_link *c, const double *sct, cons
   }
 }
 
-/* F += R~ f, N += R~ n + r x R~ f: the force f and moment n (about its
- * origin) that child link p passes to its parent, in the parent's frame
- * (any a and d). */
-static inline __attribute__((always_inline)) void link_in(int qt, const cd_model *m,
-                                                          const cd_kin *k, int p, const double *f,
-                                                          const double *n, double *F, double *N) {
-  const cd_link_load ld = {{F[0], F[1], F[2]}, {N[0], N[1], N[2]}};
-  double fo[3] = {f[0], f[1], f[2]}, no[3] = {n[0], n[1], n[2]};
-  link_in_nz(qt, 1, 1, &m->rne[p], k->sct[p], &ld, fo, no);
-  for (int i = 0; i < 3; i++) F[i] = fo[i], N[i] = no[i];
-}
-
 /* One case per rne_link kind K (model.h), each calling RNE_LINK(qt, pr,
  * ha, hd) with constants (the caller defines RNE_LINK). */
 #define RNE_LINK_CASE(K)                                                                           \
@@ -406,16 +394,16 @@ CD_HOT void cd_dyn_mass_recursive(const cd_model *m, const double *q, cd_kin *k,
       nn[0] = I[2], nn[1] = I[5], nn[2] = I[8];
     }
     A[n * j + j] = m->prismatic[o] ? f[2] : nn[2];
-    for (int p = o; p >= 1; p--) {
-      double F[3] = {0}, N[3] = {0};
-      switch (m->quarter[p]) {
-      case 0: link_in(0, m, k, p, f, nn, F, N); break;
-      case 1: link_in(1, m, k, p, f, nn, F, N); break;
-      case 2: link_in(2, m, k, p, f, nn, F, N); break;
-      case 3: link_in(3, m, k, p, f, nn, F, N); break;
-      default: link_in(-1, m, k, p, f, nn, F, N); break;
+    /* in to the base (a rigid one: to link 1), moved as the recursion moves
+     * its loads, with nothing of the links' own added */
+    static const cd_link_load none = {{0, 0, 0}, {0, 0, 0}};
+    for (int p = o; p > (nb ? 0 : 1); p--) {
+#define RNE_LINK(qt, pr, ha, hd) link_in_nz(qt, ha, hd, &m->rne[p], k->sct[p], &none, f, nn)
+      switch (m->rne[p].kind) {
+        RNE_LINK_CASES
+      default: __builtin_unreachable();
       }
-      for (int i = 0; i < 3; i++) f[i] = F[i], nn[i] = N[i];
+#undef RNE_LINK
       if (p > 1) {
         const int i = nb + p - 2;
         A[n * i + j] = A[n * j + i] = m->prismatic[p - 1] ? f[2] : nn[2];
