@@ -97,8 +97,8 @@ static inline __attribute__((always_inline)) void bilateral_rows(int damped, con
  * no element needs it: damped = 0 and no unilateral ones): fel[e] = c d
  * + b d' of every element (the reported force, > 0 when the point moved in
  * +axis; never NULL: the callers pass their kin's scratch), their sum ft[a] = sum f along each axis
- * a of {O}, S = sum f e_a p^T; *V += spring potential, *Pd += dissipated power. Axis by axis, the
- * bilateral elements (all axes at once) first. */
+ * a of {O}, S = sum f e_a p^T (both set); *V += spring potential, *Pd += dissipated power. Axis by
+ * axis, the bilateral elements (all axes at once) first. */
 static inline __attribute__((always_inline)) void
 elements(int damped, const cd_model *m, const double *q, const double *qd, const double *L,
          const double *Ld, double *ft, double *S, double *fel, double *V, double *Pd) {
@@ -108,8 +108,7 @@ elements(int damped, const cd_model *m, const double *q, const double *qd, const
     const double *l = L + 3 * a, *ld = Ld + 3 * a;
     for (int n = m->el_bi[a]; n < m->el_uni[a]; n++)
       element(1, &m->el[n], q[a], qd[a], l, ld, &fel[n], sum[a]);
-    ft[a] += sum[a][0], S[3 * a] += sum[a][1], S[3 * a + 1] += sum[a][2];
-    S[3 * a + 2] += sum[a][3];
+    ft[a] = sum[a][0], S[3 * a] = sum[a][1], S[3 * a + 1] = sum[a][2], S[3 * a + 2] = sum[a][3];
     v += sum[a][4], pd += sum[a][5];
   }
   *V += 0.5 * v;
@@ -151,7 +150,7 @@ CD_HOT void cd_supports_forces(const cd_model *m, const double *q, const double 
                                double *pdiss) {
   double V = 0, Pd = 0;
   if (!m->rigid) {
-    double Ld[9], S[9] = {0}, ft[3] = {0};
+    double Ld[9], S[9], ft[3];
     const int rates = needs_rates(m);
     for (int e = 0; rates && e < 9; e++)
       Ld[e] = k->Lk[0][e] * qd[3] + k->Lk[1][e] * qd[4] + k->Lk[2][e] * qd[5];
@@ -182,7 +181,7 @@ CD_HOT void cd_supports_rotation(const cd_model *m, const double *q, const doubl
   double V = 0, Pd = 0;
   if (!m->rigid) {
     const double *L = k->L, *w = k->w0;
-    double Ld[9], S[9] = {0}, ft[3] = {0};
+    double Ld[9], S[9], ft[3];
     const int rates = needs_rates(m);
     for (int c = 0; rates && c < 3; c++) {
       Ld[c] = w[1] * L[6 + c] - w[2] * L[3 + c];
