@@ -26,7 +26,7 @@ size_t cd_kin_layout(const cd_model *m, cd_kin *k, char *base) {
   k->Bd = cd_take(base, &at, nl, sizeof *k->Bd);
   k->Bdd = cd_take(base, &at, nl, sizeof *k->Bdd);
   k->sct = cd_take(base, &at, nl, sizeof *k->sct);
-  k->load = cd_take(base, &at, nl, sizeof *k->load);
+  k->lm = cd_take(base, &at, nl, sizeof *k->lm);
   k->qf = cd_take(base, &at, nf, sizeof *k->qf);
   k->Hc = cd_take(base, &at, nl, sizeof *k->Hc);
   k->Bt = cd_take(base, &at, nl, sizeof *k->Bt);

@@ -134,7 +134,7 @@ typedef struct {
 } cd_link_motion;
 
 /* The d'Alembert force f and moment n about the origin of a link, in its
- * own frame (recursive.c: formed on the way out, summed on the way in). */
+ * own frame (recursive.c). */
 typedef struct {
   double f[3], n[3];
 } cd_link_load;
@@ -154,7 +154,7 @@ typedef struct {
   double (*Bdd)[12];  /* (nlink) second time derivatives (+ gravity) */
   double (*sct)[3];   /* (nlink) sin, cos of theta and d of the local
                        * transform B~ of each chain link */
-  cd_link_load *load; /* (nlink) recursive.c */
+  cd_link_motion *lm; /* (nlink) recursive.c */
   double *qf;         /* (nfull) scratch: the full pose (kinematics.c, recursive.c) */
   double (*Hc)[16];   /* (nlink) scratch of cd_dyn_mass: composite inertias */
   double (*Bt)[12];   /* (nlink) scratch of cd_dyn_mass: local transforms */

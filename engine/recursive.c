@@ -96,7 +96,7 @@ static inline __attribute__((always_inline)) void to_parent(int qt, const local_
   cd_rotx_col(qt, t->ca, t->sa, t->s * x[0] + t->c * x[1], x[2], &y[1], &y[2]);
 }
 
-/* Link p's motion y from its parent's x (both the caller's locals): with
+/* Link p's motion y from its parent's x: with
  * r the origin of p in frame p-1, ao_p = R~^T (ao + wd x r + w x (w x r))
  * [+ 2 w_p x e3 v + e3 u, prismatic], w_p = R~^T w [+ e3 v], wd_p = R~^T
  * wd [+ e3 u + (R~^T w) x e3 v, revolute]; v, u the joint's rate and
@@ -244,18 +244,17 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
                              const double *qdd, cd_kin *k, double *tau) {
   const int nl = m->nlink, nb = m->nb;
   const cd_rne_link *rl = m->rne;
-  cd_link_load *ld = k->load;
+  cd_link_motion *lm = k->lm;
   double(*sct)[3] = k->sct;
   /* the base's motion in its own frame: w = sum_k u_k a'_k, angular
    * acceleration sum_k u_k a''_k + al (world), origin acceleration x'' +
    * g e3 (a rigid base: at rest, its L and g L^T e3 from the model) */
-  cd_link_motion x, y;
   double *w = k->w0;
   w[0] = w[1] = w[2] = 0;
   if (m->rigid) {
     memcpy(k->L, m->rigid_L, sizeof k->L);
     memcpy(k->sc, m->rigid_sc, sizeof k->sc);
-    for (int i = 0; i < 3; i++) x.w[i] = 0, x.wd[i] = 0, x.ao[i] = m->rigid_ao[i];
+    for (int i = 0; i < 3; i++) lm[0].w[i] = 0, lm[0].wd[i] = 0, lm[0].ao[i] = m->rigid_ao[i];
   } else {
     double al[3], wd[3], ao[3];
     base_rotation(m, q, k);
@@ -268,50 +267,54 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
     wd[2] = al[2] + add[0] + L[6] * add[2];
     for (int i = 0; i < 3; i++) ao[i] = qdd[i];
     ao[2] += m->g;
-    base_in(L, w, x.w);
-    base_in(L, wd, x.wd);
-    base_in(L, ao, x.ao);
+    base_in(L, w, lm[0].w);
+    base_in(L, wd, lm[0].wd);
+    base_in(L, ao, lm[0].ao);
   }
-  /* out along the chain: each link's motion (link_out) from its parent's
-   * and at once its load (link_load), which is all the way back needs */
-#define RNE_LOAD(hm, diag) link_load(hm, diag, &rl[p], &x, &ld[p])
-  if (!m->rigid) { /* a rigid base's own load acts on no coordinate */
-    const int p = 0;
-    switch (rl[0].load) {
-      RNE_LOAD_CASES
-    default: __builtin_unreachable();
-    }
-  }
-#define RNE_LINK(qt, pr, ha, hd) link_out(qt, pr, ha, hd, &rl[p], k, p, q[j], qd[j], qdd[j], &x, &y)
+  /* out along the chain: each link's motion from its parent's (link_out) */
+#define RNE_LINK(qt, pr, ha, hd)                                                                   \
+  link_out(qt, pr, ha, hd, &rl[p], k, p, q[j], qd[j], qdd[j], &lm[p - 1], &lm[p])
   for (int p = 1; p < nl; p++) {
     const int j = nb + p - 1;
     switch (rl[p].kind) {
       RNE_LINK_CASES
     default: __builtin_unreachable();
     }
-    x = y;
-    switch (rl[p].load) {
+  }
+#undef RNE_LINK
+  /* back in: f_p = F_p + R~ f_{p+1}, n_p = N_p + R~ n_{p+1} + r_{p+1} x R~
+   * f_{p+1} (F, N link p's load, link_load, formed here: its products fill
+   * the wait for the sums of the links beyond); tau = e3 . n (revolute) or
+   * e3 . f (prismatic); a rigid base's own load acts on no coordinate */
+  cd_link_load F;
+  double f[3], n[3];
+#define RNE_LOAD(hm, diag) link_load(hm, diag, &rl[o], &lm[o], &F)
+  {
+    const int o = nl - 1;
+    switch (rl[o].load) {
       RNE_LOAD_CASES
     default: __builtin_unreachable();
     }
   }
-#undef RNE_LINK
-#undef RNE_LOAD
-  /* back in: f_p = F_p + R~ f_{p+1}, n_p = N_p + R~ n_{p+1} + r_{p+1} x R~
-   * f_{p+1} (F, N the loads); tau = e3 . n (revolute) or e3 . f
-   * (prismatic) */
-  double f[3], n[3];
-  for (int i = 0; i < 3; i++) f[i] = ld[nl - 1].f[i], n[i] = ld[nl - 1].n[i];
+  for (int i = 0; i < 3; i++) f[i] = F.f[i], n[i] = F.n[i];
 #define RNE_LINK(qt, pr, ha, hd)                                                                   \
   do {                                                                                             \
     tau[nb + p - 1] = (pr) ? f[2] : n[2];                                                          \
-    if (p > 1 || !m->rigid) link_in_nz(qt, ha, hd, &rl[p], sct[p], &ld[p - 1], f, n);              \
+    if (p > 1 || !m->rigid) {                                                                      \
+      const int o = p - 1;                                                                         \
+      switch (rl[o].load) {                                                                        \
+        RNE_LOAD_CASES                                                                             \
+      default: __builtin_unreachable();                                                            \
+      }                                                                                            \
+      link_in_nz(qt, ha, hd, &rl[p], sct[p], &F, f, n);                                            \
+    }                                                                                              \
   } while (0)
   for (int p = nl - 1; p >= 1; p--) switch (rl[p].kind) {
       RNE_LINK_CASES
     default: __builtin_unreachable();
     }
 #undef RNE_LINK
+#undef RNE_LOAD
   if (!m->rigid) base_project(k, f, n, tau);
 }
 
