@@ -11,7 +11,6 @@
 #include "cranedyn.h"
 
 #include <math.h>
-#include <string.h>
 
 #define F(r, c) ((r)*4 + (c))
 
@@ -282,8 +281,7 @@ static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c)
   if (fabs(e) < 0.05) {
     /* ce = 1 - e2 (1/2 - e2 (1/24 - e2 (1/720 - e2/40320))) and se = e (1 -
      * e2 (1/6 - e2 (1/120 - e2/5040))) side by side (the same operations
-     * in the same order), then (s, c) = (s0, c0) ce + (c0, s0) (se, -se):
-     * s = s0 ce + c0 se, c = c0 ce - s0 se */
+     * in the same order), then s = s0 ce + c0 se, c = c0 ce - s0 se */
     const double e2 = e * e;
     const v2 ee = {e2, e2};
     v2 h = {1.0 / 40320, 1.0 / 5040};
@@ -291,12 +289,10 @@ static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c)
     h = (v2){1.0 / 24, 1.0 / 6} - ee * h;
     h = (v2){1.0 / 2, 1} - ee * h;
     h = (v2){1, 0} - (v2){e2, -e} * h; /* (ce, se) */
-    v2 sc0;
-    memcpy(&sc0, t->sc[i], sizeof sc0);
-    const v2 cs0 = {sc0[1], sc0[0]};
-    const v2 r = sc0 * (v2){h[0], h[0]} + cs0 * (v2){h[1], -h[1]};
-    *s = r[0];
-    *c = r[1];
+    const double s0 = t->sc[i][0], c0 = t->sc[i][1];
+    const v2 a = (v2){s0, c0} * h[0], b = (v2){c0, s0} * h[1];
+    *s = a[0] + b[0];
+    *c = a[1] - b[1];
     return;
   }
   sincos(x, s, c);
