@@ -300,19 +300,19 @@ CD_HOT void cd_dyn_recursive(const cd_model *m, const double *q, const double *q
 #define RNE_LINK(qt, pr, ha, hd)                                                                   \
   do {                                                                                             \
     tau[nb + p - 1] = (pr) ? f[2] : n[2];                                                          \
-    if (p > 1 || !m->rigid) {                                                                      \
-      const int o = p - 1;                                                                         \
-      switch (rl[o].load) {                                                                        \
-        RNE_LOAD_CASES                                                                             \
-      default: __builtin_unreachable();                                                            \
-      }                                                                                            \
-      link_in_nz(qt, ha, hd, &rl[p], sct[p], &F, f, n);                                            \
-    }                                                                                              \
+    if (in) link_in_nz(qt, ha, hd, &rl[p], sct[p], &F, f, n);                                      \
   } while (0)
-  for (int p = nl - 1; p >= 1; p--) switch (rl[p].kind) {
+  for (int p = nl - 1; p >= 1; p--) {
+    const int o = p - 1, in = p > 1 || !m->rigid;
+    if (in) switch (rl[o].load) {
+        RNE_LOAD_CASES
+      default: __builtin_unreachable();
+      }
+    switch (rl[p].kind) {
       RNE_LINK_CASES
     default: __builtin_unreachable();
     }
+  }
 #undef RNE_LINK
 #undef RNE_LOAD
   if (!m->rigid) base_project(k, f, n, tau);
