@@ -70,7 +70,6 @@ static size_t layout(cd_model *m, char *base) {
   m->H = cd_take(base, &at, nl, sizeof *m->H);
   m->Io = cd_take(base, &at, nl, sizeof *m->Io);
   m->io_diag = cd_take(base, &at, nl, sizeof *m->io_diag);
-  m->h_axis = cd_take(base, &at, nl, sizeof *m->h_axis);
   m->mass = cd_take(base, &at, nl, sizeof *m->mass);
   m->com = cd_take(base, &at, nl, sizeof *m->com);
   m->Fx = cd_take(base, &at, nl, sizeof *m->Fx);
@@ -149,10 +148,6 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     for (int r = 0; r < 3; r++)
       for (int c = 0; c < 3; c++) m->Io[p][3 * r + c] = (r == c ? trJ : 0) - H[4 * r + c];
     m->io_diag[p] = m->Io[p][1] == 0 && m->Io[p][2] == 0 && m->Io[p][5] == 0;
-    m->h_axis[p] = -1;
-    for (int a = 0; a < 3; a++)
-      if (H[4 * a + 3] != 0 && H[4 * ((a + 1) % 3) + 3] == 0 && H[4 * ((a + 2) % 3) + 3] == 0)
-        m->h_axis[p] = a;
     cd_rne_link *rl = &m->rne[p];
     rl->load = 2 * ((H[3] != 0) + 2 * (H[7] != 0) + 4 * (H[11] != 0)) + m->io_diag[p];
     rl->mass = H[15], rl->h[0] = H[3], rl->h[1] = H[7], rl->h[2] = H[11];

@@ -66,7 +66,6 @@ struct cd_model {
   double (*H)[16];        /* pseudo-inertia, link frame, with loads */
   double (*Io)[9];        /* inertia tensor about the link origin, tr(J) E - J */
   int *io_diag;           /* Io diagonal (axes of the link principal at its origin) */
-  int *h_axis;            /* centre of mass on this axis of the link frame, or -1 */
   double *mass;           /* kg, with loads */
   double (*com)[3];       /* m, link frame, with loads */
   double (*Fx)[12];       /* RotX(alpha) TransX(a) of chain link p */

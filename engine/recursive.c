@@ -101,7 +101,7 @@ static inline __attribute__((always_inline)) void to_parent(int qt, const local_
  * [+ 2 w_p x e3 v + e3 u, prismatic], w_p = R~^T w [+ e3 v], wd_p = R~^T
  * wd [+ e3 u + (R~^T w) x e3 v, revolute]; v, u the joint's rate and
  * acceleration; the joint's sine, cosine and d first (cd_kin_joint). qt,
- * pr (prismatic), ha, hd (a, d may be nonzero): the link's rne_link kind. */
+ * pr (prismatic), ha, hd (a, d may be nonzero): the link's kind (cd_rne_link). */
 static inline __attribute__((always_inline)) void
 link_out(int qt, int pr, int ha, int hd, const cd_rne_link *c, cd_kin *k, int p, double qj,
          double v, double u, const cd_link_motion *x, cd_link_motion *y) {
@@ -137,7 +137,7 @@ link_out(int qt, int pr, int ha, int hd, const cd_rne_link *c, cd_kin *k, int p,
 
 /* Link p's d'Alembert force f = m ao + wd x h + w x (w x h) and moment
  * about its origin n = Io wd + w x (Io w) + h x ao (h = m c the first
- * moment with mask hm; diag: Io diagonal): the link's rne_load kind. */
+ * moment with mask hm; diag: Io diagonal): the link's load kind (cd_rne_link). */
 static inline __attribute__((always_inline)) void
 link_load(int hm, int diag, const cd_rne_link *c, const cd_link_motion *b, cd_link_load *out) {
   const double *h = c->h, *Io = c->Io, mass = c->mass;
@@ -187,7 +187,7 @@ link_in_nz(int qt, int ha, int hd, const cd_rne_link *c, const double *sct, cons
   }
 }
 
-/* One case per rne_link kind K (model.h), each calling RNE_LINK(qt, pr,
+/* One case per link kind K (cd_rne_link.kind), each calling RNE_LINK(qt, pr,
  * ha, hd) with constants (the caller defines RNE_LINK). */
 #define RNE_LINK_CASE(K)                                                                           \
   case (K):                                                                                        \
@@ -199,7 +199,7 @@ link_in_nz(int qt, int ha, int hd, const cd_rne_link *c, const double *sct, cons
   RNE_LINK_CASE((K) + 2) RNE_LINK_CASE((K) + 3) RNE_LINK_CASE((K) + 4) RNE_LINK_CASE((K) + 5)
 #define RNE_LINK_CASES                                                                             \
   RNE_LINK_CASES6(0) RNE_LINK_CASES6(6) RNE_LINK_CASES6(12) RNE_LINK_CASES6(18) RNE_LINK_CASES6(24)
-/* One case per rne_load kind K, each calling RNE_LOAD(hm, diag). */
+/* One case per load kind K (cd_rne_link.load), each calling RNE_LOAD(hm, diag). */
 #define RNE_LOAD_CASE(K)                                                                           \
   case (K):                                                                                        \
     RNE_LOAD((K) / 2, (K) % 2);                                                                    \
