@@ -4,6 +4,7 @@
  * simulation changes. */
 #include "http_internal.h"
 #include "store_db.h"
+#include "trace.h"
 
 #include <cJSON.h>
 #include <fcntl.h>
@@ -358,6 +359,7 @@ static enum MHD_Result simulations(cd_req *rq) {
                              "the job queue is full; retry later", NULL, NULL);
     }
     rq->sim = s;
+    CD_TRACE_SINCE(rq->t0, s->id, "post-to-queued");
     snprintf(rq->location, sizeof rq->location, API "/simulations/%s", s->id);
     if (async) return send_sim(rq, s, 202, 0);
     cd_http_deadline(rq, rq->srv->cfg.max_wall);
@@ -371,7 +373,11 @@ static enum MHD_Result simulations(cd_req *rq) {
   const double end = atomic_load(&rq->sim->deadline);
   if (inline_images && !complete(rq->sim, 1) && end > 0 && cd_clock_s() >= end)
     return cd_http_over_wall(rq, "--max-wall", rq->srv->cfg.max_wall, "the simulation");
-  return send_sim(rq, rq->sim, 201, inline_images);
+  CD_TRACE_SINCE(rq->t0, rq->sim->id, "post-to-answer");
+  CD_TRACE_BEGIN(tr_send);
+  enum MHD_Result ret = send_sim(rq, rq->sim, 201, inline_images);
+  CD_TRACE_END(tr_send, rq->sim->id, "answer-document");
+  return ret;
 }
 
 /* GET /api/v1/simulations/{id} */

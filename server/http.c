@@ -1,6 +1,7 @@
 /* libmicrohttpd glue: the daemon, the request life cycle (headers, body,
  * final call, completion), suspension on a simulation, graceful stop. */
 #include "http_internal.h"
+#include "trace.h"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -298,6 +299,7 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
                      rq->answered ? rq->status
                                   : (toe == MHD_REQUEST_TERMINATED_COMPLETED_OK ? 0 : 499));
   if (rq->sim) {
+    CD_TRACE_SINCE(rq->t0, rq->sim->id, "request");
     pthread_mutex_lock(&rq->sim->mu);
     cd_sim_unwait_locked(rq->sim, &rq->w);
     pthread_mutex_unlock(&rq->sim->mu);

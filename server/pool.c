@@ -1,6 +1,7 @@
 /* Fixed pool of worker threads running simulation and render jobs from a
  * bounded queue. Each worker owns its renderer (one GL context a thread). */
 #include "cdserver.h"
+#include "trace.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -45,6 +46,7 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
   size_t len = 0;
   int rc = -3;
   double t0 = cd_clock_s();
+  CD_TRACE_BEGIN(tr);
   /* a picture of a job past its wall time is not drawn */
   const double end = atomic_load(&s->deadline);
   int late = end > 0 && t0 >= end;
@@ -54,6 +56,7 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
     rc = cd_render_png(*r, s->model, &s->res, names[k], &o, &png, &len);
   }
   double dt = cd_clock_s() - t0;
+  CD_TRACE_END(tr, s->id, k >= 0 && k < n ? names[k] : "?");
   pthread_mutex_lock(&s->mu);
   if (rc == 0 && png) {
     s->png[k].buf = png;
@@ -86,6 +89,7 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
     double write_s = (cd_result_estimate(&s->spec) - cd_result_series_bytes(&s->spec)) / 100e6;
     engine_wall = max_wall - (write_s < max_wall / 2 ? write_s : max_wall / 2);
   }
+  CD_TRACE_BEGIN(tr_engine);
   cd_data *d = cd_data_new(s->model);
   cd_status st;
   if (d) {
@@ -98,9 +102,12 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
     snprintf(s->res.failure.message, sizeof s->res.failure.message, "out of memory");
   }
   double t1 = cd_clock_s();
+  CD_TRACE_END(tr_engine, s->id, "engine");
+  CD_TRACE_BEGIN(tr_json);
   cd_json_opts jo = {0, 1};
   s->json = cd_result_json(s->model, &s->res, &jo, &s->json_len);
   double t2 = cd_clock_s();
+  CD_TRACE_END(tr_json, s->id, "json");
   if (st == CD_OK && max_wall > 0 && cd_clock_s() > atomic_load(&s->deadline)) {
     st = CD_ELIMIT; /* the writers took the job over its wall time */
     s->res.failure.status = CD_ELIMIT;
