@@ -294,13 +294,11 @@ int cd_chart_draw(void *crv, const cd_figure *f, int width, int height, cd_panel
 }
 
 /* Figure as PNG bytes, via an opaque RGB24 cairo picture. */
-int cd_chart_png(const cd_figure *f, int width, int height, cd_png_enc *enc, unsigned char **png,
-                 size_t *len, cd_panel_map *maps) {
-  cairo_surface_t *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height);
-  if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
-    cairo_surface_destroy(s);
-    return CD_RENDER_EFAIL;
-  }
+int cd_chart_png(const cd_figure *f, int width, int height, cd_png_enc *enc, void **reuse,
+                 unsigned char **png, size_t *len, cd_panel_map *maps) {
+  cairo_surface_t *s = cd_rgb24_pic(reuse ? *reuse : NULL, width, height);
+  if (reuse) *reuse = NULL;
+  if (!s) return CD_RENDER_EFAIL;
   cairo_t *cr = cairo_create(s);
   int rc = cd_chart_draw(cr, f, width, height, maps);
   cairo_destroy(cr);
@@ -311,7 +309,11 @@ int cd_chart_png(const cd_figure *f, int width, int height, cd_png_enc *enc, uns
                             len);
   else
     rc = CD_RENDER_EFAIL;
-  cairo_surface_destroy(s);
+  /* kept for the next chart unless it is large (as the 3D pictures' buffers) */
+  if (reuse && (long)width * height <= 2 * 1280L * 960)
+    *reuse = s;
+  else
+    cairo_surface_destroy(s);
   return rc;
 }
 

@@ -149,13 +149,8 @@ static void labels(cairo_t *cr, const cd_scene *s, double sc) {
   free(box);
 }
 
-/* Copies rgba (row 0 = top) into a cairo RGB24 picture and writes the
- * scene's texts on it. The picture `reuse` (a cairo_surface_t from an
- * earlier call, or NULL) is used again when it has the right size, else
- * destroyed: a fresh 5 MB picture costs page faults each time (measured
- * 8-14 ms against 1 ms reused). Returns the picture, NULL on failure. */
-void *cd_overlay_scene(const cd_scene *s, const unsigned char *rgba, void *reuse) {
-  int w = s->cam.width, h = s->cam.height;
+/* A cairo RGB24 picture, reused when its size fits (render_int.h). */
+void *cd_rgb24_pic(void *reuse, int w, int h) {
   cairo_surface_t *surf = reuse;
   if (surf &&
       (cairo_image_surface_get_width(surf) != w || cairo_image_surface_get_height(surf) != h)) {
@@ -167,6 +162,18 @@ void *cd_overlay_scene(const cd_scene *s, const unsigned char *rgba, void *reuse
     cairo_surface_destroy(surf);
     return NULL;
   }
+  return surf;
+}
+
+/* Copies rgba (row 0 = top) into a cairo RGB24 picture and writes the
+ * scene's texts on it. The picture `reuse` (a cairo_surface_t from an
+ * earlier call, or NULL) is used again when it has the right size, else
+ * destroyed: a fresh 5 MB picture costs page faults each time (measured
+ * 8-14 ms against 1 ms reused). Returns the picture, NULL on failure. */
+void *cd_overlay_scene(const cd_scene *s, const unsigned char *rgba, void *reuse) {
+  int w = s->cam.width, h = s->cam.height;
+  cairo_surface_t *surf = cd_rgb24_pic(reuse, w, h);
+  if (!surf) return NULL;
   cairo_surface_flush(surf);
   unsigned char *d = cairo_image_surface_get_data(surf);
   int stride = cairo_image_surface_get_stride(surf);

@@ -51,6 +51,7 @@ cd_renderer *cd_render_new(void) {
 void cd_render_free(cd_renderer *r) {
   if (!r) return;
   if (r->pic) cairo_surface_destroy(r->pic);
+  if (r->chart) cairo_surface_destroy(r->chart);
   cd_png_enc_free(&r->png);
   cd_gl_free(r->gl);
   cd_scene_free(&r->scene);
@@ -139,7 +140,7 @@ static int warm_up(cd_renderer *r) {
 /* Chart of nruns runs to PNG (vec = 0) or SVG/PDF (vec = 1, 2). */
 static int chart_out(const cd_model *const *models, const cd_result *const *results,
                      const char *const *labels, int nruns, const char *name, int w, int h, int vec,
-                     cd_png_enc *enc, unsigned char **out, size_t *len) {
+                     cd_renderer *r, unsigned char **out, size_t *len) {
   const cd_spec *specs[8];
   for (int i = 0; i < nruns; i++) {
     if (!models[i] || !result_ok(models[i], results[i])) return CD_RENDER_EFAIL;
@@ -151,7 +152,7 @@ static int chart_out(const cd_model *const *models, const cd_result *const *resu
   int rc = cd_figure_build(f, name, specs, results, labels, nruns, &scratch);
   if (rc == 0)
     rc = vec ? cd_chart_vector(f, w, h, vec == 2, out, len)
-             : cd_chart_png(f, w, h, enc, out, len, NULL);
+             : cd_chart_png(f, w, h, r ? &r->png : NULL, r ? &r->chart : NULL, out, len, NULL);
   else
     rc = rc == -1 ? CD_RENDER_EUNKNOWN : CD_RENDER_EFAIL;
   free(scratch);
@@ -169,7 +170,7 @@ int cd_render_png(cd_renderer *r, const cd_model *m, const cd_result *res, const
   if (is3d < 0 || !view_ok(opts)) return CD_RENDER_EUNKNOWN;
   if (size_of(opts, is3d, &w, &h)) return CD_RENDER_ESIZE;
   if (!m || !result_ok(m, res)) return CD_RENDER_EFAIL;
-  if (!is3d) return chart_out(&m, &res, NULL, 1, name, w, h, 0, r ? &r->png : NULL, png, len);
+  if (!is3d) return chart_out(&m, &res, NULL, 1, name, w, h, 0, r, png, len);
   if (!r) return CD_RENDER_EFAIL;
   cd_run_view v = {cd_model_spec(m), res, model_frames, m, NULL, 0};
   int rc = cd_scene_build_run(&r->scene, &v, name, w, h, opts ? opts->view : NULL);
@@ -203,7 +204,7 @@ int cd_render_compare_png(cd_renderer *r, const cd_model *const *models,
   if (cd_render_is_3d(name) != 0 || nruns < 1 || nruns > 8) return CD_RENDER_EUNKNOWN;
   if (size_of(opts, 0, &w, &h)) return CD_RENDER_ESIZE;
   if (!models || !results) return CD_RENDER_EFAIL;
-  return chart_out(models, results, labels, nruns, name, w, h, 0, r ? &r->png : NULL, png, len);
+  return chart_out(models, results, labels, nruns, name, w, h, 0, r, png, len);
 }
 
 /* cd_model_point with the signature the mode scene takes. */

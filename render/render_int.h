@@ -298,6 +298,9 @@ int cd_gl_draw(cd_gl *g, const cd_scene *s, const unsigned char **rgba);
 void cd_gl_trim(cd_gl *g);
 
 /* ------------------------------------------------------------ overlay */
+/* A cairo RGB24 picture of w x h: reuse (a cairo_surface_t or NULL) when
+ * it has that size, else a new one (reuse destroyed). NULL on failure. */
+void *cd_rgb24_pic(void *reuse, int w, int h);
 /* Copies an RGBA picture into a cairo RGB24 picture (returned as a
  * cairo_surface_t *; `reuse` is an earlier one to fill again if its size
  * fits, or NULL) and writes the scene's title, time, labels and legend on
@@ -363,9 +366,14 @@ typedef struct {
 /* Lays out and draws f on a cairo context (cairo_t *) of width x height.
  * maps (may be NULL) receives each panel's mapping. 0 ok. */
 int cd_chart_draw(void *cr, const cd_figure *f, int width, int height, cd_panel_map *maps);
-/* Figure to PNG bytes with encoder enc (may be NULL; 0 ok, -3 failure). */
-int cd_chart_png(const cd_figure *f, int width, int height, cd_png_enc *enc, unsigned char **png,
-                 size_t *len, cd_panel_map *maps);
+/* Figure to PNG bytes with encoder enc (may be NULL; 0 ok, -3 failure).
+ * reuse (may be NULL) holds a cairo_surface_t kept from the last chart, or
+ * NULL: drawn on again when it has the size (every chart paints its whole
+ * background first, so the pixels are those of a fresh picture; a fresh
+ * 3.8 MB picture costs its page faults each time), and given the one drawn
+ * on unless that is large. */
+int cd_chart_png(const cd_figure *f, int width, int height, cd_png_enc *enc, void **reuse,
+                 unsigned char **png, size_t *len, cd_panel_map *maps);
 /* Figure to SVG or PDF bytes. */
 int cd_chart_vector(const cd_figure *f, int width, int height, int pdf, unsigned char **out,
                     size_t *len);
@@ -391,6 +399,7 @@ struct cd_renderer {
   cd_gl *gl;
   cd_scene scene; /* storage reused from picture to picture */
   void *pic;      /* cairo_surface_t: the last 3D picture with its texts, reused */
+  void *chart;    /* cairo_surface_t: the last chart picture, reused */
   cd_png_enc png; /* the PNG encoder's memory */
 };
 

@@ -107,6 +107,40 @@ TEST(render_same_input_same_bytes) {
   cd_render_free(b);
 }
 
+/* A renderer draws its charts on the picture of the one before (kept from
+ * chart to chart): each chart is byte for byte the one drawn without a
+ * renderer on a fresh picture, after other charts, after a chart of
+ * another size and after a 3D picture. */
+TEST(render_kept_chart_picture_same_bytes) {
+  const fx_run *run = fx_reference_run();
+  if (!run) return;
+  static const char *const charts[5] = {"z", "drives", "supports", "base", "profiles"};
+  unsigned char *fresh[5];
+  size_t flen[5];
+  for (int i = 0; i < 5; i++) fresh[i] = shoot(NULL, run, charts[i], &flen[i]);
+  cd_renderer *a = cd_render_new();
+  CHECK(a != NULL);
+  for (int pass = 0; a && pass < 3; pass++)
+    for (int j = 0; j < 5; j++) {
+      const int i = pass == 1 ? 4 - j : j; /* the second pass in reverse order */
+      if (pass == 2 && j == 2) {           /* another size, then a 3D picture, in between */
+        cd_render_opts o = {640, 480, NULL};
+        unsigned char *p = NULL;
+        size_t l = 0;
+        CHECK(cd_render_png(a, run->m, &run->res, "base", &o, &p, &l) == 0);
+        free(p);
+        free(shoot(a, run, "initial", &l));
+      }
+      size_t l = 0;
+      unsigned char *p = shoot(a, run, charts[i], &l);
+      CHECK_MSG(p && fresh[i] && l == flen[i] && !memcmp(p, fresh[i], l),
+                "%s (pass %d) differs from a fresh picture's", charts[i], pass);
+      free(p);
+    }
+  cd_render_free(a);
+  for (int i = 0; i < 5; i++) free(fresh[i]);
+}
+
 typedef struct {
   const fx_run *run;
   unsigned char *png[3];
