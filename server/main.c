@@ -167,13 +167,18 @@ static int parse(int argc, char **argv, cd_server_config *c) {
 
 int main(int argc, char **argv) {
 #ifdef __GLIBC__
-  /* freed memory above 1 MiB at the top of a heap goes back to the system.
+  /* freed memory above 2 MiB at the top of a heap goes back to the system.
    * glibc's default threshold grows with the largest block freed (to twice
    * a 1.2 MB result here), per thread arena, and the service then keeps
    * that much in each: 31 MB of growth against 16 MB of cache in
-   * server_guard's read loop, 15 MB with this; no change in the CPU of a
-   * light request (14 ms either way) */
-  mallopt(M_TRIM_THRESHOLD, 1 << 20);
+   * server_guard's read loop, 15 MB with 1 MiB; no change in the CPU of a
+   * light request (14 ms either way). 2 MiB, not 1: a picture's small
+   * blocks (llvmpipe's vertices and bins, cairo's spans) free a little
+   * over 1 MiB at the top of the worker's arena, which 1 MiB gave back and
+   * the next picture faulted in again: 5,200 page faults and ~190 ms of
+   * CPU for a nine-image POST, 1,040 and ~141 ms with 2 MiB (the same 1,040
+   * with 4 or 8 MiB) */
+  mallopt(M_TRIM_THRESHOLD, 2 << 20);
 #endif
   cd_server_config c;
   cd_server_config_defaults(&c);

@@ -531,7 +531,7 @@ def memory():
               "%.1f at most" % (len(sizes), total, total / max(1, len(sizes)), r3, r4, worst), flush=True)
         # the cache holds at most --max-result-bytes, a document being made
         # and one being sent lie beside it, and the allocator keeps freed
-        # blocks: under 1 MiB at the top of each of its per-thread arenas
+        # blocks: under 2 MiB at the top of each of its per-thread arenas
         # (the server sets M_TRIM_THRESHOLD; 4 threads here), and what lies
         # between blocks in use (measured: 14.8 MB of growth in all; 31.7 MB
         # with glibc's default threshold, which grows with the blocks freed)
