@@ -207,8 +207,10 @@ void cd_pool_free(cd_pool *p);
 typedef void (*cd_job_fn)(void *arg, cd_renderer **r, const int size[2]);
 /* Queues fn(arg). 0 ok, -1 queue full or closed (arg stays the caller's). */
 int cd_pool_call(cd_pool *p, cd_job_fn fn, void *arg);
-/* Runs one simulation job in the calling thread (the worker's body). */
-void cd_job_simulate(cd_sim *s, double max_wall);
+/* Runs one simulation job in the calling thread (the worker's body);
+ * ready(ctx, s), if not NULL, once the run has its result and before its
+ * JSON is written, when the run succeeded and all pictures are asked for. */
+void cd_job_simulate(cd_sim *s, double max_wall, void (*ready)(void *ctx, cd_sim *s), void *ctx);
 /* Renders image k of s into s->png[k] (the worker's body). */
 void cd_job_render(cd_sim *s, cd_renderer **renderer, int k, const int size[2]);
 

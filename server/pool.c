@@ -71,10 +71,12 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
 }
 
 /* Runs the simulation of s, writes its JSON (the CSV is made from it when
- * asked for: cd_sim_csv), then publishes the final
- * state (with every picture marked owed if all are asked for) and wakes the
- * waiters. */
-void cd_job_simulate(cd_sim *s, double max_wall) {
+ * asked for: cd_sim_csv), then publishes the final state and wakes the
+ * waiters. ready (may be NULL) is called with ctx once the run has its
+ * result, before the JSON is written, if the run succeeded and all its
+ * pictures are asked for: the pool queues them there, so that idle workers
+ * draw while this one writes. */
+void cd_job_simulate(cd_sim *s, double max_wall, void (*ready)(void *ctx, cd_sim *s), void *ctx) {
   pthread_mutex_lock(&s->mu);
   s->state = CD_SIM_RUNNING;
   pthread_mutex_unlock(&s->mu);
@@ -103,6 +105,7 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
   }
   double t1 = cd_clock_s();
   CD_TRACE_END(tr_engine, s->id, "engine");
+  if (st == CD_OK && s->render_all && ready) ready(ctx, s);
   CD_TRACE_BEGIN(tr_json);
   cd_json_opts jo = {0, 1};
   s->json = cd_result_json(s->model, &s->res, &jo, &s->json_len);
@@ -127,13 +130,6 @@ void cd_job_simulate(cd_sim *s, double max_wall) {
              "result writer ran out of memory");
   }
   if (s->state == CD_SIM_DONE) atomic_store(&s->progress, 1.0);
-  /* the pictures are owed before anyone can see the run as done, so that a
-   * request for one waits for it instead of queuing it again */
-  if (s->state == CD_SIM_DONE && s->render_all) {
-    int n = 0;
-    cd_render_names(&n);
-    for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++) s->png[k].pending = !s->png[k].buf;
-  }
   pthread_mutex_unlock(&s->mu);
   cd_sim_notify(s);
 }
@@ -159,27 +155,46 @@ static int image_index(const char *name) {
   return -1;
 }
 
-/* Renders every owed picture of s: all but the first go to the pool, so
- * that idle workers draw them in parallel; the first, and any the queue has
- * no room for, this worker draws itself, then it takes the queue's next
- * jobs. They are queued in the names' order, the 3D pictures (~20 ms of
- * CPU each) before the charts (~10 ms): the longest first, so that no
- * worker is left with a long picture while the others idle. `final` and
- * `configurations` are one job: drawn one after the other by one renderer,
- * the second reuses the first's solids (render/README.md). */
-static void render_all(cd_pool *p, cd_sim *s, cd_renderer **r, const int size[2]) {
-  int n = 0, mine[CD_SIM_MAX_IMAGES], nmine = 0;
+/* cd_job_simulate's ready hook's context: the pool, and the pictures of
+ * the run that the queue had no room for (the worker that ran it draws
+ * them after writing its JSON). */
+typedef struct {
+  cd_pool *pool;
+  int n, k[CD_SIM_MAX_IMAGES];
+} owed;
+
+/* Queues every picture of s, the run's result just made (cd_job_simulate's
+ * ready hook, ctx an owed): each is marked owed first, so that a request
+ * for one waits for it instead of queuing it again, and the POST waits for
+ * them all. Idle workers start on them while the run's worker writes the
+ * JSON, then it takes the queue's next jobs too. The longest first, so that
+ * no worker is left with a long picture while the others idle: the 3D
+ * pictures (~20-30 ms of CPU each, with llvmpipe's) before the charts
+ * (~7-15 ms), `supports` the longest chart. `final` and `configurations`
+ * are one job: drawn one after the other by one renderer, the second
+ * reuses the first's solids (render/README.md). */
+static void owe_pictures(void *ctx, cd_sim *s) {
+  static const char *const order[] = {"final", "trajectory", "initial", "supports",
+                                      "base",  "z",          "drives",  "profiles"};
+  owed *o = ctx;
+  int n = 0, done[CD_SIM_MAX_IMAGES] = {0};
   cd_render_names(&n);
   if (n > CD_SIM_MAX_IMAGES) n = CD_SIM_MAX_IMAGES;
+  pthread_mutex_lock(&s->mu);
+  for (int k = 0; k < n; k++) s->png[k].pending = !s->png[k].buf;
+  pthread_mutex_unlock(&s->mu);
   const int fin = image_index("final"), conf = image_index("configurations");
-  for (int k = 0; k < n; k++) {
-    if (k == conf && fin >= 0) continue; /* drawn with final */
+  const int norder = (int)(sizeof order / sizeof order[0]);
+  for (int i = 0; i < norder + n; i++) { /* the order's names, then any other in names' order */
+    const int k = i < norder ? image_index(order[i]) : i - norder;
+    if (k < 0 || done[k] || (k == conf && fin >= 0)) continue;
     const int then = k == fin ? conf : -1;
-    if (k > 0 && submit_render(p, s, k, then) == 0) continue;
-    mine[nmine++] = k;
-    if (then >= 0) mine[nmine++] = then;
+    done[k] = 1;
+    if (then >= 0) done[then] = 1;
+    if (submit_render(o->pool, s, k, then) == 0) continue;
+    o->k[o->n++] = k;
+    if (then >= 0) o->k[o->n++] = then;
   }
-  for (int i = 0; i < nmine; i++) draw_one(p, s, r, mine[i], size);
 }
 
 /* Worker: takes jobs until the pool closes and the queue is empty. */
@@ -200,13 +215,14 @@ static void *worker(void *arg) {
       j.fn(j.arg, &r, size);
     } else if (j.kind == CD_JOB_SIMULATE) {
       cd_persist_started(p->opts.persist, j.sim);
-      cd_job_simulate(j.sim, p->opts.max_wall);
+      owed left = {p, 0, {0}};
+      cd_job_simulate(j.sim, p->opts.max_wall, owe_pictures, &left);
       cd_persist_ended(p->opts.persist, j.sim);
       if (p->metrics)
         cd_metrics_simulation(p->metrics, j.sim->state == CD_SIM_DONE, j.sim->engine_s,
                               j.sim->json_s);
       if (p->metrics && j.sim->status == CD_ENOMEM) cd_metrics_oom(p->metrics, 1);
-      if (j.sim->state == CD_SIM_DONE && j.sim->render_all) render_all(p, j.sim, &r, size);
+      for (int i = 0; i < left.n; i++) draw_one(p, j.sim, &r, left.k[i], size);
     } else {
       draw_one(p, j.sim, &r, j.image, size);
       if (j.then >= 0) draw_one(p, j.sim, &r, j.then, size);

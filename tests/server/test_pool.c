@@ -1,10 +1,12 @@
 /* Worker pool with the real engine: every accepted job runs to its end,
  * also when the pool drains; a drained pool refuses new jobs. */
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <cJSON.h>
 
+#include "cdrender.h"
 #include "cdserver.h"
 #include "test.h"
 
@@ -90,11 +92,90 @@ TEST(sim_notify_wakes_each_waiter_once) {
   cd_sim_wait_locked(s, &c.w);
   cd_sim_unwait_locked(s, &b.w); /* b left (its request ended) */
   pthread_mutex_unlock(&s->mu);
-  cd_job_simulate(s, 0);
+  cd_job_simulate(s, 0, NULL, NULL);
   CHECK(s->state == CD_SIM_DONE);
   /* the first change (running) wakes and unlists them; a woken request
    * waits again if it must, so the second change (done) finds nobody */
   CHECK(a.woken == 1 && b.woken == 0 && c.woken == 1);
   CHECK(s->waiters == NULL);
   cd_sim_unref(s);
+}
+
+/* A waiter that checks, at each wake-up, that a run seen done owes or has
+ * every picture (the POST that asked for them inline must wait for them,
+ * not queue them again), and counts the wake-ups after the run's end. */
+typedef struct {
+  cd_waiter w;
+  cd_sim *s;
+  int done_seen, bad;
+} owing;
+
+static void check_owed(cd_waiter *w) {
+  owing *o = (owing *)w;
+  int n = 0;
+  cd_render_names(&n);
+  pthread_mutex_lock(&o->s->mu);
+  if (o->s->state == CD_SIM_DONE) {
+    o->done_seen++;
+    for (int k = 0; k < n; k++) o->bad += !o->s->png[k].buf && !o->s->png[k].pending;
+  }
+  cd_sim_wait_locked(o->s, w); /* listen on */
+  pthread_mutex_unlock(&o->s->mu);
+}
+
+/* All nine pictures asked for: queued for the pool once the run has its
+ * result (while its worker writes the JSON), and the ones the queue has no
+ * room for drawn by that worker; each drawn once, each the picture a
+ * renderer of its own draws of the same run, none left owed. With a queue
+ * of 1 (most drawn by the run's worker) and of 16 (all queued). */
+TEST(pool_draws_every_picture_of_an_inline_run) {
+  int n = 0;
+  const char *const *names = cd_render_names(&n);
+  cd_renderer *r = cd_render_new();
+  CHECK(r != NULL);
+  const int queues[2] = {1, 16};
+  for (int qi = 0; r && qi < 2; qi++) {
+    cd_pool_opts o = {0, 0, 0, NULL};
+    cd_metrics *mt = cd_metrics_new();
+    cd_pool *p = cd_pool_new(2, queues[qi], &o, mt);
+    cd_sim *s = reference_sim(1.0);
+    CHECK(p && s);
+    if (!p || !s) {
+      cd_pool_free(p);
+      cd_sim_unref(s);
+      cd_metrics_free(mt);
+      continue;
+    }
+    s->render_all = 1;
+    owing w = {{NULL, check_owed}, s, 0, 0};
+    pthread_mutex_lock(&s->mu);
+    cd_sim_wait_locked(s, &w.w);
+    pthread_mutex_unlock(&s->mu);
+    CHECK(cd_pool_submit(p, CD_JOB_SIMULATE, s, -1) == 0);
+    cd_pool_drain(p); /* every job run, pictures included */
+    pthread_mutex_lock(&s->mu);
+    cd_sim_unwait_locked(s, &w.w);
+    pthread_mutex_unlock(&s->mu);
+    CHECK(s->state == CD_SIM_DONE);
+    CHECK_MSG(w.done_seen > 0 && w.bad == 0, "queue %d: a done run owed no picture %d times",
+              queues[qi], w.bad);
+    size_t tl = 0; /* each picture drawn once: as many render jobs as pictures */
+    char *text = cd_metrics_text(mt, 0, 0, 0, &tl), want[64];
+    snprintf(want, sizeof want, "\ncranedyn_renders_total %d\n", n);
+    CHECK_MSG(text && strstr(text, want), "queue %d: not %s", queues[qi], want + 1);
+    free(text);
+    for (int k = 0; k < n; k++) {
+      unsigned char *png = NULL;
+      size_t len = 0;
+      CHECK(cd_render_png(r, s->model, &s->res, names[k], NULL, &png, &len) == 0);
+      CHECK_MSG(s->png[k].buf && !s->png[k].pending && !s->png[k].failed && s->png[k].len == len &&
+                    !memcmp(s->png[k].buf, png, len),
+                "queue %d: %s not drawn, or not the picture of the run", queues[qi], names[k]);
+      free(png);
+    }
+    cd_pool_free(p);
+    cd_sim_unref(s);
+    cd_metrics_free(mt);
+  }
+  cd_render_free(r);
 }
