@@ -4,10 +4,10 @@
 
 #include <stdlib.h>
 
-void cd_base64_put(cd_buf *b, const unsigned char *in, size_t n) {
+/* Writes the base64 of n bytes at p (4 ceil(n / 3) characters), returns
+ * the end. */
+static char *encode(char *p, const unsigned char *in, size_t n) {
   static const char a[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  if (!cd_buf_room(b, 4 * ((n + 2) / 3))) return;
-  char *p = b->p + b->n;
   size_t i = 0;
   for (; i + 2 < n; i += 3) {
     unsigned v = (unsigned)in[i] << 16 | (unsigned)in[i + 1] << 8 | in[i + 2];
@@ -23,6 +23,12 @@ void cd_base64_put(cd_buf *b, const unsigned char *in, size_t n) {
     *p++ = i + 1 < n ? a[(v >> 6) & 63] : '=';
     *p++ = '=';
   }
+  return p;
+}
+
+void cd_base64_put(cd_buf *b, const unsigned char *in, size_t n) {
+  if (!cd_buf_room(b, 4 * ((n + 2) / 3))) return;
+  char *p = encode(b->p + b->n, in, n);
   *p = 0;
   b->n = (size_t)(p - b->p);
 }
@@ -31,4 +37,15 @@ char *cd_base64(const unsigned char *in, size_t n, size_t *outlen) {
   cd_buf b = {0};
   cd_base64_put(&b, in, n);
   return cd_buf_take(&b, outlen);
+}
+
+char *cd_base64_json(const unsigned char *in, size_t n, size_t *outlen) {
+  const size_t len = 4 * ((n + 2) / 3) + 2;
+  char *s = malloc(len + 1);
+  if (!s) return NULL;
+  s[0] = '"';
+  char *p = encode(s + 1, in, n);
+  p[0] = '"', p[1] = 0;
+  if (outlen) *outlen = len;
+  return s;
 }

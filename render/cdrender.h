@@ -206,5 +206,8 @@ int cd_report_study_html(cd_renderer *r, const cd_study *st, const cd_study_item
 void cd_base64_put(cd_buf *b, const unsigned char *in, size_t n);
 /* The base64 of n bytes, malloc'd and NUL terminated; NULL out of memory. */
 char *cd_base64(const unsigned char *in, size_t n, size_t *outlen);
+/* The same between double quotes: a JSON string (base64 needs no escape),
+ * malloc'd to its size and NUL terminated; NULL out of memory. */
+char *cd_base64_json(const unsigned char *in, size_t n, size_t *outlen);
 
 #endif

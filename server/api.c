@@ -112,35 +112,56 @@ static enum MHD_Result validate(cd_req *rq) {
   return ret;
 }
 
-/* A response body made of a head, the engine's JSON and a tail, read in
- * place from the entry (which it references), so no per-request copy. */
+/* A response body made of pieces read in place: texts made for it (owned)
+ * and the entry's (the engine's JSON, the pictures' base64 taken from it),
+ * which it references, so no per-request copy of the large parts. */
+enum { NPIECE = 2 * CD_SIM_MAX_IMAGES + 8 };
 typedef struct {
   cd_sim *sim;
-  char *head;
-  size_t hlen;
-  const char *mid;
-  size_t mlen;
-  const char *tail;
-  size_t tlen;
+  const char *p[NPIECE];
+  size_t n[NPIECE];
+  int np;
+  char *own[NPIECE]; /* freed with the body */
+  int nown;
+  int oom;
 } spliced;
+
+/* Appends n bytes at p as the next piece; own: the body frees p. A NULL p
+ * (a failed allocation) marks the body out of memory. */
+static void piece(spliced *b, const char *p, size_t n, int own) {
+  if (!p || b->np == NPIECE || b->nown == NPIECE) {
+    if (own) free((char *)p);
+    b->oom = 1;
+    return;
+  }
+  b->p[b->np] = p;
+  b->n[b->np++] = n;
+  if (own) b->own[b->nown++] = (char *)p;
+}
+
+/* A piece printed like printf, owned. */
+static void piecef(spliced *b, const char *fmt, const char *a, const char *c) {
+  const int n = snprintf(NULL, 0, fmt, a, c);
+  char *t = n >= 0 ? malloc((size_t)n + 1) : NULL;
+  if (t) snprintf(t, (size_t)n + 1, fmt, a, c);
+  piece(b, t, t ? (size_t)n : 0, 1);
+}
 
 /* Content reader of a spliced body. */
 static ssize_t spliced_read(void *cls, uint64_t pos, char *buf, size_t max) {
   spliced *b = cls;
   size_t done = 0;
-  const char *seg[3] = {b->head, b->mid, b->tail};
-  size_t len[3] = {b->hlen, b->mlen, b->tlen};
   uint64_t off = 0;
-  for (int i = 0; i < 3 && done < max; i++) {
-    if (pos < off + len[i]) {
+  for (int i = 0; i < b->np && done < max; i++) {
+    if (pos < off + b->n[i]) {
       size_t from = (size_t)(pos - off);
-      size_t n = len[i] - from;
+      size_t n = b->n[i] - from;
       if (n > max - done) n = max - done;
-      memcpy(buf + done, seg[i] + from, n);
+      memcpy(buf + done, b->p[i] + from, n);
       done += n;
       pos += n;
     }
-    off += len[i];
+    off += b->n[i];
   }
   return done ? (ssize_t)done : MHD_CONTENT_READER_END_OF_STREAM;
 }
@@ -148,13 +169,34 @@ static ssize_t spliced_read(void *cls, uint64_t pos, char *buf, size_t max) {
 /* Frees a spliced body and drops its reference. */
 static void spliced_free(void *cls) {
   spliced *b = cls;
-  cd_sim_unref(b->sim);
-  free(b->head);
+  if (b->sim) cd_sim_unref(b->sim);
+  for (int i = 0; i < b->nown; i++) free(b->own[i]);
   free(b);
 }
 
-/* Status document of s: id, status, progress, links, images, failure; then
- * "result": the engine's JSON spliced in when the run has ended. */
+/* Appends the members of the cJSON object o (printed without its braces,
+ * after a comma) and deletes it; nothing for an empty object. */
+static void members(spliced *b, cJSON *o) {
+  char *t = cJSON_PrintUnformatted(o);
+  cJSON_Delete(o);
+  size_t n = t ? strlen(t) : 0;
+  if (!t || n < 2) {
+    piece(b, t, 0, 1);
+    return;
+  }
+  if (n == 2) { /* {} */
+    free(t);
+    return;
+  }
+  t[0] = ','; /* ,"a":1,"b":2} : the closing brace dropped by the length */
+  piece(b, t, n - 1, 1);
+}
+
+/* Status document of s: {"id", "status", "progress", "spec_hash", "links",
+ * ["images", "videos", "timing"], ["failure"], ["result"]}: the engine's
+ * JSON spliced in when the run has ended, and with inline_images each
+ * drawn picture as base64, which the worker that drew it made (taken from
+ * the entry: only this answer inlines them), else made here. */
 static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_images) {
   pthread_mutex_lock(&s->mu);
   cd_sim_state state = s->state;
@@ -162,6 +204,8 @@ static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_im
   int ended = state == CD_SIM_DONE || state == CD_SIM_FAILED;
   char base[96];
   snprintf(base, sizeof base, API "/simulations/%s", s->id);
+  spliced *b = calloc(1, sizeof *b);
+  if (!b) return cd_http_owned(rq, 500, "application/json", NULL, 0);
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "id", s->id);
   cJSON_AddStringToObject(o, "status", cd_sim_state_name(state));
@@ -174,78 +218,58 @@ static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_im
   cJSON_AddStringToObject(links, "csv", url);
   snprintf(url, sizeof url, "%s/animation.mp4", base);
   cJSON_AddStringToObject(links, "animation", url);
+  char *head = cJSON_PrintUnformatted(o);
+  cJSON_Delete(o);
+  piece(b, head, head ? strlen(head) - 1 : 0, 1); /* {"id":...,"links":{...} without its } */
+  cJSON *rest = cJSON_CreateObject();
   if (ended) {
     int n = 0;
     const char *const *names = cd_render_names(&n);
-    cJSON *im = cJSON_AddObjectToObject(o, "images");
     for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++) {
+      piecef(b, k ? ",\"%s\":" : ",\"images\":{\"%s\":", names[k], NULL);
       char *b64 = NULL;
+      size_t blen = 0;
       if (inline_images) {
-        /* the quoted base64 as a raw value: cJSON would scan ~1 MB of it
-         * for characters to escape, and base64 has none */
-        cd_buf q = {0};
         pthread_mutex_lock(&s->mu);
-        if (s->png[k].buf) {
-          cd_buf_putc(&q, '"');
-          cd_base64_put(&q, s->png[k].buf, s->png[k].len);
-          cd_buf_putc(&q, '"');
-          b64 = cd_buf_take(&q, NULL);
-        }
+        b64 = s->png[k].b64, blen = s->png[k].b64_len;
+        s->png[k].b64 = NULL, s->png[k].b64_len = 0;
+        if (!b64 && s->png[k].buf) b64 = cd_base64_json(s->png[k].buf, s->png[k].len, &blen);
         pthread_mutex_unlock(&s->mu);
       }
-      if (b64) {
-        cJSON_AddRawToObject(im, names[k], b64);
-        free(b64);
-      } else {
-        snprintf(url, sizeof url, "%s/images/%s.png", base, names[k]);
-        cJSON_AddStringToObject(im, names[k], url);
-      }
+      if (b64) /* base64 needs no escape in a JSON string */
+        piece(b, b64, blen, 1);
+      else
+        piecef(b, "\"%s/images/%s.png\"", base, names[k]);
     }
-    cd_media_status(s, o);
-    cJSON *t = cJSON_AddObjectToObject(o, "timing");
+    piece(b, n > 0 ? "}" : ",\"images\":{}", n > 0 ? 1 : 12, 0);
+    cd_media_status(s, rest);
+    cJSON *t = cJSON_AddObjectToObject(rest, "timing");
     cJSON_AddNumberToObject(t, "engine_s", s->engine_s);
     cJSON_AddNumberToObject(t, "json_s", s->json_s);
   }
   if (state == CD_SIM_FAILED) {
-    cJSON *f = cJSON_AddObjectToObject(o, "failure");
+    cJSON *f = cJSON_AddObjectToObject(rest, "failure");
     cJSON_AddStringToObject(f, "status", cd_status_name(s->status));
     cJSON_AddNumberToObject(f, "t", s->res.failure.t);
     cJSON_AddNumberToObject(f, "coord", s->res.failure.coord);
     cJSON_AddStringToObject(f, "message", s->res.failure.message);
   }
-  char *head = cJSON_PrintUnformatted(o);
-  cJSON_Delete(o);
-  if (!head) return cd_http_owned(rq, 500, "application/json", NULL, 0);
-  spliced *b = calloc(1, sizeof *b);
-  if (!b) {
-    free(head);
+  members(b, rest);
+  if (ended && s->json) { /* the engine's text follows */
+    piece(b, ",\"result\":", 10, 0);
+    piece(b, s->json, s->json_len, 0);
+  }
+  piece(b, "}", 1, 0);
+  if (b->oom) {
+    spliced_free(b);
     return cd_http_owned(rq, 500, "application/json", NULL, 0);
   }
-  b->head = head;
-  b->hlen = strlen(head);
-  if (ended && s->json) {
-    static const char key[] = ",\"result\":";
-    head[b->hlen - 1] = 0; /* drop the closing brace; the tail restores it */
-    b->hlen--;
-    b->mid = s->json;
-    b->mlen = s->json_len;
-    b->tail = "}";
-    b->tlen = 1;
-    /* head becomes {"id":...,"result":  and the engine's text follows */
-    char *h2 = realloc(head, b->hlen + sizeof key);
-    if (!h2) {
-      free(head);
-      free(b);
-      return cd_http_owned(rq, 500, "application/json", NULL, 0);
-    }
-    memcpy(h2 + b->hlen, key, sizeof key);
-    b->head = h2;
-    b->hlen += sizeof key - 1;
-  }
+  uint64_t total = 0;
+  for (int i = 0; i < b->np; i++) total += b->n[i];
   cd_sim_ref(s);
   b->sim = s;
-  struct MHD_Response *r = MHD_create_response_from_callback(b->hlen + b->mlen + b->tlen, 64 * 1024,
-                                                             spliced_read, b, spliced_free);
+  struct MHD_Response *r =
+      MHD_create_response_from_callback(total, 64 * 1024, spliced_read, b, spliced_free);
   if (!r) {
     spliced_free(b);
     return MHD_NO;

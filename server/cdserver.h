@@ -77,6 +77,10 @@ typedef struct cd_png {
   size_t len;
   int pending; /* a render job is queued or running */
   int failed;  /* the renderer gave an error */
+  /* buf as a quoted base64 JSON string, made by the worker that drew it
+   * for the answer that inlines it (?images=inline), which takes it */
+  char *b64;
+  size_t b64_len;
 } cd_png;
 
 typedef struct cd_sim {

@@ -55,12 +55,19 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
     cd_render_opts o = {size[0], size[1], NULL};
     rc = cd_render_png(*r, s->model, &s->res, names[k], &o, &png, &len);
   }
+  /* the inline answer's text, made here: the workers encode in parallel
+   * what the answering thread would encode one picture after the other */
+  size_t blen = 0;
+  char *b64 = rc == 0 && png && s->render_all ? cd_base64_json(png, len, &blen) : NULL;
   double dt = cd_clock_s() - t0;
   CD_TRACE_END(tr, s->id, k >= 0 && k < n ? names[k] : "?");
   pthread_mutex_lock(&s->mu);
   if (rc == 0 && png) {
     s->png[k].buf = png;
     s->png[k].len = len;
+    free(s->png[k].b64);
+    s->png[k].b64 = b64;
+    s->png[k].b64_len = b64 ? blen : 0;
   } else {
     free(png);
     s->png[k].failed = 1;

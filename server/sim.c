@@ -58,7 +58,7 @@ void cd_sim_unref(cd_sim *s) {
   cd_spec_free(&s->spec);
   free(s->json);
   free(s->csv);
-  for (int i = 0; i < CD_SIM_MAX_IMAGES; i++) free(s->png[i].buf);
+  for (int i = 0; i < CD_SIM_MAX_IMAGES; i++) free(s->png[i].buf), free(s->png[i].b64);
   if (s->ext_free) s->ext_free(s->ext);
   if (s->media_free) s->media_free(s->media);
   pthread_mutex_destroy(&s->mu);
@@ -119,7 +119,7 @@ const char *cd_sim_csv(cd_sim *s, size_t *len) {
 size_t cd_sim_bytes(cd_sim *s) {
   pthread_mutex_lock(&s->mu);
   size_t b = sizeof *s + s->json_len + s->csv_len;
-  for (int i = 0; i < CD_SIM_MAX_IMAGES; i++) b += s->png[i].len;
+  for (int i = 0; i < CD_SIM_MAX_IMAGES; i++) b += s->png[i].len + s->png[i].b64_len;
   const cd_result *r = &s->res;
   b += (size_t)r->n *
        (size_t)(1 + 2 * r->nfull + 3 * r->npoint + r->ndrive + 3 * r->nsde + CD_NENERGY) *

@@ -162,6 +162,11 @@ TEST(base64_rfc4648_vectors) {
     CHECK_MSG(s && !strcmp(s, want[i]) && n == strlen(want[i]), "base64(%s) = %s", in[i],
               s ? s : "NULL");
     free(s);
+    char q[16];
+    snprintf(q, sizeof q, "\"%s\"", want[i]); /* the JSON string of it */
+    s = cd_base64_json((const unsigned char *)in[i], strlen(in[i]), &n);
+    CHECK_MSG(s && !strcmp(s, q) && n == strlen(q), "base64 JSON (%s) = %s", in[i], s ? s : "NULL");
+    free(s);
   }
 }
 
