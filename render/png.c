@@ -44,6 +44,17 @@ static void filter_row(const unsigned char *data, int w, int stride, int y, int 
   if (filter == 2 && !u) filter = 0; /* the first row has nothing above: as NONE */
   out[0] = (unsigned char)filter;
   unsigned char *o = out + 1;
+  if (filter == 0) { /* the pictures' filter: a word a pixel, not three bytes */
+    for (int x = 0; x < w - 1; x++, o += 3) {
+      uint32_t v; /* B, G, R, X in memory: X R G B as a little-endian word */
+      memcpy(&v, s + 4 * x, 4);
+      v = __builtin_bswap32(v) >> 8; /* 0 B G R: R, G, B, 0 in memory */
+      memcpy(o, &v, 4);              /* its 0 is overwritten by the next pixel */
+    }
+    const unsigned char *p = s + 4 * (w - 1); /* the last one: no byte past the row */
+    o[0] = p[2], o[1] = p[1], o[2] = p[0];
+    return;
+  }
   for (int x = 0; x < w; x++, o += 3) {
     /* cairo's RGB24 is B, G, R, X in memory on little-endian machines */
     const unsigned char *p = s + 4 * x;
