@@ -4,6 +4,7 @@
 
 #include <cairo.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <stdio.h>
 #include <string.h>
@@ -180,8 +181,11 @@ void *cd_overlay_scene(const cd_scene *s, const unsigned char *rgba, void *reuse
   for (int y = 0; y < h; y++) { /* RGBA bytes to native-endian XRGB words */
     const unsigned char *src = rgba + (size_t)y * w * 4;
     unsigned int *dst = (unsigned int *)(void *)(d + (size_t)y * stride);
-    for (int x = 0; x < w; x++, src += 4)
-      dst[x] = ((unsigned int)src[0] << 16) | ((unsigned int)src[1] << 8) | src[2];
+    for (int x = 0; x < w; x++, src += 4) { /* a word a pixel: A B G R as a little-endian word */
+      uint32_t v;
+      memcpy(&v, src, 4);
+      dst[x] = __builtin_bswap32(v) >> 8; /* 0 R G B */
+    }
   }
   cairo_surface_mark_dirty(surf);
   cairo_t *cr = cairo_create(surf);
