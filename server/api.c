@@ -8,6 +8,7 @@
 
 #include <cJSON.h>
 #include <fcntl.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -140,10 +141,17 @@ static void piece(spliced *b, const char *p, size_t n, int own) {
 }
 
 /* A piece printed like printf, owned. */
-static void piecef(spliced *b, const char *fmt, const char *a, const char *c) {
-  const int n = snprintf(NULL, 0, fmt, a, c);
+__attribute__((format(printf, 2, 3))) static void piecef(spliced *b, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  const int n = vsnprintf(NULL, 0, fmt, ap);
+  va_end(ap);
   char *t = n >= 0 ? malloc((size_t)n + 1) : NULL;
-  if (t) snprintf(t, (size_t)n + 1, fmt, a, c);
+  if (t) {
+    va_start(ap, fmt);
+    vsnprintf(t, (size_t)n + 1, fmt, ap);
+    va_end(ap);
+  }
   piece(b, t, t ? (size_t)n : 0, 1);
 }
 
@@ -226,7 +234,10 @@ static enum MHD_Result send_sim(cd_req *rq, cd_sim *s, int status, int inline_im
     int n = 0;
     const char *const *names = cd_render_names(&n);
     for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++) {
-      piecef(b, k ? ",\"%s\":" : ",\"images\":{\"%s\":", names[k], NULL);
+      if (k)
+        piecef(b, ",\"%s\":", names[k]);
+      else
+        piecef(b, ",\"images\":{\"%s\":", names[k]);
       char *b64 = NULL;
       size_t blen = 0;
       if (inline_images) {
