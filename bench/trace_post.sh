@@ -28,12 +28,13 @@ URL="http://127.0.0.1:$(head -1 "$OUT/trace.port")/api/v1/simulations?images=inl
 post() { curl -s -o /dev/null -w '%{time_total}\n' -H 'Content-Type: application/json' --data-binary @"$SPEC" "$URL"; }
 for _ in 1 2 3 4; do post >/dev/null; done # both workers' renderers made and warm
 : > "$OUT/trace.log.skip"; wc -l < "$OUT/trace.log" > "$OUT/trace.log.skip"
-echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+pressure() { [ -r /proc/pressure/cpu ] && awk '/^some/ {print ", CPU pressure " $2}' /proc/pressure/cpu; }
+echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)$(pressure)"
 stat_of() { awk '{print $14 + $15, $10}' /proc/"$PID"/stat; } # CPU ticks, minor faults
 read -r T0 F0 < <(stat_of)
 for _ in $(seq "$N"); do post; sleep "${GAP:-0.2}"; done > "$OUT/trace.curl"
 read -r T1 F1 < <(stat_of)
-echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)$(pressure)"
 awk -v t=$((T1 - T0)) -v f=$((F1 - F0)) -v n="$N" -v hz="$(getconf CLK_TCK)" \
   'BEGIN { printf "server per request: CPU %.1f ms, minor page faults %d\n", 1e3 * t / hz / n, f / n }'
 kill -TERM "$PID"; wait "$PID" 2>/dev/null || true; trap - EXIT
