@@ -1,6 +1,7 @@
 /* Fixed pool of worker threads running simulation and render jobs from a
  * bounded queue. Each worker owns its renderer (one GL context a thread). */
 #include "cdserver.h"
+#include "trace.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -45,6 +46,7 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
   size_t len = 0;
   int rc = -3;
   double t0 = cd_clock_s();
+  CD_TRACE_BEGIN(tr);
   /* a picture of a job past its wall time is not drawn */
   const double end = atomic_load(&s->deadline);
   int late = end > 0 && t0 >= end;
@@ -53,11 +55,19 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
     cd_render_opts o = {size[0], size[1], NULL};
     rc = cd_render_png(*r, s->model, &s->res, names[k], &o, &png, &len);
   }
+  /* the inline answer's text, made here: the workers encode in parallel
+   * what the answering thread would encode one picture after the other */
+  size_t blen = 0;
+  char *b64 = rc == 0 && png && s->render_all ? cd_base64_json(png, len, &blen) : NULL;
   double dt = cd_clock_s() - t0;
+  CD_TRACE_END(tr, s->id, k >= 0 && k < n ? names[k] : "?");
   pthread_mutex_lock(&s->mu);
   if (rc == 0 && png) {
     s->png[k].buf = png;
     s->png[k].len = len;
+    free(s->png[k].b64);
+    s->png[k].b64 = b64;
+    s->png[k].b64_len = b64 ? blen : 0;
   } else {
     free(png);
     s->png[k].failed = 1;
@@ -70,8 +80,12 @@ void cd_job_render(cd_sim *s, cd_renderer **r, int k, const int size[2]) {
 /* Runs the simulation of s and writes its JSON (the CSV is made from it
  * when asked for: cd_sim_csv); returns the state its end is to publish
  * (done or failed), which cd_job_publish does: nobody sees the run as
- * ended before that. */
-cd_sim_state cd_job_run(cd_sim *s, double max_wall) {
+ * ended before that. ready (may be NULL) is called with ctx once the run
+ * has its result, before the JSON is written, if the run succeeded and all
+ * its pictures are asked for: the pool queues them there, so that idle
+ * workers draw while this one writes. */
+cd_sim_state cd_job_run(cd_sim *s, double max_wall, void (*ready)(void *ctx, cd_sim *s),
+                        void *ctx) {
   pthread_mutex_lock(&s->mu);
   s->state = CD_SIM_RUNNING;
   pthread_mutex_unlock(&s->mu);
@@ -86,6 +100,7 @@ cd_sim_state cd_job_run(cd_sim *s, double max_wall) {
     double write_s = (cd_result_estimate(&s->spec) - cd_result_series_bytes(&s->spec)) / 100e6;
     engine_wall = max_wall - (write_s < max_wall / 2 ? write_s : max_wall / 2);
   }
+  CD_TRACE_BEGIN(tr_engine);
   cd_data *d = cd_data_new(s->model);
   cd_status st;
   if (d) {
@@ -98,9 +113,13 @@ cd_sim_state cd_job_run(cd_sim *s, double max_wall) {
     snprintf(s->res.failure.message, sizeof s->res.failure.message, "out of memory");
   }
   double t1 = cd_clock_s();
+  CD_TRACE_END(tr_engine, s->id, "engine");
+  if (st == CD_OK && s->render_all && ready) ready(ctx, s);
+  CD_TRACE_BEGIN(tr_json);
   cd_json_opts jo = {0, 1};
   s->json = cd_result_json(s->model, &s->res, &jo, &s->json_len);
   double t2 = cd_clock_s();
+  CD_TRACE_END(tr_json, s->id, "json");
   if (st == CD_OK && max_wall > 0 && cd_clock_s() > atomic_load(&s->deadline)) {
     st = CD_ELIMIT; /* the writers took the job over its wall time */
     s->res.failure.status = CD_ELIMIT;
@@ -133,7 +152,8 @@ void cd_job_publish(cd_sim *s, cd_sim_state st, int owe_pictures) {
   if (st == CD_SIM_DONE && s->render_all && owe_pictures) {
     int n = 0;
     cd_render_names(&n);
-    for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++) s->png[k].pending = !s->png[k].buf;
+    for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++)
+      s->png[k].pending = !s->png[k].buf && !s->png[k].failed;
   }
   pthread_mutex_unlock(&s->mu);
   cd_sim_notify(s);
@@ -160,27 +180,46 @@ static int image_index(const char *name) {
   return -1;
 }
 
-/* Renders every owed picture of s: all but the first go to the pool, so
- * that idle workers draw them in parallel; the first, and any the queue has
- * no room for, this worker draws itself, then it takes the queue's next
- * jobs. They are queued in the names' order, the 3D pictures (~20 ms of
- * CPU each) before the charts (~10 ms): the longest first, so that no
- * worker is left with a long picture while the others idle. `final` and
- * `configurations` are one job: drawn one after the other by one renderer,
- * the second reuses the first's solids (render/README.md). */
-static void render_all(cd_pool *p, cd_sim *s, cd_renderer **r, const int size[2]) {
-  int n = 0, mine[CD_SIM_MAX_IMAGES], nmine = 0;
+/* cd_job_run's ready hook's context: the pool, and the pictures of
+ * the run that the queue had no room for (the worker that ran it draws
+ * them after writing its JSON). */
+typedef struct {
+  cd_pool *pool;
+  int n, k[CD_SIM_MAX_IMAGES];
+} owed;
+
+/* Queues every picture of s, the run's result just made (cd_job_run's
+ * ready hook, ctx an owed): each is marked owed first, so that a request
+ * for one waits for it instead of queuing it again, and the POST waits for
+ * them all. Idle workers start on them while the run's worker writes the
+ * JSON, then it takes the queue's next jobs too. The longest first, so that
+ * no worker is left with a long picture while the others idle: the 3D
+ * pictures (~20-30 ms of CPU each, with llvmpipe's) before the charts
+ * (~7-15 ms), `supports` the longest chart. `final` and `configurations`
+ * are one job: drawn one after the other by one renderer, the second
+ * reuses the first's solids (render/README.md). */
+static void owe_pictures(void *ctx, cd_sim *s) {
+  static const char *const order[] = {"final", "trajectory", "initial", "supports",
+                                      "base",  "z",          "drives",  "profiles"};
+  owed *o = ctx;
+  int n = 0, done[CD_SIM_MAX_IMAGES] = {0};
   cd_render_names(&n);
   if (n > CD_SIM_MAX_IMAGES) n = CD_SIM_MAX_IMAGES;
+  pthread_mutex_lock(&s->mu);
+  for (int k = 0; k < n; k++) s->png[k].pending = !s->png[k].buf;
+  pthread_mutex_unlock(&s->mu);
   const int fin = image_index("final"), conf = image_index("configurations");
-  for (int k = 0; k < n; k++) {
-    if (k == conf && fin >= 0) continue; /* drawn with final */
+  const int norder = (int)(sizeof order / sizeof order[0]);
+  for (int i = 0; i < norder + n; i++) { /* the order's names, then any other in names' order */
+    const int k = i < norder ? image_index(order[i]) : i - norder;
+    if (k < 0 || done[k] || (k == conf && fin >= 0)) continue;
     const int then = k == fin ? conf : -1;
-    if (k > 0 && submit_render(p, s, k, then) == 0) continue;
-    mine[nmine++] = k;
-    if (then >= 0) mine[nmine++] = then;
+    done[k] = 1;
+    if (then >= 0) done[then] = 1;
+    if (submit_render(o->pool, s, k, then) == 0) continue;
+    o->k[o->n++] = k;
+    if (then >= 0) o->k[o->n++] = then;
   }
-  for (int i = 0; i < nmine; i++) draw_one(p, s, r, mine[i], size);
 }
 
 /* Worker: takes jobs until the pool closes and the queue is empty. */
@@ -201,14 +240,23 @@ static void *worker(void *arg) {
       j.fn(j.arg, &r, size);
     } else if (j.kind == CD_JOB_SIMULATE) {
       cd_persist_started(p->opts.persist, j.sim);
-      const cd_sim_state end = cd_job_run(j.sim, p->opts.max_wall);
+      /* the pictures are queued as soon as the run has its result, before
+       * its JSON is written (owe_pictures), unless the store is shared: there
+       * a fenced end drops this run's result (cd_persist_ended), so nothing
+       * may read it before its end is published */
+      owed left = {p, 0, {0}};
+      const int early = !cd_persist_shared(p->opts.persist);
+      const cd_sim_state end =
+          cd_job_run(j.sim, p->opts.max_wall, early ? owe_pictures : NULL, &left);
       /* published at once in memory; a durable job once its end is
        * committed, or replaced by the store's (cd_persist_ended) */
       const int published = cd_persist_ended(p->opts.persist, j.sim, end);
       if (p->metrics)
         cd_metrics_simulation(p->metrics, end == CD_SIM_DONE, j.sim->engine_s, j.sim->json_s);
       if (p->metrics && j.sim->status == CD_ENOMEM) cd_metrics_oom(p->metrics, 1);
-      if (published && end == CD_SIM_DONE && j.sim->render_all) render_all(p, j.sim, &r, size);
+      if (!early && published && end == CD_SIM_DONE && j.sim->render_all)
+        owe_pictures(&left, j.sim);
+      for (int i = 0; i < left.n; i++) draw_one(p, j.sim, &r, left.k[i], size);
     } else {
       draw_one(p, j.sim, &r, j.image, size);
       if (j.then >= 0) draw_one(p, j.sim, &r, j.then, size);
