@@ -42,10 +42,19 @@ static void range_update(cd_range *g, double v, double t) {
 }
 
 /* The support element forces of the last evaluation (d->fel) into per-SDE
- * x/y/z slots (absent elements 0). */
-static void sde_slots(const cd_model *m, const cd_data *d, double *out) {
-  for (int s = 0; s < 3 * m->spec.nsde; s++)
-    out[s] = m->slot_el[s] >= 0 ? d->fel[m->slot_el[s]] : 0;
+ * x/y/z slots (absent elements 0), and the sample ranges g (the summary's
+ * sde, by slot) of the present ones at time t. */
+static void sde_slots(const cd_model *m, const cd_data *d, double *out, cd_range *g, double t) {
+  for (int sl = 0; sl < 3 * m->spec.nsde; sl++) {
+    const int e = m->slot_el[sl];
+    if (e < 0) {
+      out[sl] = 0;
+      continue;
+    }
+    const double v = d->fel[e];
+    out[sl] = v;
+    range_update(&g[sl], v, t);
+  }
 }
 
 /* Base tilt: angle between the base's z axis (third column of the base
@@ -54,7 +63,8 @@ static double base_tilt(const cd_model *m, const cd_kin *k) {
   if (m->rigid) return 0;
   const double *L = k->L;
   const double n = sqrt(L[2] * L[2] + L[5] * L[5] + L[8] * L[8]);
-  return acos(fmin(1, fmax(-1, L[8] / n)));
+  const double c = L[8] / n;
+  return acos(c > 1 ? 1 : !(c >= -1) ? -1 : c); /* fmin(1, fmax(-1, c)) */
 }
 
 /* Kinetic energy sum_p 1/2 tr(B'_p H_p B'_p^T) from the frame rates of k:
@@ -83,48 +93,89 @@ static double kinetic_energy(const cd_model *m, const cd_kin *k) {
  * last correction, at most tol; or the re-solve at that very state after a
  * jump and at t = 0). */
 void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
-  double *qf = d->ws[CD_WS_SAMPLE_QF], *qdf = d->ws[CD_WS_SAMPLE_QDF];
-  memset(qdf, 0, sizeof(double) * m->nfull);
+  /* the full pose and rates (a rigid base's rates 0) into the series */
+  double *qf = r->q + (size_t)j * m->nfull, *qdf = r->qd + (size_t)j * m->nfull;
   cd_model_full_pose(m, d->q, qf);
-  if (!m->rigid) memcpy(qdf, d->qd, 6 * sizeof(double));
+  if (m->rigid)
+    memset(qdf, 0, 6 * sizeof(double));
+  else
+    memcpy(qdf, d->qd, 6 * sizeof(double));
   memcpy(qdf + 6, d->qd + m->nb, m->nchain * sizeof(double));
   r->t[j] = d->t;
-  memcpy(r->q + (size_t)j * m->nfull, qf, m->nfull * sizeof(double));
-  memcpy(r->qd + (size_t)j * m->nfull, qdf, m->nfull * sizeof(double));
-  cd_kin_rates(m, d->q, d->qd, &d->kin);
+  /* the frames and the kinetic energy: with the link motions in their own
+   * frames for an orthogonal base rotation, else from the frame rates */
+  double T, Vg;
+  if (m->small) {
+    cd_kin_rates(m, d->q, d->qd, &d->kin);
+    T = kinetic_energy(m, &d->kin);
+    Vg = cd_dyn_gravity_energy(m, &d->kin);
+  } else {
+    T = cd_kin_frames_kinetic(m, qf, d->qd, &d->kin, &Vg);
+  }
   for (int k = 0; k < m->npoint; k++) {
-    const double *T = d->kin.B[m->point_link[k]], *x = m->point_at[k];
+    const double *B = d->kin.B[m->point_link[k]], *x = m->point_at[k];
     double *o = r->points + ((size_t)j * m->npoint + k) * 3;
     for (int i = 0; i < 3; i++)
-      o[i] = T[F(i, 0)] * x[0] + T[F(i, 1)] * x[1] + T[F(i, 2)] * x[2] + T[F(i, 3)];
+      o[i] = B[F(i, 0)] * x[0] + B[F(i, 1)] * x[1] + B[F(i, 2)] * x[2] + B[F(i, 3)];
   }
   memcpy(r->P + (size_t)j * m->ndrive, d->P, m->ndrive * sizeof(double));
   const double Vs = d->v_spring;
-  if (r->nsde) sde_slots(m, d, r->sde + (size_t)j * r->nsde * 3);
-  const double T = kinetic_energy(m, &d->kin);
+  cd_summary *s = &r->summary;
+  if (r->nsde) sde_slots(m, d, r->sde + (size_t)j * r->nsde * 3, &s->sde[0][0], d->t);
   double *e = r->energy + (size_t)j * CD_NENERGY;
   e[CD_E_KINETIC] = T;
-  e[CD_E_GRAVITY] = cd_dyn_gravity_energy(m, &d->kin);
+  e[CD_E_GRAVITY] = Vg;
   e[CD_E_SPRING] = Vs;
   e[CD_E_DISSIPATED] = d->e_diss;
   e[CD_E_WORK] = d->e_work;
   e[CD_E_BALANCE] = T + e[CD_E_GRAVITY] + Vs + d->e_diss - d->e_work;
-  cd_summary *s = &r->summary;
   for (int k = 0; k < m->ndrive; k++) peak_update(&s->drive[k], d->P[k], d->t);
-  for (int l = 0; l < m->nel; l++) {
-    const int k = m->el[l].sde, a = m->el[l].axis;
-    range_update(&s->sde[k][a], r->sde[((size_t)j * r->nsde + k) * 3 + a], d->t);
-  }
   const double tilt = base_tilt(m, &d->kin);
   if (tilt > s->max_tilt) s->max_tilt = tilt, s->t_max_tilt = d->t;
   for (int k = 0; k < m->npoint; k++) {
     const double *p0 = r->points + (size_t)k * 3, *p = r->points + ((size_t)j * m->npoint + k) * 3;
     const double dx = p[0] - p0[0], dy = p[1] - p0[1], dz = p[2] - p0[2];
-    s->point_excursion[k] = fmax(s->point_excursion[k], sqrt(dx * dx + dy * dy + dz * dz));
+    const double dist = sqrt(dx * dx + dy * dy + dz * dz);
+    if (dist > s->point_excursion[k]) s->point_excursion[k] = dist; /* fmax: NaN left out */
   }
   const double db = fabs(e[CD_E_BALANCE] - r->energy[CD_E_BALANCE]);
   s->energy_balance_error = fmax(s->energy_balance_error, db);
   r->n = j + 1;
+}
+
+/* The step ranges of the support elements at the forces of the last
+ * evaluation: element e's is sde_step[sde][axis], copied by element into
+ * lo, hi (d->rng_lo, d->rng_hi) and compared with fel (ne elements: a
+ * constant in the copy for twelve, four supports with x, y and z). */
+static inline __attribute__((always_inline)) void ranges_of(const cd_model *m, cd_summary *s,
+                                                            const double *fel, double *lo,
+                                                            double *hi, int ne, double t) {
+  for (int e = 0; e < ne; e++) {
+    const double v = fel[e];
+    if (v < lo[e]) {
+      cd_range *g = &s->sde_step[m->el[e].sde][m->el[e].axis];
+      lo[e] = g->min = v, g->t_min = t;
+    }
+    if (v > hi[e]) {
+      cd_range *g = &s->sde_step[m->el[e].sde][m->el[e].axis];
+      hi[e] = g->max = v, g->t_max = t;
+    }
+  }
+}
+
+static void step_ranges(const cd_model *m, cd_data *d, cd_result *r) {
+  cd_summary *s = &r->summary;
+  const int ne = m->nel;
+  double *lo = d->rng_lo, *hi = d->rng_hi;
+  if (r->n == 0) /* the copies from the summary's at the run's first call */
+    for (int e = 0; e < ne; e++) {
+      const cd_range *g = &s->sde_step[m->el[e].sde][m->el[e].axis];
+      lo[e] = g->min, hi[e] = g->max;
+    }
+  if (ne == 12)
+    ranges_of(m, s, d->fel, lo, hi, 12, d->t);
+  else
+    ranges_of(m, s, d->fel, lo, hi, ne, d->t);
 }
 
 /* Updates the step peaks with the current state of d (called after every
@@ -132,23 +183,18 @@ void cd_sample_record(const cd_model *m, cd_data *d, cd_result *r, int j) {
  * the base rotation of the last evaluation (see cd_sample_record). Also
  * refreshes d->p_diss and d->p_work, the powers at this state. */
 void cd_summary_step(const cd_model *m, cd_data *d, cd_result *r) {
-  cd_summary *s = &r->summary;
+  const double t = d->t, *P = d->P, *qd = d->qd;
+  const int *dq = m->drive_q;
+  cd_peak *pk = r->summary.drive_step;
   double pw = 0;
   for (int k = 0; k < m->ndrive; k++) {
-    peak_update(&s->drive_step[k], d->P[k], d->t);
-    pw += d->P[k] * d->qd[m->drive_q[k]];
+    const double v = P[k];
+    pw += v * qd[dq[k]];
+    peak_update(&pk[k], v, t);
   }
   d->p_work = pw;
   d->p_diss = d->p_diss_eval;
   if (m->rigid) return;
-  /* slot 3 k + axis of SDE k is sde_step[k][axis] */
-  const double t = d->t;
-  cd_range *g = &s->sde_step[0][0];
-  for (int sl = 0; sl < 3 * m->spec.nsde; sl++) {
-    const int e = m->slot_el[sl];
-    if (e < 0) continue;
-    const double v = d->fel[e];
-    if (v < g[sl].min || v > g[sl].max) range_update(&g[sl], v, t); /* seldom */
-  }
+  step_ranges(m, d, r);
   cd_stability_step(m, d, r, d->fel);
 }
