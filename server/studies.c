@@ -917,7 +917,7 @@ static void variant_job(void *arg, cd_renderer **r, const int size[2]) {
      * says */
     pthread_mutex_lock(&sr->runs_mu);
     const stored_run *all = stored_of(sr);
-    if (all) sd = all[p->k], sd.message = strdup(sd.message);
+    if (all && all[p->k].message) sd = all[p->k], sd.message = strdup(sd.message);
     pthread_mutex_unlock(&sr->runs_mu);
     if (sd.message) status = sd.status, message = sd.message;
     if (sd.message && run_again(&sd)) {
