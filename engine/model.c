@@ -78,6 +78,7 @@ static size_t layout(cd_model *m, char *base) {
   m->sa = cd_take(base, &at, nl, sizeof *m->sa);
   m->dh_a = cd_take(base, &at, nl, sizeof *m->dh_a);
   m->quarter = cd_take(base, &at, nl, sizeof *m->quarter);
+  m->rne = cd_take(base, &at, nl, sizeof *m->rne);
   m->theta0 = cd_take(base, &at, nl, sizeof *m->theta0);
   m->d0 = cd_take(base, &at, nl, sizeof *m->d0);
   m->prismatic = cd_take(base, &at, nl, sizeof *m->prismatic);
@@ -92,10 +93,7 @@ static size_t layout(cd_model *m, char *base) {
   m->slot_el = cd_take(base, &at, ne, sizeof *m->slot_el);
   m->sde_z = cd_take(base, &at, ne / 3, sizeof *m->sde_z);
   m->uni_el = cd_take(base, &at, ne, sizeof *m->uni_el);
-  for (int a = 0; a < 3; a++) m->el_p[a] = cd_take(base, &at, ne, sizeof(double));
-  m->el_r0 = cd_take(base, &at, ne, sizeof(double));
-  m->el_c = cd_take(base, &at, ne, sizeof(double));
-  m->el_b = cd_take(base, &at, ne, sizeof(double));
+  m->el_row = cd_take(base, &at, ne / 3, sizeof *m->el_row);
   m->spring_q = cd_take(base, &at, nl, sizeof *m->spring_q);
   m->spring_c = cd_take(base, &at, nl, sizeof *m->spring_c);
   m->spring_b = cd_take(base, &at, nl, sizeof *m->spring_b);
@@ -130,6 +128,11 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     return NULL;
   }
   layout(m, m->block);
+  if (m->rigid) {
+    for (int i = 0; i < 3; i++) sincos(s->base_q0[3 + i], &m->rigid_sc[i][0], &m->rigid_sc[i][1]);
+    cd_rotation_zyx((const double(*)[2])m->rigid_sc, m->rigid_L);
+    for (int i = 0; i < 3; i++) m->rigid_ao[i] = m->rigid_L[6 + i] * m->g;
+  }
 
   link_mass_com(s, m->mass, m->com);
   for (int p = 0; p < s->nlink; p++) {
@@ -150,6 +153,10 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     for (int a = 0; a < 3; a++)
       if (H[4 * a + 3] != 0 && H[4 * ((a + 1) % 3) + 3] == 0 && H[4 * ((a + 2) % 3) + 3] == 0)
         m->h_axis[p] = a;
+    cd_rne_link *rl = &m->rne[p];
+    rl->load = 2 * ((H[3] != 0) + 2 * (H[7] != 0) + 4 * (H[11] != 0)) + m->io_diag[p];
+    rl->mass = H[15], rl->h[0] = H[3], rl->h[1] = H[7], rl->h[2] = H[11];
+    memcpy(rl->Io, m->Io[p], sizeof rl->Io);
     if (p == 0) continue;
     /* alpha a whole multiple of 90 degrees (within rounding of the degree
      * conversion): cos and sin exactly 0 or +-1, RotX a signed permutation */
@@ -167,6 +174,9 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
     m->theta0[p] = l->theta;
     m->d0[p] = l->d;
     m->prismatic[p] = l->joint == CD_JOINT_PRISMATIC;
+    rl->kind = 6 * (m->quarter[p] < 0 ? 4 : m->quarter[p]) +
+               (m->prismatic[p] ? 4 + (l->a != 0) : (l->a != 0) + 2 * (l->d != 0));
+    rl->ca = ca, rl->sa = sa, rl->a = l->a, rl->theta0 = l->theta, rl->d0 = l->d;
   }
 
   /* coordinates, drives, the initial full pose */
@@ -227,13 +237,24 @@ cd_model *cd_model_new(const cd_spec *s, cd_errors *err) {
           for (int i = 0; i < 3; i++) el->p[i] = s->sde[k].at[i] + e->point[i];
           el->r0 = s->base_q0[a];
           for (int i = 0; i < 3; i++) el->r0 += L[3 * a + i] * el->p[i];
-          for (int i = 0; i < 3; i++) m->el_p[i][n] = el->p[i];
-          m->el_r0[n] = el->r0, m->el_c[n] = el->c, m->el_b[n] = el->b;
+          if (!u && el->b != 0) m->el_bi_damped = 1;
         }
         if (u == 0) m->el_bi[a] = m->nel;
       }
       m->el_uni[a] = m->nel;
     }
+    /* the bilateral ones by rows, lane a the axis */
+    for (int r = 0; r < s->nsde; r++)
+      for (int a = 0; a < 4; a++) m->el_row[r].n[a] = -1;
+    for (int a = 0; a < 3; a++)
+      for (int n = a ? m->el_uni[a - 1] : 0; n < m->el_bi[a]; n++) {
+        const int r = n - (a ? m->el_uni[a - 1] : 0);
+        cd_el_row *row = &m->el_row[r];
+        const cd_sde_el *el = &m->el[n];
+        for (int i = 0; i < 3; i++) row->p[i][a] = el->p[i];
+        row->r0[a] = el->r0, row->c[a] = el->c, row->b[a] = el->b, row->n[a] = n;
+        if (r + 1 > m->el_rows) m->el_rows = r + 1;
+      }
     /* the unilateral elements in the order of the SDEs (their events) */
     for (int k = 0; k < s->nsde; k++)
       for (int a = 0; a < 3; a++)

@@ -31,19 +31,42 @@ typedef struct {
   int unilateral;
 } cd_sde_el;
 
+/* The constants of link p that recursive.c's passes read, side by side.
+ * kind: 6 (quarter turn of alpha, or 4 for a general alpha) + 4 + (a != 0)
+ * for a prismatic joint, (a != 0) + 2 (d != 0) for a revolute one (which
+ * products with r = RotX (a, 0, d) are left out: they are zero); load: 2
+ * hmask + (Io diagonal), bit i of hmask set when component i of the first
+ * moment h = m c is nonzero. The others as in cd_model (H: mass H[15], h
+ * = (H[3], H[7], H[11])). */
+typedef struct {
+  int kind, load;
+  double ca, sa, a, theta0, d0;
+  double mass, h[3], Io[9];
+} cd_rne_link;
+
+/* One row of bilateral support elements, one a lane (model.h, cd_model.el_row). */
+typedef struct {
+  double p[3][4], r0[4], c[4], b[4];
+  int n[4]; /* the element (index into el and the forces fel) or -1 */
+} cd_el_row;
+
 /* The arrays are sized from the spec and point into one block (cd_model_new):
  * per link (nlink), per full or generalised coordinate (nfull >= nq), per
  * support element slot (3 nsde), per point (npoint). */
 struct cd_model {
-  cd_spec spec;           /* deep copy, SI units */
-  int nlink;              /* base + chain */
-  int nchain;             /* nlink - 1 */
-  int rigid;              /* base fixed */
-  int small;              /* linearised base rotation (eq. 5.2) */
-  int nb;                 /* 6 if flexible, 0 if rigid */
-  int nq;                 /* generalised coordinates: nb + nchain */
-  int nfull;              /* 6 + nchain */
-  double g;               /* m/s^2 */
+  cd_spec spec; /* deep copy, SI units */
+  int nlink;    /* base + chain */
+  int nchain;   /* nlink - 1 */
+  int rigid;    /* base fixed */
+  int small;    /* linearised base rotation (eq. 5.2) */
+  int nb;       /* 6 if flexible, 0 if rigid */
+  int nq;       /* generalised coordinates: nb + nchain */
+  int nfull;    /* 6 + nchain */
+  double g;     /* m/s^2 */
+  /* a rigid base: its rotation L at the given angles, their sines and
+   * cosines, gravity's upward acceleration g L^T e3 in its frame
+   * (recursive.c) */
+  double rigid_L[9], rigid_sc[3][2], rigid_ao[3];
   double (*H)[16];        /* pseudo-inertia, link frame, with loads */
   double (*Io)[9];        /* inertia tensor about the link origin, tr(J) E - J */
   int *io_diag;           /* Io diagonal (axes of the link principal at its origin) */
@@ -54,6 +77,7 @@ struct cd_model {
   double *ca, *sa, *dh_a; /* cos, sin alpha; a */
   int *quarter;           /* alpha = quarter * 90 deg exactly, or -1 */
   double *theta0, *d0;
+  cd_rne_link *rne; /* (nlink) recursive.c's copies of the per-link constants */
   int *prismatic;
   /* coordinates */
   int ndrive, nfree;
@@ -72,11 +96,16 @@ struct cd_model {
   int nuni, *uni_el;  /* (3 nsde) the unilateral elements */
   /* el is grouped by axis (x, y, z), the bilateral elements of each axis
    * first: el[el_uni[a - 1] .. el_bi[a]) bilateral along a (el_uni[-1] read
-   * as 0), then unilateral up to el_uni[a]; their points, r0, c and b also
-   * one array each (3 nsde each; contiguous, for the two-wide loop of
-   * supports.c) */
+   * as 0), then unilateral up to el_uni[a]. The bilateral ones also by
+   * rows for supports.c's four-wide loop: row i holds the i-th bilateral
+   * element of each axis in lane x, y, z (lane 3 and the lanes of an axis
+   * with fewer elements empty: c = b = 0, element -1) */
   int el_bi[3], el_uni[3];
-  double *el_p[3], *el_r0, *el_c, *el_b;
+  int el_rows;
+  cd_el_row *el_row; /* (nsde) */
+  /* some bilateral element has damping (b != 0); else supports.c leaves
+   * out their rates d' (b d' and the power (f - c d) d' are zero) */
+  int el_bi_damped;
   /* joint springs on free joints: coordinate, c, b, q0 */
   int nspring;
   int *spring_q; /* (nlink) */
@@ -96,8 +125,8 @@ struct cd_model {
  * call with a nearby angle (Newmark iterations, the next step) is exact from
  * these by the angle-sum formula, without calling sincos. */
 typedef struct {
-  double *x, *s, *c; /* (nfull) */
-  int *ok;           /* (nfull) */
+  double *x;       /* (nfull) the angle; +inf: none yet (cd_kin_init) */
+  double (*sc)[2]; /* (nfull) its sine and cosine */
 } cd_trig;
 
 /* Motion of a link in its own frame for the recursive evaluation
@@ -106,6 +135,12 @@ typedef struct {
 typedef struct {
   double w[3], wd[3], ao[3];
 } cd_link_motion;
+
+/* The d'Alembert force f and moment n about the origin of a link, in its
+ * own frame (recursive.c). */
+typedef struct {
+  double f[3], n[3];
+} cd_link_load;
 
 /* Kinematic state of all links for one (q, q', q'') (the workspace of the
  * dynamics stages). Its arrays are sized from the model: cd_kin_alloc (or
@@ -255,12 +290,12 @@ static inline void cd_rotx_col(int quarter, double ca, double sa, double v1, dou
  * of sin e to e^7 and cos e to e^8 err by less than e^9/9! < 6e-18, below
  * the rounding of sincos. */
 static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c) {
-  const double e = x - t->x[i];
-  if (t->ok[i] && fabs(e) < 0.05) {
+  typedef double v2 __attribute__((vector_size(16)));
+  const double e = x - t->x[i]; /* +-inf or NaN when there is none */
+  if (fabs(e) < 0.05) {
     /* ce = 1 - e2 (1/2 - e2 (1/24 - e2 (1/720 - e2/40320))) and se = e (1 -
      * e2 (1/6 - e2 (1/120 - e2/5040))) side by side (the same operations
      * in the same order), then s = s0 ce + c0 se, c = c0 ce - s0 se */
-    typedef double v2 __attribute__((vector_size(16)));
     const double e2 = e * e;
     const v2 ee = {e2, e2};
     v2 h = {1.0 / 40320, 1.0 / 5040};
@@ -268,31 +303,39 @@ static inline void cd_trig_sc(cd_trig *t, int i, double x, double *s, double *c)
     h = (v2){1.0 / 24, 1.0 / 6} - ee * h;
     h = (v2){1.0 / 2, 1} - ee * h;
     h = (v2){1, 0} - (v2){e2, -e} * h; /* (ce, se) */
-    const double s0 = t->s[i], c0 = t->c[i];
+    const double s0 = t->sc[i][0], c0 = t->sc[i][1];
     const v2 a = (v2){s0, c0} * h[0], b = (v2){c0, s0} * h[1];
     *s = a[0] + b[0];
     *c = a[1] - b[1];
     return;
   }
   sincos(x, s, c);
-  t->x[i] = x, t->s[i] = *s, t->c[i] = *c, t->ok[i] = 1;
+  t->x[i] = x, t->sc[i][0] = *s, t->sc[i][1] = *c;
 }
 
 /* sin, cos of theta and d of the local transform B~_p at joint value qj
- * (a prismatic joint's constant theta from the cache as it is). */
-static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
+ * of a revolute joint p (theta0 + qj, d0: the link's constants) and of a prismatic one (its
+ * constant theta0 from the cache as it is, d0 + qj); cd_kin_joint for
+ * either. */
+static inline void cd_kin_joint_rev(cd_kin *k, int p, double theta0, double d0, double qj) {
+  double *sct = k->sct[p];
+  cd_trig_sc(&k->trig, 5 + p, theta0 + qj, &sct[0], &sct[1]);
+  sct[2] = d0;
+}
+static inline void cd_kin_joint_prism(cd_kin *k, int p, double theta0, double d0, double qj) {
   double *sct = k->sct[p];
   const int i = 5 + p;
-  if (m->prismatic[p]) {
-    if (k->trig.ok[i] && k->trig.x[i] == m->theta0[p])
-      sct[0] = k->trig.s[i], sct[1] = k->trig.c[i];
-    else
-      cd_trig_sc(&k->trig, i, m->theta0[p], &sct[0], &sct[1]);
-    sct[2] = m->d0[p] + qj;
-  } else {
-    cd_trig_sc(&k->trig, i, m->theta0[p] + qj, &sct[0], &sct[1]);
-    sct[2] = m->d0[p];
-  }
+  if (k->trig.x[i] == theta0)
+    sct[0] = k->trig.sc[i][0], sct[1] = k->trig.sc[i][1];
+  else
+    cd_trig_sc(&k->trig, i, theta0, &sct[0], &sct[1]);
+  sct[2] = d0 + qj;
+}
+static inline void cd_kin_joint(const cd_model *m, cd_kin *k, int p, double qj) {
+  if (m->prismatic[p])
+    cd_kin_joint_prism(k, p, m->theta0[p], m->d0[p], qj);
+  else
+    cd_kin_joint_rev(k, p, m->theta0[p], m->d0[p], qj);
 }
 
 /* The hot stages of the evaluation and the Newmark step are also compiled for AVX2 and the
@@ -344,7 +387,7 @@ void cd_model_full_pose(const cd_model *m, const double *q, double *qf);
 
 /* kinematics.c */
 void cd_base_rotation(int small, const double a[3], double L[9], double Lk[3][9]);
-/* Points k's arrays into base (or, base NULL, only counts) and returns
+/* Points k's arrays into base (no sines cached yet; base NULL: only counts) and returns
  * the bytes they take; cd_kin_alloc allocates them, cd_kin_free frees. */
 size_t cd_kin_layout(const cd_model *m, cd_kin *k, char *base);
 int cd_kin_alloc(const cd_model *m, cd_kin *k); /* 0 ok, -1 out of memory */

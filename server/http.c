@@ -1,6 +1,7 @@
 /* libmicrohttpd glue: the daemon, the request life cycle (headers, body,
  * final call, completion), suspension on a simulation, graceful stop. */
 #include "http_internal.h"
+#include "trace.h"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -322,6 +323,7 @@ static void completed(void *cls, struct MHD_Connection *conn, void **con_cls,
     cd_sim_unref(rq->waited);
   }
   if (rq->sim) {
+    CD_TRACE_SINCE(rq->t0, rq->sim->id, "request");
     pthread_mutex_lock(&rq->sim->mu);
     cd_sim_unwait_locked(rq->sim, &rq->w);
     pthread_mutex_unlock(&rq->sim->mu);

@@ -1137,6 +1137,8 @@ cd_metrics *cd_persist_metrics_of(cd_persist *p) { return p->metrics; }
 const cd_server_config *cd_persist_config(cd_persist *p) { return &p->cfg; }
 
 /* Does p spread a study's runs over a fleet (a shared queue)? */
+int cd_persist_shared(const cd_persist *p) { return p && p->shared; }
+
 int cd_persist_spreads(const cd_persist *p) { return p && p->shared && p->db->ops->study_add; }
 
 /* A job of a spread study ended here (a run: counted): wakes the
