@@ -507,8 +507,12 @@ static void refresh(cd_persist *p, cd_sim *s) {
     return;
   }
   pthread_mutex_unlock(&s->res_mu);
-  /* gone before this process saw it end: never left waiting */
-  if (rc == CD_DB_GONE || rc == CD_DB_ABSENT) mark_gone(s, rc == CD_DB_GONE ? &j : NULL);
+  /* gone before this process saw it end: never left waiting, and no
+   * longer served from the cache (the store's 410 or 404 next time) */
+  if (rc == CD_DB_GONE || rc == CD_DB_ABSENT) {
+    mark_gone(s, rc == CD_DB_GONE ? &j : NULL);
+    forget(p, s);
+  }
 }
 
 /* The entry id of this kind from its cache or the store (a new reference),
@@ -519,6 +523,15 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
   *status = 404;
   cd_sim *s = cd_store_get(cache, id);
   if (s && p && p->shared) refresh(p, s);
+  if (s && p && p->shared) {
+    pthread_mutex_lock(&s->mu);
+    const int left = s->gone;
+    pthread_mutex_unlock(&s->mu);
+    if (left) { /* read gone just now: the store says when and why */
+      cd_sim_unref(s);
+      s = NULL;
+    }
+  }
   if (s || !p || strlen(id) != CD_ID_HEX) return s;
   cd_db_job j;
   int rc = p->db->ops->job_get(p->db, id, &j);

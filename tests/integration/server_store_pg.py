@@ -739,10 +739,12 @@ def fleet_retention(pg):
                "--keep-grace, A answers 201 with its comparison (%r %r, %d %s)" % (
                    at_stop, state, st, doc.get("status")))
         else:
+            again = a.get(API + "/studies/" + sid)[0]
             ok(sid and at_stop == "0" and state == "" and st == 410 and doc.get("id") == sid and
-               "while this request waited" in doc.get("detail", ""),
-               "with --keep-grace 0, B removed it at once: A's waiting request answered 410 "
-               "(%r %r, %d %r)" % (at_stop, state, st, doc.get("detail", str(doc)[:200])))
+               "while this request waited" in doc.get("detail", "") and again == 410,
+               "with --keep-grace 0, B removed it at once: A's waiting request answered 410, "
+               "and a GET from A after it too (%r %r, %d %r, %d)" % (
+                   at_stop, state, st, doc.get("detail", str(doc)[:200]), again))
         rc, _ = b.stop()
         ok(rc == 0, "B stops cleanly (%d)" % rc)
     rc, _ = a.stop()
