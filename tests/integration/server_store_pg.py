@@ -677,25 +677,19 @@ def retention_waiters(pg):
     jid = job_named(pg, "state = 1 AND kind = 0", spec["simulation"]["t_end"])
     tq, queued = posted_aside(s, API + "/simulations?wait=1", second, 60)
     qid = job_named(pg, "kind = 0", second["simulation"]["t_end"])
-    pg.psql("WITH d AS (DELETE FROM jobs WHERE id = '%s' RETURNING id) INSERT INTO gone(id, "
-            "removed, reason) SELECT id, extract(epoch from now()), 'removed by hand (the test)' "
-            "FROM d" % qid)
-    tq.join(70)
-    st, doc = queued.get("r", (0, {}))
-    ok(qid and st == 410 and doc.get("id") == qid and "while this request waited" in
-       doc.get("detail", ""),
-       "a job removed from the store by hand before it ran here while a request waits on it: "
-       "that request answered 410 (%d %r)" % (st, doc.get("detail", str(doc)[:200])))
-    pg.psql("WITH d AS (DELETE FROM jobs WHERE id = '%s' RETURNING id) INSERT INTO gone(id, "
-            "removed, reason) SELECT id, extract(epoch from now()), 'removed by hand (the test)' "
-            "FROM d" % jid)
-    t.join(310)
-    st, doc = answer.get("r", (0, {}))
-    ok(jid and st == 410 and doc.get("id") == jid and "removed_at" in doc and
-       "while this request waited" in doc.get("detail", "") and
-       "by hand" in doc.get("detail", ""),
-       "a job removed from the store while a request waits on it: that request answered 410 "
-       "saying so (%d %r)" % (st, doc.get("detail", str(doc)[:200])))
+    for i in (qid, jid):
+        pg.psql("WITH d AS (DELETE FROM jobs WHERE id = '%s' RETURNING id) INSERT INTO gone(id, "
+                "removed, reason) SELECT id, extract(epoch from now()), 'removed by hand (the "
+                "test)' FROM d" % i)
+    for th, got, i, what in ((tq, queued, qid, "queued (or running elsewhere)"),
+                                (t, answer, jid, "running")):
+        th.join(310)
+        st, doc = got.get("r", (0, {}))
+        ok(i and st == 410 and doc.get("id") == i and "removed_at" in doc and
+           "while this request waited" in doc.get("detail", "") and
+           "by hand" in doc.get("detail", ""),
+           "a job removed from the store by hand, %s, while a request waits on it: that request "
+           "answered 410 saying so (%d %r)" % (what, st, doc.get("detail", str(doc)[:200])))
     rc, _ = s.stop()
     ok(rc == 0, "it stops cleanly (%d)" % rc)
 
