@@ -187,7 +187,7 @@ void cd_store_remove(cd_store *st, cd_sim *s) {
 int cd_store_select(cd_store *st, int (*want)(cd_sim *s), cd_sim ***out) {
   *out = NULL;
   pthread_mutex_lock(&st->mu);
-  cd_sim **v = st->count ? malloc((size_t)st->count * sizeof *v) : NULL;
+  cd_sim **v = st->count ? malloc((size_t)st->count * sizeof(cd_sim *)) : NULL;
   int n = 0;
   for (cd_sim *s = st->head; v && s; s = s->lru_next)
     if (want(s)) {
