@@ -10,6 +10,17 @@
 
 #define MAX_TESTS 1024
 
+/* LeakSanitizer suppressions of every test binary (those of the render
+ * and server suites draw pictures): Mesa 22's OSMesa keeps its framebuffer
+ * records in a process-wide list that OSMesaDestroyContext never frees
+ * (~1 KB per context, measured), and fontconfig keeps its pattern cache
+ * for the life of the process. Both are the libraries' own allocations;
+ * ours are still all checked. */
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void) {
+  return "leak:libOSMesa.so\nleak:libfontconfig.so\n";
+}
+
 static struct {
   const char *name, *file;
   cd_test_fn fn;

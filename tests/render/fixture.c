@@ -154,13 +154,3 @@ void fx_write(const char *name, const unsigned char *p, size_t n) {
   fwrite(p, 1, n, f);
   fclose(f);
 }
-
-/* LeakSanitizer suppressions of this test binary: Mesa 22's OSMesa keeps
- * its framebuffer records in a process-wide list that OSMesaDestroyContext
- * never frees (~1 KB per context, measured), and fontconfig keeps its
- * pattern cache for the life of the process. Both are the libraries' own
- * allocations; ours are still all checked. */
-const char *__lsan_default_suppressions(void);
-const char *__lsan_default_suppressions(void) {
-  return "leak:libOSMesa.so\nleak:libfontconfig.so\n";
-}
