@@ -139,6 +139,15 @@ cd_sim_state cd_job_run(cd_sim *s, double max_wall, void (*ready)(void *ctx, cd_
   return st == CD_OK && s->json ? CD_SIM_DONE : CD_SIM_FAILED;
 }
 
+/* Marks every picture of s not drawn yet (nor failed) owed, so that a
+ * request for one waits for it instead of queuing it again (s->mu held). */
+static void owe_locked(cd_sim *s) {
+  int n = 0;
+  cd_render_names(&n);
+  for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++)
+    s->png[k].pending = !s->png[k].buf && !s->png[k].failed;
+}
+
 /* Publishes the end of the run of s (state st, of cd_job_run) and wakes
  * the waiters; with owe_pictures every picture is first marked owed when
  * all are asked for (the caller draws them). */
@@ -149,12 +158,7 @@ void cd_job_publish(cd_sim *s, cd_sim_state st, int owe_pictures) {
   if (st == CD_SIM_DONE) atomic_store(&s->progress, 1.0);
   /* the pictures are owed before anyone can see the run as done, so that a
    * request for one waits for it instead of queuing it again */
-  if (st == CD_SIM_DONE && s->render_all && owe_pictures) {
-    int n = 0;
-    cd_render_names(&n);
-    for (int k = 0; k < n && k < CD_SIM_MAX_IMAGES; k++)
-      s->png[k].pending = !s->png[k].buf && !s->png[k].failed;
-  }
+  if (st == CD_SIM_DONE && s->render_all && owe_pictures) owe_locked(s);
   pthread_mutex_unlock(&s->mu);
   cd_sim_notify(s);
 }
@@ -206,7 +210,7 @@ static void owe_pictures(void *ctx, cd_sim *s) {
   cd_render_names(&n);
   if (n > CD_SIM_MAX_IMAGES) n = CD_SIM_MAX_IMAGES;
   pthread_mutex_lock(&s->mu);
-  for (int k = 0; k < n; k++) s->png[k].pending = !s->png[k].buf;
+  owe_locked(s);
   pthread_mutex_unlock(&s->mu);
   const int fin = image_index("final"), conf = image_index("configurations");
   const int norder = (int)(sizeof order / sizeof order[0]);

@@ -522,8 +522,8 @@ static cd_sim *lookup_kind(cd_persist *p, int kind, cd_store *cache, const char 
                            cd_db_job *gone) {
   *status = 404;
   cd_sim *s = cd_store_get(cache, id);
-  if (s && p && p->shared) refresh(p, s);
   if (s && p && p->shared) {
+    refresh(p, s);
     pthread_mutex_lock(&s->mu);
     const int left = s->gone;
     pthread_mutex_unlock(&s->mu);
@@ -1149,9 +1149,9 @@ cd_db *cd_persist_db(cd_persist *p) { return p->db; }
 cd_metrics *cd_persist_metrics_of(cd_persist *p) { return p->metrics; }
 const cd_server_config *cd_persist_config(cd_persist *p) { return &p->cfg; }
 
-/* Does p spread a study's runs over a fleet (a shared queue)? */
 int cd_persist_shared(const cd_persist *p) { return p && p->shared; }
 
+/* Does p spread a study's runs over a fleet (a shared queue)? */
 int cd_persist_spreads(const cd_persist *p) { return p && p->shared && p->db->ops->study_add; }
 
 /* A job of a spread study ended here (a run: counted): wakes the
