@@ -7,6 +7,7 @@
  * cause one) and the first line of /etc/passwd in an answer to an input
  * that does not hold it (a file outside the static root was served). */
 #include <arpa/inet.h>
+#include <errno.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
@@ -103,7 +104,17 @@ static size_t exchange(const uint8_t *data, size_t size, char *buf, size_t cap) 
   if (fd < 0) abort();
   struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (connect(fd, (struct sockaddr *)&a, sizeof a)) abort(); /* the server died */
+  /* a signal (libFuzzer's timer) may interrupt connect: the connection
+   * then goes on by itself, and connect says so (EALREADY, EISCONN) */
+  while (connect(fd, (struct sockaddr *)&a, sizeof a) != 0 && errno != EISCONN) {
+    if (errno == EINTR || errno == EALREADY) {
+      struct pollfd w = {.fd = fd, .events = POLLOUT};
+      poll(&w, 1, 100);
+      continue;
+    }
+    fprintf(stderr, "fuzz_http: connect: %s\n", strerror(errno));
+    abort(); /* the server died */
+  }
   for (size_t off = 0; off < size;) {
     ssize_t w = send(fd, data + off, size - off, MSG_NOSIGNAL);
     if (w <= 0) break; /* the server closed early: fine */
